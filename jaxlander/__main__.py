@@ -1,0 +1,5 @@
+import sys
+
+from jaxlander.cli import main
+
+sys.exit(main())

@@ -1,0 +1,45 @@
+"""Argument helpers shared by every subcommand: env options, seeds, output folders."""
+
+from __future__ import annotations
+
+import argparse
+
+from jaxlander.forces import FORCE_REGIMES
+
+
+def parse_seeds(text: str) -> tuple[int, ...]:
+    """'0,1,2' or '0-4' -> (0, 1, 2[, 3, 4])."""
+    seeds: list[int] = []
+    try:
+        for part in text.split(","):
+            part = part.strip()
+            if "-" in part:
+                lo, hi = part.split("-")
+                seeds.extend(range(int(lo), int(hi) + 1))
+            elif part:
+                seeds.append(int(part))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"seeds must look like '0,1,2' or '0-4', got {text!r}") from None
+    if not seeds or len(set(seeds)) != len(seeds) or min(seeds) < 0:
+        raise argparse.ArgumentTypeError(f"seeds must be distinct ints >= 0, got {text!r}")
+    return tuple(seeds)
+
+
+def add_env_args(parser: argparse.ArgumentParser) -> None:
+    g = parser.add_argument_group("environment (the paper's uncertainties; they compose)")
+    g.add_argument("--noise", type=float, default=0.0,
+                   help="sd of Gaussian noise on the observed x (paper 0.05, authors' code 0.1)")
+    g.add_argument("--failure", type=float, default=0.0,
+                   help="probability per step that the engine does nothing (paper 0.2)")
+    g.add_argument("--force", default=None, metavar="REGIME",
+                   help=f"random force regime, one of: {', '.join(FORCE_REGIMES)}")
+    g.add_argument("--wind", type=float, default=None, metavar="POWER",
+                   help="gymnasium's own wind (enable_wind=True, wind_power=POWER)")
+
+
+def env_options(args: argparse.Namespace) -> dict:
+    """The make_env keyword arguments named by the CLI flags (validated by make_env)."""
+    options = {"noise": args.noise, "failure": args.failure, "force": args.force}
+    if getattr(args, "wind", None) is not None:
+        options.update(enable_wind=True, wind_power=args.wind)
+    return options

@@ -1,0 +1,95 @@
+"""The one Python env loop's bookkeeping: autoreset masking and episode statistics.
+
+gymnasium's NEXT_STEP autoreset: after sub-env i ends an episode (terminated or truncated),
+the next `step` resets it, ignores its action and returns the first observation of a new
+episode with reward 0. That step is not a transition; `Transition.reset_step` marks it so
+learners can mask it. Sub-envs are grouped (a population: group g owns sub-envs
+g*E .. g*E+E-1), and each group counts its finished episodes separately.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+
+class Transition(NamedTuple):
+    """What one vector-env step returned, as numpy arrays over the N sub-envs."""
+
+    obs: np.ndarray  # (N, 8) float32, the observation after the step
+    reward: np.ndarray  # (N,) float32
+    terminated: np.ndarray  # (N,) bool
+    truncated: np.ndarray  # (N,) bool
+    reset_step: np.ndarray  # (N,) bool: an autoreset step, not a transition
+    info: dict
+
+
+class Episodes(NamedTuple):
+    """Finished episodes in the order they ended."""
+
+    group: np.ndarray  # (n,) int32, which population member
+    env: np.ndarray  # (n,) int32, which sub-env
+    ret: np.ndarray  # (n,) float64, undiscounted return
+    length: np.ndarray  # (n,) int32, steps
+    truncated: np.ndarray  # (n,) bool, ended by the time limit
+    end_step: np.ndarray  # (n,) int64, the group's env steps when it ended
+
+
+class VecRollout:
+    """Steps a NEXT_STEP vector env and keeps per-sub-env returns, lengths and episode logs."""
+
+    def __init__(self, env, env_seeds: list[int], num_groups: int = 1):
+        n = env.num_envs
+        if len(env_seeds) != n or n % num_groups:
+            raise ValueError(
+                f"need one seed per sub-env ({n}) and sub-envs divisible by groups ({num_groups}); "
+                f"got {len(env_seeds)} seeds"
+            )
+        self.env = env
+        self.num_envs = n
+        self.num_groups = num_groups
+        self.group_of_env = np.repeat(np.arange(num_groups), n // num_groups)
+        obs, _ = env.reset(seed=list(env_seeds))
+        self.obs = obs
+        self._ret = np.zeros(n)
+        self._len = np.zeros(n, dtype=np.int64)
+        self._prev_done = np.zeros(n, dtype=bool)
+        self.group_steps = np.zeros(num_groups, dtype=np.int64)  # real transitions per group
+        self.episodes_done = np.zeros(num_groups, dtype=np.int64)
+        self._log: list[tuple] = []
+
+    def step(self, actions: np.ndarray) -> Transition:
+        obs, reward, terminated, truncated, info = self.env.step(np.asarray(actions))
+        reset_step = self._prev_done
+        real = ~reset_step
+        self._ret = np.where(real, self._ret + reward, 0.0)
+        self._len = np.where(real, self._len + 1, 0)
+        np.add.at(self.group_steps, self.group_of_env, real)
+        done = (terminated | truncated) & real
+        if done.any():
+            idx = np.flatnonzero(done)
+            groups = self.group_of_env[idx]
+            np.add.at(self.episodes_done, groups, 1)
+            for i, g in zip(idx, groups):
+                self._log.append((g, i, self._ret[i], self._len[i], truncated[i], self.group_steps[g]))
+        self._prev_done = done
+        self.obs = obs
+        return Transition(obs, reward.astype(np.float32), terminated & real, truncated & real,
+                          reset_step, info)
+
+    def episodes(self, group: int | None = None) -> Episodes:
+        rows = self._log if group is None else [r for r in self._log if r[0] == group]
+        cols = list(zip(*rows)) if rows else [()] * 6
+        return Episodes(
+            group=np.array(cols[0], dtype=np.int32),
+            env=np.array(cols[1], dtype=np.int32),
+            ret=np.array(cols[2], dtype=np.float64),
+            length=np.array(cols[3], dtype=np.int32),
+            truncated=np.array(cols[4], dtype=bool),
+            end_step=np.array(cols[5], dtype=np.int64),
+        )
+
+    def recent_mean_return(self, window: int = 100) -> float:
+        rets = [r[2] for r in self._log[-window:]]
+        return float(np.mean(rets)) if rets else float("nan")
