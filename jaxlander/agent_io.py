@@ -22,7 +22,7 @@ VERSION = 1
 _META_KEY = "__meta__"
 
 AGENT_KINDS: dict[str, str] = {
-    "random": "jaxlander.random_agent:from_saved",
+    "random": "jaxlander.baselines:random_from_saved",
     "sarsa": "jaxlander.sarsa_agent:from_saved",
     "dqn": "jaxlander.dqn_agent:from_saved",
 }

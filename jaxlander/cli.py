@@ -12,6 +12,7 @@ import sys
 
 # Modules that register subcommands; listed here so `--help` shows them all.
 COMMAND_MODULES = (
+    "jaxlander.commands.train",
     "jaxlander.commands.evaluate",
 )
 
