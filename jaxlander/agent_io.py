@@ -81,3 +81,8 @@ def load_agent(path):
         return loader(arrays, meta)
     except (KeyError, ValueError, TypeError) as exc:
         raise AgentFileError(f"{path}: {kind} agent file is incomplete or inconsistent: {exc}") from exc
+
+
+def save_agent_object(path, agent) -> Path:
+    """Save any agent exposing `kind`, `arrays()` and `meta()`."""
+    return save_agent(path, agent.kind, agent.arrays(), agent.meta())
