@@ -19,7 +19,8 @@ def t975(df: int) -> float:
         return math.nan
     if df <= len(_T975):
         return _T975[df - 1]
-    return NormalDist().inv_cdf(0.975) * (1 + 1 / (4 * df))  # Cornish-Fisher first term
+    z = NormalDist().inv_cdf(0.975)  # Cornish-Fisher expansion, error < 1e-4 for df > 30
+    return z + (z**3 + z) / (4 * df) + (5 * z**5 + 16 * z**3 + 3 * z) / (96 * df**2)
 
 
 @dataclass(frozen=True)
