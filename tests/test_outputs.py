@@ -1,0 +1,46 @@
+import csv
+import json
+
+import numpy as np
+
+import jaxlander as jl
+from jaxlander.agent_io import load_agent
+from jaxlander.baselines import RandomAgent
+from jaxlander.evaluate import evaluate
+from jaxlander.outputs import write_training_outputs
+from jaxlander.rollout import VecRollout
+from jaxlander.seeding import population_env_seeds
+from jaxlander.training import SeedRun, TrainResult
+
+
+def _random_population_result(seeds=(0, 1), steps=250):
+    env = jl.make_vec_env(2 * len(seeds))
+    rollout = VecRollout(env, population_env_seeds(seeds, 2), num_groups=len(seeds))
+    agent = RandomAgent(0)
+    for _ in range(steps):
+        rollout.step(agent.act(rollout.obs))
+    runs = tuple(SeedRun(seed=s, agent=RandomAgent(s), episodes=rollout.episodes(g),
+                         evaluations=({"env_steps": 100, "mean": -150.0},))
+                 for g, s in enumerate(seeds))
+    return TrainResult(algorithm="random", config={"steps": steps}, env_options={}, runs=runs,
+                       wall_time_s=1.0, env_steps=int(rollout.group_steps.sum()))
+
+
+def test_training_outputs_are_written_and_consistent(tmp_path):
+    result = _random_population_result()
+    evals = {s: evaluate(run.agent, episodes=4, seed=9) for s, run in zip(result.seeds, result.runs)}
+    summary = write_training_outputs(tmp_path, result, final_evals=evals, curve="rolling", name="random")
+    for name in ("returns.csv", "evaluations.csv", "evaluation.json", "config.json", "provenance.json", "curve.png"):
+        assert (tmp_path / name).is_file(), name
+    rows = list(csv.DictReader(open(tmp_path / "returns.csv")))
+    assert {r["seed"] for r in rows} == {"0", "1"}
+    assert len(rows) == sum(run.episodes.ret.size for run in result.runs)
+    assert float(rows[0]["return"]) == round(result.runs[0].episodes.ret[0], 4)
+    written = json.loads((tmp_path / "evaluation.json").read_text())
+    assert written["seed_means"] == [evals[0].score.mean, evals[1].score.mean]
+    assert summary["mean_over_seeds"] == np.mean(written["seed_means"])
+    prov = json.loads((tmp_path / "provenance.json").read_text())
+    assert prov["seeds"] == [0, 1] and "git_revision" in prov and "jax" in prov["packages"]
+    agent = load_agent(tmp_path / written["agent_files"]["1"])
+    assert agent.act(np.zeros((3, 8), np.float32)).shape == (3,)
+    assert not list(tmp_path.rglob("*.tmp"))  # atomic writes leave no temporaries
