@@ -14,6 +14,7 @@ import sys
 COMMAND_MODULES = (
     "jaxlander.commands.train",
     "jaxlander.commands.evaluate",
+    "jaxlander.commands.render",
 )
 
 
