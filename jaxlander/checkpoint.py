@@ -1,0 +1,90 @@
+"""Checkpoints of any pytree (train state, replay buffer, keys) as .npz + JSON, no pickle.
+
+Leaves are stored under their pytree key paths; typed PRNG keys are stored as their raw key
+data and re-wrapped on load. Loading needs a template pytree of the same structure (the
+trainer builds a fresh state from its config), and checks every path, shape and dtype, so a
+checkpoint from a different config fails loudly instead of loading garbage.
+"""
+
+from __future__ import annotations
+
+import json
+import zipfile
+from pathlib import Path
+
+import jax
+import numpy as np
+
+from jaxlander.io import atomic_savez
+
+FORMAT = "jaxlander-checkpoint"
+_META_KEY = "__meta__"
+
+
+class CheckpointError(ValueError):
+    """A checkpoint that does not match, or is not a jaxlander checkpoint."""
+
+
+def _is_key(leaf) -> bool:
+    return isinstance(leaf, jax.Array) and jax.dtypes.issubdtype(leaf.dtype, jax.dtypes.prng_key)
+
+
+def _flatten(tree) -> tuple[dict[str, np.ndarray], list[str]]:
+    arrays, keys = {}, []
+    for path, leaf in jax.tree_util.tree_flatten_with_path(tree)[0]:
+        name = jax.tree_util.keystr(path)
+        if _is_key(leaf):
+            keys.append(name)
+            leaf = jax.random.key_data(leaf)
+        arrays[name] = np.asarray(leaf)
+    return arrays, keys
+
+
+def save_checkpoint(path, tree, meta: dict) -> Path:
+    """Write `tree` and JSON-serialisable `meta` atomically to `path` (.npz)."""
+    arrays, keys = _flatten(tree)
+    header = {"format": FORMAT, "prng_keys": keys, "meta": meta}
+    blob = np.frombuffer(json.dumps(header, sort_keys=True).encode("utf-8"), dtype=np.uint8)
+    return atomic_savez(path, **{_META_KEY: blob}, **arrays)
+
+
+def read_meta(path) -> dict:
+    return _read(path)[1]["meta"]
+
+
+def _read(path) -> tuple[dict[str, np.ndarray], dict]:
+    path = Path(path)
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            arrays = {k: data[k] for k in data.files}
+        header = json.loads(arrays.pop(_META_KEY).tobytes().decode("utf-8"))
+    except (OSError, zipfile.BadZipFile, ValueError, KeyError, EOFError) as exc:
+        raise CheckpointError(f"{path}: not a readable jaxlander checkpoint: {exc}") from exc
+    if header.get("format") != FORMAT:
+        raise CheckpointError(f"{path}: format is not {FORMAT!r}")
+    return arrays, header
+
+
+def load_checkpoint(path, template):
+    """(tree shaped like `template`, meta) from `path`."""
+    arrays, header = _read(path)
+    key_paths = set(header["prng_keys"])
+    leaves_with_paths, treedef = jax.tree_util.tree_flatten_with_path(template)
+    expected = {jax.tree_util.keystr(p) for p, _ in leaves_with_paths}
+    if expected != set(arrays):
+        missing, extra = sorted(expected - set(arrays)), sorted(set(arrays) - expected)
+        raise CheckpointError(f"{path}: state structure differs from this config "
+                              f"(missing {missing[:5]}, unexpected {extra[:5]})")
+    leaves = []
+    for p, like in leaves_with_paths:
+        name = jax.tree_util.keystr(p)
+        value = arrays[name]
+        if name in key_paths:
+            leaves.append(jax.random.wrap_key_data(value))
+            continue
+        like = np.asarray(like)
+        if value.shape != like.shape or value.dtype != like.dtype:
+            raise CheckpointError(f"{path}: {name} is {value.dtype}{list(value.shape)}, this config "
+                                  f"needs {like.dtype}{list(like.shape)}")
+        leaves.append(jax.numpy.asarray(value))
+    return jax.tree_util.tree_unflatten(treedef, leaves), header["meta"]

@@ -1,0 +1,54 @@
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from jaxlander.checkpoint import CheckpointError, load_checkpoint, read_meta, save_checkpoint
+from jaxlander.metrics_log import MetricsLog
+
+
+class State(NamedTuple):
+    q: jax.Array
+    key: jax.Array
+    step: jax.Array
+
+
+def _state(seed=0, n=6):
+    return State(q=jnp.arange(n * 4, dtype=jnp.float32).reshape(n, 4) * seed,
+                 key=jax.random.key(seed), step=jnp.int32(17))
+
+
+def test_round_trip_restores_values_and_prng_keys(tmp_path):
+    state = _state(3)
+    path = save_checkpoint(tmp_path / "c.npz", state, {"episode": 12})
+    restored, meta = load_checkpoint(path, _state(0))
+    assert meta == {"episode": 12} and read_meta(path) == meta
+    np.testing.assert_array_equal(restored.q, state.q)
+    assert restored.step == 17
+    # the restored key continues the same random stream
+    np.testing.assert_array_equal(jax.random.uniform(restored.key, (3,)), jax.random.uniform(state.key, (3,)))
+
+
+def test_mismatched_structure_or_shape_is_refused(tmp_path):
+    path = save_checkpoint(tmp_path / "c.npz", _state(1, n=6), {})
+    with pytest.raises(CheckpointError, match=r"needs float32\[5, 4\]"):
+        load_checkpoint(path, _state(1, n=5))
+    with pytest.raises(CheckpointError, match="structure differs"):
+        load_checkpoint(path, {"q": jnp.zeros((6, 4))})
+    bad = tmp_path / "bad.npz"
+    bad.write_bytes(b"junk")
+    with pytest.raises(CheckpointError, match="not a readable"):
+        load_checkpoint(bad, _state())
+
+
+def test_metrics_log_appends_and_rejects_unknown_columns(tmp_path):
+    path = tmp_path / "m.csv"
+    with MetricsLog(path, ("episode", "return")) as log:
+        log.write(episode=0, **{"return": -10.5})
+    with MetricsLog(path, ("episode", "return"), append=True) as log:
+        log.write(episode=1, **{"return": 3})
+        with pytest.raises(ValueError, match="unknown metric columns"):
+            log.write(loss=1.0)
+    assert path.read_text().splitlines() == ["episode,return", "0,-10.5", "1,3"]
