@@ -117,19 +117,31 @@ def make_env(*, noise=0.0, failure=0.0, force=None, seed=None, render_mode=None,
 
 
 def make_vec_env(num_envs: int, *, noise=0.0, failure=0.0, force=None, seed=None,
-                 render_mode=None, **gym_kwargs) -> gym.vector.VectorEnv:
-    """`num_envs` sub-envs in a SyncVectorEnv with NEXT_STEP autoreset.
+                 render_mode=None, backend="auto", **gym_kwargs) -> gym.vector.VectorEnv:
+    """`num_envs` sub-envs with NEXT_STEP autoreset.
 
     With `seed`, the env is reset once with seeds seed, seed+1, ... per sub-env.
+    `backend`: "gymnasium" (a SyncVectorEnv over make_env's stack), a fast backend of
+    jaxlander.backends, or "auto" (the fastest that supports the options); the one used is
+    `env.backend_name`.
     """
     if not isinstance(num_envs, int) or isinstance(num_envs, bool) or num_envs < 1:
         raise ValueError(f"num_envs must be an int >= 1, got {num_envs!r}")
     options = EnvOptions.build(noise=noise, failure=failure, force=force, **gym_kwargs)
+    from jaxlander.backends import choose_backend, make_backend_vec_env
+
+    name = choose_backend(backend, num_envs, options, render_mode)
+    if name != "gymnasium":
+        env = make_backend_vec_env(name, num_envs, options)
+        if seed is not None:
+            env.reset(seed=seed)
+        return env
     fns = [
         (lambda: _make_single(options, render_mode=render_mode, disable_env_checker=True))
         for _ in range(num_envs)
     ]
     env = SyncVectorEnv(fns, autoreset_mode=AUTORESET_MODE)
+    env.backend_name = "gymnasium"
     if seed is not None:
         env.reset(seed=seed)
     return env

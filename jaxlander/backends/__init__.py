@@ -1,0 +1,112 @@
+"""Vector-env backends for make_vec_env, and the rule that picks one.
+
+  gymnasium  the reference: gymnasium's SyncVectorEnv over gym.make("LunarLander-v3") + wrappers.py.
+             Supports every option. Always available.
+  lean       backends/lean.py: the same physics, random streams and wrappers, batched, bit-identical
+             to gymnasium for the same seed and actions. Discrete actions, gravity, noise, failure,
+             force; no continuous actions, wind or rendering.
+  lean_mp    lean split over two processes (backends/parallel.py): this process steps the first
+             half of the sub-envs while a worker process steps the second half. Same results as
+             lean; uses the second core. Needs num_envs >= 2.
+  envpool    EnvPool's C++ LunarLander-v3 (optional extra `pip install jaxlander[envpool]`), one
+             thread. Statistically, not bitwise, equivalent (its own RNG). Clean env only: it has
+             no body access, so no force and no wind; noise and failure are not implemented here.
+
+backend="auto" picks the first of AUTO_ORDER that is available and supports the options; the
+chosen name is on the returned env as `env.backend_name` (trainers record it in provenance).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+BACKEND_NAMES = ("auto", "gymnasium", "lean", "lean_mp", "envpool")
+AUTO_ORDER = ("lean", "gymnasium")
+
+
+@dataclass(frozen=True, kw_only=True)
+class Backend:
+    name: str
+    why_not: Callable  # (num_envs, options, render_mode) -> reason it cannot run them, or None
+    make: Callable  # (num_envs, options) -> VectorEnv
+
+
+def _lean_why_not(num_envs, options, render_mode) -> str | None:
+    if render_mode is not None:
+        return f"render_mode={render_mode!r} (it does not render)"
+    unsupported = sorted(set(options.gym_kwargs) - {"gravity", "enable_wind", "continuous"})
+    if unsupported:
+        return f"gym_kwargs {unsupported} (it supports gravity only)"
+    if options.gym_kwargs.get("enable_wind"):
+        return "enable_wind=True (wind is not implemented)"
+    if options.gym_kwargs.get("continuous"):
+        return "continuous=True (discrete actions only)"
+    return None
+
+
+def _lean_mp_why_not(num_envs, options, render_mode) -> str | None:
+    if num_envs < 2:
+        return f"num_envs={num_envs} (it splits the sub-envs over 2 processes, needs >= 2)"
+    return _lean_why_not(num_envs, options, render_mode)
+
+
+def _make_lean(num_envs, options):
+    from jaxlander.backends.lean import LeanLunarLanderVec
+
+    return LeanLunarLanderVec(num_envs, options)
+
+
+def _make_lean_mp(num_envs, options):
+    from jaxlander.backends.parallel import TwoProcessVec
+
+    return TwoProcessVec(num_envs, options)
+
+
+def _make_envpool(num_envs, options):
+    from jaxlander.backends.envpool_backend import make_envpool
+
+    return make_envpool(num_envs, options)
+
+
+def _envpool_why_not(num_envs, options, render_mode) -> str | None:
+    from jaxlander.backends.envpool_backend import envpool_why_not
+
+    return envpool_why_not(num_envs, options, render_mode)
+
+
+BACKENDS: dict[str, Backend] = {
+    "lean": Backend(name="lean", why_not=_lean_why_not, make=_make_lean),
+    "lean_mp": Backend(name="lean_mp", why_not=_lean_mp_why_not, make=_make_lean_mp),
+    "envpool": Backend(name="envpool", why_not=_envpool_why_not, make=_make_envpool),
+}
+
+
+def choose_backend(backend: str, num_envs: int, options, render_mode=None) -> str:
+    """The backend that will run these options: `backend` itself, or for "auto" the fastest that can.
+
+    Raises ValueError for an unknown name, or a named backend that cannot run the options.
+    """
+    if backend not in BACKEND_NAMES:
+        raise ValueError(f"backend must be one of {list(BACKEND_NAMES)}, got {backend!r}")
+    if backend == "gymnasium":
+        return backend
+    if backend == "auto":
+        for name in AUTO_ORDER:
+            if name == "gymnasium" or BACKENDS[name].why_not(num_envs, options, render_mode) is None:
+                return name
+        return "gymnasium"
+    reason = BACKENDS[backend].why_not(num_envs, options, render_mode)
+    if reason is not None:
+        raise ValueError(
+            f"backend={backend!r} cannot run {reason}; use backend='gymnasium' (supports every "
+            f"option) or backend='auto' (falls back to it)"
+        )
+    return backend
+
+
+def make_backend_vec_env(name: str, num_envs: int, options):
+    """Build a non-gymnasium backend's vector env (after choose_backend accepted it)."""
+    env = BACKENDS[name].make(num_envs, options)
+    env.backend_name = name
+    return env

@@ -1,0 +1,177 @@
+"""The `lean` backend: gymnasium's LunarLander-v3 + jaxlander's wrappers in one batched vector env.
+
+Same seed and actions give bit-identical observations, rewards, terminations and truncations to
+`make_vec_env(..., backend="gymnasium")` (tests/test_backends.py checks this step by step):
+  * the physics is gymnasium 1.4's, rebuilt in lander_physics.py;
+  * every random stream is the one gymnasium and wrappers.py use (the env's np_random seeded by
+    `gymnasium.utils.seeding.np_random(seed)`, and one generator per perturbation from
+    `wrappers._own_rng(seed, stream)`), read ahead in blocks (streams.py);
+  * observation scaling and reward shaping are the same float64 operations, done with numpy
+    over all sub-envs at once; the 1000-step time limit is a counter array.
+NEXT_STEP autoreset as gymnasium's SyncVectorEnv: the step after an episode ends resets that
+sub-env, ignores its action and returns reward 0 (seedless reset: the streams carry on).
+Supported: discrete actions, gravity, noise, failure, force. Not supported: continuous actions,
+wind, rendering (backends/__init__.py falls back to gymnasium for those).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import gymnasium as gym
+from gymnasium.envs.box2d.lunar_lander import FPS, LEG_DOWN, SCALE, VIEWPORT_H, VIEWPORT_W
+from gymnasium.utils import seeding
+from gymnasium.vector import AutoresetMode
+
+from jaxlander.backends.lander_physics import HELIPAD_Y, RESET_DRAWS, Definitions, Lander, step_landers
+from jaxlander.backends.streams import Streams, std_normal, uniform01
+from jaxlander.wrappers import _FAILURE_STREAM, _FORCE_STREAM, _NOISE_STREAM, _own_rng
+
+MAX_EPISODE_STEPS = 1000  # LunarLander-v3's TimeLimit
+_BLOCK = 256  # values read ahead per stream and env
+
+
+def _unseeded_env_rng() -> np.random.Generator:
+    return seeding.np_random(None)[0]
+
+
+class LeanLunarLanderVec(gym.vector.VectorEnv):
+    """`num_envs` LunarLander-v3 sub-envs with the paper's uncertainties; see the module docstring."""
+
+    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP}
+    backend_name = "lean"
+
+    def __init__(self, num_envs: int, options):
+        probe = gym.make("LunarLander-v3", disable_env_checker=True)
+        self.single_observation_space = probe.observation_space
+        self.single_action_space = probe.action_space
+        probe.close()
+        self.num_envs = num_envs
+        self.observation_space = gym.vector.utils.batch_space(self.single_observation_space, num_envs)
+        self.action_space = gym.vector.utils.batch_space(self.single_action_space, num_envs)
+        self.render_mode = None
+        self.options = options
+        self.gravity = float(options.gym_kwargs.get("gravity", -10.0))
+        self._defs = Definitions()
+        self._landers = [Lander() for _ in range(num_envs)]
+        n = num_envs
+        self._env_stream = Streams(n, uniform01, _BLOCK, _unseeded_env_rng)
+        self._noise_sd = np.array(options.noise) if options.noisy else None
+        self._noise = Streams(n, std_normal, 8 * 32, lambda: _own_rng(None, _NOISE_STREAM))
+        self._failure = Streams(n, uniform01, _BLOCK, lambda: _own_rng(None, _FAILURE_STREAM))
+        self._force = Streams(n, std_normal, _BLOCK, lambda: _own_rng(None, _FORCE_STREAM))
+        if options.force is not None:
+            self._force_mean = np.array(options.force.mean_newtons, dtype=np.float64)
+            self._force_sd = np.array(options.force.sd_newtons, dtype=np.float64)
+        self._before = [[0.0, 0.0, 0.0] for _ in range(n)]  # (x, y, angle) after the last step
+        self._prev_shaping = np.zeros(n)
+        self._elapsed = np.zeros(n, dtype=np.int64)
+        self._autoreset = np.zeros(n, dtype=bool)
+        self._all = np.arange(n)
+        self._started = False
+
+    # -- gymnasium VectorEnv API ------------------------------------------------------------
+    def reset(self, *, seed=None, options=None):
+        n = self.num_envs
+        if seed is None:
+            seeds = [None] * n
+        elif isinstance(seed, int):
+            seeds = [seed + i for i in range(n)]
+        else:
+            seeds = list(seed)
+            if len(seeds) != n:
+                raise ValueError(f"seed must be None, an int or a list of {n} seeds, got {len(seeds)} seeds")
+        for i, s in enumerate(seeds):
+            if s is not None:
+                self._seed(i, s)
+        self._started = True
+        obs, _ = self._advance(np.ones(n, dtype=bool), np.zeros(n, dtype=np.int64))
+        self._autoreset[:] = False
+        return obs, {}
+
+    def step(self, actions):
+        if not self._started:
+            raise RuntimeError("call reset() before step()")
+        actions = np.asarray(actions)
+        if actions.shape != (self.num_envs,) or actions.dtype.kind not in "iu" or (
+            actions.size and (actions.min() < 0 or actions.max() > 3)
+        ):
+            raise ValueError(
+                f"actions must be {self.num_envs} integers in 0..3, got {actions!r}"
+            )
+        resetting = self._autoreset.copy()
+        obs, (reward, terminated, truncated, info) = self._advance(resetting, actions.astype(np.int64))
+        self._autoreset = terminated | truncated
+        return obs, reward, terminated, truncated, info
+
+    def close(self, **kwargs):
+        self._landers = []
+        self.closed = True
+
+    # -- internals --------------------------------------------------------------------------
+    def _seed(self, i: int, seed: int) -> None:
+        self._env_stream.seed(i, seeding.np_random(seed)[0])
+        self._noise.seed(i, _own_rng(seed, _NOISE_STREAM))
+        self._failure.seed(i, _own_rng(seed, _FAILURE_STREAM))
+        self._force.seed(i, _own_rng(seed, _FORCE_STREAM))
+
+    def _advance(self, resetting: np.ndarray, actions: np.ndarray):
+        """Reset the `resetting` sub-envs (each takes its reset's own physics step) and step the rest."""
+        n = self.num_envs
+        stepping = ~resetting
+        for i in np.flatnonzero(resetting).tolist():
+            self._landers[i].build(self._defs, self.gravity, self._env_stream.take_one(i, RESET_DRAWS))
+        info = {}
+        executed = np.where(stepping, actions, 0)
+        rows_step = self._all[stepping]
+        if self.options.failure > 0 and rows_step.size:
+            failed = np.zeros(n, dtype=bool)
+            failed[rows_step] = self._failure.take(rows_step, 1)[:, 0] < self.options.failure
+            executed = np.where(failed, 0, executed)
+            info.update(executed_action=executed.copy(), _executed_action=stepping.copy(),
+                        engine_failed=failed, _engine_failed=stepping.copy())
+        forces = None
+        if self.options.force is not None and rows_step.size:
+            applied = np.zeros((n, 2))
+            applied[rows_step] = self._force_mean + self._force_sd * self._force.take(rows_step, 2)
+            forces = [tuple(f) if s else None for f, s in zip(applied.tolist(), stepping.tolist())]
+            info.update(applied_force=applied, _applied_force=stepping.copy())
+        dispersion = self._env_stream.take(self._all, 2).tolist()
+        raw = np.array(step_landers(self._landers, executed.tolist(), dispersion, self._before, forces),
+                       dtype=np.float64)  # (N, 10)
+        self._before = raw[:, [0, 1, 4]].tolist()
+        obs, reward, terminated = self._shape(raw, executed, resetting)
+        self._elapsed = np.where(resetting, 0, self._elapsed + 1)
+        truncated = stepping & (self._elapsed >= MAX_EPISODE_STEPS)
+        if self._noise_sd is not None:
+            z = self._noise.take(self._all, 8)  # (N, 8), reset observations are noisy too
+            obs = (obs + z * self._noise_sd).astype(np.float32)
+        return obs, (reward, terminated, truncated, info)
+
+    def _shape(self, raw: np.ndarray, executed: np.ndarray, resetting: np.ndarray):
+        """Observation, reward and termination from raw Box2D rows, as LunarLander.step computes them."""
+        x, y, vx, vy, angle, w, leg0, leg1, awake, game_over = raw.T
+        s0 = (x - VIEWPORT_W / SCALE / 2) / (VIEWPORT_W / SCALE / 2)
+        s1 = (y - (HELIPAD_Y + LEG_DOWN / SCALE)) / (VIEWPORT_H / SCALE / 2)
+        s2 = vx * (VIEWPORT_W / SCALE / 2) / FPS
+        s3 = vy * (VIEWPORT_H / SCALE / 2) / FPS
+        s5 = 20.0 * w / FPS
+        state = np.stack([s0, s1, s2, s3, angle, s5, leg0, leg1], axis=1)
+        shaping = (
+            -100 * np.sqrt(s0 * s0 + s1 * s1)
+            - 100 * np.sqrt(s2 * s2 + s3 * s3)
+            - 100 * np.abs(angle)
+            + 10 * leg0
+            + 10 * leg1
+        )
+        reward = shaping - self._prev_shaping
+        self._prev_shaping = shaping
+        reward -= (executed == 2) * 0.30
+        reward -= ((executed == 1) | (executed == 3)) * 0.03
+        crashed = (game_over > 0) | (np.abs(s0) >= 1.0)
+        rested = awake == 0
+        reward = np.where(crashed, -100.0, reward)
+        reward = np.where(rested, 100.0, reward)
+        stepping = ~resetting
+        reward = np.where(stepping, reward, 0.0)
+        terminated = stepping & (crashed | rested)
+        return state.astype(np.float32), reward, terminated
