@@ -25,6 +25,9 @@ AGENT_KINDS: dict[str, str] = {
     "random": "jaxlander.baselines:random_from_saved",
     "sarsa": "jaxlander.sarsa_agent:from_saved",
     "dqn": "jaxlander.dqn_agent:from_saved",
+    "sarsa-pomdp": "jaxlander.belief_agents:sarsa_pomdp_from_saved",
+    "sarsa-filter": "jaxlander.belief_agents:sarsa_filter_from_saved",
+    "dqn-filter": "jaxlander.belief_agents:dqn_filter_from_saved",
 }
 
 
