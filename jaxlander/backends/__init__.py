@@ -99,8 +99,8 @@ def choose_backend(backend: str, num_envs: int, options, render_mode=None) -> st
     reason = BACKENDS[backend].why_not(num_envs, options, render_mode)
     if reason is not None:
         raise ValueError(
-            f"backend={backend!r} cannot run {reason}; use backend='gymnasium' (supports every "
-            f"option) or backend='auto' (falls back to it)"
+            f"backend={backend!r} cannot run these options: {reason}; use backend='gymnasium' "
+            f"(supports every option) or backend='auto' (falls back to it)"
         )
     return backend
 

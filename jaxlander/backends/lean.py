@@ -28,6 +28,10 @@ from jaxlander.wrappers import _FAILURE_STREAM, _FORCE_STREAM, _NOISE_STREAM, _o
 
 MAX_EPISODE_STEPS = 1000  # LunarLander-v3's TimeLimit
 _BLOCK = 256  # values read ahead per stream and env
+# LunarLander.step's state scaling per column: ((raw - _OFF) * _MUL) / _DIV
+_OFF = np.array([VIEWPORT_W / SCALE / 2, HELIPAD_Y + LEG_DOWN / SCALE, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+_MUL = np.array([1.0, 1.0, VIEWPORT_W / SCALE / 2, VIEWPORT_H / SCALE / 2, 1.0, 20.0, 1.0, 1.0])
+_DIV = np.array([VIEWPORT_W / SCALE / 2, VIEWPORT_H / SCALE / 2, FPS, FPS, 1.0, FPS, 1.0, 1.0])
 
 
 def _unseeded_env_rng() -> np.random.Generator:
@@ -148,30 +152,25 @@ class LeanLunarLanderVec(gym.vector.VectorEnv):
         return obs, (reward, terminated, truncated, info)
 
     def _shape(self, raw: np.ndarray, executed: np.ndarray, resetting: np.ndarray):
-        """Observation, reward and termination from raw Box2D rows, as LunarLander.step computes them."""
-        x, y, vx, vy, angle, w, leg0, leg1, awake, game_over = raw.T
-        s0 = (x - VIEWPORT_W / SCALE / 2) / (VIEWPORT_W / SCALE / 2)
-        s1 = (y - (HELIPAD_Y + LEG_DOWN / SCALE)) / (VIEWPORT_H / SCALE / 2)
-        s2 = vx * (VIEWPORT_W / SCALE / 2) / FPS
-        s3 = vy * (VIEWPORT_H / SCALE / 2) / FPS
-        s5 = 20.0 * w / FPS
-        state = np.stack([s0, s1, s2, s3, angle, s5, leg0, leg1], axis=1)
+        """Observation, reward and termination from raw Box2D rows, as LunarLander.step computes them.
+
+        Each state column is ((raw - off) * mul) / div with the constants of LunarLander.step;
+        the identity entries (- 0.0, * 1.0, / 1.0) are exact, so the values are bit-identical.
+        """
+        state = (raw[:, :8] - _OFF) * _MUL / _DIV  # (N, 8) float64
+        sq = state[:, :4] * state[:, :4]
+        dist = np.sqrt(sq[:, 0::2] + sq[:, 1::2])  # (N, 2): |(s0, s1)|, |(s2, s3)|
         shaping = (
-            -100 * np.sqrt(s0 * s0 + s1 * s1)
-            - 100 * np.sqrt(s2 * s2 + s3 * s3)
-            - 100 * np.abs(angle)
-            + 10 * leg0
-            + 10 * leg1
+            -100 * dist[:, 0] - 100 * dist[:, 1] - 100 * np.abs(state[:, 4]) + 10 * state[:, 6] + 10 * state[:, 7]
         )
         reward = shaping - self._prev_shaping
         self._prev_shaping = shaping
         reward -= (executed == 2) * 0.30
         reward -= ((executed == 1) | (executed == 3)) * 0.03
-        crashed = (game_over > 0) | (np.abs(s0) >= 1.0)
-        rested = awake == 0
-        reward = np.where(crashed, -100.0, reward)
-        reward = np.where(rested, 100.0, reward)
+        crashed = (raw[:, 9] > 0) | (np.abs(state[:, 0]) >= 1.0)
+        rested = raw[:, 8] == 0
         stepping = ~resetting
-        reward = np.where(stepping, reward, 0.0)
+        reward = np.where(rested, 100.0, np.where(crashed, -100.0, reward))
+        reward[resetting] = 0.0
         terminated = stepping & (crashed | rested)
         return state.astype(np.float32), reward, terminated

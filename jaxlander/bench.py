@@ -1,0 +1,41 @@
+"""Benchmarks: `python -m jaxlander.bench {env,dqn} ...`.
+
+  env  env steps/s of every backend beside the plain gymnasium reference (jaxlander/bench_env.py)
+  dqn  DQN learner timings (jaxlander/bench_dqn.py; its own arguments follow `dqn`)
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from jaxlander import bench_env
+
+    parser = argparse.ArgumentParser(prog="python -m jaxlander.bench", description=__doc__.split("\n\n")[0])
+    sub = parser.add_subparsers(dest="what", required=True, metavar="{env,dqn}")
+    env = sub.add_parser("env", help="env steps/s per backend and uncertainty, with ratios")
+    bench_env.add_arguments(env)
+    sub.add_parser("dqn", help="DQN learner timings (arguments: python -m jaxlander.bench dqn --help)",
+                   add_help=False)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv[:1] == ["dqn"]:
+        try:
+            from jaxlander import bench_dqn
+        except ImportError as err:
+            print(f"python -m jaxlander.bench dqn: jaxlander.bench_dqn is not available ({err})", file=sys.stderr)
+            return 2
+        return bench_dqn.main(argv[1:]) or 0
+    args = build_parser().parse_args(argv)
+    from jaxlander import bench_env
+
+    return bench_env.run(args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
