@@ -1,0 +1,83 @@
+"""python -m jaxlander train dqn: train a population of DQN seeds, evaluate and save them."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from jaxlander.cli_common import add_env_args, env_options, parse_seeds
+
+
+def parse_hidden(text: str) -> tuple[int, ...]:
+    """'128' -> (128, 128) (the paper's two layers); '64,32' -> (64, 32)."""
+    try:
+        sizes = tuple(int(p) for p in text.split(","))
+    except ValueError:
+        sizes = ()
+    if not sizes or min(sizes) < 1:
+        raise argparse.ArgumentTypeError(f"--hidden must look like '128' or '128,128', got {text!r}")
+    return sizes * 2 if len(sizes) == 1 else sizes
+
+
+def add_parser(algos) -> None:
+    from jaxlander.dqn_train import PRESETS
+
+    p = algos.add_parser("dqn", help="DQN (Flax MLP, replay, target network, Double DQN)",
+                         description=__doc__)
+    p.add_argument("--preset", choices=sorted(PRESETS), default="fast",
+                   help="fast: tuned for wall-clock to solve (default); paper: as the paper "
+                        "describes; paper-code: as the authors' code did")
+    p.add_argument("--hidden", type=parse_hidden, default=None,
+                   help="hidden widths: '128' means 128-128 (paper study: 64, 128, 256)")
+    p.add_argument("--seeds", type=parse_seeds, default=(0,), help="e.g. 0,1,2 or 0-4")
+    p.add_argument("--out", required=True, help="output folder")
+    p.add_argument("--total-steps", type=int, default=None, help="env steps per seed")
+    p.add_argument("--envs-per-seed", type=int, default=None)
+    p.add_argument("--no-stop-on-solve", action="store_true",
+                   help="keep training after a greedy evaluation reaches 200")
+    p.add_argument("--eval-episodes", type=int, default=100, help="final greedy evaluation episodes")
+    p.add_argument("--sync-dispatch", action="store_true",
+                   help="turn jax's CPU async dispatch off (set before jax starts)")
+    p.add_argument("--no-progress", action="store_true")
+    add_env_args(p)
+    p.set_defaults(run=run)
+
+
+def overrides(args) -> dict:
+    o = {}
+    if args.hidden is not None:
+        o["hidden"] = args.hidden
+    if args.total_steps is not None:
+        o["total_steps"] = args.total_steps
+    if args.envs_per_seed is not None:
+        o["envs_per_seed"] = args.envs_per_seed
+    if args.no_stop_on_solve:
+        o["stop_on_solve"] = False
+    return o
+
+
+def run(args) -> int:
+    from jaxlander.dqn_train import preset, set_async_dispatch, train_dqn
+    from jaxlander.evaluate import evaluate
+    from jaxlander.outputs import write_training_outputs
+
+    if args.sync_dispatch:
+        set_async_dispatch(False)
+    try:
+        config = preset(args.preset, **overrides(args))
+    except ValueError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    options = env_options(args)
+    result = train_dqn(config, args.seeds, options, progress=not args.no_progress)
+    finals = {run.seed: evaluate(run.agent, episodes=args.eval_episodes, seed=0, **options)
+              for run in result.runs}
+    name = "dqn-" + "-".join(str(h) for h in config.hidden)
+    summary = write_training_outputs(args.out, result, final_evals=finals, curve="rolling", name=name)
+    for seed, ev in sorted(finals.items()):
+        solve = result.extra["solve"][str(seed)]
+        when = f"solved at {solve['wall_s']:.1f} s, {solve['env_steps']} steps" if solve else "not solved in training"
+        print(f"seed {seed}: greedy {ev.score} over {ev.returns.size} episodes ({when})")
+    print(f"mean over seeds {summary['mean_over_seeds']:.1f}, {summary['seeds_solved']}/{len(finals)} "
+          f"solved, {result.wall_time_s:.1f} s, {result.extra['steps_per_s']:.0f} env steps/s -> {args.out}")
+    return 0

@@ -1,0 +1,361 @@
+"""train_dqn: the Python env loop around the vmapped DQN population.
+
+Per vector step: one jitted call acts for every env of every seed; the step's transitions
+are staged in numpy (autoreset steps masked out). Every `train_every` vector steps one jitted
+call appends the chunk to each seed's replay buffer and takes `grad_steps` gradient steps.
+With `overlap`, acting uses the parameters of the previous update call, so the update runs
+(asynchronously, on the other core) while Python steps the envs. Greedy 100-episode
+evaluations run when a seed's rolling training mean passes `eval_threshold`; their time
+counts in the wall-clock.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import asdict, dataclass, replace
+
+import jax
+import numpy as np
+
+from jaxlander import replay
+from jaxlander.dqn import LOSSES, LearnerSpec, make_population
+from jaxlander.dqn_agent import DQNAgent
+from jaxlander.envs import OBS_DIM, EnvOptions, make_vec_env
+from jaxlander.evaluate import evaluate
+from jaxlander.rollout import Episodes, VecRollout
+from jaxlander.seeding import population_env_seeds
+from jaxlander.training import SeedRun, TrainResult
+
+EPSILON_SCHEDULES = ("episode", "step", "linear")
+EVAL_SEED_OFFSET = 1000  # evaluations during training use eval seeds 1000 + i; the final one seed 0
+
+
+@dataclass(frozen=True, kw_only=True)
+class DQNConfig:
+    """One DQN training setup. See PRESETS for the paper's and the tuned values."""
+
+    hidden: tuple[int, ...] = (128, 128)  # hidden layer widths
+    lr: float = 1e-3  # Adam step size
+    gamma: float = 0.99  # discount
+    loss: str = "huber"  # "huber" or "mse"
+    double: bool = True  # Double DQN targets
+    target_update: int = 250  # gradient steps between target copies; 0 = no target network
+    batch_size: int = 128  # minibatch per gradient step
+    grad_steps: int = 4  # gradient steps per update call (one lax.scan)
+    max_grad_norm: float = 10.0  # gradient clipping; 0 = off
+    buffer_size: int = 100_000  # replay capacity per seed
+    envs_per_seed: int = 8  # sub-envs per seed
+    train_every: int = 2  # vector steps between update calls
+    learning_starts: int = 5_000  # env steps per seed before the first gradient step
+    epsilon_schedule: str = "linear"  # "episode" (x decay per episode), "step" (per env step), "linear"
+    epsilon_start: float = 1.0
+    epsilon_end: float = 0.05
+    epsilon_decay: float = 0.996  # factor per episode / env step ("episode", "step")
+    epsilon_steps: int = 50_000  # env steps per seed from start to end ("linear")
+    total_steps: int = 300_000  # env steps per seed
+    eval_episodes: int = 100  # greedy episodes per evaluation during training (0 = none)
+    eval_threshold: float = 150.0  # rolling-100 training mean that triggers an evaluation
+    eval_gap: int = 20_000  # least env steps between two evaluations of a seed
+    solve_score: float = 200.0  # an evaluation mean at least this solves the seed
+    stop_on_solve: bool = True  # a seed stops (and keeps those parameters) once solved
+    overlap: bool = True  # act with the previous update's parameters (update runs meanwhile)
+
+    def __post_init__(self):
+        if self.epsilon_schedule not in EPSILON_SCHEDULES:
+            raise ValueError(f"epsilon_schedule must be one of {EPSILON_SCHEDULES}, got {self.epsilon_schedule!r}")
+        if self.loss not in LOSSES:
+            raise ValueError(f"loss must be one of {LOSSES}, got {self.loss!r}")
+        for name in ("envs_per_seed", "train_every", "total_steps", "epsilon_steps"):
+            v = getattr(self, name)
+            if not isinstance(v, int) or v < 1:
+                raise ValueError(f"{name} must be an int >= 1, got {v!r}")
+        for name in ("learning_starts", "eval_episodes", "eval_gap"):
+            v = getattr(self, name)
+            if not isinstance(v, int) or v < 0:
+                raise ValueError(f"{name} must be an int >= 0, got {v!r}")
+        if not (0 <= self.epsilon_end <= self.epsilon_start <= 1):
+            raise ValueError(f"need 0 <= epsilon_end <= epsilon_start <= 1, got {self.epsilon_end}, {self.epsilon_start}")
+        object.__setattr__(self, "hidden", tuple(self.hidden))
+        self.learner_spec  # validates the learner fields
+
+    @property
+    def learner_spec(self) -> LearnerSpec:
+        return LearnerSpec(hidden=self.hidden, lr=self.lr, gamma=self.gamma, loss=self.loss,
+                           double=self.double, target_update=self.target_update,
+                           batch_size=self.batch_size, grad_steps=self.grad_steps,
+                           max_grad_norm=self.max_grad_norm, buffer_size=self.buffer_size)
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        d["hidden"] = list(self.hidden)
+        return d
+
+
+PRESETS: dict[str, DQNConfig] = {
+    # The paper's description: 8-128-128-4, Adam 1e-3, batch 64, one minibatch per env step,
+    # epsilon x0.996 per episode to 0.01, gamma 0.99, replay; MSE against the previous
+    # parameters (no separate target network), no Double DQN, one env.
+    "paper": DQNConfig(lr=1e-3, batch_size=64, grad_steps=1, train_every=1, envs_per_seed=1,
+                       loss="mse", double=False, target_update=0, max_grad_norm=0.0,
+                       buffer_size=1_000_000, learning_starts=64, epsilon_schedule="episode",
+                       epsilon_end=0.01, epsilon_decay=0.996, total_steps=300_000),
+    # What the authors' code did instead: epsilon decayed per env step, two minibatches of 32.
+    "paper-code": DQNConfig(lr=1e-3, batch_size=32, grad_steps=2, train_every=1, envs_per_seed=1,
+                            loss="mse", double=False, target_update=0, max_grad_norm=0.0,
+                            buffer_size=1_000_000, learning_starts=64, epsilon_schedule="step",
+                            epsilon_end=0.01, epsilon_decay=0.996, total_steps=300_000),
+    # Tuned for wall-clock to solve on a 2-core CPU (see the DQN note in results/dqn).
+    "fast": DQNConfig(),
+}
+
+
+def preset(name: str, **overrides) -> DQNConfig:
+    if name not in PRESETS:
+        raise ValueError(f"unknown DQN preset {name!r}; known: {sorted(PRESETS)}")
+    return replace(PRESETS[name], **overrides)
+
+
+def epsilon(config: DQNConfig, episodes: np.ndarray, steps: np.ndarray) -> np.ndarray:
+    """(S,) exploration rate from each seed's finished episodes and env steps."""
+    c = config
+    if c.epsilon_schedule == "episode":
+        eps = c.epsilon_start * c.epsilon_decay ** episodes.astype(np.float64)
+    elif c.epsilon_schedule == "step":
+        eps = c.epsilon_start * c.epsilon_decay ** steps.astype(np.float64)
+    else:
+        frac = np.minimum(steps / c.epsilon_steps, 1.0)
+        eps = c.epsilon_start + frac * (c.epsilon_end - c.epsilon_start)
+    return np.maximum(eps, c.epsilon_end).astype(np.float32)
+
+
+def _host_copy(tree):
+    return jax.tree.map(np.array, tree)  # np.array copies: safe against later donation
+
+
+def _seed_slice(tree, g: int):
+    return jax.tree.map(lambda x: x[g], tree)
+
+
+class _Stager:
+    """numpy staging of `train_every` vector steps, handed to the update as (S, M*E, ...)."""
+
+    def __init__(self, steps: int, num_seeds: int, envs: int):
+        self.m, self.s, self.e = steps, num_seeds, envs
+        self.t = 0
+        self._new()
+
+    def _new(self):  # fresh arrays each chunk: an update in flight may still read the last ones
+        n = self.s * self.e
+        self.obs = np.empty((self.m, n, OBS_DIM), np.float32)
+        self.next_obs = np.empty((self.m, n, OBS_DIM), np.float32)
+        self.action = np.empty((self.m, n), np.int32)
+        self.reward = np.empty((self.m, n), np.float32)
+        self.terminated = np.empty((self.m, n), bool)
+        self.valid = np.empty((self.m, n), bool)
+
+    def put(self, obs, action, step) -> bool:
+        t = self.t
+        self.obs[t], self.action[t], self.next_obs[t] = obs, action, step.obs
+        self.reward[t], self.terminated[t], self.valid[t] = step.reward, step.terminated, ~step.reset_step
+        self.t += 1
+        return self.t == self.m
+
+    def take(self) -> tuple[replay.Batch, np.ndarray]:
+        def seed_major(x):  # (M, S*E, ...) -> (S, M*E, ...)
+            x = x.reshape(self.m, self.s, self.e, *x.shape[2:]).swapaxes(0, 1)
+            return x.reshape(self.s, self.m * self.e, *x.shape[3:])
+
+        batch = replay.Batch(*(seed_major(a) for a in (self.obs, self.action, self.reward,
+                                                        self.next_obs, self.terminated)))
+        valid = seed_major(self.valid)
+        self.t = 0
+        self._new()
+        return batch, valid
+
+
+def _make_agent(params, config: DQNConfig, seed: int, info: dict) -> DQNAgent:
+    return DQNAgent(params, config.hidden, info={"seed": seed, **info})
+
+
+def _clip_episodes(ep: Episodes, stop_step: int | None) -> Episodes:
+    if stop_step is None:
+        return ep
+    keep = ep.end_step <= stop_step
+    return Episodes(*(a[keep] for a in ep))
+
+
+class _Timer:
+    """Accumulated seconds per phase of the loop (env, act, update, wait, eval)."""
+
+    def __init__(self):
+        self.total: dict[str, float] = {}
+        self._t = time.perf_counter()
+
+    def lap(self, name: str):
+        now = time.perf_counter()
+        self.total[name] = self.total.get(name, 0.0) + now - self._t
+        self._t = now
+
+
+class _SeedLog:
+    """Per-seed evaluations, the best-evaluated parameters and the stop decision."""
+
+    def __init__(self, seed: int):
+        self.seed = seed
+        self.evaluations: list[dict] = []
+        self.best: tuple[float, object, dict] | None = None
+        self.solved: dict | None = None
+        self.stop_step: int | None = None
+        self.last_eval_step = -10**18
+
+
+def _evaluate_seed(log: _SeedLog, params, config: DQNConfig, env_options: dict, *,
+                   env_steps: int, episodes: int, wall_s: float) -> dict:
+    agent = DQNAgent(params, config.hidden)
+    ev = evaluate(agent, episodes=config.eval_episodes,
+                  seed=EVAL_SEED_OFFSET + len(log.evaluations), **env_options)
+    record = {**ev.as_dict(), "index": len(log.evaluations), "env_steps": int(env_steps),
+              "train_episodes": int(episodes), "wall_s": round(wall_s, 3)}
+    log.evaluations.append(record)
+    log.last_eval_step = env_steps
+    if log.best is None or record["mean"] > log.best[0]:
+        log.best = (record["mean"], params, record)
+    if log.solved is None and record["mean"] >= config.solve_score:
+        log.solved = record
+    return record
+
+
+def set_async_dispatch(enabled: bool) -> None:
+    """jax's CPU async dispatch; set before the first jax computation of the process."""
+    jax.config.update("jax_cpu_enable_async_dispatch", bool(enabled))
+
+
+def train_dqn(config: DQNConfig, seeds, env_options: dict, *, progress: bool = True) -> TrainResult:
+    """Train one DQN per seed (a vmapped population) on LunarLander-v3 under `env_options`."""
+    seeds = tuple(int(s) for s in seeds)
+    if not seeds or len(set(seeds)) != len(seeds):
+        raise ValueError(f"seeds must be distinct ints, got {seeds!r}")
+    c, num_seeds, envs = config, len(seeds), config.envs_per_seed
+    options = EnvOptions.build(**env_options)
+    start = time.perf_counter()
+    pop = make_population(c.learner_spec)
+    keys = jax.vmap(lambda s: jax.random.split(jax.random.key(s)))(np.array(seeds))  # (S, 2)
+    state = pop.init(keys[:, 0])
+    act_keys = keys[:, 1]
+    actor = _host_copy(state.params)
+    env = make_vec_env(num_seeds * envs, **env_options)
+    rollout = VecRollout(env, population_env_seeds(seeds, envs), num_groups=num_seeds)
+    stager = _Stager(c.train_every, num_seeds, envs)
+    logs = [_SeedLog(s) for s in seeds]
+    done = np.zeros(num_seeds, bool)
+    timer, chunks, grad_calls, metrics, shown = _Timer(), 0, 0, None, None
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=c.total_steps, unit="step", desc=f"dqn x{num_seeds}", mininterval=1.0)
+    obs = rollout.obs
+    try:
+        while not done.all():
+            eps = epsilon(c, rollout.episodes_done, rollout.group_steps)
+            actions, act_keys = pop.act(actor, obs.reshape(num_seeds, envs, OBS_DIM), act_keys, eps)
+            actions = np.asarray(actions).reshape(-1)
+            timer.lap("act")
+            step = rollout.step(actions)
+            timer.lap("env")
+            full = stager.put(obs, actions, step)
+            obs = step.obs
+            if not full:
+                continue
+            chunks += 1
+            batch, valid = stager.take()
+            if rollout.group_steps.min() < c.learning_starts:
+                state = pop.store(state, batch, valid)
+                timer.lap("update")
+            else:
+                if c.overlap:
+                    actor = _host_copy(state.params)  # waits for the previous update only
+                    shown = metrics
+                    timer.lap("wait")
+                state, metrics = pop.update(state, batch, valid)
+                grad_calls += 1
+                timer.lap("update")
+                if not c.overlap:
+                    actor = _host_copy(state.params)
+                    shown = metrics
+                    timer.lap("wait")
+            if chunks % 64 == 0:
+                _check_seeds(logs, done, rollout, state, c, env_options, start, timer)
+                if bar is not None:
+                    bar.n = int(rollout.group_steps.mean())
+                    post = {"ret100": f"{rollout.recent_mean_return():.0f}", "eps": f"{eps.mean():.3f}"}
+                    if shown is not None:
+                        post["td_loss"] = f"{float(np.mean(shown.td_loss)):.3f}"
+                    bar.set_postfix(post, refresh=False)
+                    bar.update(0)
+                timer.lap("bookkeeping")
+        _final_checks(logs, rollout, state, c, env_options, start, timer)
+    finally:
+        env.close()
+        if bar is not None:
+            bar.close()
+    wall = time.perf_counter() - start
+    params = _host_copy(state.params)
+    runs = tuple(_seed_run(log, g, params, c, rollout) for g, log in enumerate(logs))
+    env_steps = int(rollout.group_steps.sum())
+    extra = {
+        "steps_per_s": round(env_steps / wall, 1),
+        "update_calls": grad_calls,
+        "gradient_steps_per_seed": grad_calls * c.grad_steps,
+        "seconds_by_phase": {k: round(v, 3) for k, v in timer.total.items()},
+        "solve": {str(log.seed): log.solved for log in logs},
+        "async_dispatch": bool(jax.config.read("jax_cpu_enable_async_dispatch")),
+    }
+    return TrainResult(algorithm="dqn", config=c.to_dict(), env_options=options.describe(),
+                       runs=runs, wall_time_s=wall, env_steps=env_steps, extra=extra)
+
+
+def _check_seeds(logs, done, rollout, state, c: DQNConfig, env_options, start, timer) -> None:
+    """Evaluate seeds whose rolling mean passed the threshold; mark finished seeds."""
+    for g, log in enumerate(logs):
+        if done[g]:
+            continue
+        steps = int(rollout.group_steps[g])
+        if c.eval_episodes and steps - log.last_eval_step >= c.eval_gap:
+            ep = rollout.episodes(g)
+            if ep.ret.size and np.mean(ep.ret[-100:]) >= c.eval_threshold:
+                timer.lap("bookkeeping")
+                params = _seed_slice(_host_copy(state.params), g)
+                _evaluate_seed(log, params, c, env_options, env_steps=steps, episodes=ep.ret.size,
+                               wall_s=time.perf_counter() - start)
+                timer.lap("eval")
+        if c.stop_on_solve and log.solved is not None:
+            done[g], log.stop_step = True, steps
+        elif steps >= c.total_steps:
+            done[g] = True
+
+
+def _final_checks(logs, rollout, state, c: DQNConfig, env_options, start, timer) -> None:
+    """Evaluate the final parameters of seeds that did not stop on a solve."""
+    if not c.eval_episodes:
+        return
+    for g, log in enumerate(logs):
+        if log.stop_step is None:
+            timer.lap("bookkeeping")
+            params = _seed_slice(_host_copy(state.params), g)
+            _evaluate_seed(log, params, c, env_options, env_steps=int(rollout.group_steps[g]),
+                           episodes=int(rollout.episodes_done[g]), wall_s=time.perf_counter() - start)
+            timer.lap("eval")
+
+
+def _seed_run(log: _SeedLog, g: int, params, c: DQNConfig, rollout: VecRollout) -> SeedRun:
+    """The seed's saved agent: its best-evaluated parameters (evaluations use seeds disjoint
+    from the final evaluation's), or its final parameters if it was never evaluated."""
+    if log.best is not None:
+        chosen, record = log.best[1], log.best[2]
+        info = {"params_from": "best evaluation during training", "evaluation": record}
+    else:
+        chosen, info = _seed_slice(params, g), {"params_from": "end of training"}
+    agent = _make_agent(chosen, c, log.seed, info)
+    episodes = _clip_episodes(rollout.episodes(g), log.stop_step)
+    return SeedRun(seed=log.seed, agent=agent, episodes=episodes, evaluations=tuple(log.evaluations))

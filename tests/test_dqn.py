@@ -1,0 +1,221 @@
+"""DQN engine: scan vs sequential updates, TD targets against NumPy, probe envs, determinism,
+population slices, saved agents and the CLI."""
+
+import json
+from dataclasses import replace
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from jaxlander import replay
+from jaxlander.agent_io import AgentFileError, load_agent, save_agent_object
+from jaxlander.dqn import LearnerSpec, make_learner
+from jaxlander.dqn_agent import DQNAgent
+from jaxlander.dqn_train import DQNConfig, epsilon, preset, train_dqn
+
+SMALL = dict(hidden=(16, 16), buffer_size=256)
+
+
+def filled(learner, transitions: replay.Batch, key=0):
+    state = learner.init(jax.random.key(key))
+    return learner.store(state, transitions, jnp.ones(transitions.action.shape[0], bool))
+
+
+def random_batch(n=32, seed=0):
+    rng = np.random.default_rng(seed)
+    return replay.Batch(obs=rng.normal(size=(n, 8)).astype(np.float32),
+                        action=rng.integers(0, 4, n).astype(np.int32),
+                        reward=rng.normal(size=n).astype(np.float32),
+                        next_obs=rng.normal(size=(n, 8)).astype(np.float32),
+                        terminated=rng.random(n) < 0.3)
+
+
+def test_scan_of_k_updates_equals_k_sequential_steps():
+    spec = LearnerSpec(grad_steps=3, batch_size=8, target_update=2, **SMALL)
+    learner = make_learner(spec)
+    state = learner.init(jax.random.key(0))
+    batch, valid = random_batch(), jnp.ones(32, bool)
+    scanned, _ = jax.jit(learner.update)(state, batch, valid)
+    seq = learner.store(state, batch, valid)
+    key, sub = jax.random.split(seq.key)
+    seq = seq._replace(key=key)
+    for k in jax.random.split(sub, 3):
+        seq, _ = jax.jit(learner.grad_step)(seq, k)
+    for a, b in zip(jax.tree.leaves(scanned), jax.tree.leaves(seq)):
+        if jnp.issubdtype(a.dtype, jax.dtypes.prng_key):
+            a, b = jax.random.key_data(a), jax.random.key_data(b)
+        np.testing.assert_allclose(np.asarray(a), np.asarray(b), rtol=1e-5, atol=1e-6)
+    assert int(scanned.grad_steps) == 3
+    # target copied at step 2 only: equals the online params of step 2, not of step 3
+    assert not np.allclose(jax.tree.leaves(scanned.target_params)[0], jax.tree.leaves(scanned.params)[0])
+
+
+def numpy_q(params, obs):
+    p = params["params"]
+    x = obs
+    n = len(p)
+    for i in range(n):
+        x = x @ np.asarray(p[f"Dense_{i}"]["kernel"]) + np.asarray(p[f"Dense_{i}"]["bias"])
+        if i < n - 1:
+            x = np.maximum(x, 0)
+    return x
+
+
+@pytest.mark.parametrize("double", [True, False])
+@pytest.mark.parametrize("target_update", [0, 10])
+def test_td_target_matches_numpy_reference(double, target_update):
+    spec = LearnerSpec(double=double, target_update=target_update, gamma=0.9, **SMALL)
+    learner = make_learner(spec)
+    online = learner.init(jax.random.key(1)).params
+    target = learner.init(jax.random.key(2)).params
+    b = random_batch(64, seed=3)
+    got = np.asarray(learner.td_target(online, target, b))
+    boot = target if target_update else online
+    q_next = numpy_q(boot, b.next_obs)
+    if double:
+        v = q_next[np.arange(64), numpy_q(online, b.next_obs).argmax(1)]
+    else:
+        v = q_next.max(1)
+    want = b.reward + 0.9 * (1 - b.terminated) * v
+    np.testing.assert_allclose(got, want, rtol=1e-5, atol=1e-5)
+    if double and target_update:  # the two choices differ somewhere on random nets
+        assert not np.allclose(got, b.reward + 0.9 * (1 - b.terminated) * q_next.max(1))
+
+
+def train_probe(transitions, gamma, steps=400, loss="mse"):
+    spec = LearnerSpec(lr=1e-2, gamma=gamma, grad_steps=steps, batch_size=32, target_update=20,
+                       loss=loss, **SMALL)
+    learner = make_learner(spec)
+    state, _ = jax.jit(learner.update)(filled(learner, transitions), transitions,
+                                       jnp.zeros(transitions.action.shape[0], bool))
+    return lambda obs: numpy_q(state.params, np.asarray(obs, np.float32))
+
+
+def probe(obs, next_obs, reward, terminated):
+    n = len(reward)
+    return replay.Batch(obs=np.asarray(obs, np.float32), action=np.arange(n, dtype=np.int32) % 4,
+                        reward=np.asarray(reward, np.float32),
+                        next_obs=np.asarray(next_obs, np.float32), terminated=np.asarray(terminated))
+
+
+def test_probe_one_step_reward_gives_q_one():
+    obs = np.zeros((8, 8))
+    q = train_probe(probe(obs, obs + 1, np.ones(8), np.ones(8, bool)), gamma=0.99)
+    np.testing.assert_allclose(q(obs[:1]), 1.0, atol=0.05)
+
+
+@pytest.mark.parametrize("loss", ["mse", "huber"])
+def test_probe_two_step_discounting(loss):
+    s0, s1, end = np.zeros(8), np.ones(8), np.full(8, 2.0)
+    obs = np.stack([s0] * 4 + [s1] * 4)
+    nxt = np.stack([s1] * 4 + [end] * 4)
+    q = train_probe(probe(obs, nxt, [0] * 4 + [1] * 4, [False] * 4 + [True] * 4), gamma=0.5,
+                    steps=800, loss=loss)
+    np.testing.assert_allclose(q(s1[None]), 1.0, atol=0.05)
+    np.testing.assert_allclose(q(s0[None]), 0.5, atol=0.05)
+
+
+def test_probe_truncation_bootstraps():
+    """A state that loops on itself with reward 1, never terminated: Q = 1 / (1 - gamma)."""
+    obs = np.zeros((8, 8))
+    q = train_probe(probe(obs, obs, np.ones(8), np.zeros(8, bool)), gamma=0.5, steps=800)
+    np.testing.assert_allclose(q(obs[:1]), 2.0, atol=0.1)
+
+
+def test_epsilon_schedules():
+    c = DQNConfig(epsilon_schedule="linear", epsilon_steps=100, epsilon_end=0.1)
+    np.testing.assert_allclose(epsilon(c, np.array([0, 0]), np.array([0, 50])), [1.0, 0.55])
+    p = preset("paper")
+    np.testing.assert_allclose(epsilon(p, np.array([1, 2000]), np.array([0, 0])), [0.996, 0.01])
+
+
+def test_config_errors_name_the_field():
+    with pytest.raises(ValueError, match="loss"):
+        DQNConfig(loss="l1")
+    with pytest.raises(ValueError, match="epsilon_schedule"):
+        DQNConfig(epsilon_schedule="cosine")
+    with pytest.raises(ValueError, match="unknown DQN preset"):
+        preset("nope")
+    with pytest.raises(ValueError, match="hidden"):
+        DQNConfig(hidden=())
+
+
+TINY = DQNConfig(hidden=(16, 16), batch_size=16, grad_steps=2, envs_per_seed=2, train_every=4,
+                 learning_starts=64, buffer_size=512, total_steps=300, eval_episodes=0,
+                 epsilon_steps=200, target_update=5)
+
+
+def test_training_is_deterministic_and_population_slices_match():
+    a = train_dqn(TINY, [3], {}, progress=False)
+    b = train_dqn(TINY, [3], {}, progress=False)
+    pop = train_dqn(TINY, [7, 3], {}, progress=False)
+    pa, pb = a.runs[0].agent.arrays(), b.runs[0].agent.arrays()
+    assert all(np.array_equal(pa[k], pb[k]) for k in pa)
+    np.testing.assert_array_equal(a.runs[0].episodes.ret, b.runs[0].episodes.ret)
+    slice3 = pop.runs[1]
+    assert slice3.seed == 3
+    np.testing.assert_allclose(slice3.episodes.ret, a.runs[0].episodes.ret, rtol=1e-6)
+    ps = slice3.agent.arrays()
+    for k in pa:
+        np.testing.assert_allclose(ps[k], pa[k], rtol=1e-4, atol=1e-6)
+    p7 = pop.runs[0].agent.arrays()
+    assert not np.allclose(p7["params/Dense_0/kernel"], pa["params/Dense_0/kernel"])
+    assert a.env_steps >= 300 and a.extra["gradient_steps_per_seed"] > 0
+
+
+def test_overlap_and_eval_paths_run():
+    c = replace(TINY, overlap=True, eval_episodes=2, eval_threshold=-1e9, eval_gap=100,
+                stop_on_solve=False, total_steps=200)
+    r = train_dqn(c, [0], {}, progress=False)
+    evals = r.runs[0].evaluations
+    assert len(evals) >= 2 and {"mean", "env_steps", "wall_s"} <= set(evals[0])
+    assert r.runs[0].agent.meta()["params_from"] == "best evaluation during training"
+
+
+def test_saved_agent_round_trip_and_corrupt_file(tmp_path):
+    learner = make_learner(LearnerSpec(**SMALL))
+    agent = DQNAgent(learner.init(jax.random.key(0)).params, (16, 16), info={"seed": 4})
+    path = save_agent_object(tmp_path / "a.npz", agent)
+    loaded = load_agent(path)
+    obs = np.random.default_rng(0).normal(size=(50, 8)).astype(np.float32)
+    np.testing.assert_array_equal(loaded.act(obs), agent.act(obs))
+    assert loaded.act(obs).shape == (50,) and set(loaded.act(obs)) <= {0, 1, 2, 3}
+    assert loaded.meta()["seed"] == 4 and loaded.hidden == (16, 16)
+    bad = tmp_path / "bad.npz"
+    bad.write_bytes(path.read_bytes()[: len(path.read_bytes()) // 2])
+    with pytest.raises(AgentFileError, match="bad.npz"):
+        load_agent(bad)
+    arrays = agent.arrays()
+    arrays.pop("params/Dense_2/bias")
+    from jaxlander.agent_io import save_agent
+    save_agent(tmp_path / "missing.npz", "dqn", arrays, agent.meta())
+    with pytest.raises(AgentFileError, match="inconsistent"):
+        load_agent(tmp_path / "missing.npz")
+
+
+def test_cli_tiny_run_writes_files(tmp_path):
+    from jaxlander.cli import main
+
+    out = tmp_path / "run"
+    rc = main(["train", "dqn", "--hidden", "16", "--seeds", "0,1", "--total-steps", "200",
+               "--envs-per-seed", "2", "--eval-episodes", "2", "--no-progress", "--out", str(out)])
+    assert rc == 0
+    for name in ("returns.csv", "evaluation.json", "config.json", "provenance.json", "curve.png",
+                 "agents/dqn-16-16-seed0.npz", "agents/dqn-16-16-seed1.npz"):
+        assert (out / name).is_file(), name
+    header = (out / "returns.csv").read_text().splitlines()[0]
+    assert header == "seed,episode,return,length,truncated,env_steps"
+    cfg = json.loads((out / "config.json").read_text())
+    assert cfg["algorithm"] == "dqn" and cfg["config"]["hidden"] == [16, 16]
+    agent = load_agent(out / "agents/dqn-16-16-seed1.npz")
+    assert agent.act(np.zeros((3, 8), np.float32)).shape == (3,)
+
+
+def test_cli_rejects_bad_hidden(capsys):
+    from jaxlander.cli import main
+
+    with pytest.raises(SystemExit):
+        main(["train", "dqn", "--hidden", "x", "--out", "o"])
+    assert "--hidden must look like" in capsys.readouterr().err
