@@ -40,9 +40,13 @@ class CellSpec:
     def cost(self) -> float:
         """A rough relative cost, to start the longest cells first."""
         cfg = self.settings["config"]
-        episodes = cfg.get("episodes", 100) if self.kind == "train" else 0
-        per_episode = {"dqn": 8.0, "sarsa": 1.0, "random": 0.3}[self.algorithm]
-        return len(self.seeds) * (episodes * per_episode + self.settings["eval"]["episodes"])
+        steps = 0.0  # rough env-step equivalents per seed
+        if self.kind == "train":
+            if self.algorithm == "dqn":
+                steps = 4.0 * cfg.get("total_steps", 100_000)  # gradient steps cost more than env steps
+            else:
+                steps = (300.0 if self.algorithm == "sarsa" else 100.0) * cfg.get("episodes", 100)
+        return len(self.seeds) * (steps + 300.0 * self.settings["eval"]["episodes"])
 
 
 def cell_hash(settings: dict, seeds) -> str:
@@ -90,7 +94,7 @@ def resolve_cell(flat: dict, seeds, point: dict | None = None) -> CellSpec:
     if "algorithm" not in top:
         raise SettingsError(f"missing key 'algorithm'; one of {list(ALGORITHMS)}")
     algorithm = top["algorithm"]
-    config = build_config(algorithm, sections.get(algorithm, {}))
+    config, options = build_config(algorithm, sections.get(algorithm, {}))
     for other in ALGORITHMS:  # catch typos in the other algorithms' budgets too
         if other != algorithm and other in sections:
             try:
@@ -104,7 +108,7 @@ def resolve_cell(flat: dict, seeds, point: dict | None = None) -> CellSpec:
     trained_in = build_dataclass(EnvSettings, sections.get("trained_in", {}), "trained_in")
     seeds = tuple(seeds)
     settings = {"kind": kind, "algorithm": algorithm, "config": config_dict(config),
-                "env": config_dict(env), "eval": config_dict(evals)}
+                "train_options": options, "env": config_dict(env), "eval": config_dict(evals)}
     source = None
     if kind == "train":
         if "trained_in" in sections:

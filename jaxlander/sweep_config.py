@@ -7,7 +7,8 @@
                     list of tables of settings (agent = [{algorithm = "sarsa"}, ...]); a
                     table's `label` names that value in figures and summary.csv
   exclude = [...]   tables of settings; a cell matching every key of one is dropped
-  [quick]           settings applied last under --quick (small budgets for smoke tests)
+  [quick]           settings applied last under --quick (small budgets for smoke tests);
+  [quick.grid]      replaces the values of some [grid] axes under --quick
   [[figures]]       figures this sweep reproduces (see sweep_figures.py)
 
 Every cell is resolved (all its config objects built) when the file is loaded, so a bad key,
@@ -52,14 +53,17 @@ class SweepSpec:
     exclude: tuple[dict, ...]
     quick: dict
     figures: tuple[dict, ...]
+    quick_axes: tuple[Axis, ...] = ()  # [quick.grid]: axes replaced under --quick
 
     def cells(self, seeds, *, quick: bool = False) -> list[CellSpec]:
         """Every cell of the grid, resolved; SweepConfigError naming the file and cell if bad."""
         cells = []
-        for combo in itertools.product(*(range(len(a.values)) for a in self.axes)):
+        replaced = {a.name: a for a in self.quick_axes} if quick else {}
+        axes = tuple(replaced.get(a.name, a) for a in self.axes)
+        for combo in itertools.product(*(range(len(a.values)) for a in axes)):
             flat = dict(self.base)
             point = {}
-            for axis, i in zip(self.axes, combo):
+            for axis, i in zip(axes, combo):
                 flat.update(axis.values[i])
                 point[axis.name] = axis.labels[i]
             if any(all(flat.get(k, _MISSING) == v for k, v in ex.items()) for ex in self.exclude):
@@ -152,8 +156,18 @@ def load_sweep(path) -> SweepSpec:
     if not isinstance(exclude, list) or not all(isinstance(e, dict) for e in exclude):
         raise SweepConfigError(f"{path}: exclude must be an array of tables")
     axes = tuple(_axis(path, name, values) for name, values in flatten(data.get("grid", {})).items())
+    quick = dict(data.get("quick", {}))
+    quick_grid = quick.pop("grid", {})
+    if not isinstance(quick_grid, dict):
+        raise SweepConfigError(f"{path}: [quick.grid] must be a table")
+    quick_axes = tuple(_axis(path, name, values) for name, values in flatten(quick_grid).items())
+    for axis in quick_axes:
+        if axis.name not in {a.name for a in axes}:
+            raise SweepConfigError(f"{path}: [quick.grid] {axis.name} is not an axis of [grid]; axes: "
+                                   f"{', '.join(a.name for a in axes)}")
     return SweepSpec(
         name=path.stem, path=path, description=str(data.get("description", "")),
         base=flatten(data.get("base", {})), axes=axes, exclude=tuple(flatten(e) for e in exclude),
-        quick=flatten(data.get("quick", {})), figures=_check_figures(path, data.get("figures", [])),
+        quick=flatten(quick), figures=_check_figures(path, data.get("figures", [])),
+        quick_axes=quick_axes,
     )

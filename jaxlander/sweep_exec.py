@@ -29,6 +29,10 @@ WORKER_ENV = {"XLA_FLAGS": "--xla_cpu_multi_thread_eigen=false intra_op_parallel
 def pin_worker_env() -> None:
     for k, v in WORKER_ENV.items():
         os.environ.setdefault(k, v)
+    # Compiled XLA programs are shared by the workers (and the next run) through jax's
+    # persistent cache; the same program compiles to the same code, so results do not change.
+    os.environ.setdefault("JAX_COMPILATION_CACHE_DIR",
+                          os.path.join(os.path.expanduser("~"), ".cache", "jaxlander", "xla"))
 
 
 def _worker_init() -> None:

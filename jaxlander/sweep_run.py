@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from jaxlander.sweep_schema import POLICIES, EnvSettings, load_object
+from jaxlander.sweep_schema import ALGORITHM_TRAINERS, POLICIES, EnvSettings, load_object
 
 CELL_FILE = "cell.json"
 
@@ -54,12 +54,11 @@ def _random_train(config, seeds, env_options: dict):
                        wall_time_s=time.perf_counter() - start, env_steps=int(rollout.group_steps.sum()))
 
 
-def train(algorithm: str, config, seeds, env_options: dict):
-    if algorithm == "sarsa":
-        return load_object("jaxlander.sarsa_train:train_sarsa")(config, tuple(seeds), env_options, progress=False)
-    if algorithm == "dqn":
-        return load_object("jaxlander.dqn_train:train_dqn")(config, tuple(seeds), env_options, progress=False)
-    return _random_train(config, seeds, env_options)
+def train(algorithm: str, config, seeds, env_options: dict, options: dict):
+    spec = ALGORITHM_TRAINERS[algorithm]
+    if spec is None:
+        return _random_train(config, seeds, env_options)
+    return load_object(spec)(config, tuple(seeds), env_options, progress=False, **options)
 
 
 def _agent_bytes(agent) -> bytes:
@@ -106,8 +105,9 @@ def run_cell(payload: dict) -> dict[str, bytes]:
     files: dict[str, bytes] = {}
     record = {k: payload[k] for k in ("hash", "kind", "algorithm", "label", "point", "settings", "seeds")}
     if payload["kind"] == "train":
-        config = build_config(payload["algorithm"], settings["config"])
-        result = train(payload["algorithm"], config, seeds, EnvSettings(**settings["env"]).make_env_kwargs())
+        config, _ = build_config(payload["algorithm"], settings["config"])
+        result = train(payload["algorithm"], config, seeds, EnvSettings(**settings["env"]).make_env_kwargs(),
+                       settings["train_options"])
         agents = {run.seed: run.agent for run in result.runs}
         files["returns.csv"] = csv_text(["seed", "episode", "return", "length", "truncated", "env_steps"],
                                         returns_rows(result)).encode()

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import importlib
+import inspect
 import types
 import typing
 from dataclasses import dataclass
@@ -23,6 +24,14 @@ ALGORITHM_CONFIGS = {
     "dqn": "jaxlander.dqn_train:DQNConfig",
     "random": "jaxlander.sweep_schema:RandomConfig",
 }
+# The trainers; their keyword-only options (envs_per_seed, ...) are settable in the same
+# section as the config fields (sarsa.envs_per_seed = 8), except the ones listed here.
+ALGORITHM_TRAINERS = {
+    "sarsa": "jaxlander.sarsa_train:train_sarsa",
+    "dqn": "jaxlander.dqn_train:train_dqn",
+    "random": None,
+}
+NOT_TRAINER_OPTIONS = ("progress", "bench_steps")
 # Policies an `evaluate` cell can wrap a trained agent in: name -> "module:function" called as
 # fn(agent, env_settings: EnvSettings) -> agent. "greedy" is the agent itself.
 POLICIES: dict[str, str | None] = {"greedy": None}
@@ -117,10 +126,29 @@ def algorithm_config_class(algorithm: str):
                             f"available ({exc})") from exc
 
 
+def trainer_options(algorithm: str) -> dict[str, tuple[object, object]]:
+    """{option: (type, default)} of the trainer's keyword-only parameters."""
+    spec = ALGORITHM_TRAINERS[algorithm]
+    if spec is None:
+        return {}
+    fn = load_object(spec)
+    hints = typing.get_type_hints(fn)
+    return {name: (hints.get(name, object), p.default)
+            for name, p in inspect.signature(fn).parameters.items()
+            if p.kind is p.KEYWORD_ONLY and name not in NOT_TRAINER_OPTIONS}
+
+
 def build_algorithm_config(algorithm: str, values: dict):
-    """The algorithm's config; `preset` picks a base from the config module's PRESETS."""
+    """(config, trainer options) of an algorithm section; `preset` picks a base config from
+    the config module's PRESETS; keys that are trainer options go to the trainer."""
     cls = algorithm_config_class(algorithm)
     values = dict(values)
+    fields = {f.name for f in dataclasses.fields(cls) if f.init}
+    options = {}
+    for name, (tp, default) in trainer_options(algorithm).items():
+        if name in fields:
+            continue
+        options[name] = check_type(values.pop(name), tp, f"{algorithm}.{name}") if name in values else default
     base = None
     if "preset" in values:
         presets = getattr(importlib.import_module(cls.__module__), "PRESETS", None)
@@ -130,7 +158,12 @@ def build_algorithm_config(algorithm: str, values: dict):
         if name not in presets:
             raise SettingsError(f"{algorithm}.preset must be one of {sorted(presets)}, got {name!r}")
         base = presets[name]
-    return build_dataclass(cls, values, algorithm, base=base)
+    try:
+        return build_dataclass(cls, values, algorithm, base=base), options
+    except SettingsError as exc:
+        if options and "unknown key" in str(exc):
+            raise SettingsError(f"{exc}; trainer options: {', '.join(sorted(options))}") from exc
+        raise
 
 
 def _type_name(tp) -> str:
