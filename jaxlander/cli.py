@@ -15,6 +15,7 @@ COMMAND_MODULES = (
     "jaxlander.commands.train",
     "jaxlander.commands.evaluate",
     "jaxlander.commands.render",
+    "jaxlander.commands.robustness",
 )
 
 

@@ -1,0 +1,67 @@
+"""robustness.py and `python -m jaxlander robustness` on a tiny budget."""
+
+import csv
+import json
+
+import numpy as np
+import pytest
+
+from jaxlander.agent_io import save_agent_object
+from jaxlander.baselines import RandomAgent
+from jaxlander.belief_agents import SarsaFilterAgent
+from jaxlander.cli import main
+from jaxlander.discretize import SCHEMES
+from jaxlander.robustness import CONDITIONS, COLUMNS, matrix, select_conditions
+
+
+@pytest.fixture
+def agents(tmp_path):
+    scheme = SCHEMES["5x4y"]
+    a = save_agent_object(tmp_path / "random.npz", RandomAgent(seed=3))
+    b = save_agent_object(tmp_path / "noop-filter.npz",  # a zero table: always no-op, falls fast
+                          SarsaFilterAgent(np.zeros((scheme.n_states, 4), np.float32), scheme, 0.05))
+    return [a, b]
+
+
+def test_conditions_cover_the_issue():
+    assert list(CONDITIONS)[:4] == ["clean", "noise_0.05", "noise_0.1", "failure_0.2"]
+    assert sum(name.startswith("force_") for name in CONDITIONS) == 6
+    assert CONDITIONS["combined"] == {"noise": 0.05, "failure": 0.2, "force": "regular_11"}
+    assert CONDITIONS["wind_15"] == {"enable_wind": True, "wind_power": 15.0}
+    with pytest.raises(ValueError, match="unknown condition.*known: clean"):
+        select_conditions(["clean", "hail"])
+
+
+def test_cli_writes_csv_heatmap_and_provenance(tmp_path, agents, capsys):
+    out = tmp_path / "rob"
+    rc = main(["robustness", "--agents", *map(str, agents), "--out", str(out),
+               "--conditions", "wind_15,clean", "--episodes", "2", "--num-envs", "2"])
+    assert rc == 0
+    with open(out / "robustness.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert tuple(rows[0]) == COLUMNS
+    assert [(r["agent"], r["condition"]) for r in rows] == [
+        ("random", "clean"), ("random", "wind_15"), ("noop-filter", "clean"), ("noop-filter", "wind_15")]
+    assert {r["kind"] for r in rows} == {"random", "sarsa-filter"}
+    for r in rows:
+        assert int(r["episodes"]) == 2
+        assert float(r["ci_low"]) <= float(r["mean"]) <= float(r["ci_high"])
+    assert (out / "robustness.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    prov = json.loads((out / "provenance.json").read_text())
+    assert prov["episodes"] == 2 and set(prov["conditions"]) == {"clean", "wind_15"}
+    assert "git_revision" in prov
+    assert "4 cells" in capsys.readouterr().out
+
+
+def test_cli_rejects_an_unknown_condition(tmp_path, agents):
+    with pytest.raises(SystemExit, match="unknown condition.*hail"):
+        main(["robustness", "--agents", str(agents[0]), "--out", str(tmp_path / "x"),
+              "--conditions", "hail"])
+
+
+def test_matrix_keeps_order_and_marks_missing_cells():
+    rows = [{"agent": "b", "condition": "clean", "mean": 1.0},
+            {"agent": "a", "condition": "noise_0.1", "mean": 2.0}]
+    agents, conds, m = matrix(rows)
+    assert agents == ["b", "a"] and conds == ["clean", "noise_0.1"]
+    assert m[0, 0] == 1.0 and m[1, 1] == 2.0 and np.isnan(m[0, 1]) and np.isnan(m[1, 0])
