@@ -20,8 +20,13 @@ start state is assumed). With process_var q the posterior variance settles at
 
     P_inf = (-q + sqrt(q^2 + 4 q R)) / 2        (steady_state_var)
 
-DEFAULT_PROCESS_VAR was chosen by measurement, see experiments.measure_process_var and
-results/uncertainty/filter_process_var.json.
+DEFAULT_PROCESS_VAR = 3e-8 was chosen by measurement (experiments.measure_process_var,
+results/uncertainty/filter_process_var.json): on clean tracks (heuristic 8 x 2000 steps, random
+8 x 1000) with synthetic x noise, it had the lowest RMSE of the filtered x over the grid
+0..1e-5 averaged over both controllers and sd 0.05 / 0.1 (RMSE 0.18 x sd for the heuristic,
+0.24 x sd for random play, dominated by each episode's first steps, where P ~ R / t), and an
+honest variance (mean err^2 / P = 1.01 for the heuristic at sd 0.05). Values 0..3e-7 were
+within 1% of each other in RMSE; 1e-5 was 10-25% worse.
 """
 
 from __future__ import annotations
@@ -32,7 +37,7 @@ from typing import NamedTuple
 import numpy as np
 
 VX_SCALE = 100.0  # x_{t+1} - x_t = vx_{t+1} / VX_SCALE in observation units
-DEFAULT_PROCESS_VAR = 1e-7  # see the module docstring
+DEFAULT_PROCESS_VAR = 3e-8  # chosen by measurement, see the module docstring
 
 
 class KalmanState(NamedTuple):
