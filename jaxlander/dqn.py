@@ -118,8 +118,8 @@ def make_learner(spec: LearnerSpec) -> Learner:
         loss = optax.huber_loss(err, delta=1.0) if spec.loss == "huber" else jnp.square(err)
         return loss.mean(), q_sa.mean()
 
-    def grad_step(state: DQNState, key) -> tuple[DQNState, Metrics]:
-        batch = replay.sample(state.replay, key, spec.batch_size)
+    def sgd_step(state: DQNState, key, buffer: replay.ReplayState) -> tuple[DQNState, Metrics]:
+        batch = replay.sample(buffer, key, spec.batch_size)
         (loss, q_mean), grads = jax.value_and_grad(loss_fn, has_aux=True)(
             state.params, state.target_params, batch)
         updates, opt_state = opt.update(grads, state.opt_state, state.params)
@@ -133,6 +133,9 @@ def make_learner(spec: LearnerSpec) -> Learner:
         return state._replace(params=params, target_params=target, opt_state=opt_state,
                               grad_steps=steps), Metrics(loss, q_mean)
 
+    def grad_step(state: DQNState, key) -> tuple[DQNState, Metrics]:
+        return sgd_step(state, key, state.replay)
+
     def store(state: DQNState, batch: replay.Batch, valid) -> DQNState:
         return state._replace(replay=replay.add(state.replay, batch, valid))
 
@@ -140,8 +143,10 @@ def make_learner(spec: LearnerSpec) -> Learner:
         state = store(state, batch, valid)
         key, sub = jax.random.split(state.key)
         state = state._replace(key=key)
-        state, metrics = jax.lax.scan(grad_step, state, jax.random.split(sub, spec.grad_steps))
-        return state, Metrics(*(m.mean() for m in metrics))
+        buffer = state.replay  # read-only inside the scan: kept out of the loop carry
+        carry, metrics = jax.lax.scan(lambda c, k: sgd_step(c, k, buffer),
+                                      state._replace(replay=None), jax.random.split(sub, spec.grad_steps))
+        return carry._replace(replay=buffer), Metrics(*(m.mean() for m in metrics))
 
     return Learner(init=init, act=act, update=update, store=store, td_target=td_target,
                    grad_step=grad_step)
