@@ -90,3 +90,154 @@ def evaluate_agents(agents: dict[int, object], condition: dict, *, episodes: int
     return {"condition": condition, "per_seed": per_seed, "returns": returns, "seed_means": means,
             "mean_over_seeds": across.mean, "ci_low_over_seeds": across.low,
             "ci_high_over_seeds": across.high}
+
+
+# ---- the issue-5 study: which agents, in which conditions --------------------------------
+
+TRAIN_DIR = "results/uncertainty/train"
+AGENT_NAMES = {"sarsa": "sarsa-5x4y", "dqn": "dqn-128"}
+NOISE_CONDITIONS = ("noise_0.05", "noise_0.1")
+FORCE_CONDITIONS = tuple(f"force_{n}" for n in
+                         ("regular_00", "regular_01", "regular_10", "regular_11", "medium", "large"))
+# the training-run folder (under TRAIN_DIR) of the agents retrained in each condition
+RETRAINED_IN = {"clean": "clean", "noise_0.05": "noise0.05", "noise_0.1": "noise0.1",
+                "failure_0.2": "failure0.2", "combined": "combined",
+                **{c: c.removeprefix("force_") for c in FORCE_CONDITIONS}}
+# (condition, agent variant) cells of the study; variants built from the clean agents
+STUDY = {
+    "sarsa": [("clean", v) for v in ("vanilla", "pomdp", "filter")]
+    + [(c, v) for c in NOISE_CONDITIONS for v in ("vanilla", "retrained", "pomdp", "pomdp-authors", "filter")]
+    + [("failure_0.2", v) for v in ("vanilla", "retrained")]
+    + [(c, v) for c in FORCE_CONDITIONS for v in ("vanilla", "retrained")]
+    + [("combined", v) for v in ("vanilla", "retrained", "filter")],
+    "dqn": [("clean", v) for v in ("vanilla", "filter")]
+    + [(c, v) for c in NOISE_CONDITIONS for v in ("vanilla", "retrained", "filter")]
+    + [("failure_0.2", v) for v in ("vanilla", "retrained")]
+    + [(c, "vanilla") for c in FORCE_CONDITIONS]
+    + [("combined", v) for v in ("vanilla", "retrained", "filter")],
+}
+
+
+def seed_agents(algorithm: str, trained_in: str, train_dir=TRAIN_DIR) -> dict[int, object]:
+    """{seed: agent} of the population trained in `trained_in` (a RETRAINED_IN folder name)."""
+    from pathlib import Path
+
+    from jaxlander.agent_io import load_agent
+
+    folder = Path(train_dir) / f"{algorithm}-{trained_in}" / "agents"
+    files = sorted(folder.glob(f"{AGENT_NAMES[algorithm]}-seed*.npz"))
+    return {int(f.stem.rsplit("seed", 1)[1]): load_agent(f) for f in files}
+
+
+def variant(agent, name: str, condition: dict):
+    """The agent a study cell evaluates: the clean agent, or its POMDP / filtered version for
+    the condition's noise sd (the paper's sd 0.05 in a noise-free condition)."""
+    from jaxlander.belief_agents import filter_agent, pomdp_agent
+
+    sd = float(condition.get("noise", 0.0)) or 0.05
+    if name == "vanilla":
+        return agent
+    if name == "pomdp":
+        return pomdp_agent(agent, sd)
+    if name == "pomdp-authors":
+        return pomdp_agent(agent, sd, "authors")
+    if name == "filter":
+        return filter_agent(agent, sd)
+    raise ValueError(f"unknown study variant {name!r}; known: vanilla, pomdp, pomdp-authors, filter")
+
+
+def retrained_result(algorithm: str, condition_name: str, train_dir=TRAIN_DIR) -> dict | None:
+    """The `train` run's own final evaluation (eval seed = training seed, as evaluate_agents)."""
+    import json
+    from pathlib import Path
+
+    path = Path(train_dir) / f"{algorithm}-{RETRAINED_IN[condition_name]}" / "evaluation.json"
+    if not path.is_file():
+        return None
+    ev = json.loads(path.read_text())
+    return {"per_seed": ev["per_seed"], "seed_means": ev["seed_means"],
+            "mean_over_seeds": ev["mean_over_seeds"], "ci_low_over_seeds": ev["ci_low_over_seeds"],
+            "ci_high_over_seeds": ev["ci_high_over_seeds"], "source": str(path)}
+
+
+def run_study(out_path, algorithms=("sarsa", "dqn"), *, episodes: int = 100, train_dir=TRAIN_DIR,
+              study=None, log=print) -> dict:
+    """Fill the study's cells into a JSON cache at out_path (atomic after every cell; cells
+    already there are kept, so the study resumes). Cells whose agents are missing are skipped."""
+    import json
+    import time
+    from pathlib import Path
+
+    from jaxlander.io import atomic_write_json
+    from jaxlander.robustness import CONDITIONS
+
+    out_path = Path(out_path)
+    cache = json.loads(out_path.read_text()) if out_path.is_file() else {}
+    for algorithm in algorithms:
+        clean = seed_agents(algorithm, "clean", train_dir)
+        for cond_name, name in (study or STUDY)[algorithm]:
+            key = f"{algorithm}|{name}|{cond_name}"
+            if key in cache:
+                continue
+            t0 = time.perf_counter()
+            if name == "retrained":
+                cell = retrained_result(algorithm, cond_name, train_dir)
+            elif clean:
+                condition = CONDITIONS[cond_name]
+                cell = evaluate_agents({s: variant(a, name, condition) for s, a in clean.items()},
+                                       condition, episodes=episodes)
+            else:
+                cell = None
+            if cell is None:
+                log(f"{key}: agents not there yet, skipped")
+                continue
+            cell.update(algorithm=algorithm, variant=name, condition_name=cond_name,
+                        wall_s=round(time.perf_counter() - t0, 1))
+            cache[key] = cell
+            atomic_write_json(out_path, cache)
+            log(f"{key:40s} {cell['mean_over_seeds']:7.1f} "
+                f"[{cell['ci_low_over_seeds']:.1f}, {cell['ci_high_over_seeds']:.1f}] "
+                f"seeds {[round(m, 1) for m in cell['seed_means']]} ({cell['wall_s']} s)")
+    return cache
+
+
+def main(argv=None) -> int:
+    """python -m jaxlander.experiments [--out results/uncertainty] [--algorithms sarsa,dqn]"""
+    import argparse
+    import time
+    from pathlib import Path
+
+    from jaxlander.io import atomic_write_json
+    from jaxlander.provenance import provenance
+    from jaxlander.uncertainty_figures import write_figures
+
+    p = argparse.ArgumentParser(prog="python -m jaxlander.experiments", description=main.__doc__)
+    p.add_argument("--out", default="results/uncertainty")
+    p.add_argument("--train-dir", default=TRAIN_DIR)
+    p.add_argument("--algorithms", default="sarsa,dqn")
+    p.add_argument("--episodes", type=int, default=100)
+    p.add_argument("--figures-only", action="store_true")
+    args = p.parse_args(argv)
+    out = Path(args.out)
+    t0 = time.perf_counter()
+    algorithms = tuple(a for a in args.algorithms.split(",") if a)
+    cache_path = out / "study.json"
+    if args.figures_only:
+        import json
+
+        cache = json.loads(cache_path.read_text())
+    else:
+        cache = run_study(cache_path, algorithms, episodes=args.episodes, train_dir=args.train_dir)
+    made = write_figures(out, cache, args.train_dir)
+    atomic_write_json(out / "provenance.json", provenance(
+        algorithms=list(algorithms), episodes=args.episodes, train_dir=args.train_dir,
+        cells=sorted(cache), figures=[str(m) for m in made],
+        protocol="greedy, 100 held-out episodes per training seed (eval seed = training seed), "
+                 "95% t-interval over the seeds' means",
+        wall_time_s=round(time.perf_counter() - t0, 1)))
+    print(f"{len(cache)} cells, figures: {', '.join(m.name for m in made)}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
