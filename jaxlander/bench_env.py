@@ -2,14 +2,18 @@
 
 Every configuration is built once, then all are timed in interleaved rounds (the CPU is shared,
 so the median over rounds of each, and ratios within one run, are what to compare). Ratios:
-`x ref` against the plain gymnasium SyncVectorEnv (no jaxlander wrappers) with the same number
-of envs; `x gym` against make_vec_env(backend="gymnasium") with the same options and envs;
-`per core` divides by the cores the backend keeps busy (lean_mp: 2).
+`steps/s` is wall clock (what a run gets, 2 processes for lean_mp); `steps/cpu-s` counts CPU
+seconds of every process involved, which is the per-core speed and much steadier than wall time
+when other jobs share the CPU. `x ref` (CPU basis) compares with the plain gymnasium
+SyncVectorEnv (no jaxlander wrappers) with the same number of envs, `x gym` (CPU basis) with
+make_vec_env(backend="gymnasium") with the same options and envs, `x ref wall` as `x ref` on
+wall-clock steps/s.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import time
 
@@ -88,50 +92,69 @@ def configurations(args) -> list[dict]:
                 try:
                     choose_backend(backend, n, EnvOptions.build(**opts))
                 except ValueError as err:
-                    if unc == "clean" or backend != "envpool":
-                        print(f"skip {backend} n={n} {unc}: {err}")
+                    if unc == "clean":
+                        print(f"skip {backend} with {n} env(s): {err}")
                     continue
                 configs.append(dict(n=n, backend=backend, unc=unc, env=make_vec_env(n, backend=backend, **opts)))
     return configs
 
 
-def steps_per_second(env, n: int, duration: float, actions: np.ndarray) -> float:
+def _worker_cpu(env) -> float:
+    """CPU seconds used so far by a lean_mp env's worker process (0 for other backends)."""
+    proc = getattr(env, "_proc", None)
+    if proc is None:
+        return 0.0
+    try:
+        with open(f"/proc/{proc.pid}/stat") as f:
+            fields = f.read().rsplit(")", 1)[1].split()
+    except OSError:
+        return 0.0
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def time_steps(env, n: int, duration: float, actions: np.ndarray) -> tuple[float, float]:
+    """(steps per wall second, steps per CPU second of all processes involved), random actions."""
     chunk = max(1, 256 // n)
     steps, k = 0, 0
-    start = time.perf_counter()
+    wall0, cpu0, worker0 = time.perf_counter(), time.process_time(), _worker_cpu(env)
     while True:
         for _ in range(chunk):
             env.step(actions[k % len(actions), :n])
             k += 1
         steps += chunk * n
-        elapsed = time.perf_counter() - start
-        if elapsed >= duration:
-            return steps / elapsed
+        wall = time.perf_counter() - wall0
+        if wall >= duration:
+            cpu = time.process_time() - cpu0 + _worker_cpu(env) - worker0
+            return steps / wall, steps / max(cpu, 1e-9)
 
 
 def measure(configs: list[dict], duration: float, rounds: int) -> None:
     actions = np.random.default_rng(0).integers(0, 4, size=(4096, max(c["n"] for c in configs)))
     for c in configs:
         c["env"].reset(seed=0)
-        c["sps"] = []
+        c["wall"], c["cpu"] = [], []
     for _ in range(rounds):
         for c in configs:
-            c["sps"].append(steps_per_second(c["env"], c["n"], duration, actions))
+            wall, cpu = time_steps(c["env"], c["n"], duration, actions)
+            c["wall"].append(wall)
+            c["cpu"].append(cpu)
     for c in configs:
-        c["median"] = statistics.median(c["sps"])
+        c["wall_sps"] = statistics.median(c["wall"])
+        c["cpu_sps"] = statistics.median(c["cpu"])
         c["env"].close()
 
 
 def table(configs: list[dict]) -> str:
-    ref = {c["n"]: c["median"] for c in configs if c["backend"] == "reference"}
-    gym_same = {(c["n"], c["unc"]): c["median"] for c in configs if c["backend"] == "gymnasium"}
-    lines = [f"{'envs':>4}  {'backend':<10} {'options':<9} {'cores':>5} {'steps/s':>9} {'per core':>9} {'x ref':>6} {'x gym':>6}"]
+    ref = {c["n"]: c for c in configs if c["backend"] == "reference"}
+    gym_same = {(c["n"], c["unc"]): c for c in configs if c["backend"] == "gymnasium"}
+    lines = [f"{'envs':>4}  {'backend':<10} {'options':<9} {'procs':>5} {'steps/s':>9} {'steps/cpu-s':>11} "
+             f"{'x ref':>6} {'x gym':>6} {'x ref wall':>10}"]
     for c in configs:
-        cores = CORES[c["backend"]]
-        g = gym_same.get((c["n"], c["unc"]))
+        r, g = ref[c["n"]], gym_same.get((c["n"], c["unc"]))
+        x_gym = "" if g is None else format(c["cpu_sps"] / g["cpu_sps"], "6.2f")
         lines.append(
-            f"{c['n']:>4}  {c['backend']:<10} {c['unc']:<9} {cores:>5} {c['median']:>9.0f} {c['median'] / cores:>9.0f} "
-            f"{c['median'] / ref[c['n']]:>6.2f} {'' if g is None else format(c['median'] / g, '6.2f'):>6}"
+            f"{c['n']:>4}  {c['backend']:<10} {c['unc']:<9} {CORES[c['backend']]:>5} {c['wall_sps']:>9.0f} "
+            f"{c['cpu_sps']:>11.0f} {c['cpu_sps'] / r['cpu_sps']:>6.2f} {x_gym:>6} {c['wall_sps'] / r['wall_sps']:>10.2f}"
         )
     return "\n".join(lines)
 

@@ -156,13 +156,14 @@ class Lander:
 
 def step_landers(landers: list[Lander], actions: list[int], dispersion: list[list[float]],
                  before: list[list[float]], forces: list | None) -> list[tuple]:
-    """One physics step of each lander; returns raw rows (x, y, vx, vy, angle, w, leg0, leg1, awake, game_over).
+    """One physics step of each lander; returns raw rows (x, y, vx, vy, angle, w, leg0, leg1, awake, game_over), flat.
 
     `before` holds each lander's (x, y, angle) after its last step (Box2D keeps them until the next
     world step); `dispersion` the two uniform [0, 1) draws of this step; `forces` an (fx, fy) per
     lander or None, applied first with wake=False as wrappers.RandomForce does.
     """
     rows = []
+    extend = rows.extend
     for i, env in enumerate(landers):
         lander = env.lander
         if forces is not None and forces[i] is not None:
@@ -188,9 +189,7 @@ def step_landers(landers: list[Lander], actions: list[int], dispersion: list[lis
                 pos = (px + ox - tip0 * 17 / SCALE, py + oy + tip1 * SIDE_ENGINE_HEIGHT / SCALE)
                 lander.ApplyLinearImpulse((-ox * SIDE_ENGINE_POWER * 1.0, -oy * SIDE_ENGINE_POWER * 1.0), pos, True)
         env.world.Step(DT, 6 * 30, 2 * 30)
-        p = lander.position
-        v = lander.linearVelocity
         c = env.contacts
-        rows.append((p.x, p.y, v.x, v.y, lander.angle, lander.angularVelocity,
-                     c.leg_contact[0], c.leg_contact[1], lander.awake, c.game_over))
+        extend((*lander.position.tuple, *lander.linearVelocity.tuple, lander.angle, lander.angularVelocity,
+                *c.leg_contact, lander.awake, c.game_over))
     return rows

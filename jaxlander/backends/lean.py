@@ -31,6 +31,8 @@ _BLOCK = 256  # values read ahead per stream and env
 # LunarLander.step's state scaling per column: ((raw - _OFF) * _MUL) / _DIV
 _OFF = np.array([VIEWPORT_W / SCALE / 2, HELIPAD_Y + LEG_DOWN / SCALE, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
 _MUL = np.array([1.0, 1.0, VIEWPORT_W / SCALE / 2, VIEWPORT_H / SCALE / 2, 1.0, 20.0, 1.0, 1.0])
+_SHAPING = np.array([-100.0, -100.0, -100.0, 10.0, 10.0])  # LunarLander.step's shaping weights
+_FUEL = np.array([0.0, 0.03, 0.30, 0.03])  # fuel cost per executed action: side 0.03, main 0.30
 _DIV = np.array([VIEWPORT_W / SCALE / 2, VIEWPORT_H / SCALE / 2, FPS, FPS, 1.0, FPS, 1.0, 1.0])
 
 
@@ -141,7 +143,7 @@ class LeanLunarLanderVec(gym.vector.VectorEnv):
             info.update(applied_force=applied, _applied_force=stepping.copy())
         dispersion = self._env_stream.take(self._all, 2).tolist()
         raw = np.array(step_landers(self._landers, executed.tolist(), dispersion, self._before, forces),
-                       dtype=np.float64)  # (N, 10)
+                       dtype=np.float64).reshape(n, 10)
         self._before = raw[:, [0, 1, 4]].tolist()
         obs, reward, terminated = self._shape(raw, executed, resetting)
         self._elapsed = np.where(resetting, 0, self._elapsed + 1)
@@ -159,18 +161,17 @@ class LeanLunarLanderVec(gym.vector.VectorEnv):
         """
         state = (raw[:, :8] - _OFF) * _MUL / _DIV  # (N, 8) float64
         sq = state[:, :4] * state[:, :4]
-        dist = np.sqrt(sq[:, 0::2] + sq[:, 1::2])  # (N, 2): |(s0, s1)|, |(s2, s3)|
-        shaping = (
-            -100 * dist[:, 0] - 100 * dist[:, 1] - 100 * np.abs(state[:, 4]) + 10 * state[:, 6] + 10 * state[:, 7]
-        )
-        reward = shaping - self._prev_shaping
+        terms = np.empty((len(raw), 5))
+        np.sqrt(sq[:, 0::2] + sq[:, 1::2], out=terms[:, :2])  # |(s0, s1)|, |(s2, s3)|
+        np.abs(state[:, 4], out=terms[:, 2])
+        terms[:, 3:] = state[:, 6:8]
+        terms *= _SHAPING  # a - b == a + (-b) exactly, so the signs can live in the products
+        shaping = terms[:, 0] + terms[:, 1] + terms[:, 2] + terms[:, 3] + terms[:, 4]
+        reward = (shaping - self._prev_shaping) - _FUEL[executed]  # x - 0.0 == x: one fuel term per action
         self._prev_shaping = shaping
-        reward -= (executed == 2) * 0.30
-        reward -= ((executed == 1) | (executed == 3)) * 0.03
         crashed = (raw[:, 9] > 0) | (np.abs(state[:, 0]) >= 1.0)
         rested = raw[:, 8] == 0
-        stepping = ~resetting
         reward = np.where(rested, 100.0, np.where(crashed, -100.0, reward))
         reward[resetting] = 0.0
-        terminated = stepping & (crashed | rested)
+        terminated = (crashed | rested) & ~resetting
         return state.astype(np.float32), reward, terminated

@@ -53,12 +53,14 @@ class Streams:
     def take(self, rows: np.ndarray, k: int) -> np.ndarray:
         """The next k values of each env in `rows`: (len(rows), k), advancing those streams."""
         pos = self.pos[rows]
-        for i in rows[pos + k > self.block]:
-            self._refill(int(i))
-        pos = self.pos[rows]
-        out = self.buf[rows[:, None], pos[:, None] + np.arange(k)]
+        low = rows[pos + k > self.block]
+        if low.size:
+            for i in low.tolist():
+                self._refill(i)
+            pos = self.pos[rows]
         self.pos[rows] = pos + k
-        return out
+        flat = rows * self.block + pos  # (len(rows),) index of each env's first value
+        return self.buf.reshape(-1)[flat[:, None] + np.arange(k)]
 
     def take_one(self, i: int, k: int) -> list[float]:
         """The next k values of env i as Python floats."""
