@@ -1,0 +1,175 @@
+"""Train a population of tabular Sarsa agents on the gymnasium vector env.
+
+S seeds x E envs per seed run as one SyncVectorEnv of S * E sub-envs (seed-major); each env
+step is one `env.step` and one jitted Sarsa call for the whole population (sarsa.py). A seed
+stops learning after `config.episodes` episodes while the others finish; its later episodes
+are dropped from its log.
+
+Envs per seed: E = 1 is exactly the paper's sequential Sarsa (one update per env step, epsilon
+by episode). E > 1 shares one table over E envs (updates of a batch hitting one cell average
+their TD errors) and amortises the jitted call over more env steps.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import asdict, dataclass, field
+
+import jax
+import numpy as np
+
+from jaxlander.discretize import get_scheme
+from jaxlander.envs import EnvOptions, N_ACTIONS, make_vec_env
+from jaxlander.rollout import Episodes, VecRollout
+from jaxlander.sarsa import (EPSILON_SCHEDULES, SarsaParams, first_input, init_state,
+                             make_population_step, pack)
+from jaxlander.sarsa_agent import SarsaAgent
+from jaxlander.seeding import population_env_seeds
+from jaxlander.training import SeedRun, TrainResult
+
+DEFAULT_ENVS_PER_SEED = 1
+
+
+@dataclass(frozen=True, kw_only=True)
+class SarsaConfig:
+    """Tabular Sarsa settings (defaults: the paper's)."""
+
+    scheme: str | dict = "5x4y"  # a name in discretize.SCHEMES or a dict (scheme_from_dict)
+    episodes: int = 10_000  # training episodes per seed
+    alpha: float = 0.3  # constant step size
+    gamma: float = 0.95  # discount
+    epsilon_schedule: str = "paper"  # "paper" or "code" (NOTES.md)
+    extra: dict = field(default_factory=dict)  # free-form labels carried into the outputs
+
+    def __post_init__(self):
+        get_scheme(self.scheme)  # raises for an unknown scheme
+        if not isinstance(self.episodes, int) or isinstance(self.episodes, bool) or self.episodes < 1:
+            raise ValueError(f"SarsaConfig.episodes must be an int >= 1, got {self.episodes!r}")
+        if not 0 < self.alpha <= 1:
+            raise ValueError(f"SarsaConfig.alpha must be in (0, 1], got {self.alpha!r}")
+        if not 0 <= self.gamma <= 1:
+            raise ValueError(f"SarsaConfig.gamma must be in [0, 1], got {self.gamma!r}")
+        if self.epsilon_schedule not in EPSILON_SCHEDULES:
+            raise ValueError(f"SarsaConfig.epsilon_schedule must be one of {sorted(EPSILON_SCHEDULES)}, "
+                             f"got {self.epsilon_schedule!r}")
+
+    @property
+    def scheme_obj(self):
+        return get_scheme(self.scheme)
+
+    def params(self) -> SarsaParams:
+        return SarsaParams(scheme=self.scheme_obj, episodes=self.episodes, alpha=self.alpha,
+                           gamma=self.gamma, epsilon_schedule=self.epsilon_schedule)
+
+    def as_dict(self) -> dict:
+        d = asdict(self)
+        d["scheme"] = self.scheme_obj.describe()
+        return d
+
+
+def _first_episodes(log: Episodes, n: int) -> Episodes:
+    return Episodes(*(col[:n] for col in log))
+
+
+class _Progress:
+    """tqdm bar over the population's episodes: mean return of the last 100, env steps/s."""
+
+    def __init__(self, enabled: bool, total: int, label: str):
+        self.bar = None
+        if enabled:
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=total, unit="ep", desc=label, smoothing=0.1)
+        self.t0 = self.last = time.perf_counter()
+        self.n = 0
+
+    def update(self, done: int, rollout: VecRollout, env_steps: int):
+        now = time.perf_counter()
+        if self.bar is None or (now - self.last < 0.5 and done < self.bar.total):
+            return
+        self.last = now
+        self.bar.update(done - self.n)
+        self.n = done
+        self.bar.set_postfix(ret=f"{rollout.recent_mean_return(100):.1f}",
+                             sps=f"{env_steps / (now - self.t0):.0f}", refresh=False)
+
+    def close(self):
+        if self.bar is not None:
+            self.bar.close()
+
+
+def bare_steps_per_second(num_envs: int, env_options: dict, steps: int, seed: int = 0) -> float:
+    """Sub-env steps/s of the same vector env stepped with uniform random actions."""
+    env = make_vec_env(num_envs, **env_options)
+    try:
+        rollout = VecRollout(env, population_env_seeds([seed], num_envs))
+        rng = np.random.default_rng(seed)
+        actions = rng.integers(0, N_ACTIONS, size=(steps, num_envs))
+        t0 = time.perf_counter()
+        for t in range(steps):
+            rollout.step(actions[t])
+        return steps * num_envs / (time.perf_counter() - t0)
+    finally:
+        env.close()
+
+
+def train_sarsa(config: SarsaConfig, seeds, env_options: dict, *, progress: bool = True,
+                envs_per_seed: int = DEFAULT_ENVS_PER_SEED, bench_steps: int = 0) -> TrainResult:
+    """Train one Sarsa agent per seed (a population, in one process) under `env_options`.
+
+    bench_steps > 0 afterwards steps the same vector env that many times with random actions and
+    records training vs bare env steps/s in `extra`."""
+    seeds = tuple(int(s) for s in seeds)
+    if not seeds or len(set(seeds)) != len(seeds):
+        raise ValueError(f"seeds must be distinct ints, got {seeds!r}")
+    if not isinstance(envs_per_seed, int) or envs_per_seed < 1:
+        raise ValueError(f"envs_per_seed must be an int >= 1, got {envs_per_seed!r}")
+    options = EnvOptions.build(**env_options)
+    # Synchronous CPU dispatch: the tiny per-step call then runs on this thread instead of
+    # waking a worker (measured ~2x cheaper in the env loop). Process-wide; only takes effect
+    # if set before JAX's first computation.
+    jax.config.update("jax_cpu_enable_async_dispatch", False)
+    num_seeds, n = len(seeds), len(seeds) * envs_per_seed
+    scheme = config.scheme_obj
+    step = make_population_step(config.params())
+    state = init_state(scheme, seeds, envs_per_seed)
+    env = make_vec_env(n, **env_options)
+    backend = getattr(env, "backend_name", "gymnasium")
+    bar = _Progress(progress, total=num_seeds * config.episodes, label=f"sarsa {scheme.name}")
+    t0 = time.perf_counter()
+    try:
+        rollout = VecRollout(env, population_env_seeds(seeds, envs_per_seed), num_groups=num_seeds)
+        inp = first_input(rollout.obs, num_seeds)
+        step = step.lower(state, inp).compile()  # compile outside the timed loop
+        t0 = time.perf_counter()
+        vec_steps = 0
+        while True:
+            state, actions = step(state, inp)
+            actions = np.asarray(actions).reshape(n)
+            if (rollout.episodes_done >= config.episodes).all():
+                break
+            t = rollout.step(actions)  # the env may execute another action (engine failure);
+            vec_steps += 1  # the agent learns from the one it chose
+            inp = pack(t.obs, t.reward, t.terminated, t.truncated, t.reset_step, num_seeds)
+            bar.update(int(np.minimum(rollout.episodes_done, config.episodes).sum()), rollout, vec_steps * n)
+    finally:
+        bar.close()
+        env.close()
+    wall = time.perf_counter() - t0
+    q = np.asarray(jax.device_get(state.q))
+    updates = np.asarray(state.updates)
+    runs = tuple(
+        SeedRun(seed=seed,
+                agent=SarsaAgent(q[g], scheme, info={"seed": seed, "episodes": config.episodes,
+                                                     "env_options": options.describe()}),
+                episodes=_first_episodes(rollout.episodes(g), config.episodes))
+        for g, seed in enumerate(seeds))
+    extra = {"envs_per_seed": envs_per_seed, "vector_env_steps": vec_steps,
+             "sub_env_steps": vec_steps * n, "train_env_steps_per_s": vec_steps * n / wall,
+             "learned_transitions_per_s": float(updates.sum()) / wall}
+    if bench_steps > 0:
+        bare = bare_steps_per_second(n, env_options, bench_steps)
+        extra.update(bare_env_steps_per_s=bare, bench_steps=bench_steps, train_vs_bare=extra["train_env_steps_per_s"] / bare)
+    return TrainResult(algorithm="sarsa", config={**config.as_dict(), "envs_per_seed": envs_per_seed},
+                       env_options=options.describe(), runs=runs, wall_time_s=wall,
+                       env_steps=int(updates.sum()), backend=backend, extra=extra)
