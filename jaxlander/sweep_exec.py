@@ -68,15 +68,19 @@ class LocalExecutor:
 class InlineExecutor:
     """Runs each cell in this process when it is waited on (debugging, tiny tests)."""
 
+    class Handle:
+        def __init__(self, payload):
+            self.payload = payload
+
     def submit(self, payload):
-        return [payload]
+        return self.Handle(payload)
 
     def wait(self, handles):
         return [handles[0]]
 
     @staticmethod
     def result(handle):
-        return run_cell(handle[0])
+        return run_cell(handle.payload)
 
     def shutdown(self, interrupted: bool = False):
         pass

@@ -34,7 +34,12 @@ ALGORITHM_TRAINERS = {
 NOT_TRAINER_OPTIONS = ("progress", "bench_steps")
 # Policies an `evaluate` cell can wrap a trained agent in: name -> "module:function" called as
 # fn(agent, env_settings: EnvSettings) -> agent. "greedy" is the agent itself.
-POLICIES: dict[str, str | None] = {"greedy": None}
+POLICIES: dict[str, str | None] = {
+    "greedy": None,
+    "pomdp": "jaxlander.belief_agents:pomdp_policy",  # the paper's POMDP agent (Sarsa)
+    "pomdp-authors": "jaxlander.belief_agents:pomdp_authors_policy",  # the authors' 10 hypotheses
+    "filter": "jaxlander.belief_agents:filter_policy",  # Kalman-filtered belief (Sarsa, DQN)
+}
 
 
 class SettingsError(ValueError):
@@ -94,6 +99,12 @@ class AgentSettings:
     def __post_init__(self):
         if self.policy not in POLICIES:
             raise ValueError(f"policy must be one of {sorted(POLICIES)}, got {self.policy!r}")
+        if POLICIES[self.policy] is not None:
+            try:
+                load_object(POLICIES[self.policy])
+            except (ModuleNotFoundError, AttributeError) as exc:
+                raise ValueError(f"policy {self.policy!r} needs {POLICIES[self.policy]}, which is not "
+                                 f"available ({exc})") from None
 
 
 @dataclass(frozen=True, kw_only=True)
