@@ -24,7 +24,7 @@ def add_parser(algos) -> None:
     p.add_argument("--epsilon-schedule", default="paper", choices=sorted(EPSILON_SCHEDULES),
                    help="'paper' (default) or the authors' 'code' schedule")
     p.add_argument("--envs-per-seed", type=int, default=DEFAULT_ENVS_PER_SEED,
-                   help=f"sub-envs sharing each seed's table (default {DEFAULT_ENVS_PER_SEED}: the paper's sequential Sarsa)")
+                   help=f"sub-envs sharing each seed's table (default {DEFAULT_ENVS_PER_SEED}; 1 is the paper's sequential Sarsa exactly)")
     p.add_argument("--eval-episodes", type=int, default=100, help="final greedy evaluation episodes per seed")
     p.add_argument("--bench-steps", type=int, default=2000,
                    help="afterwards step the same vector env this many times with random actions "
