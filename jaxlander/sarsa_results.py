@@ -1,0 +1,135 @@
+"""The Sarsa deliverables from finished runs: random baseline, figures, the chosen saved agent.
+
+    python -m jaxlander.sarsa_results random --episodes 10000 --seeds 0,1,2
+    python -m jaxlander.sarsa_results figures
+    python -m jaxlander.sarsa_results agent
+
+Runs live under results/sarsa/<scheme>/ (written by `python -m jaxlander train sarsa`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import shutil
+import time
+from pathlib import Path
+
+import numpy as np
+
+from jaxlander.baselines import RandomAgent
+from jaxlander.envs import make_vec_env
+from jaxlander.io import atomic_write_json, atomic_write_text
+from jaxlander.outputs import csv_text
+from jaxlander.provenance import provenance
+from jaxlander.rollout import VecRollout
+from jaxlander.seeding import population_env_seeds
+
+ROOT = Path("results")
+SARSA = ROOT / "sarsa"
+ENVS_PER_SEED = 4
+
+
+def random_returns(seeds, episodes: int, envs_per_seed: int = ENVS_PER_SEED) -> dict[int, np.ndarray]:
+    """Per-seed returns of the uniform random agent on the training env seeds."""
+    env = make_vec_env(len(seeds) * envs_per_seed)
+    try:
+        rollout = VecRollout(env, population_env_seeds(seeds, envs_per_seed), num_groups=len(seeds))
+        agents = [RandomAgent(seed) for seed in seeds]
+        while (rollout.episodes_done < episodes).any():
+            obs = rollout.obs.reshape(len(seeds), envs_per_seed, -1)
+            rollout.step(np.concatenate([a.act(o) for a, o in zip(agents, obs)]))
+    finally:
+        env.close()
+    return {seed: rollout.episodes(g).ret[:episodes] for g, seed in enumerate(seeds)}
+
+
+def run_random(seeds, episodes: int) -> None:
+    t0 = time.perf_counter()
+    rets = random_returns(seeds, episodes)
+    rows = ((seed, i, f"{r:.4f}") for seed, rs in rets.items() for i, r in enumerate(rs))
+    out = SARSA / "random"
+    atomic_write_text(out / "returns.csv", csv_text(["seed", "episode", "return"], rows))
+    atomic_write_json(out / "provenance.json", provenance(
+        seeds=list(seeds), episodes=episodes, envs_per_seed=ENVS_PER_SEED,
+        wall_time_s=round(time.perf_counter() - t0, 2),
+        mean_return={str(s): float(r.mean()) for s, r in rets.items()}))
+
+
+def read_returns(folder: Path) -> list[np.ndarray]:
+    by_seed: dict[int, list[float]] = {}
+    with (folder / "returns.csv").open() as f:
+        for row in csv.DictReader(f):
+            by_seed.setdefault(int(row["seed"]), []).append(float(row["return"]))
+    return [np.asarray(v) for _, v in sorted(by_seed.items())]
+
+
+def figure(path: Path, names: list[str], title: str) -> None:
+    from jaxlander.plots import compare_curves_figure
+
+    groups, sources = {}, {}
+    for name in names:
+        folder = SARSA / name
+        if (folder / "returns.csv").is_file():
+            groups[name] = read_returns(folder)
+            prov = json.loads((folder / "provenance.json").read_text())
+            sources[name] = {k: prov.get(k) for k in ("command", "git_revision", "seeds", "wall_time_s", "date")}
+    compare_curves_figure(path, groups, curve="blocks", title=title)
+    atomic_write_json(path.with_suffix(".json"), provenance(
+        figure=path.name, curve="means of 100-episode blocks, mean over seeds, 95% t-interval band",
+        sources=sources, missing=[n for n in names if n not in groups]))
+
+
+def run_figures() -> None:
+    figure(SARSA / "ours_vs_naive_vs_random.png", ["5x4y", "naive", "random"],
+           "Sarsa: 5x4y vs naive discretisation vs random")
+    figure(SARSA / "schemes.png", ["5x4y", "7x5y", "3x3y", "1x1y", "naive"],
+           "Sarsa: discretisation schemes")
+
+
+def run_agent(scheme: str = "5x4y") -> None:
+    """Copy the seed with the best held-out greedy mean to results/agents/sarsa-<scheme>.npz."""
+    folder = SARSA / scheme
+    ev = json.loads((folder / "evaluation.json").read_text())
+    scores = {seed: d["mean"] for seed, d in ev["per_seed"].items()}
+    best = max(scores, key=scores.get)
+    dest = ROOT / "agents" / f"sarsa-{scheme}.npz"
+    dest.parent.mkdir(parents=True, exist_ok=True)
+    tmp = dest.with_name(f".{dest.name}.tmp")
+    shutil.copyfile(folder / ev["agent_files"][best], tmp)
+    tmp.replace(dest)
+    train_prov = json.loads((folder / "provenance.json").read_text())
+    atomic_write_json(dest.with_suffix(".json"), provenance(
+        agent=dest.name, chosen_seed=int(best),
+        choice="the seed with the highest greedy mean over its 100 held-out evaluation episodes",
+        per_seed=ev["per_seed"], mean_over_seeds=ev["mean_over_seeds"],
+        ci_over_seeds=[ev["ci_low_over_seeds"], ev["ci_high_over_seeds"]],
+        source=str(folder / ev["agent_files"][best]),
+        training={k: train_prov.get(k) for k in ("command", "git_revision", "seeds", "wall_time_s", "date")}))
+
+
+def main(argv=None) -> int:
+    from jaxlander.cli_common import parse_seeds
+
+    p = argparse.ArgumentParser(prog="python -m jaxlander.sarsa_results", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = p.add_subparsers(dest="what", required=True)
+    r = sub.add_parser("random")
+    r.add_argument("--episodes", type=int, default=10_000)
+    r.add_argument("--seeds", type=parse_seeds, default=(0, 1, 2))
+    sub.add_parser("figures")
+    a = sub.add_parser("agent")
+    a.add_argument("--scheme", default="5x4y")
+    args = p.parse_args(argv)
+    if args.what == "random":
+        run_random(args.seeds, args.episodes)
+    elif args.what == "figures":
+        run_figures()
+    else:
+        run_agent(args.scheme)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
