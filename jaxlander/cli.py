@@ -16,6 +16,7 @@ COMMAND_MODULES = (
     "jaxlander.commands.evaluate",
     "jaxlander.commands.render",
     "jaxlander.commands.robustness",
+    "jaxlander.commands.report",
 )
 
 

@@ -1,0 +1,62 @@
+"""python -m jaxlander report: claims beside our numbers, from real (tiny) sweep outputs."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from jaxlander import sweep
+from jaxlander.cli import main as cli_main
+
+# The discretization and failure sweeps' shapes, at tiny budgets (real training).
+DISCRETIZATION = """
+[base]
+algorithm = "sarsa"
+sarsa.episodes = 3
+random.episodes = 3
+random.num_envs = 2
+eval.episodes = 3
+eval.num_envs = 3
+[grid]
+agent = [
+  { label = "5x4y", sarsa.scheme = "5x4y" },
+  { label = "naive", sarsa.scheme = "naive" },
+  { label = "random", algorithm = "random" },
+]
+[[figures]]
+name = "scores"
+type = "scores"
+x = "agent"
+"""
+
+FAILURE = """
+[base]
+algorithm = "sarsa"
+sarsa.scheme = "5x4y"
+sarsa.episodes = 3
+eval.episodes = 3
+eval.num_envs = 3
+env.failure = 0.2
+[grid]
+agent = [{ label = "sarsa", algorithm = "sarsa" }]
+variant = [{ label = "vanilla", kind = "evaluate" }, { label = "retrained", kind = "train" }]
+"""
+
+
+def test_report_puts_claims_beside_numbers_and_embeds_figures(tmp_path: Path):
+    root = tmp_path / "results"
+    for name, text in (("discretization", DISCRETIZATION), ("failure", FAILURE)):
+        path = tmp_path / f"{name}.toml"
+        path.write_text(text)
+        assert sweep.main([str(path), "--out", str(root / name), "--executor", "inline",
+                           "--seeds", "0,1", "--no-progress"]) == 0
+    assert cli_main(["report", "--root", str(root)]) == 0
+    text = (root / "REPORT.md").read_text()
+    assert "Sarsa 5x4y reaches 170+" in text and "Naive discretisation barely beats random" in text
+    assert "Vanilla sarsa >= 100 under engine failure" in text
+    assert "n=2 seeds: 0,1" in text  # our numbers carry their seeds
+    assert "![discretization scores](discretization/scores.png)" in text
+    assert "Not run yet: hidden, forces, noise, combined" in text
+    assert "## What did not reproduce, and why" in text and "## Faithful and improved variants" in text
+    for line in text.splitlines():  # a claim row is either measured or marked not run
+        if line.startswith("| Vanilla sarsa"):
+            assert "not run" not in line and ("reproduced" in line)
