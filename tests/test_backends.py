@@ -66,6 +66,15 @@ def test_lean_equals_gymnasium_heuristic(opts):
         assert landings >= 2  # the +100 "at rest" branch was compared
 
 
+@pytest.mark.parametrize("n", [1, 2])
+def test_lean_equals_gymnasium_few_envs(n):
+    # up to streams.SMALL envs lean takes its Python-float paths; check them too
+    opts = {"noise": 0.05, "failure": 0.2, "force": "medium"}
+    episodes, _, _ = _assert_same_trajectory(opts, n=n, steps=500, heuristic=False, seeds=list(range(7, 7 + n)))
+    assert episodes >= 2 * n
+    _assert_same_trajectory({}, n=n, steps=400, heuristic=True, seeds=list(range(50, 50 + n)))
+
+
 def test_lean_time_limit_truncates_like_gymnasium():
     # under weak gravity gymnasium's heuristic hovers seed 5's lander to the 1000-step limit
     _, truncations, _ = _assert_same_trajectory({"gravity": -1.0}, n=2, steps=1010, heuristic=True, seeds=[5, 6])
@@ -159,7 +168,9 @@ def test_auto_selection_rules():
     assert AUTO_ORDER[0] == "lean"
     assert choose_backend("auto", 8, clean) == "lean"
     assert choose_backend("auto", 8, EnvOptions.build(noise=0.1, failure=0.1, force="large")) == "lean"
-    assert choose_backend("auto", 1, clean) == "lean"
+    assert choose_backend("auto", 2, clean) == "lean"
+    assert choose_backend("auto", 1, clean) == "gymnasium"  # no faster with one env
+    assert choose_backend("lean", 1, clean) == "lean"
     assert choose_backend("auto", 4, EnvOptions.build(enable_wind=True)) == "gymnasium"
     assert choose_backend("auto", 4, EnvOptions.build(continuous=True)) == "gymnasium"
     assert choose_backend("auto", 4, clean, render_mode="rgb_array") == "gymnasium"
@@ -167,6 +178,7 @@ def test_auto_selection_rules():
     env = make_vec_env(2, enable_wind=True)
     assert env.backend_name == "gymnasium"
     assert make_vec_env(2).backend_name == "lean"
+    assert make_vec_env(1).backend_name == "gymnasium"
 
 
 def test_gravity_kwarg_supported_and_identical():

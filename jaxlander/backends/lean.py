@@ -16,6 +16,8 @@ wind, rendering (backends/__init__.py falls back to gymnasium for those).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import gymnasium as gym
 from gymnasium.envs.box2d.lunar_lander import FPS, LEG_DOWN, SCALE, VIEWPORT_H, VIEWPORT_W
@@ -23,16 +25,19 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode
 
 from jaxlander.backends.lander_physics import HELIPAD_Y, RESET_DRAWS, Definitions, Lander, step_landers
-from jaxlander.backends.streams import Streams, std_normal, uniform01
+from jaxlander.backends.streams import SMALL, Streams, std_normal, uniform01
 from jaxlander.wrappers import _FAILURE_STREAM, _FORCE_STREAM, _NOISE_STREAM, _own_rng
 
 MAX_EPISODE_STEPS = 1000  # LunarLander-v3's TimeLimit
 _BLOCK = 256  # values read ahead per stream and env
 # LunarLander.step's state scaling per column: ((raw - _OFF) * _MUL) / _DIV
 _OFF = np.array([VIEWPORT_W / SCALE / 2, HELIPAD_Y + LEG_DOWN / SCALE, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+_OFF_Y = HELIPAD_Y + LEG_DOWN / SCALE
+_HALF_W, _HALF_H = VIEWPORT_W / SCALE / 2, VIEWPORT_H / SCALE / 2
 _MUL = np.array([1.0, 1.0, VIEWPORT_W / SCALE / 2, VIEWPORT_H / SCALE / 2, 1.0, 20.0, 1.0, 1.0])
 _SHAPING = np.array([-100.0, -100.0, -100.0, 10.0, 10.0])  # LunarLander.step's shaping weights
 _FUEL = np.array([0.0, 0.03, 0.30, 0.03])  # fuel cost per executed action: side 0.03, main 0.30
+_FUEL_LIST = _FUEL.tolist()
 _DIV = np.array([VIEWPORT_W / SCALE / 2, VIEWPORT_H / SCALE / 2, FPS, FPS, 1.0, FPS, 1.0, 1.0])
 
 
@@ -145,7 +150,8 @@ class LeanLunarLanderVec(gym.vector.VectorEnv):
         raw = np.array(step_landers(self._landers, executed.tolist(), dispersion, self._before, forces),
                        dtype=np.float64).reshape(n, 10)
         self._before = raw[:, [0, 1, 4]].tolist()
-        obs, reward, terminated = self._shape(raw, executed, resetting)
+        shape = self._shape_small if n <= SMALL else self._shape
+        obs, reward, terminated = shape(raw, executed, resetting)
         self._elapsed = np.where(resetting, 0, self._elapsed + 1)
         truncated = stepping & (self._elapsed >= MAX_EPISODE_STEPS)
         if self._noise_sd is not None:
@@ -175,3 +181,27 @@ class LeanLunarLanderVec(gym.vector.VectorEnv):
         reward[resetting] = 0.0
         terminated = (crashed | rested) & ~resetting
         return state.astype(np.float32), reward, terminated
+
+    def _shape_small(self, raw: np.ndarray, executed: np.ndarray, resetting: np.ndarray):
+        """_shape for a few envs: the same float64 operations on Python floats (LunarLander.step's own form)."""
+        states, rewards, terms = [], [], []
+        prev = self._prev_shaping.tolist()
+        for (x, y, vx, vy, angle, w, leg0, leg1, awake, game_over), a, r, i in zip(
+            raw.tolist(), executed.tolist(), resetting.tolist(), range(len(raw))
+        ):
+            s = [(x - _HALF_W) / _HALF_W, (y - _OFF_Y) / _HALF_H, vx * _HALF_W / FPS, vy * _HALF_H / FPS,
+                 angle, 20.0 * w / FPS, leg0, leg1]
+            shaping = (-100 * math.sqrt(s[0] * s[0] + s[1] * s[1]) - 100 * math.sqrt(s[2] * s[2] + s[3] * s[3])
+                       - 100 * abs(angle) + 10 * leg0 + 10 * leg1)
+            reward = shaping - prev[i] - _FUEL_LIST[a]
+            prev[i] = shaping
+            crashed = game_over > 0 or abs(s[0]) >= 1.0
+            if crashed:
+                reward = -100.0
+            if awake == 0:
+                reward = 100.0
+            states.append(s)
+            rewards.append(0.0 if r else reward)
+            terms.append(not r and (crashed or awake == 0))
+        self._prev_shaping = np.array(prev)
+        return np.array(states, dtype=np.float32), np.array(rewards), np.array(terms, dtype=bool)

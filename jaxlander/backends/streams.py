@@ -14,6 +14,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+SMALL = 4  # up to this many rows, take() loops in Python
 Draw = Callable[[np.random.Generator, int], np.ndarray]
 
 
@@ -52,6 +53,8 @@ class Streams:
 
     def take(self, rows: np.ndarray, k: int) -> np.ndarray:
         """The next k values of each env in `rows`: (len(rows), k), advancing those streams."""
+        if len(rows) <= SMALL:  # a Python loop beats numpy's fixed costs for a few envs
+            return np.array([self.take_one(i, k) for i in rows.tolist()]).reshape(len(rows), k)
         pos = self.pos[rows]
         low = rows[pos + k > self.block]
         if low.size:
