@@ -55,7 +55,7 @@ class DQNConfig:
     total_steps: int = 300_000  # env steps per seed
     eval_episodes: int = 100  # greedy episodes per evaluation during training (0 = none)
     eval_threshold: float = 150.0  # rolling-100 training mean that triggers an evaluation
-    eval_gap: int = 20_000  # least env steps between two evaluations of a seed
+    eval_gap: int = 15_000  # least env steps between two evaluations of a seed
     solve_score: float = 200.0  # an evaluation mean at least this solves the seed
     stop_on_solve: bool = True  # a seed stops (and keeps those parameters) once solved
     overlap: bool = True  # act with the previous update's parameters (update runs meanwhile)
