@@ -169,7 +169,7 @@ def test_auto_selection_rules():
     assert choose_backend("auto", 8, clean) == "lean"
     assert choose_backend("auto", 8, EnvOptions.build(noise=0.1, failure=0.1, force="large")) == "lean"
     assert choose_backend("auto", 2, clean) == "lean"
-    assert choose_backend("auto", 1, clean) == "gymnasium"  # no faster with one env
+    assert choose_backend("auto", 1, clean) == "lean"
     assert choose_backend("lean", 1, clean) == "lean"
     assert choose_backend("auto", 4, EnvOptions.build(enable_wind=True)) == "gymnasium"
     assert choose_backend("auto", 4, EnvOptions.build(continuous=True)) == "gymnasium"
@@ -178,7 +178,7 @@ def test_auto_selection_rules():
     env = make_vec_env(2, enable_wind=True)
     assert env.backend_name == "gymnasium"
     assert make_vec_env(2).backend_name == "lean"
-    assert make_vec_env(1).backend_name == "gymnasium"
+    assert make_vec_env(1).backend_name == "lean"
 
 
 def test_gravity_kwarg_supported_and_identical():

@@ -12,8 +12,8 @@
              thread. Statistically, not bitwise, equivalent (its own RNG). Clean env only: it has
              no body access, so no force and no wind; noise and failure are not implemented here.
 
-backend="auto" picks the first of AUTO_ORDER that is available, supports the options and has at
-least AUTO_MIN_ENVS sub-envs; the chosen name is on the returned env as `env.backend_name`
+backend="auto" picks the first of AUTO_ORDER that is available and supports the options (lean
+measured no slower than gymnasium from 1 env up: python -m jaxlander.bench env); the chosen name is on the returned env as `env.backend_name`
 (trainers record it in provenance). lean_mp and envpool are never picked automatically: lean_mp
 only pays when a core is idle (measure with the bench), envpool is not bitwise equivalent.
 """
@@ -25,9 +25,6 @@ from dataclasses import dataclass
 
 BACKEND_NAMES = ("auto", "gymnasium", "lean", "lean_mp", "envpool")
 AUTO_ORDER = ("lean", "gymnasium")
-# auto picks lean from this many sub-envs: below it numpy's fixed cost per step leaves lean no
-# faster than gymnasium (python -m jaxlander.bench env --envs 1,2,4); the results are identical
-AUTO_MIN_ENVS = {"lean": 2}
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -100,7 +97,7 @@ def choose_backend(backend: str, num_envs: int, options, render_mode=None) -> st
         for name in AUTO_ORDER:
             if name == "gymnasium":
                 return name
-            if num_envs >= AUTO_MIN_ENVS.get(name, 1) and BACKENDS[name].why_not(num_envs, options, render_mode) is None:
+            if BACKENDS[name].why_not(num_envs, options, render_mode) is None:
                 return name
         return "gymnasium"
     reason = BACKENDS[backend].why_not(num_envs, options, render_mode)

@@ -95,7 +95,7 @@ class LeanLunarLanderVec(gym.vector.VectorEnv):
             if s is not None:
                 self._seed(i, s)
         self._started = True
-        obs, _ = self._advance(np.ones(n, dtype=bool), np.zeros(n, dtype=np.int64))
+        obs, _ = self._advance_any(np.ones(n, dtype=bool), np.zeros(n, dtype=np.int64))
         self._autoreset[:] = False
         return obs, {}
 
@@ -110,7 +110,7 @@ class LeanLunarLanderVec(gym.vector.VectorEnv):
                 f"actions must be {self.num_envs} integers in 0..3, got {actions!r}"
             )
         resetting = self._autoreset.copy()
-        obs, (reward, terminated, truncated, info) = self._advance(resetting, actions.astype(np.int64))
+        obs, (reward, terminated, truncated, info) = self._advance_any(resetting, actions.astype(np.int64))
         self._autoreset = terminated | truncated
         return obs, reward, terminated, truncated, info
 
@@ -124,6 +124,46 @@ class LeanLunarLanderVec(gym.vector.VectorEnv):
         self._noise.seed(i, _own_rng(seed, _NOISE_STREAM))
         self._failure.seed(i, _own_rng(seed, _FAILURE_STREAM))
         self._force.seed(i, _own_rng(seed, _FORCE_STREAM))
+
+    def _advance_any(self, resetting: np.ndarray, actions: np.ndarray):
+        return (self._advance_small if self.num_envs <= SMALL else self._advance)(resetting, actions)
+
+    def _finish(self, obs, reward, terminated, resetting, info):
+        """Time limit and observation noise, shared by both paths."""
+        self._elapsed = np.where(resetting, 0, self._elapsed + 1)
+        truncated = ~resetting & (self._elapsed >= MAX_EPISODE_STEPS)
+        if self._noise_sd is not None:
+            z = self._noise.take(self._all, 8)  # (N, 8), reset observations are noisy too
+            obs = (obs + z * self._noise_sd).astype(np.float32)
+        return obs, (reward, terminated, truncated, info)
+
+    def _advance_small(self, resetting: np.ndarray, actions: np.ndarray):
+        """_advance for a few envs: the same draws and float64 operations, on Python lists."""
+        n = self.num_envs
+        reset_l = resetting.tolist()
+        for i, r in enumerate(reset_l):
+            if r:
+                self._landers[i].build(self._defs, self.gravity, self._env_stream.take_one(i, RESET_DRAWS))
+        executed = [0 if r else a for r, a in zip(reset_l, actions.tolist())]
+        info = {}
+        stepping = ~resetting
+        if self.options.failure > 0 and not all(reset_l):
+            failed = [not r and self._failure.take_one(i, 1)[0] < self.options.failure for i, r in enumerate(reset_l)]
+            executed = [0 if f else a for f, a in zip(failed, executed)]
+            info.update(executed_action=np.array(executed, dtype=np.int64), _executed_action=stepping.copy(),
+                        engine_failed=np.array(failed, dtype=bool), _engine_failed=stepping.copy())
+        forces = None
+        if self.options.force is not None and not all(reset_l):
+            (mx, my), (sx, sy) = self._force_mean.tolist(), self._force_sd.tolist()
+            forces = [None if r else self._force.take_one(i, 2) for i, r in enumerate(reset_l)]
+            forces = [None if z is None else (mx + sx * z[0], my + sy * z[1]) for z in forces]
+            info.update(applied_force=np.array([f or (0.0, 0.0) for f in forces]), _applied_force=stepping.copy())
+        dispersion = [self._env_stream.take_one(i, 2) for i in range(n)]
+        flat = step_landers(self._landers, executed, dispersion, self._before, forces)
+        rows = [flat[10 * i : 10 * i + 10] for i in range(n)]
+        self._before = [[r[0], r[1], r[4]] for r in rows]
+        obs, reward, terminated = self._shape_small(rows, executed, reset_l)
+        return self._finish(obs, reward, terminated, resetting, info)
 
     def _advance(self, resetting: np.ndarray, actions: np.ndarray):
         """Reset the `resetting` sub-envs (each takes its reset's own physics step) and step the rest."""
@@ -150,14 +190,8 @@ class LeanLunarLanderVec(gym.vector.VectorEnv):
         raw = np.array(step_landers(self._landers, executed.tolist(), dispersion, self._before, forces),
                        dtype=np.float64).reshape(n, 10)
         self._before = raw[:, [0, 1, 4]].tolist()
-        shape = self._shape_small if n <= SMALL else self._shape
-        obs, reward, terminated = shape(raw, executed, resetting)
-        self._elapsed = np.where(resetting, 0, self._elapsed + 1)
-        truncated = stepping & (self._elapsed >= MAX_EPISODE_STEPS)
-        if self._noise_sd is not None:
-            z = self._noise.take(self._all, 8)  # (N, 8), reset observations are noisy too
-            obs = (obs + z * self._noise_sd).astype(np.float32)
-        return obs, (reward, terminated, truncated, info)
+        obs, reward, terminated = self._shape(raw, executed, resetting)
+        return self._finish(obs, reward, terminated, resetting, info)
 
     def _shape(self, raw: np.ndarray, executed: np.ndarray, resetting: np.ndarray):
         """Observation, reward and termination from raw Box2D rows, as LunarLander.step computes them.
@@ -182,12 +216,12 @@ class LeanLunarLanderVec(gym.vector.VectorEnv):
         terminated = (crashed | rested) & ~resetting
         return state.astype(np.float32), reward, terminated
 
-    def _shape_small(self, raw: np.ndarray, executed: np.ndarray, resetting: np.ndarray):
+    def _shape_small(self, rows: list, executed: list[int], resetting: list[bool]):
         """_shape for a few envs: the same float64 operations on Python floats (LunarLander.step's own form)."""
         states, rewards, terms = [], [], []
         prev = self._prev_shaping.tolist()
         for (x, y, vx, vy, angle, w, leg0, leg1, awake, game_over), a, r, i in zip(
-            raw.tolist(), executed.tolist(), resetting.tolist(), range(len(raw))
+            rows, executed, resetting, range(len(rows))
         ):
             s = [(x - _HALF_W) / _HALF_W, (y - _OFF_Y) / _HALF_H, vx * _HALF_W / FPS, vy * _HALF_H / FPS,
                  angle, 20.0 * w / FPS, leg0, leg1]
