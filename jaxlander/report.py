@@ -82,7 +82,8 @@ def best_rolling(sweep: Sweep, row: dict | None, window: int = 100) -> str:
 
 
 def verdict(ok: bool | None) -> str:
-    return {True: "reproduced", False: "**not reproduced**", None: "n/a"}[ok]
+    return {True: "reproduced", False: "**not reproduced**", None: "n/a",
+            "weak": "same order, CIs overlap"}[ok]
 
 
 def _ge(row, value) -> bool | None:
@@ -93,7 +94,12 @@ def _order(*rows) -> bool | None:
     if any(r is None for r in rows):
         return None
     means = [float(r["mean"]) for r in rows]
-    return all(a > b for a, b in zip(means, means[1:]))
+    if not all(a > b for a, b in zip(means, means[1:])):
+        return False
+    lows = [float(r["ci_low"]) if r["ci_low"] else float("nan") for r in rows]
+    highs = [float(r["ci_high"]) if r["ci_high"] else float("nan") for r in rows]
+    separated = all(lo > hi for lo, hi in zip(lows, highs[1:]))  # NaN (one seed) compares False
+    return True if separated else "weak"
 
 
 def claims(s: dict[str, Sweep]) -> list[tuple[str, str, str, bool | None]]:
@@ -121,12 +127,12 @@ def claims(s: dict[str, Sweep]) -> list[tuple[str, str, str, bool | None]]:
         row = get(fa, agent=algo, variant="vanilla")
         out.append((f"Vanilla {algo} >= 100 under engine failure 0.2", ">= 100", score(row), _ge(row, 100)))
     for sd in ("0.05", "0.1"):
-        rows = [get(no, agent="sarsa", variant=v, **{"env__noise": f"{float(sd):.4f}"})
+        rows = [get(no, agent="sarsa", variant=v, **{"env__noise": sd})
                 for v in ("pomdp-authors", "vanilla", "retrained")]
         out.append((f"Noise sd {sd}: POMDP > vanilla > retrained (Sarsa)", "POMDP > vanilla > retrained",
                     "; ".join(f"{v} {score(r)}" for v, r in zip(("POMDP (authors' belief)", "vanilla", "retrained"), rows)),
                     _order(*rows)))
-        dq = [get(no, agent="dqn", variant=v, **{"env__noise": f"{float(sd):.4f}"}) for v in ("vanilla", "retrained")]
+        dq = [get(no, agent="dqn", variant=v, **{"env__noise": sd}) for v in ("vanilla", "retrained")]
         out.append((f"Noise sd {sd}: vanilla DQN > retrained DQN", "vanilla > retrained",
                     "; ".join(f"{v} {score(r)}" for v, r in zip(("vanilla", "retrained"), dq)), _order(*dq)))
     vanilla = {f: get(fo, agent="sarsa", variant="vanilla", **{"env__force": f}) for f in FORCES}

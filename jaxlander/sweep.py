@@ -90,7 +90,7 @@ def run_sweeps(paths: list[Path], root: Path | None, args, *, single_out: Path |
         write_summary(out / "summary.csv", cells, records)
         write_figures(out, spec, cells, records, store)
         write_provenance(out, spec, cells, stats, seeds=args.seeds, quick=args.quick,
-                         executor=args.executor, workers=args.workers, wall_s=wall)
+                         executor=args.executor, workers=args.workers, wall_s=wall, records=records)
         print(f"{spec.name}: {len(cells)} cells -> {out}/summary.csv", file=sys.stderr)
         outs.append(out)
     print(f"{stats.computed} cells computed, {stats.reused} reused, {wall:.1f}s", file=sys.stderr)

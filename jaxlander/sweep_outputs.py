@@ -33,13 +33,14 @@ def cell_view(cell) -> dict:
     if cell.source is not None:
         view.update({f"trained_in.{k}": v for k, v in cell.source.settings["env"].items()})
         view.update({f"agent.{k}": v for k, v in s["agent"].items()})
-    view.update(cell.point)
+    view.update({k: v for k, v in cell.point.items() if k not in view})  # free axis names only
     return view
 
 
-def _fmt(value) -> str:
+def _fmt(value, digits: bool = False) -> str:
+    """Settings as written in sweep files (0.05, 128,128); scores with 4 decimals (digits)."""
     if isinstance(value, float):
-        return "" if math.isnan(value) else f"{value:.4f}"
+        return "" if math.isnan(value) else (f"{value:.4f}" if digits else f"{value:g}")
     if isinstance(value, list):
         return ",".join(map(str, value))
     return "" if value is None else str(value)
@@ -55,8 +56,9 @@ def _varying_config_keys(cells) -> list[str]:
 
 
 def summary_rows(cells, records: dict) -> tuple[list[str], list[list[str]]]:
-    axes = list(dict.fromkeys(a for c in cells for a in c.point))
     config_keys = _varying_config_keys(cells)
+    axes = [a for a in dict.fromkeys(a for c in cells for a in c.point)
+            if a not in SETTING_COLUMNS and a not in config_keys]
     seeds = sorted({s for c in cells for s in c.seeds})
     header = ["label", "hash", "kind", "algorithm", *axes, *config_keys, *SETTING_COLUMNS,
               "seeds", "n_seeds", "mean", "ci_low", "ci_high", *[f"score_seed{s}" for s in seeds],
@@ -66,12 +68,13 @@ def summary_rows(cells, records: dict) -> tuple[list[str], list[list[str]]]:
         r = records[c.hash]
         view = cell_view(c)
         per_seed = dict(zip((int(s) for s in r["seeds"]), r["seed_means"]))
-        rows.append([_fmt(x) for x in (
-            c.label, c.hash, c.kind, c.algorithm, *(c.point.get(a, "") for a in axes),
-            *(view.get(k, "") for k in config_keys), *(view.get(k, "") for k in SETTING_COLUMNS),
-            ";".join(map(str, r["seeds"])), len(r["seeds"]), r["mean"],
-            _nan(r["ci_low"]), _nan(r["ci_high"]), *(per_seed.get(s, float("nan")) for s in seeds),
-            r.get("train_episodes", 0), r.get("env_steps", 0))])
+        settings = [c.label, c.hash, c.kind, c.algorithm, *(c.point.get(a, "") for a in axes),
+                    *(view.get(k, "") for k in config_keys), *(view.get(k, "") for k in SETTING_COLUMNS),
+                    ";".join(map(str, r["seeds"])), len(r["seeds"])]
+        numbers = [r["mean"], _nan(r["ci_low"]), _nan(r["ci_high"]),
+                   *(per_seed.get(s, float("nan")) for s in seeds)]
+        rows.append([_fmt(x) for x in settings] + [_fmt(float(x), digits=True) for x in numbers]
+                    + [str(r.get("train_episodes", 0)), str(r.get("env_steps", 0))])
     return header, rows
 
 
@@ -189,9 +192,23 @@ def write_figures(out: Path, spec, cells, records, store) -> list[Path]:
     return written
 
 
+def time_by_kind(cells, records) -> dict:
+    """Worker seconds per (kind, algorithm): where a sweep's time went."""
+    out: dict[str, dict] = {}
+    for c in cells:
+        r = records[c.hash]
+        t = out.setdefault(f"{c.kind} {c.algorithm}", {"cells": 0, "wall_s": 0.0, "train_s": 0.0, "cpu_s": 0.0})
+        t["cells"] += 1
+        t["wall_s"] = round(t["wall_s"] + float(r.get("wall_time_s") or 0), 2)
+        t["train_s"] = round(t["train_s"] + float(r.get("train_wall_time_s") or 0), 2)
+        t["cpu_s"] = round(t["cpu_s"] + float(r.get("cpu_time_s") or 0), 2)
+    return out
+
+
 def write_provenance(out: Path, spec, cells, stats, *, seeds, quick: bool, executor: str,
-                     workers: int, wall_s: float) -> Path:
+                     workers: int, wall_s: float, records: dict | None = None) -> Path:
     return atomic_write_json(out / "provenance.json", provenance(
+        time_by_kind=time_by_kind(cells, records) if records else None,
         sweep=spec.name, sweep_file=str(spec.path), seeds=list(seeds), quick=quick,
         executor=executor, workers=workers, wall_time_s=round(wall_s, 2),
         cells=len(cells), cells_computed=stats.computed, cells_reused=stats.reused,

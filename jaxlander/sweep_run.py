@@ -100,7 +100,7 @@ def run_cell(payload: dict) -> dict[str, bytes]:
     from jaxlander.outputs import csv_text, evaluation_summary, returns_rows
     from jaxlander.sweep_cells import build_config
 
-    start = time.perf_counter()
+    start, cpu_start = time.perf_counter(), time.process_time()
     settings, seeds = payload["settings"], payload["seeds"]
     files: dict[str, bytes] = {}
     record = {k: payload[k] for k in ("hash", "kind", "algorithm", "label", "point", "settings", "seeds")}
@@ -128,7 +128,7 @@ def run_cell(payload: dict) -> dict[str, bytes]:
     summary = evaluation_summary(evals)
     record.update(summary, mean=summary["mean_over_seeds"], ci_low=summary["ci_low_over_seeds"],
                   ci_high=summary["ci_high_over_seeds"], eval_episodes=int(sum(e.returns.size for e in evals.values())),
-                  wall_time_s=time.perf_counter() - start)
+                  wall_time_s=time.perf_counter() - start, cpu_time_s=time.process_time() - cpu_start)
     files["cell.json"] = (json.dumps(record, indent=2, sort_keys=True, default=_json_default) + "\n").encode()
     return files
 

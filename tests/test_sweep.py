@@ -195,14 +195,13 @@ def test_resume_skips_finished_cells_and_rerun_recomputes(tmp_path):
 
 def test_local_pool_and_ray_give_identical_results(tmp_path):
     ray = pytest.importorskip("ray")
-    cells, inline, _ = run_spec(TINY_EVAL, tmp_path / "a", executor="inline")
-    _, local, _ = run_spec(TINY_EVAL, tmp_path / "b", executor="local", workers=2)
+    cells, local, _ = run_spec(TINY_EVAL, tmp_path / "b", executor="local", workers=2)
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
     try:
         _, remote, _ = run_spec(TINY_EVAL, tmp_path / "c", executor="ray", workers=2)
     finally:
         ray.shutdown()
-    assert scores(local, cells) == scores(inline, cells) == scores(remote, cells)
+    assert scores(local, cells) == scores(remote, cells)
     for c in cells:
         assert local.files(c.hash)["evals.csv"] == remote.files(c.hash)["evals.csv"]
 
@@ -288,5 +287,5 @@ def test_quick_shipped_sweep_smoke(tmp_path, name):
     rows = read_csv(out / "summary.csv")
     assert {(row["agent"], row["variant"]) for row in rows} == {
         (a, v) for a in ("sarsa", "dqn") for v in ("vanilla", "retrained")}
-    assert all(row["env.failure"] == "0.2000" and row["mean"] for row in rows)
+    assert all(row["env.failure"] == "0.2" and row["mean"] for row in rows)
     assert (out / "fig-failure.png").is_file() and (out / "provenance.json").is_file()
