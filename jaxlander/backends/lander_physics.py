@@ -164,14 +164,13 @@ def step_landers(landers: list[Lander], actions: list[int], dispersion: list[lis
     """
     rows = []
     extend = rows.extend
-    for i, env in enumerate(landers):
+    if forces is None:
+        forces = (None,) * len(landers)
+    for env, a, (r0, r1), (px, py, angle), force in zip(landers, actions, dispersion, before, forces):
         lander = env.lander
-        if forces is not None and forces[i] is not None:
-            lander.ApplyForceToCenter(forces[i], False)
-        a = actions[i]
+        if force is not None:
+            lander.ApplyForceToCenter(force, False)
         if a:
-            px, py, angle = before[i]
-            r0, r1 = dispersion[i]
             d0 = (-1.0 + 2.0 * r0) / SCALE
             d1 = (-1.0 + 2.0 * r1) / SCALE
             tip0, tip1 = math.sin(angle), math.cos(angle)
