@@ -55,7 +55,7 @@ def bars_figure(path, cache: dict, *, conditions, variants, title: str, algorith
                              squeeze=False, sharey=True)
     for ax, algorithm in zip(axes[0], algorithms):
         _panel(ax, cache, algorithm, conditions, variants)
-        ax.legend(fontsize=7, loc="lower left")
+        ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.09), ncol=2, frameon=False)
     axes[0][0].set_ylabel("greedy return, 100 episodes per seed\n(mean over seeds, 95% CI)")
     fig.suptitle(title, fontsize=11)
     atomic_write_figure(path, fig)
@@ -89,7 +89,21 @@ def training_curves_figure(path, train_dir, algorithm: str, runs: dict[str, str]
 
 
 SUMMARY_COLUMNS = ("algorithm", "variant", "condition", "mean_over_seeds", "ci_low_over_seeds",
-                   "ci_high_over_seeds", "seed_means", "n_seeds")
+                   "ci_high_over_seeds", "seed_means", "n_seeds", "paired_diff_vs_vanilla",
+                   "paired_diff_ci_low", "paired_diff_ci_high")
+
+
+def paired_difference(cache: dict, cell: dict):
+    """Mean and 95% CI over seeds of (this cell - vanilla in the same condition), seed by seed."""
+    from jaxlander.stats import mean_ci
+
+    base = cache.get(f"{cell['algorithm']}|vanilla|{cell['condition_name']}")
+    if base is None or cell["variant"] == "vanilla":
+        return None
+    seeds = sorted(set(cell["per_seed"]) & set(base["per_seed"]))
+    if not seeds:
+        return None
+    return mean_ci([cell["per_seed"][s]["mean"] - base["per_seed"][s]["mean"] for s in seeds])
 
 
 def summary_csv(path, cache: dict):
@@ -97,10 +111,12 @@ def summary_csv(path, cache: dict):
 
     rows = []
     for cell in cache.values():
+        diff = paired_difference(cache, cell)
+        paired = ("", "", "") if diff is None else (f"{diff.mean:.2f}", f"{diff.low:.2f}", f"{diff.high:.2f}")
         rows.append((cell["algorithm"], cell["variant"], cell["condition_name"],
                      f"{cell['mean_over_seeds']:.2f}", f"{cell['ci_low_over_seeds']:.2f}",
                      f"{cell['ci_high_over_seeds']:.2f}",
-                     " ".join(f"{m:.1f}" for m in cell["seed_means"]), len(cell["seed_means"])))
+                     " ".join(f"{m:.1f}" for m in cell["seed_means"]), len(cell["seed_means"]), *paired))
     atomic_write_text(path, csv_text(list(SUMMARY_COLUMNS), rows))
 
 
