@@ -2,7 +2,8 @@
 # Issue 5: Sarsa 5x4y and DQN-128 populations (seeds 0,1,2) trained in each condition, one run
 # at a time (the CPU is shared), in priority order, for the vanilla-vs-retrained comparisons.
 # Sarsa: 4000 episodes per seed, 4 sub-envs per seed (the paper: 10,000 episodes, 1 env).
-# DQN: the `fast` preset (300k env steps per seed at most, stops a seed once it evaluates >= 200).
+# DQN: as the clean population of results/dqn/hidden-128 (the vanilla DQN agents): the `fast`
+# preset, hidden 128-128, 200k env steps per seed, no early stop on solving.
 # A run whose evaluation.json exists is skipped, so the queue can be restarted.
 # Usage: bash results/uncertainty/train_queue.sh [PID to wait for first]
 set -u
@@ -22,17 +23,17 @@ dqn() {
   name=$1; shift
   if [ -f "$T/dqn-$name/evaluation.json" ]; then echo "skip dqn $name (done)"; return; fi
   echo "$(date -Is) start dqn $name"
-  $PY -m jaxlander train dqn --preset fast --seeds 0,1,2 --no-progress --out "$T/dqn-$name" "$@" \
+  $PY -m jaxlander train dqn --preset fast --hidden 128 --seeds 0,1,2 --no-stop-on-solve \
+      --total-steps 200000 --no-progress --out "$T/dqn-$name" "$@" \
       > "$T/dqn-$name.log" 2>&1
   echo "$(date -Is) end dqn $name rc=$?"
 }
 sarsa clean
 sarsa noise0.05 --noise 0.05
-dqn clean
 sarsa failure0.2 --failure 0.2
-dqn noise0.05 --noise 0.05
-sarsa combined --noise 0.05 --failure 0.2 --force regular_11
 dqn failure0.2 --failure 0.2
+sarsa combined --noise 0.05 --failure 0.2 --force regular_11
+dqn noise0.05 --noise 0.05
 sarsa noise0.1 --noise 0.1
 sarsa medium --force medium
 sarsa large --force large
