@@ -95,7 +95,15 @@ def evaluate_agents(agents: dict[int, object], condition: dict, *, episodes: int
 # ---- the issue-5 study: which agents, in which conditions --------------------------------
 
 TRAIN_DIR = "results/uncertainty/train"
-AGENT_NAMES = {"sarsa": "sarsa-5x4y", "dqn": "dqn-128"}
+AGENT_NAMES = {"sarsa": "sarsa-5x4y", "dqn": "dqn-128-128"}
+STUDY_SEEDS = (0, 1, 2)
+# where each algorithm's clean (vanilla) population lives, first match wins: the DQN engine's
+# published 128-128 population (same settings as the queue's retrained DQN runs), else ours
+CLEAN_DIRS = {"sarsa": (f"{TRAIN_DIR}/sarsa-clean",),
+              "dqn": ("results/dqn/hidden-128", f"{TRAIN_DIR}/dqn-clean")}
+# the eval seed `train` uses for its final evaluation (None: each agent's training seed), so
+# the study's cells and the retrained runs' own evaluations meet the same episodes
+EVAL_SEEDS = {"sarsa": None, "dqn": 0}
 NOISE_CONDITIONS = ("noise_0.05", "noise_0.1")
 FORCE_CONDITIONS = tuple(f"force_{n}" for n in
                          ("regular_00", "regular_01", "regular_10", "regular_11", "medium", "large"))
@@ -118,15 +126,25 @@ STUDY = {
 }
 
 
-def seed_agents(algorithm: str, trained_in: str, train_dir=TRAIN_DIR) -> dict[int, object]:
-    """{seed: agent} of the population trained in `trained_in` (a RETRAINED_IN folder name)."""
+def seed_agents(folder, algorithm: str, seeds=STUDY_SEEDS) -> dict[int, object]:
+    """{seed: agent} of a `train` output folder, for the given seeds."""
     from pathlib import Path
 
     from jaxlander.agent_io import load_agent
 
-    folder = Path(train_dir) / f"{algorithm}-{trained_in}" / "agents"
-    files = sorted(folder.glob(f"{AGENT_NAMES[algorithm]}-seed*.npz"))
-    return {int(f.stem.rsplit("seed", 1)[1]): load_agent(f) for f in files}
+    files = sorted((Path(folder) / "agents").glob(f"{AGENT_NAMES[algorithm]}-seed*.npz"))
+    found = {int(f.stem.rsplit("seed", 1)[1]): f for f in files}
+    return {s: load_agent(found[s]) for s in seeds if s in found}
+
+
+def clean_agents(algorithm: str, train_dir=TRAIN_DIR) -> tuple[dict[int, object], str | None]:
+    from pathlib import Path
+
+    dirs = CLEAN_DIRS[algorithm] if train_dir == TRAIN_DIR else (f"{train_dir}/{algorithm}-clean",)
+    for d in dirs:
+        if (Path(d) / "evaluation.json").is_file():
+            return seed_agents(d, algorithm), d
+    return {}, None
 
 
 def variant(agent, name: str, condition: dict):
@@ -174,7 +192,7 @@ def run_study(out_path, algorithms=("sarsa", "dqn"), *, episodes: int = 100, tra
     out_path = Path(out_path)
     cache = json.loads(out_path.read_text()) if out_path.is_file() else {}
     for algorithm in algorithms:
-        clean = seed_agents(algorithm, "clean", train_dir)
+        clean, clean_dir = clean_agents(algorithm, train_dir)
         for cond_name, name in (study or STUDY)[algorithm]:
             key = f"{algorithm}|{name}|{cond_name}"
             if key in cache:
@@ -185,7 +203,8 @@ def run_study(out_path, algorithms=("sarsa", "dqn"), *, episodes: int = 100, tra
             elif clean:
                 condition = CONDITIONS[cond_name]
                 cell = evaluate_agents({s: variant(a, name, condition) for s, a in clean.items()},
-                                       condition, episodes=episodes)
+                                       condition, episodes=episodes, eval_seed=EVAL_SEEDS[algorithm])
+                cell["source"] = clean_dir
             else:
                 cell = None
             if cell is None:
