@@ -5,7 +5,7 @@ are staged in numpy (autoreset steps masked out). Every `train_every` vector ste
 call appends the chunk to each seed's replay buffer and takes `grad_steps` gradient steps.
 With `overlap`, acting uses the parameters of the previous update call, so the update runs
 (asynchronously, on the other core) while Python steps the envs. Greedy 100-episode
-evaluations run when a seed's rolling training mean passes `eval_threshold`; their time
+evaluations run when a seed's recent training mean passes `eval_threshold`; their time
 counts in the wall-clock.
 """
 
@@ -54,8 +54,9 @@ class DQNConfig:
     epsilon_steps: int = 50_000  # env steps per seed from start to end ("linear")
     total_steps: int = 300_000  # env steps per seed
     eval_episodes: int = 100  # greedy episodes per evaluation during training (0 = none)
-    eval_threshold: float = 150.0  # rolling-100 training mean that triggers an evaluation
-    eval_gap: int = 15_000  # least env steps between two evaluations of a seed
+    eval_threshold: float = 150.0  # training mean over the last `eval_window` episodes that triggers an evaluation
+    eval_window: int = 20  # episodes in that trigger mean (the rolling-100 lags the greedy policy)
+    eval_gap: int = 10_000  # least env steps between two evaluations of a seed
     solve_score: float = 200.0  # an evaluation mean at least this solves the seed
     stop_on_solve: bool = True  # a seed stops (and keeps those parameters) once solved
     overlap: bool = True  # act with the previous update's parameters (update runs meanwhile)
@@ -65,7 +66,7 @@ class DQNConfig:
             raise ValueError(f"epsilon_schedule must be one of {EPSILON_SCHEDULES}, got {self.epsilon_schedule!r}")
         if self.loss not in LOSSES:
             raise ValueError(f"loss must be one of {LOSSES}, got {self.loss!r}")
-        for name in ("envs_per_seed", "train_every", "total_steps", "epsilon_steps"):
+        for name in ("envs_per_seed", "train_every", "total_steps", "epsilon_steps", "eval_window"):
             v = getattr(self, name)
             if not isinstance(v, int) or v < 1:
                 raise ValueError(f"{name} must be an int >= 1, got {v!r}")
@@ -323,7 +324,7 @@ def _check_seeds(logs, done, rollout, state, c: DQNConfig, env_options, start, t
         steps = int(rollout.group_steps[g])
         if c.eval_episodes and steps - log.last_eval_step >= c.eval_gap:
             ep = rollout.episodes(g)
-            if ep.ret.size and np.mean(ep.ret[-100:]) >= c.eval_threshold:
+            if ep.ret.size and np.mean(ep.ret[-c.eval_window:]) >= c.eval_threshold:
                 timer.lap("bookkeeping")
                 params = _seed_slice(_host_copy(state.params), g)
                 _evaluate_seed(log, params, c, env_options, env_steps=steps, episodes=ep.ret.size,
