@@ -45,6 +45,16 @@ def agent_label(path) -> str:
     return Path(path).name.removesuffix(".npz")
 
 
+def agent_labels(paths) -> list[str]:
+    """File stems; where stems repeat, prefixed by the run folder (".../RUN/agents/NAME.npz")."""
+    stems = [agent_label(p) for p in paths]
+    labels = [f"{Path(p).parent.parent.name}/{s}" if stems.count(s) > 1 and Path(p).parent.name == "agents"
+              else s for p, s in zip(paths, stems)]
+    if len(set(labels)) != len(labels):
+        raise ValueError(f"agent files must have distinct names (they label the matrix), got {labels}")
+    return labels
+
+
 def evaluate_cell(agent, condition: dict, *, episodes: int, seed: int, num_envs: int | None) -> dict:
     from jaxlander.evaluate import evaluate
 
@@ -62,9 +72,7 @@ def robustness_rows(agent_paths, conditions: dict[str, dict], *, episodes: int =
     from jaxlander.agent_io import load_agent
 
     paths = [Path(p) for p in agent_paths]
-    labels = [agent_label(p) for p in paths]
-    if len(set(labels)) != len(labels):
-        raise ValueError(f"agent file names must be distinct (they label the matrix), got {labels}")
+    labels = agent_labels(paths)
     rows = []
     for path, label in zip(paths, labels):
         agent = load_agent(path)

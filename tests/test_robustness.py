@@ -59,6 +59,15 @@ def test_cli_rejects_an_unknown_condition(tmp_path, agents):
               "--conditions", "hail"])
 
 
+def test_repeated_file_names_are_labelled_by_their_run_folder():
+    from jaxlander.robustness import agent_labels
+
+    paths = ["t/sarsa-clean/agents/s-seed0.npz", "t/sarsa-noise/agents/s-seed0.npz", "results/agents/x.npz"]
+    assert agent_labels(paths) == ["sarsa-clean/s-seed0", "sarsa-noise/s-seed0", "x"]
+    with pytest.raises(ValueError, match="distinct"):
+        agent_labels(["a/x.npz", "b/x.npz"])
+
+
 def test_matrix_keeps_order_and_marks_missing_cells():
     rows = [{"agent": "b", "condition": "clean", "mean": 1.0},
             {"agent": "a", "condition": "noise_0.1", "mean": 2.0}]
