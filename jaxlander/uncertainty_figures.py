@@ -71,13 +71,13 @@ def read_returns(path) -> dict[int, np.ndarray]:
     return {s: np.array(v) for s, v in per_seed.items()}
 
 
-def training_curves_figure(path, train_dir, algorithm: str, runs: dict[str, str]):
-    """Training curves of the populations named in runs {label: folder name under train_dir}."""
+def training_curves_figure(path, algorithm: str, runs: dict[str, Path]):
+    """Training curves of the populations in runs {label: `train` output folder}."""
     from jaxlander.plots import compare_curves_figure
 
     groups = {}
     for label, folder in runs.items():
-        f = Path(train_dir) / f"{algorithm}-{folder}" / "returns.csv"
+        f = Path(folder) / "returns.csv"
         if f.is_file():
             groups[label] = list(read_returns(f).values())
     if len(groups) < 2:
@@ -121,7 +121,7 @@ def summary_csv(path, cache: dict):
 
 
 def write_figures(out_dir, cache: dict, train_dir) -> list[Path]:
-    from jaxlander.experiments import FORCE_CONDITIONS, NOISE_CONDITIONS
+    from jaxlander.experiments import FORCE_CONDITIONS, NOISE_CONDITIONS, clean_agents
 
     out = Path(out_dir)
     made = [
@@ -136,11 +136,12 @@ def write_figures(out_dir, cache: dict, train_dir) -> list[Path]:
                     variants=("vanilla", "retrained", "filter"),
                     title="Combined: noise 0.05 + failure 0.2 + regular_11 force"),
     ]
+    retrained = {"noise 0.05": "noise0.05", "noise 0.1": "noise0.1", "failure 0.2": "failure0.2",
+                 "combined": "combined", "medium force": "medium", "large force": "large"}
     for algorithm in ("sarsa", "dqn"):
-        made.append(training_curves_figure(
-            out / f"training_{algorithm}.png", train_dir, algorithm,
-            {"clean": "clean", "noise 0.05": "noise0.05", "noise 0.1": "noise0.1",
-             "failure 0.2": "failure0.2", "combined": "combined", "medium force": "medium",
-             "large force": "large"}))
+        clean_dir = clean_agents(algorithm, train_dir)[1]
+        runs = {"clean": Path(clean_dir or "-")}
+        runs.update({label: Path(train_dir) / f"{algorithm}-{f}" for label, f in retrained.items()})
+        made.append(training_curves_figure(out / f"training_{algorithm}.png", algorithm, runs))
     summary_csv(out / "summary.csv", cache)
     return [p for p in made if p is not None]
