@@ -74,9 +74,11 @@ class SarsaFilterAgent(_TableAgent):
     kind = "sarsa-filter"
 
     def __init__(self, q, scheme: Scheme, noise_sd: float, process_var: float = DEFAULT_PROCESS_VAR,
-                 info: dict | None = None):
+                 info: dict | None = None, sd_floor: float = 0.0):
         super().__init__(q, scheme, info)
         self.filter = KalmanFilter(noise_sd, process_var)
+        check_params(sd_floor, 0.0)
+        self.sd_floor = float(sd_floor)  # belief sd at least this (a diagnostic: Kalman mean, POMDP blur)
 
     def reset(self, mask=None) -> None:
         self.filter.reset(mask)
@@ -84,7 +86,7 @@ class SarsaFilterAgent(_TableAgent):
     def act(self, obs: np.ndarray) -> np.ndarray:
         obs = np.asarray(obs, np.float32)
         post = self.filter.update(obs)
-        sd = np.sqrt(post.var).astype(np.float32)
+        sd = np.maximum(np.sqrt(post.var), self.sd_floor).astype(np.float32)
         return np.asarray(_qmdp(self.scheme, "integrated")(self._q, obs, post.mean.astype(np.float32), sd))
 
     def arrays(self) -> dict[str, np.ndarray]:
@@ -92,7 +94,7 @@ class SarsaFilterAgent(_TableAgent):
 
     def meta(self) -> dict:
         return {"scheme": self.scheme.describe(), "noise_sd": self.filter.noise_sd,
-                "process_var": self.filter.process_var, "info": self.info}
+                "process_var": self.filter.process_var, "sd_floor": self.sd_floor, "info": self.info}
 
 
 class DQNFilterAgent:
@@ -128,7 +130,8 @@ def sarsa_pomdp_from_saved(arrays: dict, meta: dict) -> SarsaPOMDPAgent:
 
 def sarsa_filter_from_saved(arrays: dict, meta: dict) -> SarsaFilterAgent:
     return SarsaFilterAgent(arrays["q"], scheme_from_description(meta["scheme"]), _noise_sd(meta),
-                            float(meta["process_var"]), info=meta.get("info"))
+                            float(meta["process_var"]), info=meta.get("info"),
+                            sd_floor=float(meta.get("sd_floor", 0.0)))
 
 
 def dqn_filter_from_saved(arrays: dict, meta: dict) -> DQNFilterAgent:

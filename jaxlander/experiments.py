@@ -114,7 +114,8 @@ RETRAINED_IN = {"clean": "clean", "noise_0.05": "noise0.05", "noise_0.1": "noise
 # (condition, agent variant) cells of the study; variants built from the clean agents
 STUDY = {
     "sarsa": [("clean", v) for v in ("vanilla", "pomdp", "filter")]
-    + [(c, v) for c in NOISE_CONDITIONS for v in ("vanilla", "retrained", "pomdp", "pomdp-authors", "filter")]
+    + [(c, v) for c in NOISE_CONDITIONS
+       for v in ("vanilla", "retrained", "pomdp", "pomdp-authors", "filter", "filter-blur")]
     + [("failure_0.2", v) for v in ("vanilla", "retrained")]
     + [(c, v) for c in FORCE_CONDITIONS for v in ("vanilla", "retrained")]
     + [("combined", v) for v in ("vanilla", "retrained", "filter")],
@@ -161,7 +162,11 @@ def variant(agent, name: str, condition: dict):
         return pomdp_agent(agent, sd, "authors")
     if name == "filter":
         return filter_agent(agent, sd)
-    raise ValueError(f"unknown study variant {name!r}; known: vanilla, pomdp, pomdp-authors, filter")
+    if name == "filter-blur":  # diagnostic: the Kalman mean with the POMDP's belief width
+        from jaxlander.belief_agents import SarsaFilterAgent
+
+        return SarsaFilterAgent(agent.q, agent.scheme, sd, info=agent.info, sd_floor=sd)
+    raise ValueError(f"unknown study variant {name!r}; known: vanilla, pomdp, pomdp-authors, filter, filter-blur")
 
 
 def retrained_result(algorithm: str, condition_name: str, train_dir=TRAIN_DIR) -> dict | None:

@@ -19,9 +19,10 @@ from jaxlander.plots import _pyplot
 
 VARIANT_LABELS = {"vanilla": "vanilla (trained clean)", "retrained": "retrained in condition",
                   "pomdp": "POMDP (integrated bins)", "pomdp-authors": "POMDP (authors' 10 points)",
-                  "filter": "filtered belief (Kalman)"}
+                  "filter": "filtered belief (Kalman)",
+                  "filter-blur": "Kalman mean, belief sd >= noise sd"}
 VARIANT_COLORS = {"vanilla": "tab:blue", "retrained": "tab:orange", "pomdp": "tab:green",
-                  "pomdp-authors": "tab:olive", "filter": "tab:purple"}
+                  "pomdp-authors": "tab:olive", "filter": "tab:purple", "filter-blur": "tab:pink"}
 ALGO_TITLES = {"sarsa": "Sarsa 5X4Y", "dqn": "DQN 128-128"}
 
 
@@ -126,7 +127,7 @@ def write_figures(out_dir, cache: dict, train_dir) -> list[Path]:
     out = Path(out_dir)
     made = [
         bars_figure(out / "noise.png", cache, conditions=("clean", *NOISE_CONDITIONS),
-                    variants=("vanilla", "retrained", "pomdp", "pomdp-authors", "filter"),
+                    variants=("vanilla", "retrained", "pomdp", "pomdp-authors", "filter", "filter-blur"),
                     title="Noisy x observations: vanilla vs retrained vs belief agents"),
         bars_figure(out / "failure.png", cache, conditions=("clean", "failure_0.2"),
                     variants=("vanilla", "retrained"), title="Engine failure p = 0.2"),

@@ -97,6 +97,7 @@ def test_pomdp_agent_differs_from_greedy_near_bin_edges(sarsa):
     lambda s, d: SarsaPOMDPAgent(s.q, SCHEME, 0.05, info=s.info),
     lambda s, d: SarsaPOMDPAgent(s.q, SCHEME, 0.1, method="authors"),
     lambda s, d: SarsaFilterAgent(s.q, SCHEME, 0.05, process_var=3e-7, info=s.info),
+    lambda s, d: SarsaFilterAgent(s.q, SCHEME, 0.1, sd_floor=0.1),
     lambda s, d: DQNFilterAgent(d, 0.1, process_var=2e-8),
 ])
 def test_save_load_round_trip(tmp_path, sarsa, dqn, make):
