@@ -34,10 +34,11 @@ sarsa failure0.2 --failure 0.2
 dqn failure0.2 --failure 0.2
 sarsa combined --noise 0.05 --failure 0.2 --force regular_11
 dqn noise0.05 --noise 0.05
+dqn combined --noise 0.05 --failure 0.2 --force regular_11
 sarsa noise0.1 --noise 0.1
 sarsa medium --force medium
 sarsa large --force large
-dqn combined --noise 0.05 --failure 0.2 --force regular_11
+dqn noise0.1 --noise 0.1
 sarsa regular_11 --force regular_11
 sarsa regular_00 --force regular_00
 sarsa regular_01 --force regular_01
