@@ -66,17 +66,39 @@ def evaluate_cell(agent, condition: dict, *, episodes: int, seed: int, num_envs:
             "wall_s": round(time.perf_counter() - t0, 2)}
 
 
+def read_rows(path) -> list[dict]:
+    """Rows of an existing robustness.csv (numbers as floats), [] when there is none."""
+    import csv
+
+    path = Path(path)
+    if not path.is_file():
+        return []
+    with open(path) as f:
+        rows = list(csv.DictReader(f))
+    for r in rows:
+        for c in ("mean", "ci_low", "ci_high", "share_ge_200", "mean_length", "wall_s"):
+            r[c] = float(r[c])
+        r["episodes"], r["eval_seed"] = int(r["episodes"]), int(r["eval_seed"])
+    return rows
+
+
 def robustness_rows(agent_paths, conditions: dict[str, dict], *, episodes: int = 100, seed: int = 0,
-                    num_envs: int | None = None, log=print) -> list[dict]:
-    """One row per (agent, condition): the evaluation protocol's figures."""
+                    num_envs: int | None = None, log=print, done=()) -> list[dict]:
+    """One row per (agent, condition): the evaluation protocol's figures. Rows in `done` with
+    the same agent file, condition, episodes and eval seed are reused, not re-evaluated."""
     from jaxlander.agent_io import load_agent
 
     paths = [Path(p) for p in agent_paths]
     labels = agent_labels(paths)
+    reuse = {(r["path"], r["condition"]): r for r in done
+              if r["episodes"] == episodes and r["eval_seed"] == seed}
     rows = []
     for path, label in zip(paths, labels):
         agent = load_agent(path)
         for name, condition in conditions.items():
+            if (str(path), name) in reuse:
+                rows.append({**reuse[(str(path), name)], "agent": label})
+                continue
             row = {"agent": label, "kind": agent.kind, "condition": name,
                    **evaluate_cell(agent, condition, episodes=episodes, seed=seed, num_envs=num_envs),
                    "path": str(path)}
@@ -137,10 +159,16 @@ def write_robustness(out_dir, rows: list[dict], conditions: dict[str, dict], **s
 
 
 def run_robustness(agent_paths, out_dir, *, conditions=None, episodes: int = 100, seed: int = 0,
-                   num_envs: int | None = None, log=print) -> list[dict]:
+                   num_envs: int | None = None, log=print, resume: bool = False) -> list[dict]:
+    """The matrix; with resume, cells already in out_dir/robustness.csv (same agent file,
+    condition, episodes and eval seed) are kept instead of re-evaluated."""
     conds = select_conditions(conditions)
     t0 = time.perf_counter()
-    rows = robustness_rows(agent_paths, conds, episodes=episodes, seed=seed, num_envs=num_envs, log=log)
+    done = read_rows(Path(out_dir) / "robustness.csv") if resume else []
+    rows = robustness_rows(agent_paths, conds, episodes=episodes, seed=seed, num_envs=num_envs, log=log,
+                           done=done)
     write_robustness(out_dir, rows, conds, agents=[str(p) for p in agent_paths], episodes=episodes,
+                     reused_cells=sum(1 for r in rows if (r["path"], r["condition"]) in
+                                      {(d["path"], d["condition"]) for d in done}),
                      eval_seed=seed, num_envs=num_envs, wall_time_s=round(time.perf_counter() - t0, 1))
     return rows

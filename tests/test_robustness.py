@@ -51,6 +51,13 @@ def test_cli_writes_csv_heatmap_and_provenance(tmp_path, agents, capsys):
     assert prov["episodes"] == 2 and set(prov["conditions"]) == {"clean", "wind_15"}
     assert "git_revision" in prov
     assert "4 cells" in capsys.readouterr().out
+    # resume: the existing cells are kept as they are, only the new condition is evaluated
+    before = (out / "robustness.csv").read_text().splitlines()
+    assert main(["robustness", "--agents", *map(str, agents), "--out", str(out), "--resume",
+                 "--conditions", "wind_15,clean,failure_0.2", "--episodes", "2", "--num-envs", "2"]) == 0
+    after = (out / "robustness.csv").read_text().splitlines()
+    assert len(after) == 7 and set(before) <= set(after)
+    assert json.loads((out / "provenance.json").read_text())["reused_cells"] == 4
 
 
 def test_cli_rejects_an_unknown_condition(tmp_path, agents):

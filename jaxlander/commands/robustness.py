@@ -21,6 +21,9 @@ def add_parser(sub) -> None:
     p.add_argument("--episodes", type=int, default=100, help="episodes per cell (default 100)")
     p.add_argument("--seed", type=int, default=0, help="evaluation seed (held-out env seeds)")
     p.add_argument("--num-envs", type=int, default=None, help="sub-envs per evaluation (default 20)")
+    p.add_argument("--resume", action="store_true",
+                   help="keep the cells already in OUT/robustness.csv (same agent file, condition, "
+                        "episodes, seed); evaluate only the missing ones")
     p.set_defaults(run=run)
 
 
@@ -33,6 +36,6 @@ def run(args) -> int:
     except ValueError as exc:
         raise SystemExit(f"robustness: {exc}") from None
     rows = run_robustness(args.agents, args.out, conditions=names, episodes=args.episodes,
-                          seed=args.seed, num_envs=args.num_envs)
+                          seed=args.seed, num_envs=args.num_envs, resume=args.resume)
     print(f"{len(rows)} cells -> {args.out}/robustness.csv, robustness.png")
     return 0
