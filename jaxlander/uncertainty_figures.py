@@ -121,6 +121,32 @@ def summary_csv(path, cache: dict):
     atomic_write_text(path, csv_text(list(SUMMARY_COLUMNS), rows))
 
 
+def summary_markdown(path, cache: dict):
+    """One table per algorithm: conditions x variants, mean over seeds [95% CI]."""
+    from jaxlander.robustness import CONDITIONS
+
+    lines = ["# Issue-5 study: greedy return, mean over training seeds 0-2 [95% CI over seeds]", "",
+             "Each seed: 100 held-out greedy episodes. Generated from study.json by "
+             "`python -m jaxlander.experiments`.", ""]
+    for algorithm in ("sarsa", "dqn"):
+        cells = {k: c for k, c in cache.items() if c["algorithm"] == algorithm}
+        if not cells:
+            continue
+        variants = [v for v in VARIANT_LABELS if any(c["variant"] == v for c in cells.values())]
+        lines += [f"## {ALGO_TITLES[algorithm]}", "", "| condition | " + " | ".join(variants) + " |",
+                  "|---" * (len(variants) + 1) + "|"]
+        for cond in CONDITIONS:
+            row = []
+            for v in variants:
+                c = cells.get(f"{algorithm}|{v}|{cond}")
+                row.append("" if c is None else f"{c['mean_over_seeds']:.1f} "
+                           f"[{c['ci_low_over_seeds']:.0f}, {c['ci_high_over_seeds']:.0f}]")
+            if any(row):
+                lines.append(f"| {cond} | " + " | ".join(row) + " |")
+        lines.append("")
+    atomic_write_text(path, "\n".join(lines))
+
+
 def write_figures(out_dir, cache: dict, train_dir) -> list[Path]:
     from jaxlander.experiments import FORCE_CONDITIONS, NOISE_CONDITIONS, clean_agents
 
@@ -145,4 +171,5 @@ def write_figures(out_dir, cache: dict, train_dir) -> list[Path]:
         runs.update({label: Path(train_dir) / f"{algorithm}-{f}" for label, f in retrained.items()})
         made.append(training_curves_figure(out / f"training_{algorithm}.png", algorithm, runs))
     summary_csv(out / "summary.csv", cache)
+    summary_markdown(out / "summary.md", cache)
     return [p for p in made if p is not None]
