@@ -56,7 +56,8 @@ def bars_figure(path, cache: dict, *, conditions, variants, title: str, algorith
                              squeeze=False, sharey=True)
     for ax, algorithm in zip(axes[0], algorithms):
         _panel(ax, cache, algorithm, conditions, variants)
-        ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.09), ncol=2, frameon=False)
+        ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.09), frameon=False,
+                  ncol=2 if len(conditions) > 2 else 1)
     axes[0][0].set_ylabel("greedy return, 100 episodes per seed\n(mean over seeds, 95% CI)")
     fig.suptitle(title, fontsize=11)
     atomic_write_figure(path, fig)
