@@ -23,6 +23,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    from jaxlander.provenance import pin_revision
+
+    pin_revision()
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv[:1] == ["dqn"]:
         try:

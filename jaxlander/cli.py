@@ -33,6 +33,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    from jaxlander.provenance import pin_revision
+
+    pin_revision()
     args = build_parser().parse_args(argv)
     try:
         return int(args.run(args) or 0)

@@ -12,6 +12,18 @@ from importlib import metadata
 _PACKAGES = ("jax", "jaxlib", "flax", "optax", "chex", "numpy", "gymnasium", "box2d")
 
 
+_pinned_revision: str | None = None
+
+
+def pin_revision() -> str:
+    """Read the revision once, at start-up: a long run must record the code it started with,
+    not whatever HEAD is when it finishes."""
+    global _pinned_revision
+    if _pinned_revision is None:
+        _pinned_revision = git_revision()
+    return _pinned_revision
+
+
 def git_revision() -> str:
     """HEAD's hash, with '+dirty' when the package's code differs from it (untracked modules
     included: an uncommitted module changes results too); 'unknown' outside git."""
@@ -49,7 +61,7 @@ def provenance(**extra) -> dict[str, object]:
     """A record to write beside a result; `extra` holds seeds, settings, wall time, ..."""
     return {
         "command": " ".join([os.path.basename(sys.executable), *sys.argv]),
-        "git_revision": git_revision(),
+        "git_revision": pin_revision(),
         "date": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
         "packages": package_versions(),
         "machine": machine(),

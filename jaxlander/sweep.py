@@ -98,6 +98,9 @@ def run_sweeps(paths: list[Path], root: Path | None, args, *, single_out: Path |
 
 
 def main(argv: list[str] | None = None) -> int:
+    from jaxlander.provenance import pin_revision
+
+    pin_revision()
     parser = build_parser()
     args = parser.parse_args(argv)
     path = sweep_path(args.name)
