@@ -11,6 +11,7 @@ counts in the wall-clock.
 
 from __future__ import annotations
 
+import json
 import time
 from dataclasses import asdict, dataclass, replace
 
@@ -18,10 +19,13 @@ import jax
 import numpy as np
 
 from jaxlander import replay
-from jaxlander.dqn import LOSSES, LearnerSpec, make_population
+from jaxlander.checkpoint import CheckpointError
+from jaxlander.dqn import LOSSES, LearnerSpec, Metrics, make_population
 from jaxlander.dqn_agent import DQNAgent
 from jaxlander.envs import OBS_DIM, EnvOptions, make_vec_env
 from jaxlander.evaluate import evaluate
+from jaxlander.resume import (ActionLog, RunDir, TrainingInterrupted, check_replay,
+                              replay_actions)
 from jaxlander.rollout import Episodes, VecRollout
 from jaxlander.seeding import population_env_seeds
 from jaxlander.training import SeedRun, TrainResult
@@ -231,8 +235,13 @@ def set_async_dispatch(enabled: bool) -> None:
     jax.config.update("jax_cpu_enable_async_dispatch", bool(enabled))
 
 
-def train_dqn(config: DQNConfig, seeds, env_options: dict, *, progress: bool = True) -> TrainResult:
-    """Train one DQN per seed (a vmapped population) on LunarLander-v3 under `env_options`."""
+def train_dqn(config: DQNConfig, seeds, env_options: dict, *, progress: bool = True,
+              run_dir: RunDir | None = None) -> TrainResult:
+    """Train one DQN per seed (a vmapped population) on LunarLander-v3 under `env_options`.
+
+    With `run_dir` (resume.RunDir) the run writes metrics.csv, checkpoints at its check points
+    (every 64 update chunks), guards against non-finite losses and parameters and saves on
+    Ctrl-C; a RunDir opened with resume=True continues from its checkpoint (resume.py)."""
     seeds = tuple(int(s) for s in seeds)
     if not seeds or len(set(seeds)) != len(seeds):
         raise ValueError(f"seeds must be distinct ints, got {seeds!r}")
@@ -255,6 +264,15 @@ def train_dqn(config: DQNConfig, seeds, env_options: dict, *, progress: bool = T
         from tqdm import tqdm
 
         bar = tqdm(total=c.total_steps, unit="step", desc=f"dqn x{num_seeds}", mininterval=1.0)
+    run_meta = json.loads(json.dumps({"config": c.to_dict(), "seeds": list(seeds),
+                                      "env_options": options.describe(),
+                                      "backend": getattr(env, "backend_name", "gymnasium")}))
+    actions_log = ActionLog(num_seeds * envs) if run_dir is not None else None
+    if run_dir is not None and run_dir.resume:
+        r = _restore(run_dir, run_meta, rollout, logs, done, timer,
+                     dict(state=state, actor=actor, act_keys=act_keys))
+        state, actor, act_keys, metrics, shown, chunks, grad_calls, actions_log, elapsed = r
+        start = time.perf_counter() - elapsed
     obs = rollout.obs
     try:
         while not done.all():
@@ -264,6 +282,8 @@ def train_dqn(config: DQNConfig, seeds, env_options: dict, *, progress: bool = T
             timer.lap("act")
             step = rollout.step(actions)
             timer.lap("env")
+            if actions_log is not None:
+                actions_log.append(actions)
             full = stager.put(obs, actions, step)
             obs = step.obs
             if not full:
@@ -294,6 +314,11 @@ def train_dqn(config: DQNConfig, seeds, env_options: dict, *, progress: bool = T
                         post["td_loss"] = f"{float(np.mean(shown.td_loss)):.3f}"
                     bar.set_postfix(post, refresh=False)
                     bar.update(0)
+                if run_dir is not None:
+                    _check_point(run_dir, run_meta, seeds, c, rollout, logs, done, timer, start, eps,
+                                 dict(state=state, actor=actor, act_keys=act_keys, metrics=metrics,
+                                      shown=shown, chunks=chunks, grad_calls=grad_calls),
+                                 actions_log)
                 timer.lap("bookkeeping")
         _final_checks(logs, rollout, state, c, env_options, start, timer)
     finally:
@@ -360,3 +385,86 @@ def _seed_run(log: _SeedLog, g: int, params, c: DQNConfig, rollout: VecRollout) 
     agent = _make_agent(chosen, c, log.seed, info)
     episodes = _clip_episodes(rollout.episodes(g), log.stop_step)
     return SeedRun(seed=log.seed, agent=agent, episodes=episodes, evaluations=tuple(log.evaluations))
+
+
+def _finite_by_seed(tree) -> np.ndarray:
+    """(S,) whether every leaf of a seed-major host pytree is finite."""
+    leaves = jax.tree.leaves(tree)
+    return np.all([np.isfinite(np.asarray(x)).reshape(len(x), -1).all(axis=1) for x in leaves], axis=0)
+
+
+def _check_point(run_dir: RunDir, run_meta, seeds, c: DQNConfig, rollout, logs, done, timer, start,
+                 eps, loop: dict, actions_log: ActionLog) -> None:
+    """metrics rows, the non-finite guard, then a checkpoint when due (or on Ctrl-C)."""
+    wall = time.perf_counter() - start
+    shown = loop["shown"]
+    losses = None if shown is None else _host_copy(shown)
+    run_dir.log_episodes(rollout, seeds, {
+        "epsilon": eps, "td_loss": None if losses is None else losses.td_loss,
+        "q_mean": None if losses is None else losses.q_mean,
+        "steps_per_s": rollout.group_steps.sum() / max(wall, 1e-9), "wall_s": wall})
+    finite = _finite_by_seed(loop["actor"])
+    what = "network parameters"
+    if losses is not None:
+        ok = np.isfinite(losses.td_loss) & np.isfinite(losses.q_mean)
+        if not ok.all():
+            what = "TD loss or Q-value"
+        finite = finite & ok
+    if not finite.all():
+        bad = [seeds[g] for g in np.flatnonzero(~finite)]
+        step = int(rollout.group_steps[np.flatnonzero(~finite)[0]])
+        raise run_dir.nonfinite(what, bad, step, unit="env step (per seed)")
+    total = int(rollout.episodes_done.sum())
+    if not run_dir.due(total):
+        return
+    tree = {k: loop[k] for k in ("state", "actor", "act_keys")}
+    for k in ("metrics", "shown"):
+        if loop[k] is not None:
+            tree[k] = loop[k]
+    tree["best"] = {str(g): log.best[1] for g, log in enumerate(logs) if log.best is not None}
+    tree["actions"] = actions_log.array()
+    meta = {**run_meta, "vec_steps": int(actions_log.t), "wall_s": wall,
+            "chunks": loop["chunks"], "grad_calls": loop["grad_calls"],
+            "has": sorted(k for k in ("metrics", "shown") if k in tree),
+            "done": done.tolist(), "timer": timer.total,
+            "logs": [{"evaluations": log.evaluations, "solved": log.solved, "stop_step": log.stop_step,
+                      "last_eval_step": log.last_eval_step,
+                      "best": None if log.best is None else [log.best[0], log.best[2]]} for log in logs],
+            "rollout": {"group_steps": rollout.group_steps.tolist(),
+                        "episodes_done": rollout.episodes_done.tolist()}}
+    path = run_dir.save(tree, meta, episodes_total=total)
+    if run_dir.interrupt.requested:
+        raise TrainingInterrupted(path, int(actions_log.t))
+
+
+def _restore(run_dir: RunDir, run_meta: dict, rollout, logs, done, timer, fresh: dict):
+    """Load the checkpoint's learner and loop state and replay its actions through the rollout."""
+    meta = run_dir.meta
+    for k, v in run_meta.items():
+        if meta.get(k) != v:
+            raise CheckpointError(f"{run_dir.checkpoint}: {k} is {meta.get(k)!r}, this run has {v!r}")
+    n = rollout.num_envs
+    one = _seed_slice(fresh["actor"], 0)
+    zero_metrics = Metrics(*(np.zeros(len(logs), np.float32) for _ in Metrics._fields))
+
+    def template(m):
+        t = dict(fresh)
+        t.update({k: zero_metrics for k in m["has"]})
+        t["best"] = {str(g): one for g, rec in enumerate(m["logs"]) if rec["best"] is not None}
+        t["actions"] = np.zeros((m["vec_steps"], n), np.int8)
+        return t
+
+    tree, meta = run_dir.load(template)
+    for g, (log, rec) in enumerate(zip(logs, meta["logs"])):
+        log.evaluations = list(rec["evaluations"])
+        log.solved, log.stop_step, log.last_eval_step = rec["solved"], rec["stop_step"], rec["last_eval_step"]
+        if rec["best"] is not None:
+            log.best = (rec["best"][0], _host_copy(tree["best"][str(g)]), rec["best"][1])
+    done[:] = meta["done"]
+    timer.total = dict(meta["timer"])
+    actions = np.asarray(tree["actions"])
+    replay_actions(rollout, actions)
+    check_replay(rollout, meta, run_dir.checkpoint)
+    return (tree["state"], _host_copy(tree["actor"]), tree["act_keys"], tree.get("metrics"),
+            tree.get("shown"), int(meta["chunks"]), int(meta["grad_calls"]), ActionLog(n, actions),
+            float(meta["wall_s"]))

@@ -15,14 +15,20 @@ call over E env steps. Default E = 4: measured on the shared 2-core machine (lea
 
 from __future__ import annotations
 
+import json
 import time
 from dataclasses import asdict, dataclass, field
 
 import jax
+import jax.numpy as jnp
 import numpy as np
+
+from jaxlander.checkpoint import CheckpointError
 
 from jaxlander.discretize import get_scheme
 from jaxlander.envs import EnvOptions, N_ACTIONS, make_vec_env
+from jaxlander.resume import (ActionLog, RunDir, TrainingInterrupted, check_replay,
+                              replay_actions)
 from jaxlander.rollout import Episodes, VecRollout
 from jaxlander.sarsa import (EPSILON_SCHEDULES, SarsaParams, first_input, init_state,
                              make_population_step, pack)
@@ -116,12 +122,23 @@ def bare_steps_per_second(num_envs: int, env_options: dict, steps: int, seed: in
         env.close()
 
 
+CHECK_EVERY = 256  # vector steps between check points (metrics rows, guard, checkpoint, Ctrl-C)
+
+
+def _host_epsilon(schedule: str, episodes: np.ndarray) -> np.ndarray:
+    bounds, values = EPSILON_SCHEDULES[schedule]
+    return np.asarray(values)[np.sum(episodes[:, None] >= np.asarray(bounds), axis=1)]
+
+
 def train_sarsa(config: SarsaConfig, seeds, env_options: dict, *, progress: bool = True,
-                envs_per_seed: int = DEFAULT_ENVS_PER_SEED, bench_steps: int = 0) -> TrainResult:
+                envs_per_seed: int = DEFAULT_ENVS_PER_SEED, bench_steps: int = 0,
+                run_dir: RunDir | None = None) -> TrainResult:
     """Train one Sarsa agent per seed (a population, in one process) under `env_options`.
 
     bench_steps > 0 afterwards steps the same vector env that many times with random actions and
-    records training vs bare env steps/s in `extra`."""
+    records training vs bare env steps/s in `extra`. With `run_dir` (resume.RunDir) the run
+    writes metrics.csv, checkpoints, guards against non-finite Q-values and saves on Ctrl-C;
+    a RunDir opened with resume=True continues from its checkpoint (resume.py)."""
     seeds = tuple(int(s) for s in seeds)
     if not seeds or len(set(seeds)) != len(seeds):
         raise ValueError(f"seeds must be distinct ints, got {seeds!r}")
@@ -138,14 +155,21 @@ def train_sarsa(config: SarsaConfig, seeds, env_options: dict, *, progress: bool
     state = init_state(scheme, seeds, envs_per_seed)
     env = make_vec_env(n, **env_options)
     backend = getattr(env, "backend_name", "gymnasium")
+    run_meta = {"config": config.as_dict(), "seeds": list(seeds), "envs_per_seed": envs_per_seed,
+                "env_options": options.describe(), "backend": backend}
+    run_meta = json.loads(json.dumps(run_meta))  # as it reads back from a checkpoint
     bar = _Progress(progress, total=num_seeds * config.episodes, label=f"sarsa {scheme.name}")
     t0 = time.perf_counter()
     try:
         rollout = VecRollout(env, population_env_seeds(seeds, envs_per_seed), num_groups=num_seeds)
         inp = first_input(rollout.obs, num_seeds)
+        vec_steps, done_before = 0, 0.0
+        actions_log = ActionLog(n) if run_dir is not None else None
+        if run_dir is not None and run_dir.resume:
+            state, inp, vec_steps, done_before, actions_log = _restore(run_dir, run_meta, state, inp, rollout, n)
         step = step.lower(state, inp).compile()  # compile outside the timed loop
-        t0 = time.perf_counter()
-        vec_steps = 0
+        t0 = time.perf_counter() - done_before
+        since_check = vec_steps % CHECK_EVERY
         while True:
             state, actions = step(state, inp)
             actions = np.asarray(actions).reshape(n)
@@ -155,9 +179,20 @@ def train_sarsa(config: SarsaConfig, seeds, env_options: dict, *, progress: bool
             vec_steps += 1  # the agent learns from the one it chose
             inp = pack(t.obs, t.reward, t.terminated, t.truncated, t.reset_step, num_seeds)
             bar.update(int(np.minimum(rollout.episodes_done, config.episodes).sum()), rollout, vec_steps * n)
+            if actions_log is None:
+                continue
+            actions_log.append(actions)
+            since_check += 1
+            if since_check == CHECK_EVERY:
+                since_check = 0
+                _check_point(run_dir, run_meta, config, seeds, state, inp, rollout, actions_log,
+                             vec_steps, time.perf_counter() - t0)
     finally:
         bar.close()
         env.close()
+    if run_dir is not None:
+        _check_point(run_dir, run_meta, config, seeds, state, inp, rollout, actions_log, vec_steps,
+                     time.perf_counter() - t0, final=True)
     wall = time.perf_counter() - t0
     q = np.asarray(jax.device_get(state.q))
     updates = np.asarray(state.updates)
@@ -176,3 +211,42 @@ def train_sarsa(config: SarsaConfig, seeds, env_options: dict, *, progress: bool
     return TrainResult(algorithm="sarsa", config={**config.as_dict(), "envs_per_seed": envs_per_seed},
                        env_options=options.describe(), runs=runs, wall_time_s=wall,
                        env_steps=int(updates.sum()), backend=backend, extra=extra)
+
+
+_finite_rows = jax.jit(lambda q: jnp.isfinite(q).all(axis=(1, 2)))
+
+
+def _check_point(run_dir: RunDir, run_meta, config, seeds, state, inp, rollout, actions_log,
+                 vec_steps: int, wall: float, final: bool = False) -> None:
+    """metrics rows, the non-finite guard, then a checkpoint when due (or on Ctrl-C)."""
+    eps = _host_epsilon(config.epsilon_schedule, np.minimum(rollout.episodes_done, config.episodes))
+    sps = vec_steps * rollout.num_envs / max(wall, 1e-9)
+    run_dir.log_episodes(rollout, seeds, {"epsilon": eps, "steps_per_s": sps, "wall_s": wall})
+    finite = np.asarray(_finite_rows(state.q))
+    if not finite.all():
+        bad = [seeds[g] for g in np.flatnonzero(~finite)]
+        raise run_dir.nonfinite("Q-value", bad, vec_steps)
+    total = int(rollout.episodes_done.sum())
+    if final or not run_dir.due(total):
+        return
+    meta = {**run_meta, "vec_steps": int(vec_steps), "wall_s": wall,
+            "rollout": {"group_steps": rollout.group_steps.tolist(),
+                        "episodes_done": rollout.episodes_done.tolist()}}
+    path = run_dir.save({"state": state, "inp": inp, "actions": actions_log.array()}, meta,
+                        episodes_total=total)
+    if run_dir.interrupt.requested:
+        raise TrainingInterrupted(path, vec_steps)
+
+
+def _restore(run_dir: RunDir, run_meta: dict, state, inp, rollout, n: int):
+    """Load the checkpoint's state and replay its actions through the fresh rollout."""
+    meta = run_dir.meta
+    for k, v in run_meta.items():
+        if meta.get(k) != v:
+            raise CheckpointError(f"{run_dir.checkpoint}: {k} is {meta.get(k)!r}, this run has {v!r}")
+    tree, meta = run_dir.load(lambda m: {"state": state, "inp": inp,
+                                         "actions": np.zeros((m["vec_steps"], n), np.int8)})
+    actions = np.asarray(tree["actions"])
+    replay_actions(rollout, actions)
+    check_replay(rollout, meta, run_dir.checkpoint)
+    return tree["state"], np.asarray(tree["inp"]), int(meta["vec_steps"]), float(meta["wall_s"]), ActionLog(n, actions)

@@ -6,6 +6,7 @@ import argparse
 import sys
 
 from jaxlander.cli_common import add_env_args, env_options, parse_seeds
+from jaxlander.commands.run_args import add_run_args, finish_run, open_run, report_stop
 
 
 def parse_hidden(text: str) -> tuple[int, ...]:
@@ -24,22 +25,24 @@ def add_parser(algos) -> None:
 
     p = algos.add_parser("dqn", help="DQN (Flax MLP, replay, target network, Double DQN)",
                          description=__doc__)
-    p.add_argument("--preset", choices=sorted(PRESETS), default="fast",
+    p.add_argument("--preset", choices=sorted(PRESETS),
                    help="fast: tuned for wall-clock to solve (default); paper: as the paper "
                         "describes; paper-code: as the authors' code did")
-    p.add_argument("--hidden", type=parse_hidden, default=None,
+    p.add_argument("--hidden", type=parse_hidden,
                    help="hidden widths: '128' means 128-128 (paper study: 64, 128, 256)")
-    p.add_argument("--seeds", type=parse_seeds, default=(0,), help="e.g. 0,1,2 or 0-4")
-    p.add_argument("--out", required=True, help="output folder")
-    p.add_argument("--total-steps", type=int, default=None, help="env steps per seed")
-    p.add_argument("--envs-per-seed", type=int, default=None)
+    p.add_argument("--seeds", type=parse_seeds, help="e.g. 0,1,2 or 0-4 (default 0)")
+    p.add_argument("--out", help="output folder (also holds metrics.csv and checkpoint.npz while running)")
+    p.add_argument("--total-steps", type=int, help="env steps per seed")
+    p.add_argument("--envs-per-seed", type=int)
     p.add_argument("--no-stop-on-solve", action="store_true",
                    help="keep training after a greedy evaluation reaches 200")
-    p.add_argument("--eval-episodes", type=int, default=100, help="final greedy evaluation episodes")
+    p.add_argument("--eval-episodes", type=int, help="final greedy evaluation episodes (default 100)")
     p.add_argument("--sync-dispatch", action="store_true",
                    help="turn jax's CPU async dispatch off (set before jax starts)")
     p.add_argument("--no-progress", action="store_true")
     add_env_args(p)
+    add_run_args(p, {"preset": "fast", "hidden": None, "seeds": (0,), "total_steps": None,
+                     "envs_per_seed": None, "no_stop_on_solve": False, "eval_episodes": 100})
     p.set_defaults(run=run)
 
 
@@ -60,20 +63,31 @@ def run(args) -> int:
     from jaxlander.dqn_train import preset, set_async_dispatch, train_dqn
     from jaxlander.evaluate import evaluate
     from jaxlander.outputs import write_training_outputs
+    from jaxlander.resume import NonFiniteError, TrainingInterrupted
 
     if args.sync_dispatch:
         set_async_dispatch(False)
     try:
-        config = preset(args.preset, **overrides(args))
-    except ValueError as exc:
+        run_dir = open_run(args, "dqn")
+    except ValueError as exc:  # CheckpointError included
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    options = env_options(args)
-    result = train_dqn(config, args.seeds, options, progress=not args.no_progress)
+    try:
+        config = preset(args.preset, **overrides(args))
+        options = env_options(args)
+        result = train_dqn(config, args.seeds, options, progress=not args.no_progress, run_dir=run_dir)
+    except (TrainingInterrupted, NonFiniteError) as exc:
+        return report_stop(exc, "dqn", args.out)
+    except ValueError as exc:  # a bad setting, or a CheckpointError
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    finally:
+        run_dir.close()
     finals = {run.seed: evaluate(run.agent, episodes=args.eval_episodes, seed=0, **options)
               for run in result.runs}
     name = "dqn-" + "-".join(str(h) for h in config.hidden)
     summary = write_training_outputs(args.out, result, final_evals=finals, curve="rolling", name=name)
+    finish_run(run_dir)
     for seed, ev in sorted(finals.items()):
         solve = result.extra["solve"][str(seed)]
         when = f"solved at {solve['wall_s']:.1f} s, {solve['env_steps']} steps" if solve else "not solved in training"

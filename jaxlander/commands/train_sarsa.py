@@ -2,12 +2,17 @@
 
 Writes under --out: returns.csv (every training episode), curve.png (means of 100-episode
 blocks, mean over seeds with a 95% CI band), evaluation.json (greedy, 100 held-out episodes
-per seed), agents/sarsa-SCHEME-seedK.npz, config.json, provenance.json.
+per seed), agents/sarsa-SCHEME-seedK.npz, config.json, provenance.json; while it runs,
+metrics.csv (one row per episode, as they finish) and checkpoint.npz (see --checkpoint-every;
+Ctrl-C saves one and exits with 130; --resume OUT continues the run exactly).
 """
 
 from __future__ import annotations
 
+import sys
+
 from jaxlander.cli_common import add_env_args, env_options, parse_seeds
+from jaxlander.commands.run_args import add_run_args, finish_run, open_run, report_stop
 
 
 def add_parser(algos) -> None:
@@ -16,39 +21,60 @@ def add_parser(algos) -> None:
     from jaxlander.sarsa_train import DEFAULT_ENVS_PER_SEED
 
     p = algos.add_parser("sarsa", help="tabular Sarsa over a discretisation scheme", description=__doc__)
-    p.add_argument("--scheme", default="5x4y", choices=sorted(SCHEMES), help="discretisation (default 5x4y)")
-    p.add_argument("--episodes", type=int, default=10_000, help="training episodes per seed (default 10000)")
-    p.add_argument("--seeds", type=parse_seeds, default=(0,), help="e.g. 0,1,2 or 0-4 (default 0)")
-    p.add_argument("--alpha", type=float, default=0.3, help="step size (default 0.3)")
-    p.add_argument("--gamma", type=float, default=0.95, help="discount (default 0.95)")
-    p.add_argument("--epsilon-schedule", default="paper", choices=sorted(EPSILON_SCHEDULES),
+    d = {"scheme": "5x4y", "episodes": 10_000, "seeds": (0,), "alpha": 0.3, "gamma": 0.95,
+         "epsilon_schedule": "paper", "envs_per_seed": DEFAULT_ENVS_PER_SEED, "eval_episodes": 100,
+         "bench_steps": 2000}
+    p.add_argument("--scheme", choices=sorted(SCHEMES), help="discretisation (default 5x4y)")
+    p.add_argument("--episodes", type=int, help="training episodes per seed (default 10000)")
+    p.add_argument("--seeds", type=parse_seeds, help="e.g. 0,1,2 or 0-4 (default 0)")
+    p.add_argument("--alpha", type=float, help="step size (default 0.3)")
+    p.add_argument("--gamma", type=float, help="discount (default 0.95)")
+    p.add_argument("--epsilon-schedule", choices=sorted(EPSILON_SCHEDULES),
                    help="'paper' (default) or the authors' 'code' schedule")
-    p.add_argument("--envs-per-seed", type=int, default=DEFAULT_ENVS_PER_SEED,
+    p.add_argument("--envs-per-seed", type=int,
                    help=f"sub-envs sharing each seed's table (default {DEFAULT_ENVS_PER_SEED}; 1 is the paper's sequential Sarsa exactly)")
-    p.add_argument("--eval-episodes", type=int, default=100, help="final greedy evaluation episodes per seed")
-    p.add_argument("--bench-steps", type=int, default=2000,
+    p.add_argument("--eval-episodes", type=int, help="final greedy evaluation episodes per seed (default 100)")
+    p.add_argument("--bench-steps", type=int,
                    help="afterwards step the same vector env this many times with random actions "
-                        "and record training vs bare steps/s (0: skip)")
+                        "and record training vs bare steps/s (0: skip; default 2000)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
-    p.add_argument("--out", required=True, help="output folder")
+    p.add_argument("--out", help="output folder (also holds metrics.csv and checkpoint.npz while running)")
     add_env_args(p)
+    add_run_args(p, d)
     p.set_defaults(run=run)
 
 
 def run(args) -> int:
+    from jaxlander.checkpoint import CheckpointError
     from jaxlander.evaluate import evaluate
     from jaxlander.outputs import write_training_outputs
+    from jaxlander.resume import NonFiniteError, TrainingInterrupted
     from jaxlander.sarsa_train import SarsaConfig, train_sarsa
 
-    config = SarsaConfig(scheme=args.scheme, episodes=args.episodes, alpha=args.alpha, gamma=args.gamma,
-                         epsilon_schedule=args.epsilon_schedule)
-    options = env_options(args)
-    result = train_sarsa(config, args.seeds, options, progress=not args.no_progress,
-                         envs_per_seed=args.envs_per_seed, bench_steps=args.bench_steps)
+    try:
+        run_dir = open_run(args, "sarsa")
+    except ValueError as exc:  # CheckpointError included
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    try:
+        config = SarsaConfig(scheme=args.scheme, episodes=args.episodes, alpha=args.alpha, gamma=args.gamma,
+                             epsilon_schedule=args.epsilon_schedule)
+        options = env_options(args)
+        result = train_sarsa(config, args.seeds, options, progress=not args.no_progress,
+                             envs_per_seed=args.envs_per_seed, bench_steps=args.bench_steps,
+                             run_dir=run_dir)
+    except (TrainingInterrupted, NonFiniteError) as exc:
+        return report_stop(exc, "sarsa", args.out)
+    except CheckpointError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    finally:
+        run_dir.close()
     final = {run.seed: evaluate(run.agent, episodes=args.eval_episodes, seed=run.seed, **options)
              for run in result.runs}
     summary = write_training_outputs(args.out, result, final_evals=final, curve="blocks",
                                      name=f"sarsa-{args.scheme}")
+    finish_run(run_dir)
     for seed, ev in sorted(final.items()):
         print(f"seed {seed}: greedy {ev.score}")
     print(f"mean over seeds {summary['mean_over_seeds']:.1f}; "

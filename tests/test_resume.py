@@ -1,0 +1,167 @@
+"""Resumable training: interrupted (SIGKILL, SIGINT, in-process) and resumed runs equal
+uninterrupted ones bit for bit; flag conflicts; the non-finite guard; metrics.csv."""
+
+import csv
+import os
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from jaxlander.cli import main
+from jaxlander.dqn_train import DQNConfig, train_dqn
+from jaxlander.resume import CheckpointEvery, NonFiniteError, RunDir, TrainingInterrupted
+from jaxlander.rollout import VecRollout
+
+ROOT = Path(__file__).resolve().parents[1]
+SARSA = ["train", "sarsa", "--scheme", "3x3y", "--episodes", "150", "--seeds", "0,1", "--envs-per-seed", "2",
+         "--eval-episodes", "1", "--bench-steps", "0", "--no-progress"]
+
+
+def test_checkpoint_every_parse():
+    assert CheckpointEvery.parse("5m") == CheckpointEvery(minutes=5.0, episodes=None)
+    assert CheckpointEvery.parse("30s").minutes == 0.5
+    assert CheckpointEvery.parse("5m,100ep") == CheckpointEvery(minutes=5.0, episodes=100)
+    assert CheckpointEvery.parse("off") == CheckpointEvery(minutes=None, episodes=None)
+    for bad in ("5", "x", "0ep", "1.5ep"):
+        with pytest.raises(ValueError, match="checkpoint"):
+            CheckpointEvery.parse(bad)
+
+
+def _arrays(out: Path) -> dict:
+    got = {}
+    for f in sorted((out / "agents").glob("*.npz")):
+        with np.load(f) as z:
+            got.update({f"{f.name}:{k}": z[k] for k in z.files if k != "__meta__"})
+    return got
+
+
+def _same_run(a: Path, b: Path):
+    x, y = _arrays(a), _arrays(b)
+    assert x.keys() == y.keys() and x
+    assert all(np.array_equal(x[k], y[k]) for k in x)
+    assert (a / "returns.csv").read_text() == (b / "returns.csv").read_text()
+    ma = [r[:7] for r in csv.reader(open(a / "metrics.csv"))]  # up to epsilon (no timings)
+    mb = [r[:7] for r in csv.reader(open(b / "metrics.csv"))]
+    assert ma == mb and len(ma) > 100
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    out = tmp_path_factory.mktemp("ref") / "run"
+    assert main(SARSA + ["--out", str(out)]) == 0
+    assert not (out / "checkpoint.npz").exists()  # removed once the outputs are written
+    return out
+
+
+def _start_and_signal(out: Path, sig):
+    proc = subprocess.Popen([sys.executable, "-m", "jaxlander"] + SARSA + ["--out", str(out), "--checkpoint-every", "20ep"],
+                            cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + 60
+    while not (out / "checkpoint.npz").exists():
+        assert proc.poll() is None and time.time() < deadline, proc.communicate()
+        time.sleep(0.02)
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=60)
+    return proc.returncode, err
+
+
+@pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGINT])
+def test_interrupted_sarsa_cli_resumes_to_the_same_run(tmp_path, reference, sig):
+    out = tmp_path / "run"
+    rc, err = _start_and_signal(out, sig)
+    if sig == signal.SIGINT:
+        assert rc == 130 and f"resume with: python -m jaxlander train sarsa --resume {out}" in err
+    else:
+        assert rc == -signal.SIGKILL
+    assert not (out / "returns.csv").exists()
+    assert main(["train", "sarsa", "--resume", str(out), "--no-progress"]) == 0
+    _same_run(reference, out)
+
+
+def test_resume_refuses_conflicting_flags_and_fresh_run_over_checkpoint(tmp_path, capsys):
+    out = tmp_path / "run"
+    rc, _ = _start_and_signal(out, signal.SIGKILL)
+    assert main(["train", "sarsa", "--resume", str(out), "--episodes", "99"]) == 2
+    err = capsys.readouterr().err
+    assert "--episodes 99" in err and "150" in err
+    assert main(SARSA + ["--out", str(out)]) == 2
+    assert "--resume" in capsys.readouterr().err
+    assert main(["train", "dqn", "--resume", str(out)]) == 2
+    assert "sarsa" in capsys.readouterr().err
+
+
+TINY = DQNConfig(hidden=(16, 16), batch_size=16, grad_steps=2, envs_per_seed=2, train_every=2,
+                 learning_starts=64, buffer_size=512, total_steps=1200, eval_episodes=1,
+                 eval_threshold=-1e9, eval_gap=300, stop_on_solve=False, epsilon_steps=400,
+                 target_update=5)
+
+
+def _dqn_outcome(r):
+    params = {f"{run.seed}/{k}": v for run in r.runs for k, v in run.agent.arrays().items()}
+    rets = [run.episodes.ret for run in r.runs]
+    evals = [[(e["mean"], e["env_steps"]) for e in run.evaluations] for run in r.runs]
+    return params, rets, evals
+
+
+def test_dqn_interrupted_and_resumed_equals_uninterrupted(tmp_path, monkeypatch):
+    want = _dqn_outcome(train_dqn(TINY, [0, 1], {}, progress=False))
+    checks = {"n": 0}
+    real_due = RunDir.due
+
+    def due(self, total):  # Ctrl-C arriving before the third check point
+        checks["n"] += 1
+        if checks["n"] == 3:
+            self.interrupt.requested = True
+        return real_due(self, total)
+
+    monkeypatch.setattr(RunDir, "due", due)
+    rd = RunDir(tmp_path, CheckpointEvery.parse("off"), algorithm="dqn")
+    with pytest.raises(TrainingInterrupted):
+        train_dqn(TINY, [0, 1], {}, progress=False, run_dir=rd)
+    rd.close()
+    monkeypatch.setattr(RunDir, "due", real_due)
+    rd = RunDir(tmp_path, CheckpointEvery.parse("off"), algorithm="dqn", resume=True)
+    got = _dqn_outcome(train_dqn(TINY, [0, 1], {}, progress=False, run_dir=rd))
+    rd.close()
+    assert got[0].keys() == want[0].keys()
+    assert all(np.array_equal(got[0][k], want[0][k]) for k in want[0])
+    assert all(np.array_equal(a, b) for a, b in zip(got[1], want[1]))
+    assert got[2] == want[2] and len(want[2][0]) >= 2
+    rows = list(csv.DictReader(open(tmp_path / "metrics.csv")))
+    assert len(rows) == sum(len(r) for r in want[1]) and any(r["td_loss"] for r in rows)
+
+
+def _poison_rewards(monkeypatch, after: int):
+    real_step = VecRollout.step
+    count = {"n": 0}
+
+    def step(self, actions):
+        t = real_step(self, actions)
+        count["n"] += 1
+        if count["n"] > after:
+            t.reward[:] = np.nan
+        return t
+
+    monkeypatch.setattr(VecRollout, "step", step)
+
+
+def test_sarsa_nonfinite_guard_names_step_seed_and_checkpoint(tmp_path, monkeypatch, capsys):
+    _poison_rewards(monkeypatch, 600)
+    rc = main(SARSA + ["--out", str(tmp_path / "run"), "--checkpoint-every", "1ep"])
+    err = capsys.readouterr().err
+    assert rc == 3 and "non-finite Q-value" in err and "seed(s) [0, 1]" in err
+    assert "vector step 768" in err and str(tmp_path / "run" / "checkpoint.npz") in err
+
+
+def test_dqn_nonfinite_guard(tmp_path, monkeypatch):
+    _poison_rewards(monkeypatch, 100)
+    rd = RunDir(tmp_path, CheckpointEvery.parse("off"), algorithm="dqn")
+    with pytest.raises(NonFiniteError, match=r"non-finite .* seed\(s\) \[0\] at env step .*none yet"):
+        train_dqn(replace(TINY, eval_episodes=0), [0], {}, progress=False, run_dir=rd)
+    rd.close()
