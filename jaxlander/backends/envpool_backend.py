@@ -14,6 +14,8 @@ import numpy as np
 import gymnasium as gym
 from gymnasium.vector import AutoresetMode
 
+from jaxlander.backends.spaces import set_lunar_lander_spaces
+
 
 def envpool_why_not(num_envs, options, render_mode) -> str | None:
     try:
@@ -38,13 +40,7 @@ class EnvPoolVec(gym.vector.VectorEnv):
     backend_name = "envpool"
 
     def __init__(self, num_envs: int):
-        probe = gym.make("LunarLander-v3", disable_env_checker=True)
-        self.single_observation_space = probe.observation_space
-        self.single_action_space = probe.action_space
-        probe.close()
-        self.num_envs = num_envs
-        self.observation_space = gym.vector.utils.batch_space(self.single_observation_space, num_envs)
-        self.action_space = gym.vector.utils.batch_space(self.single_action_space, num_envs)
+        set_lunar_lander_spaces(self, num_envs)
         self.render_mode = None
         self._pool = None
         self._seed = int(np.random.SeedSequence().generate_state(1)[0] >> 1)

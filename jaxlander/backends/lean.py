@@ -26,6 +26,7 @@ from gymnasium.vector import AutoresetMode
 
 from jaxlander.backends.lander_physics import HELIPAD_Y, RESET_DRAWS, Definitions, Lander, step_landers
 from jaxlander.backends.streams import SMALL, Streams, std_normal, uniform01
+from jaxlander.backends.spaces import set_lunar_lander_spaces
 from jaxlander.wrappers import _FAILURE_STREAM, _FORCE_STREAM, _NOISE_STREAM, _own_rng
 
 MAX_EPISODE_STEPS = 1000  # LunarLander-v3's TimeLimit
@@ -52,13 +53,7 @@ class LeanLunarLanderVec(gym.vector.VectorEnv):
     backend_name = "lean"
 
     def __init__(self, num_envs: int, options):
-        probe = gym.make("LunarLander-v3", disable_env_checker=True)
-        self.single_observation_space = probe.observation_space
-        self.single_action_space = probe.action_space
-        probe.close()
-        self.num_envs = num_envs
-        self.observation_space = gym.vector.utils.batch_space(self.single_observation_space, num_envs)
-        self.action_space = gym.vector.utils.batch_space(self.single_action_space, num_envs)
+        set_lunar_lander_spaces(self, num_envs)
         self.render_mode = None
         self.options = options
         self.gravity = float(options.gym_kwargs.get("gravity", -10.0))
