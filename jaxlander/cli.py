@@ -33,9 +33,15 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    import signal
+
     from jaxlander.provenance import pin_revision
 
     pin_revision()
+    # A shell starts background jobs with SIGINT ignored and Python keeps that; restore it so
+    # `kill -INT` on a backgrounded run saves a checkpoint as Ctrl-C does.
+    if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
     args = build_parser().parse_args(argv)
     try:
         return int(args.run(args) or 0)

@@ -98,9 +98,15 @@ def run_sweeps(paths: list[Path], root: Path | None, args, *, single_out: Path |
 
 
 def main(argv: list[str] | None = None) -> int:
+    import signal
+
     from jaxlander.provenance import pin_revision
 
     pin_revision()
+    # A shell starts background jobs with SIGINT ignored, and Python keeps that; restore the
+    # handler so `kill -INT` stops a backgrounded sweep as cleanly as Ctrl-C does.
+    if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
     parser = build_parser()
     args = parser.parse_args(argv)
     path = sweep_path(args.name)
