@@ -338,7 +338,8 @@ def train_dqn(config: DQNConfig, seeds, env_options: dict, *, progress: bool = T
         "async_dispatch": bool(jax.config.read("jax_cpu_enable_async_dispatch")),
     }
     return TrainResult(algorithm="dqn", config=c.to_dict(), env_options=options.describe(),
-                       runs=runs, wall_time_s=wall, env_steps=env_steps, extra=extra)
+                       runs=runs, wall_time_s=wall, env_steps=env_steps,
+                       backend=getattr(env, "backend_name", "gymnasium"), extra=extra)
 
 
 def _check_seeds(logs, done, rollout, state, c: DQNConfig, env_options, start, timer) -> None:

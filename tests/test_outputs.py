@@ -44,3 +44,11 @@ def test_training_outputs_are_written_and_consistent(tmp_path):
     agent = load_agent(tmp_path / written["agent_files"]["1"])
     assert agent.act(np.zeros((3, 8), np.float32)).shape == (3,)
     assert not list(tmp_path.rglob("*.tmp"))  # atomic writes leave no temporaries
+
+
+def test_trainers_record_the_backend_that_ran(tmp_path):
+    from jaxlander.dqn_train import preset, train_dqn
+
+    config = preset("fast", total_steps=600, learning_starts=200, eval_episodes=0, envs_per_seed=2)
+    result = train_dqn(config, (0,), {}, progress=False)
+    assert result.backend == jl.make_vec_env(2).backend_name == "lean"
