@@ -215,7 +215,13 @@ def write_report(root, names=None, out: Path | None = None) -> Path:
         lines += ["", budget_note(sweeps)]
     else:
         lines.append("Every checked claim reproduced (claims marked n/a were not run)." if rows else "Nothing run yet.")
-    lines += ["", VARIANTS, "## Figures", ""]
+    lines += ["", VARIANTS,
+              "## Full-budget runs (outside the sweeps)", "",
+              "The sweeps above use reduced budgets. These `train` runs use the paper's (Sarsa: "
+              "10,000 episodes) or the tuned presets' full budgets; each links to its provenance.", "",
+              *training_runs_table(root), "",
+              "## Robustness matrix: every saved agent under every condition", "",
+              *robustness_table(root), "", "## Figures", ""]
     for name, sw in sweeps.items():
         for png in sorted(sw.folder.glob("*.png")):
             rel = png.relative_to(root)
@@ -226,6 +232,43 @@ def write_report(root, names=None, out: Path | None = None) -> Path:
     path = out or root / "REPORT.md"
     atomic_write_text(path, "\n".join(lines) + "\n")
     return path
+
+
+def training_runs_table(root: Path) -> list[str]:
+    """Every `train` output folder outside the sweeps (full-budget runs), one row each."""
+    rows = ["| run | algorithm | seeds | greedy mean [95% CI over seeds] | per seed | git revision |",
+            "|---|---|---|---|---|---|"]
+    found = sorted(p.parent for p in root.rglob("evaluation.json") if "cells" not in p.relative_to(root).parts)
+    for folder in found:
+        try:
+            ev = json.loads((folder / "evaluation.json").read_text())
+            config = json.loads((folder / "config.json").read_text())
+            prov = json.loads((folder / "provenance.json").read_text())
+        except (OSError, json.JSONDecodeError):
+            continue
+        per_seed = ", ".join(f"{m:.1f}" for m in ev["seed_means"])
+        rel = folder.relative_to(root).as_posix()
+        rows.append(f"| [{rel}]({rel}/provenance.json) | {config.get('algorithm', '?')} | {prov.get('seeds')} | "
+                    f"{ev['mean_over_seeds']:.1f} [{ev['ci_low_over_seeds']:.1f}, {ev['ci_high_over_seeds']:.1f}] | "
+                    f"{per_seed} | `{prov.get('git_revision', '?')}` |")
+    return rows if len(rows) > 2 else ["No training runs outside the sweeps."]
+
+
+def robustness_table(root: Path) -> list[str]:
+    """The robustness matrix (mean returns), when `python -m jaxlander robustness` wrote one."""
+    path = root / "robustness" / "robustness.csv"
+    if not path.is_file():
+        return ["No robustness matrix yet (`python -m jaxlander robustness`)."]
+    with open(path, newline="") as f:
+        cells = list(csv.DictReader(f))
+    agents = list(dict.fromkeys(c["agent"] for c in cells))
+    conditions = list(dict.fromkeys(c["condition"] for c in cells))
+    means = {(c["agent"], c["condition"]): float(c["mean"]) for c in cells}
+    lines = ["| agent | " + " | ".join(conditions) + " |", "|---|" + "---|" * len(conditions)]
+    for a in agents:
+        lines.append(f"| {a} | " + " | ".join(f"{means[(a, c)]:.1f}" if (a, c) in means else "" for c in conditions) + " |")
+    return ["One saved agent per row, 100 held-out episodes per cell (CIs over episodes in "
+            "`robustness/robustness.csv`).", "", *lines]
 
 
 def budget_note(sweeps: dict[str, Sweep]) -> str:

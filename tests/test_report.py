@@ -60,3 +60,22 @@ def test_report_puts_claims_beside_numbers_and_embeds_figures(tmp_path: Path):
     for line in text.splitlines():  # a claim row is either measured or marked not run
         if line.startswith("| Vanilla sarsa"):
             assert "not run" not in line and ("reproduced" in line)
+
+
+def test_report_lists_full_budget_runs_and_the_robustness_matrix(tmp_path: Path):
+    import json
+
+    root = tmp_path / "results"
+    run = root / "sarsa" / "5x4y"
+    run.mkdir(parents=True)
+    (run / "evaluation.json").write_text(json.dumps({"seed_means": [150.0, 160.0], "mean_over_seeds": 155.0,
+                                                     "ci_low_over_seeds": 91.5, "ci_high_over_seeds": 218.5}))
+    (run / "config.json").write_text(json.dumps({"algorithm": "sarsa"}))
+    (run / "provenance.json").write_text(json.dumps({"seeds": [0, 1], "git_revision": "abc123"}))
+    (root / "robustness").mkdir()
+    (root / "robustness" / "robustness.csv").write_text(
+        "agent,condition,mean\nsarsa-5x4y,clean,160.7\nsarsa-5x4y,noise_0.05,108.4\n")
+    assert cli_main(["report", "--root", str(root)]) == 0
+    text = (root / "REPORT.md").read_text()
+    assert "| [sarsa/5x4y](sarsa/5x4y/provenance.json) | sarsa | [0, 1] | 155.0 [91.5, 218.5] | 150.0, 160.0 | `abc123` |" in text
+    assert "| agent | clean | noise_0.05 |" in text and "| sarsa-5x4y | 160.7 | 108.4 |" in text
