@@ -86,6 +86,27 @@ def open_run(args, algorithm: str) -> RunDir:
     return run_dir
 
 
+def train_in_run_dir(args, algorithm: str, train):
+    """Open the run folder, call `train(run_dir)`, and turn the ways training ends early into
+    exit codes: (result, run_dir, None) on success, (None, run_dir or None, exit code) otherwise."""
+    from jaxlander.resume import NonFiniteError, TrainingInterrupted
+
+    try:
+        run_dir = open_run(args, algorithm)
+    except ValueError as exc:  # CheckpointError included
+        print(f"error: {exc}", file=sys.stderr)
+        return None, None, 2
+    try:
+        return train(run_dir), run_dir, None
+    except (TrainingInterrupted, NonFiniteError) as exc:
+        return None, run_dir, report_stop(exc, algorithm, args.out)
+    except ValueError as exc:  # a bad setting, or a CheckpointError
+        print(f"error: {exc}", file=sys.stderr)
+        return None, run_dir, 2
+    finally:
+        run_dir.close()
+
+
 def report_stop(exc, algorithm: str, out) -> int:
     """Print why training stopped early; the exit code."""
     from jaxlander.resume import NonFiniteError, TrainingInterrupted

@@ -3,10 +3,9 @@
 from __future__ import annotations
 
 import argparse
-import sys
 
 from jaxlander.cli_common import add_env_args, env_options, parse_seeds
-from jaxlander.commands.run_args import add_run_args, finish_run, open_run, report_stop
+from jaxlander.commands.run_args import add_run_args, finish_run, train_in_run_dir
 
 
 def parse_hidden(text: str) -> tuple[int, ...]:
@@ -63,26 +62,18 @@ def run(args) -> int:
     from jaxlander.dqn_train import preset, set_async_dispatch, train_dqn
     from jaxlander.evaluate import evaluate
     from jaxlander.outputs import write_training_outputs
-    from jaxlander.resume import NonFiniteError, TrainingInterrupted
 
     if args.sync_dispatch:
         set_async_dispatch(False)
-    try:
-        run_dir = open_run(args, "dqn")
-    except ValueError as exc:  # CheckpointError included
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    try:
-        config = preset(args.preset, **overrides(args))
-        options = env_options(args)
-        result = train_dqn(config, args.seeds, options, progress=not args.no_progress, run_dir=run_dir)
-    except (TrainingInterrupted, NonFiniteError) as exc:
-        return report_stop(exc, "dqn", args.out)
-    except ValueError as exc:  # a bad setting, or a CheckpointError
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    finally:
-        run_dir.close()
+
+    def train(run_dir):  # settings are read after open_run filled them (from a checkpoint on --resume)
+        return train_dqn(preset(args.preset, **overrides(args)), args.seeds, env_options(args),
+                         progress=not args.no_progress, run_dir=run_dir)
+
+    result, run_dir, code = train_in_run_dir(args, "dqn", train)
+    if code is not None:
+        return code
+    config, options = preset(args.preset, **overrides(args)), env_options(args)
     finals = {run.seed: evaluate(run.agent, episodes=args.eval_episodes, seed=0, **options)
               for run in result.runs}
     name = "dqn-" + "-".join(str(h) for h in config.hidden)

@@ -9,10 +9,8 @@ Ctrl-C saves one and exits with 130; --resume OUT continues the run exactly).
 
 from __future__ import annotations
 
-import sys
-
 from jaxlander.cli_common import add_env_args, env_options, parse_seeds
-from jaxlander.commands.run_args import add_run_args, finish_run, open_run, report_stop
+from jaxlander.commands.run_args import add_run_args, finish_run, train_in_run_dir
 
 
 def add_parser(algos) -> None:
@@ -45,31 +43,21 @@ def add_parser(algos) -> None:
 
 
 def run(args) -> int:
-    from jaxlander.checkpoint import CheckpointError
     from jaxlander.evaluate import evaluate
     from jaxlander.outputs import write_training_outputs
-    from jaxlander.resume import NonFiniteError, TrainingInterrupted
     from jaxlander.sarsa_train import SarsaConfig, train_sarsa
 
-    try:
-        run_dir = open_run(args, "sarsa")
-    except ValueError as exc:  # CheckpointError included
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    try:
+    def train(run_dir):  # settings are read after open_run filled them (from a checkpoint on --resume)
         config = SarsaConfig(scheme=args.scheme, episodes=args.episodes, alpha=args.alpha, gamma=args.gamma,
                              epsilon_schedule=args.epsilon_schedule)
-        options = env_options(args)
-        result = train_sarsa(config, args.seeds, options, progress=not args.no_progress,
-                             envs_per_seed=args.envs_per_seed, bench_steps=args.bench_steps,
-                             run_dir=run_dir)
-    except (TrainingInterrupted, NonFiniteError) as exc:
-        return report_stop(exc, "sarsa", args.out)
-    except CheckpointError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    finally:
-        run_dir.close()
+        return train_sarsa(config, args.seeds, env_options(args), progress=not args.no_progress,
+                           envs_per_seed=args.envs_per_seed, bench_steps=args.bench_steps,
+                           run_dir=run_dir)
+
+    result, run_dir, code = train_in_run_dir(args, "sarsa", train)
+    if code is not None:
+        return code
+    options = env_options(args)
     final = {run.seed: evaluate(run.agent, episodes=args.eval_episodes, seed=run.seed, **options)
              for run in result.runs}
     summary = write_training_outputs(args.out, result, final_evals=final, curve="blocks",
