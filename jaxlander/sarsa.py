@@ -49,7 +49,7 @@ RANDOM_CHUNK = 256  # env steps of random bits drawn at once (threefry is slow p
 
 class SarsaState(NamedTuple):
     q: jax.Array  # (S, n_states, n_actions) float32
-    key: jax.Array  # (S,) typed PRNG keys
+    key: jax.Array  # (S, 2) uint32, raw threefry key data (a typed key costs ~20 us per call to pass)
     bits: jax.Array  # (S, RANDOM_CHUNK, E) uint32, the exploration draws of the current chunk
     tick: jax.Array  # () int32, steps into the chunk (0: draw a new chunk first)
     prev_s: jax.Array  # (S, E) int32, state of each env's last action
@@ -78,7 +78,7 @@ def init_state(scheme: Scheme, seeds, envs_per_seed: int) -> SarsaState:
     s, e = len(seeds), envs_per_seed
     return SarsaState(
         q=jnp.zeros((s, scheme.n_states, N_ACTIONS), jnp.float32),
-        key=jnp.stack([jax.random.key(int(seed)) for seed in seeds]),
+        key=jnp.stack([jax.random.key_data(jax.random.key(int(seed))) for seed in seeds]),
         bits=jnp.zeros((s, RANDOM_CHUNK, e), jnp.uint32),
         tick=jnp.zeros((), jnp.int32),
         prev_s=jnp.zeros((s, e), jnp.int32),
@@ -113,10 +113,10 @@ def epsilon(schedule: str, episodes_done):
     return jnp.asarray(values, jnp.float32)[i]
 
 
-def draw_chunk(key, num_envs: int):
-    """(new key, (RANDOM_CHUNK, E) uint32 bits) for one seed."""
-    key, sub = jax.random.split(key)
-    return key, jax.random.bits(sub, (RANDOM_CHUNK, num_envs), jnp.uint32)
+def draw_chunk(key_data, num_envs: int):
+    """(new raw key, (RANDOM_CHUNK, E) uint32 bits) for one seed's raw key data."""
+    key, sub = jax.random.split(jax.random.wrap_key_data(key_data))
+    return jax.random.key_data(key), jax.random.bits(sub, (RANDOM_CHUNK, num_envs), jnp.uint32)
 
 
 def next_bits(state: SarsaState):
