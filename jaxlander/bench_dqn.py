@@ -116,7 +116,7 @@ def main(argv: list[str] | None = None) -> int:
         m = micro(config)
         print("micro: " + ", ".join(f"{k} {v}" for k, v in m.items()), flush=True)
     for seed in args.seeds:
-        r = train_dqn(config, [seed], options, progress=False)
+        r = train_dqn(config, [seed], options, progress=False, backend=args.backend)
         solve = r.extra["solve"][str(seed)]
         evals = r.runs[0].evaluations
         row = {"seed": seed, "solved": solve is not None,

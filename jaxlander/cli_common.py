@@ -25,7 +25,7 @@ def parse_seeds(text: str) -> tuple[int, ...]:
     return tuple(seeds)
 
 
-def add_env_args(parser: argparse.ArgumentParser) -> None:
+def add_env_args(parser: argparse.ArgumentParser, backend: bool = True) -> None:
     g = parser.add_argument_group("environment (the paper's uncertainties; they compose)")
     g.add_argument("--noise", type=float, default=0.0,
                    help="sd of Gaussian noise on the observed x (paper 0.05, authors' code 0.1)")
@@ -35,10 +35,19 @@ def add_env_args(parser: argparse.ArgumentParser) -> None:
                    help=f"random force regime, one of: {', '.join(FORCE_REGIMES)}")
     g.add_argument("--wind", type=float, default=None, metavar="POWER",
                    help="gymnasium's own wind (enable_wind=True, wind_power=POWER)")
+    if backend:
+        from jaxlander.backends import BACKEND_NAMES
+
+        g.add_argument("--backend", choices=BACKEND_NAMES, default="auto",
+                       help="env implementation: 'auto' (default: the fastest that supports the "
+                            "options; lean, else gymnasium), 'gymnasium' (the reference), 'lean' "
+                            "(bit-identical, faster), 'lean_mp' (lean over 2 processes), 'envpool' "
+                            "(optional extra, clean env only, statistically equivalent)")
 
 
 def env_options(args: argparse.Namespace) -> dict:
-    """The make_env keyword arguments named by the CLI flags (validated by make_env)."""
+    """The make_env keyword arguments named by the CLI flags (validated by make_env); the
+    backend is separate (args.backend)."""
     options = {"noise": args.noise, "failure": args.failure, "force": args.force}
     if getattr(args, "wind", None) is not None:
         options.update(enable_wind=True, wind_power=args.wind)

@@ -19,6 +19,7 @@ import jax
 import numpy as np
 
 from jaxlander import replay
+from jaxlander.backends import BackendName
 from jaxlander.checkpoint import CheckpointError
 from jaxlander.dqn import LOSSES, LearnerSpec, Metrics, make_population
 from jaxlander.dqn_agent import DQNAgent
@@ -236,24 +237,26 @@ def set_async_dispatch(enabled: bool) -> None:
 
 
 def train_dqn(config: DQNConfig, seeds, env_options: dict, *, progress: bool = True,
-              run_dir: RunDir | None = None) -> TrainResult:
+              backend: BackendName = "auto", run_dir: RunDir | None = None) -> TrainResult:
     """Train one DQN per seed (a vmapped population) on LunarLander-v3 under `env_options`.
 
     With `run_dir` (resume.RunDir) the run writes metrics.csv, checkpoints at its check points
     (every 64 update chunks), guards against non-finite losses and parameters and saves on
-    Ctrl-C; a RunDir opened with resume=True continues from its checkpoint (resume.py)."""
+    Ctrl-C; a RunDir opened with resume=True continues from its checkpoint (resume.py).
+    `backend`: make_vec_env's (the one used is recorded in the result and its provenance)."""
     seeds = tuple(int(s) for s in seeds)
     if not seeds or len(set(seeds)) != len(seeds):
         raise ValueError(f"seeds must be distinct ints, got {seeds!r}")
     c, num_seeds, envs = config, len(seeds), config.envs_per_seed
     options = EnvOptions.build(**env_options)
+    eval_options = {**env_options, "backend": backend}  # the evaluations use the same backend
     start = time.perf_counter()
     pop = make_population(c.learner_spec)
     keys = jax.vmap(lambda s: jax.random.split(jax.random.key(s)))(np.array(seeds))  # (S, 2)
     state = pop.init(keys[:, 0])
     act_keys = keys[:, 1]
     actor = _host_copy(state.params)
-    env = make_vec_env(num_seeds * envs, **env_options)
+    env = make_vec_env(num_seeds * envs, backend=backend, **env_options)
     rollout = VecRollout(env, population_env_seeds(seeds, envs), num_groups=num_seeds)
     stager = _Stager(c.train_every, num_seeds, envs)
     logs = [_SeedLog(s) for s in seeds]
@@ -306,7 +309,7 @@ def train_dqn(config: DQNConfig, seeds, env_options: dict, *, progress: bool = T
                     shown = metrics
                     timer.lap("wait")
             if chunks % 64 == 0:
-                _check_seeds(logs, done, rollout, state, c, env_options, start, timer)
+                _check_seeds(logs, done, rollout, state, c, eval_options, start, timer)
                 if bar is not None:
                     bar.n = int(rollout.group_steps.mean())
                     post = {"ret100": f"{rollout.recent_mean_return():.0f}", "eps": f"{eps.mean():.3f}"}
@@ -320,7 +323,7 @@ def train_dqn(config: DQNConfig, seeds, env_options: dict, *, progress: bool = T
                                       shown=shown, chunks=chunks, grad_calls=grad_calls),
                                  actions_log)
                 timer.lap("bookkeeping")
-        _final_checks(logs, rollout, state, c, env_options, start, timer)
+        _final_checks(logs, rollout, state, c, eval_options, start, timer)
     finally:
         env.close()
         if bar is not None:

@@ -23,8 +23,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from jaxlander.backends import BackendName
 from jaxlander.checkpoint import CheckpointError
-
 from jaxlander.discretize import get_scheme
 from jaxlander.envs import EnvOptions, N_ACTIONS, make_vec_env
 from jaxlander.resume import (ActionLog, RunDir, TrainingInterrupted, check_replay,
@@ -107,9 +107,10 @@ class _Progress:
             self.bar.close()
 
 
-def bare_steps_per_second(num_envs: int, env_options: dict, steps: int, seed: int = 0) -> float:
+def bare_steps_per_second(num_envs: int, env_options: dict, steps: int, seed: int = 0,
+                          backend: BackendName = "auto") -> float:
     """Sub-env steps/s of the same vector env stepped with uniform random actions."""
-    env = make_vec_env(num_envs, **env_options)
+    env = make_vec_env(num_envs, backend=backend, **env_options)
     try:
         rollout = VecRollout(env, population_env_seeds([seed], num_envs))
         rng = np.random.default_rng(seed)
@@ -132,11 +133,12 @@ def _host_epsilon(schedule: str, episodes: np.ndarray) -> np.ndarray:
 
 def train_sarsa(config: SarsaConfig, seeds, env_options: dict, *, progress: bool = True,
                 envs_per_seed: int = DEFAULT_ENVS_PER_SEED, bench_steps: int = 0,
-                run_dir: RunDir | None = None) -> TrainResult:
+                backend: BackendName = "auto", run_dir: RunDir | None = None) -> TrainResult:
     """Train one Sarsa agent per seed (a population, in one process) under `env_options`.
 
     bench_steps > 0 afterwards steps the same vector env that many times with random actions and
-    records training vs bare env steps/s in `extra`. With `run_dir` (resume.RunDir) the run
+    records training vs bare env steps/s in `extra`. `backend`: make_vec_env's (the one used is
+    recorded in the result and its provenance). With `run_dir` (resume.RunDir) the run
     writes metrics.csv, checkpoints, guards against non-finite Q-values and saves on Ctrl-C;
     a RunDir opened with resume=True continues from its checkpoint (resume.py)."""
     seeds = tuple(int(s) for s in seeds)
@@ -153,8 +155,8 @@ def train_sarsa(config: SarsaConfig, seeds, env_options: dict, *, progress: bool
     scheme = config.scheme_obj
     step = make_population_step(config.params())
     state = init_state(scheme, seeds, envs_per_seed)
-    env = make_vec_env(n, **env_options)
-    backend = getattr(env, "backend_name", "gymnasium")
+    env = make_vec_env(n, backend=backend, **env_options)
+    requested, backend = backend, getattr(env, "backend_name", "gymnasium")
     run_meta = {"config": config.as_dict(), "seeds": list(seeds), "envs_per_seed": envs_per_seed,
                 "env_options": options.describe(), "backend": backend}
     run_meta = json.loads(json.dumps(run_meta))  # as it reads back from a checkpoint
@@ -206,7 +208,7 @@ def train_sarsa(config: SarsaConfig, seeds, env_options: dict, *, progress: bool
              "sub_env_steps": vec_steps * n, "train_env_steps_per_s": vec_steps * n / wall,
              "learned_transitions_per_s": float(updates.sum()) / wall}
     if bench_steps > 0:
-        bare = bare_steps_per_second(n, env_options, bench_steps)
+        bare = bare_steps_per_second(n, env_options, bench_steps, backend=requested)
         extra.update(bare_env_steps_per_s=bare, bench_steps=bench_steps, train_vs_bare=extra["train_env_steps_per_s"] / bare)
     return TrainResult(algorithm="sarsa", config={**config.as_dict(), "envs_per_seed": envs_per_seed},
                        env_options=options.describe(), runs=runs, wall_time_s=wall,

@@ -49,8 +49,19 @@ class CellSpec:
         return len(self.seeds) * (steps + 300.0 * self.settings["eval"]["episodes"])
 
 
+def _hashed(settings: dict) -> dict:
+    """The settings as hashed: a trainer's `backend` only when it can change the numbers (the
+    bit-identical backends change speed only, so cells run on any of them are shared)."""
+    from jaxlander.backends import BITWISE_BACKENDS
+
+    options = settings.get("train_options", {})
+    if options.get("backend", "auto") in BITWISE_BACKENDS:
+        options = {k: v for k, v in options.items() if k != "backend"}
+    return {**settings, "train_options": options} if "train_options" in settings else settings
+
+
 def cell_hash(settings: dict, seeds) -> str:
-    blob = json.dumps({"v": HASH_VERSION, "settings": settings, "seeds": list(seeds)},
+    blob = json.dumps({"v": HASH_VERSION, "settings": _hashed(settings), "seeds": list(seeds)},
                       sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(blob.encode("utf-8")).hexdigest()[:16]
 

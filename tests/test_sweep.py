@@ -18,6 +18,7 @@ import pytest
 
 from jaxlander import sweep
 from jaxlander.sweep_cells import resolve_cell
+from jaxlander.sweep_schema import SettingsError
 from jaxlander.sweep_config import SweepConfigError, load_sweep
 from jaxlander.sweep_exec import collect_jobs, run_jobs
 from jaxlander.sweep_store import CellStore
@@ -161,6 +162,17 @@ def test_cell_hash_is_stable_and_covers_seeds_and_settings():
     assert resolve_cell({"algorithm": "random", "random.episodes": 8}, (0, 1)).hash != cell.hash
     ev = resolve_cell({"algorithm": "random", "random.episodes": 7, "kind": "evaluate", "env.failure": 0.2}, (0, 1))
     assert ev.source.hash == cell.hash and ev.hash != cell.hash
+
+
+def test_backend_is_a_trainer_option_hashed_only_when_it_changes_numbers():
+    base = {"algorithm": "sarsa", "sarsa.episodes": 5}
+    plain = resolve_cell(base, (0,))
+    assert plain.settings["train_options"]["backend"] == "auto"
+    for same in ("gymnasium", "lean", "lean_mp"):  # bit-identical backends share the cells
+        assert resolve_cell({**base, "sarsa.backend": same}, (0,)).hash == plain.hash
+    assert resolve_cell({**base, "sarsa.backend": "envpool"}, (0,)).hash != plain.hash
+    with pytest.raises(SettingsError, match=r"sarsa\.backend must be one of .*'lean'.*got 'fast'"):
+        resolve_cell({**base, "sarsa.backend": "fast"}, (0,))
 
 
 # --- store, resume, executors -------------------------------------------------------------

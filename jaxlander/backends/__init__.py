@@ -22,8 +22,13 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Literal, get_args
 
-BACKEND_NAMES = ("auto", "gymnasium", "lean", "lean_mp", "envpool")
+BackendName = Literal["auto", "gymnasium", "lean", "lean_mp", "envpool"]
+BACKEND_NAMES = get_args(BackendName)
+# Backends whose results are bit-identical to gymnasium's for the same seeds and actions: the
+# choice among them changes speed only (sweep cells do not hash it).
+BITWISE_BACKENDS = ("auto", "gymnasium", "lean", "lean_mp")
 AUTO_ORDER = ("lean", "gymnasium")
 
 

@@ -23,7 +23,8 @@ def run(args) -> int:
     from jaxlander.evaluate import evaluate
 
     agent = load_agent(args.path)
-    result = evaluate(agent, episodes=args.episodes, seed=args.seed, **env_options(args))
+    result = evaluate(agent, episodes=args.episodes, seed=args.seed, backend=args.backend,
+                      **env_options(args))
     if args.json:
         print(json.dumps(result.as_dict(), indent=2))
     else:

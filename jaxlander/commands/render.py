@@ -14,7 +14,7 @@ def add_parser(sub) -> None:
     p.add_argument("--seed", type=int, default=0, help="evaluation seed (held-out env seeds)")
     p.add_argument("--fps", type=int, default=25, help="GIF frames per second (default 25)")
     p.add_argument("--frame-skip", type=int, default=2, help="keep every N-th env frame (default 2)")
-    add_env_args(p)
+    add_env_args(p, backend=False)
     p.set_defaults(run=run)
 
 

@@ -14,7 +14,7 @@ from pathlib import Path
 from jaxlander.resume import (CHECKPOINT_NAME, DEFAULT_CHECKPOINT_EVERY, CheckpointEvery, RunDir,
                               resume_hint)
 
-ENV_DEFAULTS = {"noise": 0.0, "failure": 0.0, "force": None, "wind": None}
+ENV_DEFAULTS = {"noise": 0.0, "failure": 0.0, "force": None, "wind": None, "backend": "auto"}
 
 
 def _every(text: str) -> CheckpointEvery:

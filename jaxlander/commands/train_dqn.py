@@ -68,13 +68,14 @@ def run(args) -> int:
 
     def train(run_dir):  # settings are read after open_run filled them (from a checkpoint on --resume)
         return train_dqn(preset(args.preset, **overrides(args)), args.seeds, env_options(args),
-                         progress=not args.no_progress, run_dir=run_dir)
+                         progress=not args.no_progress, backend=args.backend, run_dir=run_dir)
 
     result, run_dir, code = train_in_run_dir(args, "dqn", train)
     if code is not None:
         return code
     config, options = preset(args.preset, **overrides(args)), env_options(args)
-    finals = {run.seed: evaluate(run.agent, episodes=args.eval_episodes, seed=0, **options)
+    finals = {run.seed: evaluate(run.agent, episodes=args.eval_episodes, seed=0, backend=args.backend,
+                                 **options)
               for run in result.runs}
     name = "dqn-" + "-".join(str(h) for h in config.hidden)
     summary = write_training_outputs(args.out, result, final_evals=finals, curve="rolling", name=name)

@@ -52,13 +52,14 @@ def run(args) -> int:
                              epsilon_schedule=args.epsilon_schedule)
         return train_sarsa(config, args.seeds, env_options(args), progress=not args.no_progress,
                            envs_per_seed=args.envs_per_seed, bench_steps=args.bench_steps,
-                           run_dir=run_dir)
+                           backend=args.backend, run_dir=run_dir)
 
     result, run_dir, code = train_in_run_dir(args, "sarsa", train)
     if code is not None:
         return code
     options = env_options(args)
-    final = {run.seed: evaluate(run.agent, episodes=args.eval_episodes, seed=run.seed, **options)
+    final = {run.seed: evaluate(run.agent, episodes=args.eval_episodes, seed=run.seed,
+                                backend=args.backend, **options)
              for run in result.runs}
     summary = write_training_outputs(args.out, result, final_evals=final, curve="blocks",
                                      name=f"sarsa-{args.scheme}")
