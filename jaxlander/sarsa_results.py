@@ -3,6 +3,7 @@
     python -m jaxlander.sarsa_results random --episodes 10000 --seeds 0,1,2
     python -m jaxlander.sarsa_results figures
     python -m jaxlander.sarsa_results agent
+    python -m jaxlander.sarsa_results curves results/sarsa/5x4y [more run folders]
 
 Runs live under results/sarsa/<scheme>/ (written by `python -m jaxlander train sarsa`).
 """
@@ -88,6 +89,39 @@ def run_figures() -> None:
            "Sarsa: discretisation schemes")
 
 
+def block_stats(returns: np.ndarray, block: int = 100) -> dict[str, float]:
+    """What a training curve of 100-episode block means says: its best block (the kind of
+    figure a single-run paper reports), its last block, and the mean of the last 10 blocks."""
+    n = returns.size // block
+    blocks = returns[: n * block].reshape(n, block).mean(axis=1)
+    return {"best_block": float(blocks.max()), "best_block_index": int(blocks.argmax()),
+            "last_block": float(blocks[-1]), "last_10_blocks": float(blocks[-10:].mean())}
+
+
+def run_curves(folders: list[Path], out: Path) -> list[dict]:
+    """One row per run folder and seed: block_stats of its training curve beside its held-out
+    greedy score (evaluation.json), written to `out` (CSV) with provenance beside it."""
+    rows = []
+    for folder in folders:
+        ev = json.loads((folder / "evaluation.json").read_text())
+        by_seed = {}
+        with (folder / "returns.csv").open() as f:
+            for row in csv.DictReader(f):
+                by_seed.setdefault(row["seed"], []).append(float(row["return"]))
+        for seed, rets in sorted(by_seed.items(), key=lambda kv: int(kv[0])):
+            stats = block_stats(np.asarray(rets))
+            rows.append({"run": str(folder), "seed": int(seed), "episodes": len(rets), **stats,
+                         "greedy_heldout": ev["per_seed"][seed]["mean"]})
+    cols = list(rows[0]) if rows else ["run"]
+    atomic_write_text(out, csv_text(cols, ([r[c] if not isinstance(r[c], float) else f"{r[c]:.2f}"
+                                             for c in cols] for r in rows)))
+    atomic_write_json(out.with_suffix(".json"), provenance(
+        table=out.name, runs=[str(f) for f in folders],
+        columns="best/last 100-episode block mean of the training returns, mean of the last 10 "
+                "blocks, and the held-out greedy mean over 100 episodes"))
+    return rows
+
+
 def run_agent(scheme: str = "5x4y") -> None:
     """Copy the seed with the best held-out greedy mean to results/agents/sarsa-<scheme>.npz."""
     folder = SARSA / scheme
@@ -121,11 +155,18 @@ def main(argv=None) -> int:
     sub.add_parser("figures")
     a = sub.add_parser("agent")
     a.add_argument("--scheme", default="5x4y")
+    c = sub.add_parser("curves", help="training-curve block statistics beside held-out scores")
+    c.add_argument("folders", nargs="+", type=Path, help="run folders of `train sarsa`")
+    c.add_argument("--out", type=Path, default=SARSA / "curve_stats.csv")
     args = p.parse_args(argv)
     if args.what == "random":
         run_random(args.seeds, args.episodes)
     elif args.what == "figures":
         run_figures()
+    elif args.what == "curves":
+        for row in run_curves(args.folders, args.out):
+            print(f"{row['run']} seed {row['seed']}: best block {row['best_block']:.1f}, last 10 "
+                  f"blocks {row['last_10_blocks']:.1f}, held-out greedy {row['greedy_heldout']:.1f}")
     else:
         run_agent(args.scheme)
     return 0

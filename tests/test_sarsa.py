@@ -180,3 +180,45 @@ def test_cli_tiny(tmp_path, capsys):
     assert prov["seeds"] == [0, 1] and "train_vs_bare" in prov
     assert load_agent(out / "agents/sarsa-3x3y-seed1.npz").scheme.name == "3x3y"
     assert "seed 1: greedy" in capsys.readouterr().out
+
+
+def test_cli_backend_flag_is_recorded_and_does_not_change_results(tmp_path):
+    from jaxlander.cli import main
+
+    runs = {}
+    for backend in ("gymnasium", "lean"):
+        out = tmp_path / backend
+        assert main(["train", "sarsa", "--scheme", "3x3y", "--episodes", "4", "--seeds", "0",
+                     "--eval-episodes", "2", "--bench-steps", "0", "--no-progress",
+                     "--backend", backend, "--out", str(out)]) == 0
+        prov = json.loads((out / "provenance.json").read_text())
+        assert prov["backend"] == backend
+        runs[backend] = ((out / "returns.csv").read_text(),
+                         load_agent(out / "agents/sarsa-3x3y-seed0.npz").q)
+    assert runs["gymnasium"][0] == runs["lean"][0]  # lean is bit-identical to gymnasium
+    np.testing.assert_array_equal(runs["gymnasium"][1], runs["lean"][1])
+
+
+def test_cli_rejects_unknown_backend(capsys):
+    from jaxlander.cli import main
+
+    with pytest.raises(SystemExit) as exc:
+        main(["train", "sarsa", "--backend", "fastest", "--out", "unused"])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert "'fastest'" in err and "gymnasium" in err and "lean" in err
+
+
+def test_backend_that_cannot_run_the_options_is_refused():
+    cfg = SarsaConfig(scheme="3x3y", episodes=1)
+    with pytest.raises(ValueError, match="envpool|wind"):
+        train_sarsa(cfg, [0], {"enable_wind": True, "wind_power": 5.0}, progress=False, backend="lean")
+
+
+def test_block_stats_pick_best_last_and_recent_blocks():
+    from jaxlander.sarsa_results import block_stats
+
+    rets = np.concatenate([np.full(100, v) for v in [0.0] * 5 + [50.0] + [10.0] * 14]) + 0.0
+    rets = np.concatenate([rets, np.full(37, 999.0)])  # an incomplete last block is ignored
+    st = block_stats(rets)
+    assert st == {"best_block": 50.0, "best_block_index": 5, "last_block": 10.0, "last_10_blocks": 10.0}
