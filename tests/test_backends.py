@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 
@@ -240,3 +242,25 @@ def test_bench_env_tiny_run(capsys):
     rows = [line.split() for line in out.splitlines() if line.split()[:1] == ["2"]]
     assert {(r[1], r[2]) for r in rows} == {("reference", "clean"), ("gymnasium", "clean"), ("gymnasium", "force"),
                                              ("lean", "clean"), ("lean", "force")}
+
+
+def test_bench_e2e_sarsa_same_tables_on_bit_identical_backends(tmp_path, capsys):
+    from jaxlander.bench import main
+
+    assert main(["e2e", "sarsa", "--backends", "gymnasium,lean", "--episodes", "6", "--scheme", "3x3y",
+                 "--eval-episodes", "3", "--out", str(tmp_path)]) == 0
+    report = json.loads((tmp_path / "bench.json").read_text())
+    assert [r["backend"] for r in report["rows"]] == ["gymnasium", "lean"]
+    assert all(r["same_q_as_baseline"] for r in report["rows"])
+    assert report["rows"][0]["greedy"] == report["rows"][1]["greedy"]
+    assert report["rows"][0]["sub_env_steps"] == report["rows"][1]["sub_env_steps"] > 0
+    assert "speed-up" in capsys.readouterr().out
+
+
+def test_bench_e2e_rejects_unknown_backend(capsys):
+    from jaxlander.bench import main
+
+    with pytest.raises(SystemExit) as exc:
+        main(["e2e", "sarsa", "--backends", "gymnasium,warp"])
+    assert exc.value.code == 2
+    assert "'gymnasium,warp'" in capsys.readouterr().err

@@ -1,0 +1,124 @@
+"""python -m jaxlander.bench e2e {sarsa,dqn}: the same training run on each env backend, side by side.
+
+Each backend trains the same configuration and seeds in turn (never two at once), the first
+backend listed being the baseline every speed-up is measured against:
+  sarsa  one `train_sarsa` population per backend, then the greedy held-out evaluation per seed;
+         bit-identical backends must give the same Q-tables (the table says whether they did).
+  dqn    per seed, `train_dqn` until its first greedy evaluation >= 200 (stop_on_solve);
+         seconds to solve per backend.
+Prints one row per backend; --out writes bench.json with provenance.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from dataclasses import replace
+
+import numpy as np
+
+from jaxlander.cli_common import add_env_args, env_options, parse_seeds
+
+
+def _backends(text: str) -> tuple[str, ...]:
+    from jaxlander.backends import BACKEND_NAMES
+
+    names = tuple(t.strip() for t in text.split(",") if t.strip())
+    bad = [n for n in names if n not in BACKEND_NAMES]
+    if not names or bad or len(set(names)) != len(names):
+        raise argparse.ArgumentTypeError(f"backends must be distinct names from {list(BACKEND_NAMES)}, "
+                                         f"got {text!r}")
+    return names
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="python -m jaxlander.bench e2e", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("algorithm", choices=("sarsa", "dqn"))
+    p.add_argument("--backends", type=_backends, default=("gymnasium", "lean"),
+                   help="comma-separated; the first is the baseline (default gymnasium,lean)")
+    p.add_argument("--seeds", type=parse_seeds, default=(0,), help="default 0")
+    p.add_argument("--episodes", type=int, default=10_000, help="sarsa: training episodes per seed")
+    p.add_argument("--scheme", default="5x4y", help="sarsa: discretisation scheme")
+    p.add_argument("--envs-per-seed", type=int, default=None, help="sarsa: sub-envs per seed (default: train_sarsa's)")
+    p.add_argument("--total-steps", type=int, default=None, help="dqn: give up after this many env steps")
+    p.add_argument("--eval-episodes", type=int, default=100, help="sarsa: held-out greedy episodes per seed")
+    p.add_argument("--out", default=None, help="write bench.json (+ provenance) here")
+    add_env_args(p, backend=False)
+    return p
+
+
+def bench_sarsa(args, options: dict) -> list[dict]:
+    from jaxlander.evaluate import evaluate
+    from jaxlander.sarsa_train import DEFAULT_ENVS_PER_SEED, SarsaConfig, train_sarsa
+
+    config = SarsaConfig(scheme=args.scheme, episodes=args.episodes)
+    envs = args.envs_per_seed or DEFAULT_ENVS_PER_SEED
+    rows, first_q, base_wall = [], None, None
+    for backend in args.backends:
+        r = train_sarsa(config, args.seeds, options, progress=False, envs_per_seed=envs, backend=backend)
+        q = np.stack([run.agent.q for run in r.runs])
+        first_q = q if first_q is None else first_q
+        base_wall = base_wall or r.wall_time_s
+        evals = {run.seed: evaluate(run.agent, episodes=args.eval_episodes, seed=run.seed, **options)
+                 for run in r.runs}
+        rows.append({"backend": r.backend, "wall_s": round(r.wall_time_s, 2),
+                     "sub_env_steps": r.extra["sub_env_steps"],
+                     "env_steps_per_s": round(r.extra["train_env_steps_per_s"]),
+                     "greedy": {str(s): e.as_dict() for s, e in evals.items()},
+                     "same_q_as_baseline": bool(np.array_equal(q, first_q))})
+        print(f"{r.backend:10s} {r.wall_time_s:8.1f} s  {r.extra['train_env_steps_per_s']:8.0f} env steps/s  "
+              f"speed-up {base_wall / r.wall_time_s:5.2f}x  greedy "
+              + ", ".join(f"seed {s} {e.score}" for s, e in evals.items())
+              + f"  same Q as {rows[0]['backend']}: {rows[-1]['same_q_as_baseline']}", flush=True)
+    return rows
+
+
+def bench_dqn(args, options: dict) -> list[dict]:
+    from jaxlander.dqn_train import preset, train_dqn
+
+    config = replace(preset("fast"), stop_on_solve=True,
+                     **({"total_steps": args.total_steps} if args.total_steps else {}))
+    rows = []
+    for backend in args.backends:
+        per_seed = {}
+        for seed in args.seeds:
+            r = train_dqn(config, [seed], options, progress=False, backend=backend)
+            solve = r.extra["solve"][str(seed)]
+            per_seed[str(seed)] = {"seconds_to_solve": solve["wall_s"] if solve else None,
+                                   "env_steps_to_solve": solve["env_steps"] if solve else None,
+                                   "wall_s": round(r.wall_time_s, 2), "env_steps": r.env_steps,
+                                   "seconds_by_phase": r.extra["seconds_by_phase"]}
+        secs = [v["seconds_to_solve"] for v in per_seed.values() if v["seconds_to_solve"] is not None]
+        median = float(np.median(secs)) if len(secs) > len(per_seed) / 2 else None
+        rows.append({"backend": r.backend, "per_seed": per_seed, "solved": len(secs),
+                     "median_seconds_to_solve": median})
+        base = rows[0]["median_seconds_to_solve"]
+        speed = f"{base / median:5.2f}x" if base and median else "n/a"
+        print(f"{r.backend:10s} solved {len(secs)}/{len(per_seed)}  median seconds to solve {median}  "
+              f"speed-up {speed}  per seed "
+              + ", ".join(f"{s}: {v['seconds_to_solve']}" for s, v in per_seed.items()), flush=True)
+    return rows
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    options = env_options(args)
+    t0 = time.perf_counter()
+    try:
+        rows = (bench_sarsa if args.algorithm == "sarsa" else bench_dqn)(args, options)
+    except ValueError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    if args.out:
+        from jaxlander.io import atomic_write_json
+        from jaxlander.provenance import provenance
+
+        atomic_write_json(f"{args.out}/bench.json", {
+            "algorithm": args.algorithm, "backends": list(args.backends), "seeds": list(args.seeds),
+            "env_options": options, "rows": rows,
+            "provenance": provenance(wall_time_s=round(time.perf_counter() - t0, 2))})
+        print(json.dumps({"wrote": f"{args.out}/bench.json"}))
+    return 0
