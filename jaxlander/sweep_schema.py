@@ -21,7 +21,7 @@ ALGORITHMS = ("sarsa", "dqn", "random")
 # Sections naming a trainer's config class, imported only when a cell uses it.
 ALGORITHM_CONFIGS = {
     "sarsa": "jaxlander.sarsa_train:SarsaConfig",
-    "dqn": "jaxlander.dqn_train:DQNConfig",
+    "dqn": "jaxlander.dqn_config:DQNConfig",
     "random": "jaxlander.sweep_schema:RandomConfig",
 }
 # The trainers; their keyword-only options (envs_per_seed, ...) are settable in the same
