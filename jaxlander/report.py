@@ -170,6 +170,10 @@ VARIANTS = """## Faithful and improved variants
   by episode, on-policy next action, no bootstrap at termination. Deviations, labelled: the training
   budget (sarsa.episodes in each sweep file, below the paper's 10,000) and `sarsa.envs_per_seed = 8`
   (one table learns from 8 envs at once; `envs_per_seed = 1` is exactly the paper's sequential Sarsa).
+- **Sarsa, improved** (labelled, outside the sweeps): the same 5x4y scheme and schedule with gamma
+  0.99 instead of 0.95 (`results/sarsa/variants/5x4y-gamma0.99`, in the full-budget table below).
+  With gamma 0.95 the +100 for coming to rest is worth little a few dozen steps away, and the
+  faithful table hovers (greedy episodes average about 600 steps).
 - **DQN** (improved): the `fast` preset (target network, Double DQN, Huber loss, 8 envs per seed,
   4 gradient steps of 128 per update) with a fixed env-step budget; the faithful `paper` preset
   (8-128-128-4, Adam 1e-3, batch 64, MSE, no target network, epsilon x0.996 per episode) is available

@@ -8,9 +8,9 @@ are dropped from its log.
 Envs per seed: E = 1 is exactly the paper's sequential Sarsa (one update per env step, epsilon
 by episode). E > 1 shares one table over E envs (updates of a batch hitting one cell average
 their TD errors; epsilon by the seed's episodes over all its envs) and amortises the jitted
-call over E env steps. Default E = 4: measured on the shared 2-core machine (lean backend,
-3 seeds, one process), training ran at 0.97 of bare random-action stepping with E = 4 against
-0.51 with E = 1; the learning rule per transition is unchanged.
+call over E env steps. Default E = 16: at 10,000 episodes, 3 seeds, the greedy scores of E = 16
+(154.6 [108.6, 200.6]) and E = 4 (155.4 [124.6, 186.3]) agree (results/sarsa/README.md), and
+one jitted call costs about as much as 4-6 env steps, so E = 16 trains faster.
 """
 
 from __future__ import annotations
@@ -36,7 +36,7 @@ from jaxlander.sarsa_agent import SarsaAgent
 from jaxlander.seeding import population_env_seeds
 from jaxlander.training import SeedRun, TrainResult
 
-DEFAULT_ENVS_PER_SEED = 4
+DEFAULT_ENVS_PER_SEED = 16
 
 
 @dataclass(frozen=True, kw_only=True)
