@@ -2,7 +2,7 @@
 
     python -m jaxlander.sarsa_results random --episodes 10000 --seeds 0,1,2
     python -m jaxlander.sarsa_results figures
-    python -m jaxlander.sarsa_results agent
+    python -m jaxlander.sarsa_results agent [--run DIR --name NAME]
     python -m jaxlander.sarsa_results curves results/sarsa/5x4y [more run folders]
 
 Runs live under results/sarsa/<scheme>/ (written by `python -m jaxlander train sarsa`).
@@ -122,13 +122,14 @@ def run_curves(folders: list[Path], out: Path) -> list[dict]:
     return rows
 
 
-def run_agent(scheme: str = "5x4y") -> None:
-    """Copy the seed with the best held-out greedy mean to results/agents/sarsa-<scheme>.npz."""
-    folder = SARSA / scheme
+def run_agent(scheme: str = "5x4y", run: Path | None = None, name: str | None = None) -> None:
+    """Copy the seed with the best held-out greedy mean of a run folder (default
+    results/sarsa/<scheme>) to results/agents/<name>.npz (default sarsa-<scheme>)."""
+    folder = run or SARSA / scheme
     ev = json.loads((folder / "evaluation.json").read_text())
     scores = {seed: d["mean"] for seed, d in ev["per_seed"].items()}
     best = max(scores, key=scores.get)
-    dest = ROOT / "agents" / f"sarsa-{scheme}.npz"
+    dest = ROOT / "agents" / f"{name or 'sarsa-' + scheme}.npz"
     dest.parent.mkdir(parents=True, exist_ok=True)
     tmp = dest.with_name(f".{dest.name}.tmp")
     shutil.copyfile(folder / ev["agent_files"][best], tmp)
@@ -155,6 +156,8 @@ def main(argv=None) -> int:
     sub.add_parser("figures")
     a = sub.add_parser("agent")
     a.add_argument("--scheme", default="5x4y")
+    a.add_argument("--run", type=Path, default=None, help="run folder (default results/sarsa/SCHEME)")
+    a.add_argument("--name", default=None, help="agent file name without .npz (default sarsa-SCHEME)")
     c = sub.add_parser("curves", help="training-curve block statistics beside held-out scores")
     c.add_argument("folders", nargs="+", type=Path, help="run folders of `train sarsa`")
     c.add_argument("--out", type=Path, default=SARSA / "curve_stats.csv")
@@ -168,7 +171,7 @@ def main(argv=None) -> int:
             print(f"{row['run']} seed {row['seed']}: best block {row['best_block']:.1f}, last 10 "
                   f"blocks {row['last_10_blocks']:.1f}, held-out greedy {row['greedy_heldout']:.1f}")
     else:
-        run_agent(args.scheme)
+        run_agent(args.scheme, args.run, args.name)
     return 0
 
 
