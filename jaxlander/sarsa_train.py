@@ -92,9 +92,12 @@ class _Progress:
         self.t0 = self.last = time.perf_counter()
         self.n = 0
 
-    def update(self, done: int, rollout: VecRollout, env_steps: int):
+    def update(self, rollout: VecRollout, episodes: int, env_steps: int):
+        if self.bar is None:  # nothing per step on the hot path when the bar is off
+            return
         now = time.perf_counter()
-        if self.bar is None or (now - self.last < 0.5 and done < self.bar.total):
+        done = int(np.minimum(rollout.episodes_done, episodes).sum())
+        if now - self.last < 0.5 and done < self.bar.total:
             return
         self.last = now
         self.bar.update(done - self.n)
@@ -180,7 +183,7 @@ def train_sarsa(config: SarsaConfig, seeds, env_options: dict, *, progress: bool
             t = rollout.step(actions)  # the env may execute another action (engine failure);
             vec_steps += 1  # the agent learns from the one it chose
             inp = pack(t.obs, t.reward, t.terminated, t.truncated, t.reset_step, num_seeds)
-            bar.update(int(np.minimum(rollout.episodes_done, config.episodes).sum()), rollout, vec_steps * n)
+            bar.update(rollout, config.episodes, vec_steps * n)
             if actions_log is None:
                 continue
             actions_log.append(actions)

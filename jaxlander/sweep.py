@@ -25,6 +25,7 @@ SWEEP_HELP = {
     "failure": "engine failure p = 0.2 x Sarsa and DQN, vanilla and retrained",
     "combined": "noise 0.05 + failure 0.2 + regular_11, vanilla and retrained",
     "paper": "all of the above, then results/REPORT.md",
+    "sarsa-full": "Sarsa at 10,000 episodes, gamma 0.95 and 0.99: clean, noise, failure (not in paper)",
 }
 SWEEP_NAMES = tuple(SWEEP_HELP)
 

@@ -113,7 +113,7 @@ def test_bad_file_stops_before_anything_trains(tmp_path, capsys):
 
 
 def test_every_shipped_sweep_file_validates():
-    for name in sweep.PAPER_SWEEPS:
+    for name in (n for n in sweep.SWEEP_NAMES if n != "paper"):
         spec = load_sweep(REPO / "sweeps" / f"{name}.toml")
         full, quick = spec.cells((0, 1, 2)), spec.cells((0, 1, 2), quick=True)
         assert full and quick
