@@ -58,12 +58,17 @@ def run_random(seeds, episodes: int) -> None:
         mean_return={str(s): float(r.mean()) for s, r in rets.items()}))
 
 
-def read_returns(folder: Path) -> list[np.ndarray]:
+def returns_by_seed(folder: Path) -> dict[int, np.ndarray]:
+    """A run folder's training returns.csv as {seed: returns in episode order}, seeds sorted."""
     by_seed: dict[int, list[float]] = {}
     with (folder / "returns.csv").open() as f:
         for row in csv.DictReader(f):
             by_seed.setdefault(int(row["seed"]), []).append(float(row["return"]))
-    return [np.asarray(v) for _, v in sorted(by_seed.items())]
+    return {seed: np.asarray(v) for seed, v in sorted(by_seed.items())}
+
+
+def read_returns(folder: Path) -> list[np.ndarray]:
+    return list(returns_by_seed(folder).values())
 
 
 def figure(path: Path, names: list[str], title: str) -> None:
@@ -104,14 +109,9 @@ def run_curves(folders: list[Path], out: Path) -> list[dict]:
     rows = []
     for folder in folders:
         ev = json.loads((folder / "evaluation.json").read_text())
-        by_seed = {}
-        with (folder / "returns.csv").open() as f:
-            for row in csv.DictReader(f):
-                by_seed.setdefault(row["seed"], []).append(float(row["return"]))
-        for seed, rets in sorted(by_seed.items(), key=lambda kv: int(kv[0])):
-            stats = block_stats(np.asarray(rets))
-            rows.append({"run": str(folder), "seed": int(seed), "episodes": len(rets), **stats,
-                         "greedy_heldout": ev["per_seed"][seed]["mean"]})
+        for seed, rets in returns_by_seed(folder).items():
+            rows.append({"run": str(folder), "seed": seed, "episodes": rets.size, **block_stats(rets),
+                         "greedy_heldout": ev["per_seed"][str(seed)]["mean"]})
     cols = list(rows[0]) if rows else ["run"]
     atomic_write_text(out, csv_text(cols, ([r[c] if not isinstance(r[c], float) else f"{r[c]:.2f}"
                                              for c in cols] for r in rows)))
