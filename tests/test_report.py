@@ -79,3 +79,25 @@ def test_report_lists_full_budget_runs_and_the_robustness_matrix(tmp_path: Path)
     text = (root / "REPORT.md").read_text()
     assert "| [sarsa/5x4y](sarsa/5x4y/provenance.json) | sarsa | [0, 1] | 155.0 [91.5, 218.5] | 150.0, 160.0 | `abc123` |" in text
     assert "| agent | clean | noise_0.05 |" in text and "| sarsa-5x4y | 160.7 | 108.4 |" in text
+
+
+def test_full_budget_claims_judge_each_gamma_and_skip_missing_cells(tmp_path: Path):
+    from jaxlander.report import Sweep, full_budget_claims
+
+    def row(gamma, condition, m, lo, hi):
+        return {"gamma": gamma, "condition": condition, "mean": str(m), "ci_low": str(lo), "ci_high": str(hi),
+                "n_seeds": "3", "seeds": "0;1;2", "eval.episodes": "100"}
+
+    rows = [row("0.95 (faithful)", "clean", 150, 120, 180), row("0.95 (faithful)", "noise pomdp", 140, 100, 180),
+            row("0.95 (faithful)", "noise vanilla", 130, 110, 150), row("0.95 (faithful)", "noise retrained", 60, 40, 80),
+            row("0.95 (faithful)", "failure vanilla", 70, 10, 130), row("0.99 (improved)", "clean", 180, 150, 210),
+            row("0.99 (improved)", "failure vanilla", 120, 90, 150)]
+    assert full_budget_claims(None) == []
+    claims = {c: ok for c, _, _, ok in full_budget_claims(Sweep("sarsa-full", tmp_path, rows, {}))}
+    assert claims == {
+        "Sarsa 5x4y reaches 170+ (10,000 episodes, gamma 0.95 (faithful))": False,
+        "Noise sd 0.05: POMDP > vanilla > retrained (Sarsa, 10,000 episodes, gamma 0.95 (faithful))": "weak",
+        "Vanilla sarsa >= 100 under engine failure 0.2 (10,000 episodes, gamma 0.95 (faithful))": False,
+        "Sarsa 5x4y reaches 170+ (10,000 episodes, gamma 0.99 (improved))": True,
+        "Vanilla sarsa >= 100 under engine failure 0.2 (10,000 episodes, gamma 0.99 (improved))": True,
+    }  # no noise-order claim for gamma 0.99: its retrained cell is not in the grid
