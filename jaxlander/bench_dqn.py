@@ -93,6 +93,19 @@ def micro(config, repeats: int = 200) -> dict:
     return figures
 
 
+def solve_fields(result, seed: int) -> dict:
+    """When a single-seed stop_on_solve run solved: wall-clock seconds and env steps (or None)."""
+    solve = result.extra["solve"][str(seed)]
+    return {"seconds_to_solve": solve["wall_s"] if solve else None,
+            "env_steps_to_solve": solve["env_steps"] if solve else None}
+
+
+def median_seconds_to_solve(seconds: list) -> float | None:
+    """Median over seeds of the seconds to solve; None unless more than half of them solved."""
+    solved = [s for s in seconds if s is not None]
+    return float(np.median(solved)) if len(solved) > len(seconds) / 2 else None
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     from jaxlander.dqn_train import preset, set_async_dispatch, train_dqn
@@ -119,9 +132,7 @@ def main(argv: list[str] | None = None) -> int:
         r = train_dqn(config, [seed], options, progress=False, backend=args.backend)
         solve = r.extra["solve"][str(seed)]
         evals = r.runs[0].evaluations
-        row = {"seed": seed, "solved": solve is not None,
-               "seconds_to_solve": solve["wall_s"] if solve else None,
-               "env_steps_to_solve": solve["env_steps"] if solve else None,
+        row = {"seed": seed, "solved": solve is not None, **solve_fields(r, seed),
                "solving_eval": solve, "wall_s": round(r.wall_time_s, 2), "env_steps": r.env_steps,
                "steps_per_s": r.extra["steps_per_s"], "evaluations": len(evals),
                "best_eval": max((e["mean"] for e in evals), default=None),
@@ -132,9 +143,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"seed {seed}: {when}; {r.extra['steps_per_s']:.0f} steps/s, {len(evals)} evals, "
               f"phases {json.dumps(r.extra['seconds_by_phase'])}", flush=True)
     solved = [r for r in rows if r["solved"]]
-    secs = [r["seconds_to_solve"] for r in solved]
     summary = {"seeds": len(rows), "solved": len(solved),
-               "median_seconds_to_solve": float(np.median(secs)) if len(solved) > len(rows) / 2 else None,
+               "median_seconds_to_solve": median_seconds_to_solve([r["seconds_to_solve"] for r in rows]),
                "median_env_steps_to_solve": float(np.median([r["env_steps_to_solve"] for r in solved])) if solved else None}
     print(f"solved {len(solved)}/{len(rows)}; median seconds to solve "
           f"{summary['median_seconds_to_solve']} (None: half or more unsolved), "

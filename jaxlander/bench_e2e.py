@@ -77,6 +77,7 @@ def bench_sarsa(args, options: dict) -> list[dict]:
 
 
 def bench_dqn(args, options: dict) -> list[dict]:
+    from jaxlander.bench_dqn import median_seconds_to_solve, solve_fields
     from jaxlander.dqn_train import preset, train_dqn
 
     config = replace(preset("fast"), stop_on_solve=True,
@@ -86,18 +87,17 @@ def bench_dqn(args, options: dict) -> list[dict]:
         per_seed = {}
         for seed in args.seeds:
             r = train_dqn(config, [seed], options, progress=False, backend=backend)
-            solve = r.extra["solve"][str(seed)]
-            per_seed[str(seed)] = {"seconds_to_solve": solve["wall_s"] if solve else None,
-                                   "env_steps_to_solve": solve["env_steps"] if solve else None,
+            per_seed[str(seed)] = {**solve_fields(r, seed),
                                    "wall_s": round(r.wall_time_s, 2), "env_steps": r.env_steps,
                                    "seconds_by_phase": r.extra["seconds_by_phase"]}
-        secs = [v["seconds_to_solve"] for v in per_seed.values() if v["seconds_to_solve"] is not None]
-        median = float(np.median(secs)) if len(secs) > len(per_seed) / 2 else None
-        rows.append({"backend": r.backend, "per_seed": per_seed, "solved": len(secs),
+        secs = [v["seconds_to_solve"] for v in per_seed.values()]
+        median = median_seconds_to_solve(secs)
+        solved = sum(s is not None for s in secs)
+        rows.append({"backend": r.backend, "per_seed": per_seed, "solved": solved,
                      "median_seconds_to_solve": median})
         base = rows[0]["median_seconds_to_solve"]
         speed = f"{base / median:5.2f}x" if base and median else "n/a"
-        print(f"{r.backend:10s} solved {len(secs)}/{len(per_seed)}  median seconds to solve {median}  "
+        print(f"{r.backend:10s} solved {solved}/{len(per_seed)}  median seconds to solve {median}  "
               f"speed-up {speed}  per seed "
               + ", ".join(f"{s}: {v['seconds_to_solve']}" for s, v in per_seed.items()), flush=True)
     return rows
