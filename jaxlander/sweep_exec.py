@@ -35,17 +35,38 @@ def pin_worker_env() -> None:
                           os.path.join(os.path.expanduser("~"), ".cache", "jaxlander", "xla"))
 
 
-def _worker_init() -> None:
+def worker_core(index: int, workers: int, cores: list[int]) -> int | None:
+    """The core worker `index` of `workers` is pinned to, or None (more workers than cores)."""
+    return cores[index] if workers <= len(cores) else None
+
+
+def _pin_to_core(counter, workers: int) -> None:
+    # Each worker on a core of its own: unpinned, two cells side by side ran about 20% slower
+    # (the scheduler moves the env loop and XLA's threads between the cores; results/scaling).
+    if not hasattr(os, "sched_setaffinity"):
+        return
+    with counter.get_lock():
+        index = counter.value
+        counter.value += 1
+    core = worker_core(index, workers, sorted(os.sched_getaffinity(0)))
+    if core is not None:
+        os.sched_setaffinity(0, {core})
+
+
+def _worker_init(counter, workers: int) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the driver handles Ctrl-C and stops us
     pin_worker_env()
+    _pin_to_core(counter, workers)
 
 
 class LocalExecutor:
     """A process pool with the spawn start method (no fork of a process that imported jax)."""
 
     def __init__(self, workers: int):
-        self.pool = ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn"),
-                                        initializer=_worker_init)
+        context = get_context("spawn")
+        self.pool = ProcessPoolExecutor(max_workers=workers, mp_context=context,
+                                        initializer=_worker_init,
+                                        initargs=(context.Value("i", 0), workers))
 
     def submit(self, payload):
         return self.pool.submit(run_cell, payload)
