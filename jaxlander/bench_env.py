@@ -2,7 +2,7 @@
 
 Every configuration is built once, then all are timed in interleaved rounds (the CPU is shared,
 so the median over rounds of each, and ratios within one run, are what to compare). Ratios:
-`steps/s` is wall clock (what a run gets, 2 processes for lean_mp); `steps/cpu-s` counts CPU
+`steps/s` is wall clock (what a run gets, 2 processes for lean_mp and gymnasium_mp); `steps/cpu-s` counts CPU
 seconds of every process involved, which is the per-core speed and much steadier than wall time
 when other jobs share the CPU. `x ref` (CPU basis) compares with the plain gymnasium
 SyncVectorEnv (no jaxlander wrappers) with the same number of envs, `x gym` (CPU basis) with
@@ -26,8 +26,8 @@ UNCERTAINTIES = {
     "force": {"force": "medium"},
     "combined": {"noise": 0.05, "failure": 0.2, "force": "medium"},
 }
-BACKEND_CHOICES = ("gymnasium", "lean", "lean_mp", "envpool")
-CORES = {"reference": 1, "gymnasium": 1, "lean": 1, "lean_mp": 2, "envpool": 1}
+BACKEND_CHOICES = ("gymnasium", "lean", "lean_mp", "gymnasium_mp", "envpool")
+CORES = {"reference": 1, "gymnasium": 1, "lean": 1, "lean_mp": 2, "gymnasium_mp": 2, "envpool": 1}
 
 
 def _positive_ints(text: str) -> tuple[int, ...]:
@@ -100,7 +100,7 @@ def configurations(args) -> list[dict]:
 
 
 def _worker_cpu(env) -> float:
-    """CPU seconds used so far by a lean_mp env's worker process (0 for other backends)."""
+    """CPU seconds used so far by a two-process env's worker process (0 for other backends)."""
     proc = getattr(env, "_proc", None)
     if proc is None:
         return 0.0

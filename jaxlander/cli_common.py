@@ -41,7 +41,8 @@ def add_env_args(parser: argparse.ArgumentParser, backend: bool = True) -> None:
         g.add_argument("--backend", choices=BACKEND_NAMES, default="auto",
                        help="env implementation: 'auto' (default: the fastest that supports the "
                             "options; lean, else gymnasium), 'gymnasium' (the reference), 'lean' "
-                            "(bit-identical, faster), 'lean_mp' (lean over 2 processes), 'envpool' "
+                            "(bit-identical, faster), 'lean_mp' (lean over 2 processes), 'gymnasium_mp' "
+                            "(gymnasium over 2 processes, bit-identical), 'envpool' "
                             "(optional extra, clean env only, statistically equivalent)")
 
 

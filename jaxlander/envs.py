@@ -136,12 +136,18 @@ def make_vec_env(num_envs: int, *, noise=0.0, failure=0.0, force=None, seed=None
         if seed is not None:
             env.reset(seed=seed)
         return env
+    env = gymnasium_vec_env(num_envs, options, render_mode)
+    if seed is not None:
+        env.reset(seed=seed)
+    return env
+
+
+def gymnasium_vec_env(num_envs: int, options: EnvOptions, render_mode=None) -> SyncVectorEnv:
+    """The reference backend: gymnasium's SyncVectorEnv over make_env's stack, not yet reset."""
     fns = [
         (lambda: _make_single(options, render_mode=render_mode, disable_env_checker=True))
         for _ in range(num_envs)
     ]
     env = SyncVectorEnv(fns, autoreset_mode=AUTORESET_MODE)
     env.backend_name = "gymnasium"
-    if seed is not None:
-        env.reset(seed=seed)
     return env

@@ -107,6 +107,29 @@ def test_lean_mp_matches_gymnasium():
                             backend="lean_mp")
 
 
+@pytest.mark.parametrize("opts", [{"noise": 0.05, "failure": 0.2, "force": "medium"},
+                                  {"enable_wind": True, "wind_power": 15.0}], ids=["uncertain", "wind"])
+def test_gymnasium_mp_equals_gymnasium_including_info(opts):
+    from jaxlander.backends.parallel import applied_forces
+
+    a = make_vec_env(5, backend="gymnasium", seed=11, **opts)
+    b = make_vec_env(5, backend="gymnasium_mp", seed=11, **opts)
+    assert b.backend_name == "gymnasium_mp"
+    rng = np.random.default_rng(0)
+    try:
+        for t in range(300):
+            act = rng.integers(0, 4, size=5)
+            ra, rb = a.step(act), b.step(act)
+            for x, y in zip(ra[:4], rb[:4]):
+                np.testing.assert_array_equal(x, y, err_msg=f"step {t}")
+            assert ra[4].keys() == rb[4].keys()
+            for key in ra[4]:
+                want = applied_forces(ra[4], 5) if key == "applied_force" else ra[4][key]
+                np.testing.assert_array_equal(want, rb[4][key], err_msg=key)
+    finally:
+        b.close()
+
+
 def test_next_step_autoreset_semantics():
     env = make_vec_env(3, backend="lean")
     obs, info = env.reset(seed=[0, 1, 2])
@@ -194,6 +217,8 @@ def test_gravity_kwarg_supported_and_identical():
         ("lean", {"continuous": True}, "continuous"),
         ("lean", {"turbulence_power": 1.0}, "turbulence_power"),
         ("lean_mp", {}, "num_envs=1"),
+        ("gymnasium_mp", {}, "num_envs=1"),
+        ("gymnasium_mp", {"continuous": True}, "continuous"),
         ("envpool", {"force": "medium"}, "envpool"),
     ],
 )

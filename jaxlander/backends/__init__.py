@@ -8,14 +8,18 @@
   lean_mp    lean split over two processes (backends/parallel.py): this process steps the first
              half of the sub-envs while a worker process steps the second half. Same results as
              lean; uses the second core. Needs num_envs >= 2.
+  gymnasium_mp  gymnasium's own SyncVectorEnv split over two processes the same way: the reference
+             code on both cores, bit-identical to gymnasium. Every option but rendering and
+             continuous actions (wind included). Needs num_envs >= 2.
   envpool    EnvPool's C++ LunarLander-v3 (optional extra `pip install jaxlander[envpool]`), one
              thread. Statistically, not bitwise, equivalent (its own RNG). Clean env only: it has
              no body access, so no force and no wind; noise and failure are not implemented here.
 
 backend="auto" picks the first of AUTO_ORDER that is available and supports the options (lean
-measured no slower than gymnasium from 1 env up: python -m jaxlander.bench env); the chosen name is on the returned env as `env.backend_name`
-(trainers record it in provenance). lean_mp and envpool are never picked automatically: lean_mp
-only pays when a core is idle (measure with the bench), envpool is not bitwise equivalent.
+measured no slower than gymnasium from 1 env up: python -m jaxlander.bench env); the chosen
+name is on the returned env as `env.backend_name` (trainers record it in provenance). lean_mp,
+gymnasium_mp and envpool are never picked automatically: the two-process ones only pay when a
+core is idle (measure with the bench), envpool is not bitwise equivalent.
 """
 
 from __future__ import annotations
@@ -24,11 +28,11 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Literal, get_args
 
-BackendName = Literal["auto", "gymnasium", "lean", "lean_mp", "envpool"]
+BackendName = Literal["auto", "gymnasium", "lean", "lean_mp", "gymnasium_mp", "envpool"]
 BACKEND_NAMES = get_args(BackendName)
 # Backends whose results are bit-identical to gymnasium's for the same seeds and actions: the
 # choice among them changes speed only (sweep cells do not hash it).
-BITWISE_BACKENDS = ("auto", "gymnasium", "lean", "lean_mp")
+BITWISE_BACKENDS = ("auto", "gymnasium", "lean", "lean_mp", "gymnasium_mp")
 AUTO_ORDER = ("lean", "gymnasium")
 
 
@@ -58,6 +62,16 @@ def _lean_mp_why_not(num_envs, options, render_mode) -> str | None:
     return _lean_why_not(num_envs, options, render_mode)
 
 
+def _gymnasium_mp_why_not(num_envs, options, render_mode) -> str | None:
+    if render_mode is not None:
+        return f"render_mode={render_mode!r} (it does not render)"
+    if options.gym_kwargs.get("continuous"):
+        return "continuous=True (discrete actions only)"
+    if num_envs < 2:
+        return f"num_envs={num_envs} (it splits the sub-envs over 2 processes, needs >= 2)"
+    return None
+
+
 def _make_lean(num_envs, options):
     from jaxlander.backends.lean import LeanLunarLanderVec
 
@@ -67,7 +81,13 @@ def _make_lean(num_envs, options):
 def _make_lean_mp(num_envs, options):
     from jaxlander.backends.parallel import TwoProcessVec
 
-    return TwoProcessVec(num_envs, options)
+    return TwoProcessVec(num_envs, options, kind="lean")
+
+
+def _make_gymnasium_mp(num_envs, options):
+    from jaxlander.backends.parallel import TwoProcessVec
+
+    return TwoProcessVec(num_envs, options, kind="gymnasium")
 
 
 def _make_envpool(num_envs, options):
@@ -85,6 +105,7 @@ def _envpool_why_not(num_envs, options, render_mode) -> str | None:
 BACKENDS: dict[str, Backend] = {
     "lean": Backend(name="lean", why_not=_lean_why_not, make=_make_lean),
     "lean_mp": Backend(name="lean_mp", why_not=_lean_mp_why_not, make=_make_lean_mp),
+    "gymnasium_mp": Backend(name="gymnasium_mp", why_not=_gymnasium_mp_why_not, make=_make_gymnasium_mp),
     "envpool": Backend(name="envpool", why_not=_envpool_why_not, make=_make_envpool),
 }
 

@@ -1,6 +1,6 @@
-"""Worker process of the lean_mp backend: `python -m jaxlander.backends.env_worker PATH N OPTIONS_JSON`.
+"""Worker process of the two-process backends: `python -m jaxlander.backends.env_worker PATH N KIND OPTIONS_JSON`.
 
-Steps N lean sub-envs on command. Reads one command byte from stdin (h: hello, r: reset with the
+Steps N sub-envs of KIND (lean or gymnasium) on command. Reads one command byte from stdin (h: hello, r: reset with the
 seeds in the shared file, s: step with the actions there, q: quit), writes the results into the
 shared file and answers b"k" on stdout. On an error it prints the traceback to stderr and exits.
 """
@@ -12,8 +12,7 @@ import sys
 
 import numpy as np
 
-from jaxlander.backends.lean import LeanLunarLanderVec
-from jaxlander.backends.parallel import options_from_json, shared_arrays
+from jaxlander.backends.parallel import applied_forces, half_env, options_from_json, shared_arrays
 
 
 def _write_step(sh: dict, result) -> None:
@@ -26,12 +25,12 @@ def _write_step(sh: dict, result) -> None:
     sh["stepped"][:] = False if stepped is None else stepped
     sh["executed"][:] = info.get("executed_action", 0)
     sh["failed"][:] = info.get("engine_failed", False)
-    sh["applied"][:] = info.get("applied_force", 0.0)
+    sh["applied"][:] = applied_forces(info, len(reward))
 
 
-def serve(path: str, n: int, options_json: str) -> None:
+def serve(path: str, n: int, kind: str, options_json: str) -> None:
     sh = shared_arrays(path, n, create=False)
-    env = LeanLunarLanderVec(n, options_from_json(options_json))
+    env = half_env(kind, n, options_from_json(options_json))
     stdin, stdout = sys.stdin.fileno(), sys.stdout.fileno()
     while True:
         cmd = os.read(stdin, 1)
@@ -49,4 +48,4 @@ def serve(path: str, n: int, options_json: str) -> None:
 
 
 if __name__ == "__main__":
-    serve(sys.argv[1], int(sys.argv[2]), sys.argv[3])
+    serve(sys.argv[1], int(sys.argv[2]), sys.argv[3], sys.argv[4])

@@ -1,10 +1,11 @@
-"""The `lean_mp` backend: lean sub-envs split over this process and one worker process.
+"""The two-process backends: sub-envs split over this process and one worker process.
 
-This process steps the first ceil(N/2) sub-envs while a worker (`python -m
+`lean_mp` splits lean sub-envs, `gymnasium_mp` gymnasium's own (SyncVectorEnv over make_env's
+stack). This process steps the first ceil(N/2) sub-envs while a worker (`python -m
 jaxlander.backends.env_worker`, a plain subprocess) steps the rest on the other core. Arrays
 travel through a shared memory-mapped file; the pipes carry one command byte each way, so
-nothing is pickled. Each sub-env is seeded and stepped exactly as in `lean`, so results equal
-lean's (and gymnasium's) for the same seeds and actions.
+nothing is pickled. Each sub-env is seeded and stepped exactly as in the one-process backend, so
+results equal lean's and gymnasium's for the same seeds and actions.
 """
 
 from __future__ import annotations
@@ -20,6 +21,32 @@ import gymnasium as gym
 from gymnasium.vector import AutoresetMode
 
 from jaxlander.backends.lean import LeanLunarLanderVec
+
+HALF_KINDS = ("lean", "gymnasium")  # what each process steps; the backend is KIND + "_mp"
+
+
+def half_env(kind: str, num_envs: int, options) -> gym.vector.VectorEnv:
+    """One process's share of the sub-envs: a lean vector env or gymnasium's SyncVectorEnv."""
+    if kind == "lean":
+        return LeanLunarLanderVec(num_envs, options)
+    if kind == "gymnasium":
+        from jaxlander.envs import gymnasium_vec_env
+
+        return gymnasium_vec_env(num_envs, options)
+    raise ValueError(f"kind must be one of {HALF_KINDS}, got {kind!r}")
+
+
+def applied_forces(info: dict, num_envs: int) -> np.ndarray:
+    """info["applied_force"] as an (N, 2) float array, zeros where no force was applied.
+
+    lean gives that array; gymnasium's SyncVectorEnv gives an object array of tuples (0 where a
+    sub-env did not step)."""
+    value = info.get("applied_force")
+    if value is None:
+        return np.zeros((num_envs, 2))
+    if value.dtype == object:
+        return np.array([v if isinstance(v, tuple) else (0.0, 0.0) for v in value.tolist()], dtype=float)
+    return value
 
 
 def _fields(n: int) -> list[tuple[str, str, tuple]]:
@@ -72,17 +99,17 @@ def _worker_environ() -> dict[str, str]:
 
 
 class TwoProcessVec(gym.vector.VectorEnv):
-    """N lean sub-envs: the first `local` here, the rest in a worker process, stepped concurrently."""
+    """N sub-envs of `kind`: the first `local` here, the rest in a worker process, stepped concurrently."""
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP}
-    backend_name = "lean_mp"
 
-    def __init__(self, num_envs: int, options):
+    def __init__(self, num_envs: int, options, kind: str = "lean"):
         self.num_envs = num_envs
         self.options = options
+        self.backend_name = kind + "_mp"
         self.local = (num_envs + 1) // 2
         self.remote = num_envs - self.local
-        self._here = LeanLunarLanderVec(self.local, options)
+        self._here = half_env(kind, self.local, options)
         for attr in ("single_observation_space", "single_action_space"):
             setattr(self, attr, getattr(self._here, attr))
         self.observation_space = gym.vector.utils.batch_space(self.single_observation_space, num_envs)
@@ -94,7 +121,7 @@ class TwoProcessVec(gym.vector.VectorEnv):
         self._shared = shared_arrays(self._path, self.remote, create=True)
         self._proc = subprocess.Popen(
             [sys.executable, "-m", "jaxlander.backends.env_worker", self._path, str(self.remote),
-             options_to_json(options)],
+             kind, options_to_json(options)],
             stdin=subprocess.PIPE, stdout=subprocess.PIPE, bufsize=0, env=_worker_environ(),
         )
         self._command(b"h")  # wait until the worker is ready
@@ -150,7 +177,8 @@ class TwoProcessVec(gym.vector.VectorEnv):
             if key not in here and not stepped_far.any():
                 continue
             if key in here:
-                mine, mask = here[key], here["_" + key]
+                mine = applied_forces(here, self.local) if key == "applied_force" else here[key]
+                mask = here["_" + key]
             else:
                 mine = np.zeros((self.local, *far.shape[1:]), dtype=far.dtype)
                 mask = np.zeros(self.local, dtype=bool)
