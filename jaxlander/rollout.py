@@ -65,7 +65,7 @@ class VecRollout:
         real = ~reset_step
         self._ret = np.where(real, self._ret + reward, 0.0)
         self._len = np.where(real, self._len + 1, 0)
-        np.add.at(self.group_steps, self.group_of_env, real)
+        self.group_steps += real.reshape(self.num_groups, -1).sum(axis=1)  # groups are blocks of envs
         done = (terminated | truncated) & real
         if done.any():
             idx = np.flatnonzero(done)

@@ -20,7 +20,7 @@ from jaxlander import sweep
 from jaxlander.sweep_cells import resolve_cell
 from jaxlander.sweep_schema import SettingsError
 from jaxlander.sweep_config import SweepConfigError, load_sweep
-from jaxlander.sweep_exec import collect_jobs, run_jobs
+from jaxlander.sweep_exec import LocalExecutor, collect_jobs, run_jobs, worker_core
 from jaxlander.sweep_store import CellStore
 
 REPO = Path(__file__).resolve().parent.parent
@@ -216,6 +216,30 @@ def test_local_pool_and_ray_give_identical_results(tmp_path):
     assert scores(local, cells) == scores(remote, cells)
     for c in cells:
         assert local.files(c.hash)["evals.csv"] == remote.files(c.hash)["evals.csv"]
+
+
+def _affinity_after(seconds: float) -> tuple[int, list[int]]:
+    time.sleep(seconds)  # long enough that each worker takes one task
+    return os.getpid(), sorted(os.sched_getaffinity(0))
+
+
+def test_worker_core_policy():
+    assert [worker_core(i, 2, [0, 1]) for i in range(2)] == [0, 1]
+    assert worker_core(0, 1, [3, 5]) == 3
+    assert worker_core(0, 3, [0, 1]) is None  # more workers than cores: leave them to the OS
+
+
+@pytest.mark.skipif(not hasattr(os, "sched_getaffinity") or len(os.sched_getaffinity(0)) < 2,
+                    reason="needs Linux affinity and 2 cores")
+def test_local_pool_pins_each_worker_to_a_core_of_its_own(monkeypatch):
+    monkeypatch.delenv("JAXLANDER_PIN", raising=False)
+    ex = LocalExecutor(2)
+    try:
+        got = dict(f.result() for f in [ex.pool.submit(_affinity_after, 1.0) for _ in range(2)])
+    finally:
+        ex.shutdown()
+    assert all(len(cores) == 1 for cores in got.values()), got
+    assert len(got) == 2 and len({cores[0] for cores in got.values()}) == 2, got
 
 
 def read_csv(path: Path) -> list[dict]:

@@ -12,7 +12,7 @@ import sys
 
 import numpy as np
 
-from jaxlander.backends.parallel import applied_forces, half_env, options_from_json, shared_arrays
+from jaxlander.backends.parallel import applied_forces, half_env, read_byte, options_from_json, shared_arrays
 
 
 def _write_step(sh: dict, result) -> None:
@@ -32,8 +32,9 @@ def serve(path: str, n: int, kind: str, options_json: str) -> None:
     sh = shared_arrays(path, n, create=False)
     env = half_env(kind, n, options_from_json(options_json))
     stdin, stdout = sys.stdin.fileno(), sys.stdout.fileno()
+    os.set_blocking(stdin, False)
     while True:
-        cmd = os.read(stdin, 1)
+        cmd = read_byte(stdin)
         if cmd in (b"q", b""):
             return
         if cmd == b"r":

@@ -189,6 +189,8 @@ def step_landers(landers: list[Lander], actions: list[int], dispersion: list[lis
                 lander.ApplyLinearImpulse((-ox * SIDE_ENGINE_POWER * 1.0, -oy * SIDE_ENGINE_POWER * 1.0), pos, True)
         env.world.Step(DT, 6 * 30, 2 * 30)
         c = env.contacts
-        extend((*lander.position.tuple, *lander.linearVelocity.tuple, lander.angle, lander.angularVelocity,
-                *c.leg_contact, lander.awake, c.game_over))
+        p, v = lander.position, lander.linearVelocity  # .x/.y: pybox2d's .tuple is a Python lambda
+        legs = c.leg_contact
+        extend((p.x, p.y, v.x, v.y, lander.angle, lander.angularVelocity, legs[0], legs[1],
+                lander.awake, c.game_over))
     return rows

@@ -12,9 +12,11 @@ from __future__ import annotations
 
 import json
 import os
+import select
 import subprocess
 import sys
 import tempfile
+import time
 
 import numpy as np
 import gymnasium as gym
@@ -47,6 +49,24 @@ def applied_forces(info: dict, num_envs: int) -> np.ndarray:
     if value.dtype == object:
         return np.array([v if isinstance(v, tuple) else (0.0, 0.0) for v in value.tolist()], dtype=float)
     return value
+
+
+SPIN_S = 0.001  # poll a reply this long before sleeping in the kernel (a sleeping vCPU wakes slowly)
+
+
+def read_byte(fd: int, spin_s: float = SPIN_S) -> bytes:
+    """One byte from the non-blocking pipe `fd` (b"" at EOF): poll up to spin_s, then block."""
+    deadline = None
+    while True:
+        try:
+            return os.read(fd, 1)
+        except BlockingIOError:
+            pass
+        now = time.perf_counter()
+        if deadline is None:
+            deadline = now + spin_s
+        elif now > deadline:
+            select.select([fd], [], [])
 
 
 def _fields(n: int) -> list[tuple[str, str, tuple]]:
@@ -124,13 +144,15 @@ class TwoProcessVec(gym.vector.VectorEnv):
              kind, options_to_json(options)],
             stdin=subprocess.PIPE, stdout=subprocess.PIPE, bufsize=0, env=_worker_environ(),
         )
+        self._reply_fd = self._proc.stdout.fileno()
+        os.set_blocking(self._reply_fd, False)
         self._command(b"h")  # wait until the worker is ready
 
     def _send(self, cmd: bytes) -> None:
         self._proc.stdin.write(cmd)
 
     def _wait(self) -> None:
-        reply = self._proc.stdout.read(1)
+        reply = read_byte(self._reply_fd)
         if reply != b"k":
             raise RuntimeError(f"env worker failed (reply {reply!r}); its traceback is on stderr")
 
