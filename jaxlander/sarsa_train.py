@@ -165,6 +165,7 @@ def train_sarsa(config: SarsaConfig, seeds, env_options: dict, *, progress: bool
     run_meta = json.loads(json.dumps(run_meta))  # as it reads back from a checkpoint
     bar = _Progress(progress, total=num_seeds * config.episodes, label=f"sarsa {scheme.name}")
     t0 = time.perf_counter()
+    loop_start, env_s = time.perf_counter(), 0.0  # this process's part of the loop
     try:
         rollout = VecRollout(env, population_env_seeds(seeds, envs_per_seed), num_groups=num_seeds)
         inp = first_input(rollout.obs, num_seeds)
@@ -175,12 +176,15 @@ def train_sarsa(config: SarsaConfig, seeds, env_options: dict, *, progress: bool
         step = step.lower(state, inp).compile()  # compile outside the timed loop
         t0 = time.perf_counter() - done_before
         since_check = vec_steps % CHECK_EVERY
+        loop_start = time.perf_counter()
         while True:
             state, actions = step(state, inp)
             actions = np.asarray(actions).reshape(n)
             if (rollout.episodes_done >= config.episodes).all():
                 break
+            t_env = time.perf_counter()
             t = rollout.step(actions)  # the env may execute another action (engine failure);
+            env_s += time.perf_counter() - t_env
             vec_steps += 1  # the agent learns from the one it chose
             inp = pack(t.obs, t.reward, t.terminated, t.truncated, t.reset_step, num_seeds)
             bar.update(rollout, config.episodes, vec_steps * n)
@@ -193,6 +197,7 @@ def train_sarsa(config: SarsaConfig, seeds, env_options: dict, *, progress: bool
                 _check_point(run_dir, run_meta, config, seeds, state, inp, rollout, actions_log,
                              vec_steps, time.perf_counter() - t0)
     finally:
+        loop_s = time.perf_counter() - loop_start
         bar.close()
         env.close()
     if run_dir is not None:
@@ -209,7 +214,10 @@ def train_sarsa(config: SarsaConfig, seeds, env_options: dict, *, progress: bool
         for g, seed in enumerate(seeds))
     extra = {"envs_per_seed": envs_per_seed, "vector_env_steps": vec_steps,
              "sub_env_steps": vec_steps * n, "train_env_steps_per_s": vec_steps * n / wall,
-             "learned_transitions_per_s": float(updates.sum()) / wall}
+             "learned_transitions_per_s": float(updates.sum()) / wall,
+             # the share of the loop's time spent stepping the env: training steps/s over the
+             # same env stepping the very same actions (no reset-rate bias, unlike bench_steps)
+             "env_step_s": env_s, "env_share": env_s / max(loop_s, 1e-9)}
     if bench_steps > 0:
         bare = bare_steps_per_second(n, env_options, bench_steps, backend=requested)
         extra.update(bare_env_steps_per_s=bare, bench_steps=bench_steps, train_vs_bare=extra["train_env_steps_per_s"] / bare)

@@ -130,6 +130,14 @@ def test_population_slice_equals_single_seed(envs_per_seed):
     assert pop.env_steps == sum(int(r.episodes.length.sum()) for r in pop.runs) or envs_per_seed > 1
 
 
+def test_speed_figures_are_consistent():
+    x = tiny([0, 1], episodes=4, envs_per_seed=2, bench_steps=50).extra
+    assert x["sub_env_steps"] == x["vector_env_steps"] * 4
+    assert 0 < x["env_step_s"] and 0 < x["env_share"] < 1  # the learner's share is the rest
+    assert x["bench_steps"] == 50 and x["bare_env_steps_per_s"] > 0
+    assert x["train_vs_bare"] == pytest.approx(x["train_env_steps_per_s"] / x["bare_env_steps_per_s"])
+
+
 def test_learns_from_intended_action_under_engine_failure():
     result = tiny([0], episodes=3, env={"failure": 1.0})  # every executed action is no-op
     q = tables(result)[0]
