@@ -83,10 +83,17 @@ def test_lean_time_limit_truncates_like_gymnasium():
     assert truncations == 1
 
 
-def test_lean_mp_equals_lean_including_info():
-    opts = {"noise": 0.05, "failure": 0.2, "force": "medium"}
-    a = make_vec_env(5, backend="lean", seed=11, **opts)
-    b = make_vec_env(5, backend="lean_mp", seed=11, **opts)
+@pytest.mark.parametrize("one, two, opts", [
+    ("lean", "lean_mp", {"noise": 0.05, "failure": 0.2, "force": "medium"}),
+    ("gymnasium", "gymnasium_mp", {"noise": 0.05, "failure": 0.2, "force": "medium"}),
+    ("gymnasium", "gymnasium_mp", {"enable_wind": True, "wind_power": 15.0}),
+], ids=["lean_mp", "gymnasium_mp", "gymnasium_mp-wind"])
+def test_two_process_backend_equals_its_one_process_twin_including_info(one, two, opts):
+    from jaxlander.backends.parallel import applied_forces
+
+    a = make_vec_env(5, backend=one, seed=11, **opts)
+    b = make_vec_env(5, backend=two, seed=11, **opts)
+    assert b.backend_name == two
     rng = np.random.default_rng(0)
     try:
         for t in range(300):
@@ -95,8 +102,9 @@ def test_lean_mp_equals_lean_including_info():
             for x, y in zip(ra[:4], rb[:4]):
                 np.testing.assert_array_equal(x, y, err_msg=f"step {t}")
             assert ra[4].keys() == rb[4].keys()
-            for key in ra[4]:
-                np.testing.assert_array_equal(ra[4][key], rb[4][key], err_msg=key)
+            for key in ra[4]:  # gymnasium keeps applied_force as an object array of tuples
+                want = applied_forces(ra[4], 5) if key == "applied_force" else ra[4][key]
+                np.testing.assert_array_equal(want, rb[4][key], err_msg=key)
     finally:
         b.close()
     assert b.closed
@@ -105,29 +113,6 @@ def test_lean_mp_equals_lean_including_info():
 def test_lean_mp_matches_gymnasium():
     _assert_same_trajectory({"force": "regular_01"}, n=3, steps=150, heuristic=False, seeds=[1, 2, 3],
                             backend="lean_mp")
-
-
-@pytest.mark.parametrize("opts", [{"noise": 0.05, "failure": 0.2, "force": "medium"},
-                                  {"enable_wind": True, "wind_power": 15.0}], ids=["uncertain", "wind"])
-def test_gymnasium_mp_equals_gymnasium_including_info(opts):
-    from jaxlander.backends.parallel import applied_forces
-
-    a = make_vec_env(5, backend="gymnasium", seed=11, **opts)
-    b = make_vec_env(5, backend="gymnasium_mp", seed=11, **opts)
-    assert b.backend_name == "gymnasium_mp"
-    rng = np.random.default_rng(0)
-    try:
-        for t in range(300):
-            act = rng.integers(0, 4, size=5)
-            ra, rb = a.step(act), b.step(act)
-            for x, y in zip(ra[:4], rb[:4]):
-                np.testing.assert_array_equal(x, y, err_msg=f"step {t}")
-            assert ra[4].keys() == rb[4].keys()
-            for key in ra[4]:
-                want = applied_forces(ra[4], 5) if key == "applied_force" else ra[4][key]
-                np.testing.assert_array_equal(want, rb[4][key], err_msg=key)
-    finally:
-        b.close()
 
 
 def test_next_step_autoreset_semantics():
