@@ -2,8 +2,9 @@
 
 Every configuration is built once, then all are timed in interleaved rounds (the CPU is shared,
 so the median over rounds of each, and ratios within one run, are what to compare). Ratios:
-`steps/s` is wall clock (what a run gets, 2 processes for lean_mp and gymnasium_mp); `steps/cpu-s` counts CPU
-seconds of every process involved, which is the per-core speed and much steadier than wall time
+`steps/s` is wall clock (what a run gets, 2 processes for lean_mp and gymnasium_mp);
+`steps/cpu-s` counts CPU seconds of every process involved, which is the per-core speed and much
+steadier than wall time
 when other jobs share the CPU. `x ref` (CPU basis) compares with the plain gymnasium
 SyncVectorEnv (no jaxlander wrappers) with the same number of envs, `x gym` (CPU basis) with
 make_vec_env(backend="gymnasium") with the same options and envs, `x ref wall` as `x ref` on

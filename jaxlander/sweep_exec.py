@@ -41,9 +41,8 @@ def worker_core(index: int, workers: int, cores: list[int]) -> int | None:
 
 
 def _pin_to_core(counter, workers: int) -> None:
-    # Each worker on a core of its own: unpinned, two cells side by side ran about 20% slower
-    # (the scheduler moves the env loops between the cores; results/scaling). JAXLANDER_PIN=0
-    # turns it off.
+    # Each worker on a core of its own, so two cells never share one. Speed only: the A/B in
+    # results/scaling found no measurable difference either way. JAXLANDER_PIN=0 turns it off.
     if not hasattr(os, "sched_setaffinity") or os.environ.get("JAXLANDER_PIN", "1") == "0":
         return
     with counter.get_lock():

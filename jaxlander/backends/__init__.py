@@ -56,10 +56,14 @@ def _lean_why_not(num_envs, options, render_mode) -> str | None:
     return None
 
 
-def _lean_mp_why_not(num_envs, options, render_mode) -> str | None:
+def _two_process_why_not(num_envs) -> str | None:
     if num_envs < 2:
         return f"num_envs={num_envs} (it splits the sub-envs over 2 processes, needs >= 2)"
-    return _lean_why_not(num_envs, options, render_mode)
+    return None
+
+
+def _lean_mp_why_not(num_envs, options, render_mode) -> str | None:
+    return _two_process_why_not(num_envs) or _lean_why_not(num_envs, options, render_mode)
 
 
 def _gymnasium_mp_why_not(num_envs, options, render_mode) -> str | None:
@@ -67,9 +71,7 @@ def _gymnasium_mp_why_not(num_envs, options, render_mode) -> str | None:
         return f"render_mode={render_mode!r} (it does not render)"
     if options.gym_kwargs.get("continuous"):
         return "continuous=True (discrete actions only)"
-    if num_envs < 2:
-        return f"num_envs={num_envs} (it splits the sub-envs over 2 processes, needs >= 2)"
-    return None
+    return _two_process_why_not(num_envs)
 
 
 def _make_lean(num_envs, options):

@@ -1,8 +1,10 @@
-"""Worker process of the two-process backends: `python -m jaxlander.backends.env_worker PATH N KIND OPTIONS_JSON`.
+"""Worker process of the two-process backends:
+`python -m jaxlander.backends.env_worker PATH N KIND OPTIONS_JSON`.
 
 Steps N sub-envs of KIND (lean or gymnasium) on command. Reads one command byte from stdin (h:
 hello, r: reset with the seeds in the shared file, s: step with the actions there, q: quit),
-writes the results into the shared file and answers b"k" on stdout. On an error it prints the traceback to stderr and exits.
+writes the results into the shared file and answers b"k" on stdout. On an error it prints the
+traceback to stderr and exits.
 """
 
 from __future__ import annotations
