@@ -2,8 +2,9 @@
 
 Each backend trains the same configuration and seeds in turn (never two at once), the first
 backend listed being the baseline every speed-up is measured against:
-  sarsa  one `train_sarsa` population per backend, then the greedy held-out evaluation per seed;
-         bit-identical backends must give the same Q-tables (the table says whether they did).
+  sarsa  one `train_sarsa` population per backend (and per --xla-pool setting), each in a fresh
+         process, then the greedy held-out evaluation per seed; bit-identical backends must give
+         the same Q-tables (the table says whether they did).
   dqn    per seed, `train_dqn` until its first greedy evaluation >= 200 (stop_on_solve);
          seconds to solve per backend.
 Prints one row per backend; --out writes bench.json with provenance.
@@ -13,9 +14,12 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import time
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import replace
+from multiprocessing import get_context
 
 import numpy as np
 
@@ -45,34 +49,67 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--envs-per-seed", type=int, default=None, help="sarsa: sub-envs per seed (default: train_sarsa's)")
     p.add_argument("--total-steps", type=int, default=None, help="dqn: give up after this many env steps")
     p.add_argument("--eval-episodes", type=int, default=100, help="sarsa: held-out greedy episodes per seed")
+    p.add_argument("--xla-pool", type=_pools, default=("one",),
+                   help="sarsa: comma-separated XLA CPU pool settings to run each backend with, "
+                        "'one' (the default: one intra-op thread) and/or 'all' (one per core); "
+                        "see jaxlander/xla_threads.py")
     p.add_argument("--out", default=None, help="write bench.json (+ provenance) here")
     add_env_args(p, backend=False)
     return p
 
 
-def bench_sarsa(args, options: dict) -> list[dict]:
+def _pools(text: str) -> tuple[str, ...]:
+    from jaxlander.xla_threads import POOL_SETTINGS
+
+    names = tuple(t.strip() for t in text.split(",") if t.strip())
+    if not names or any(n not in POOL_SETTINGS for n in names) or len(set(names)) != len(names):
+        raise argparse.ArgumentTypeError(f"xla pools must be distinct names from {list(POOL_SETTINGS)}, "
+                                         f"got {text!r}")
+    return names
+
+
+def _in_fresh_process(fn, *args):
+    """fn(*args) in a new spawned process: XLA's thread settings are fixed per process."""
+    with ProcessPoolExecutor(max_workers=1, mp_context=get_context("spawn")) as pool:
+        return pool.submit(fn, *args).result()
+
+
+def _sarsa_row(config, seeds, options: dict, envs: int, backend: str, xla_pool: str, eval_episodes: int):
+    """One training run and its held-out evaluation: (Q-tables, row, printable scores)."""
     from jaxlander.evaluate import evaluate
-    from jaxlander.sarsa_train import DEFAULT_ENVS_PER_SEED, SarsaConfig, train_sarsa
+    from jaxlander.sarsa_train import train_sarsa
+    from jaxlander.xla_threads import POOL_ENV
+
+    os.environ[POOL_ENV] = xla_pool
+    r = train_sarsa(config, seeds, options, progress=False, envs_per_seed=envs, backend=backend)
+    evals = {run.seed: evaluate(run.agent, episodes=eval_episodes, seed=run.seed, **options) for run in r.runs}
+    row = {"backend": r.backend, "xla_pool": xla_pool, "xla_pool_threads": r.extra["xla_pool_threads"],
+           "wall_s": round(r.wall_time_s, 2), "sub_env_steps": r.extra["sub_env_steps"],
+           "env_steps_per_s": round(r.extra["train_env_steps_per_s"]),
+           "env_share": round(r.extra["env_share"], 3),
+           "greedy": {str(s): e.as_dict() for s, e in evals.items()}}
+    scores = ", ".join(f"seed {s} {e.score}" for s, e in evals.items())
+    return np.stack([run.agent.q for run in r.runs]), row, scores
+
+
+def bench_sarsa(args, options: dict) -> list[dict]:
+    from jaxlander.sarsa_train import DEFAULT_ENVS_PER_SEED, SarsaConfig
 
     config = SarsaConfig(scheme=args.scheme, episodes=args.episodes)
     envs = args.envs_per_seed or DEFAULT_ENVS_PER_SEED
-    rows, first_q, base_wall = [], None, None
+    rows, first_q = [], None
     for backend in args.backends:
-        r = train_sarsa(config, args.seeds, options, progress=False, envs_per_seed=envs, backend=backend)
-        q = np.stack([run.agent.q for run in r.runs])
-        first_q = q if first_q is None else first_q
-        base_wall = base_wall or r.wall_time_s
-        evals = {run.seed: evaluate(run.agent, episodes=args.eval_episodes, seed=run.seed, **options)
-                 for run in r.runs}
-        rows.append({"backend": r.backend, "wall_s": round(r.wall_time_s, 2),
-                     "sub_env_steps": r.extra["sub_env_steps"],
-                     "env_steps_per_s": round(r.extra["train_env_steps_per_s"]),
-                     "greedy": {str(s): e.as_dict() for s, e in evals.items()},
-                     "same_q_as_baseline": bool(np.array_equal(q, first_q))})
-        print(f"{r.backend:10s} {r.wall_time_s:8.1f} s  {r.extra['train_env_steps_per_s']:8.0f} env steps/s  "
-              f"speed-up {base_wall / r.wall_time_s:5.2f}x  greedy "
-              + ", ".join(f"seed {s} {e.score}" for s, e in evals.items())
-              + f"  same Q as {rows[0]['backend']}: {rows[-1]['same_q_as_baseline']}", flush=True)
+        for xla_pool in args.xla_pool:
+            q, row, scores = _in_fresh_process(_sarsa_row, config, args.seeds, options, envs, backend,
+                                               xla_pool, args.eval_episodes)
+            first_q = q if first_q is None else first_q
+            row["same_q_as_baseline"] = bool(np.array_equal(q, first_q))
+            rows.append(row)
+            base = rows[0]
+            print(f"{row['backend']:12s} xla pool {xla_pool} ({row['xla_pool_threads']} threads) "
+                  f"{row['wall_s']:8.1f} s  {row['env_steps_per_s']:8d} env steps/s  "
+                  f"speed-up {base['wall_s'] / row['wall_s']:5.2f}x  greedy {scores}  "
+                  f"same Q as the first row: {row['same_q_as_baseline']}", flush=True)
     return rows
 
 
@@ -118,6 +155,7 @@ def main(argv: list[str] | None = None) -> int:
 
         atomic_write_json(f"{args.out}/bench.json", {
             "algorithm": args.algorithm, "backends": list(args.backends), "seeds": list(args.seeds),
+            "xla_pool": list(args.xla_pool),
             "env_options": options, "rows": rows,
             "provenance": provenance(wall_time_s=round(time.perf_counter() - t0, 2))})
         print(json.dumps({"wrote": f"{args.out}/bench.json"}))

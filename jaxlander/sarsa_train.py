@@ -35,6 +35,7 @@ from jaxlander.sarsa import (EPSILON_SCHEDULES, SarsaParams, first_input, init_s
 from jaxlander.sarsa_agent import SarsaAgent
 from jaxlander.seeding import population_env_seeds
 from jaxlander.training import SeedRun, TrainResult
+from jaxlander.xla_threads import configure_for_env_loop, pool_threads
 
 DEFAULT_ENVS_PER_SEED = 16
 
@@ -150,10 +151,7 @@ def train_sarsa(config: SarsaConfig, seeds, env_options: dict, *, progress: bool
     if not isinstance(envs_per_seed, int) or envs_per_seed < 1:
         raise ValueError(f"envs_per_seed must be an int >= 1, got {envs_per_seed!r}")
     options = EnvOptions.build(**env_options)
-    # Synchronous CPU dispatch: the tiny per-step call then runs on this thread instead of
-    # waking a worker (measured ~2x cheaper in the env loop). Process-wide; only takes effect
-    # if set before JAX's first computation.
-    jax.config.update("jax_cpu_enable_async_dispatch", False)
+    xla = configure_for_env_loop()  # process-wide, if before JAX's first computation
     num_seeds, n = len(seeds), len(seeds) * envs_per_seed
     scheme = config.scheme_obj
     step = make_population_step(config.params())
@@ -217,7 +215,8 @@ def train_sarsa(config: SarsaConfig, seeds, env_options: dict, *, progress: bool
              "learned_transitions_per_s": float(updates.sum()) / wall,
              # the share of the loop's time spent stepping the env: training steps/s over the
              # same env stepping the very same actions (no reset-rate bias, unlike bench_steps)
-             "env_step_s": env_s, "env_share": env_s / max(loop_s, 1e-9)}
+             "env_step_s": env_s, "env_share": env_s / max(loop_s, 1e-9),
+             **xla, "xla_pool_threads": pool_threads()}
     if bench_steps > 0:
         bare = bare_steps_per_second(n, env_options, bench_steps, backend=requested)
         extra.update(bare_env_steps_per_s=bare, bench_steps=bench_steps, train_vs_bare=extra["train_env_steps_per_s"] / bare)

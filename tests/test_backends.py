@@ -267,6 +267,19 @@ def test_bench_e2e_sarsa_same_tables_on_bit_identical_backends(tmp_path, capsys)
     assert "speed-up" in capsys.readouterr().out
 
 
+def test_bench_e2e_sarsa_runs_each_xla_pool_setting_in_a_process_of_its_own(tmp_path):
+    import os
+
+    from jaxlander.bench import main
+
+    assert main(["e2e", "sarsa", "--backends", "lean", "--xla-pool", "all,one", "--episodes", "4",
+                 "--scheme", "3x3y", "--eval-episodes", "2", "--out", str(tmp_path)]) == 0
+    rows = json.loads((tmp_path / "bench.json").read_text())["rows"]
+    assert [r["xla_pool"] for r in rows] == ["all", "one"]
+    assert [r["xla_pool_threads"] for r in rows] == [len(os.sched_getaffinity(0)), 1]
+    assert rows[1]["same_q_as_baseline"] and rows[0]["greedy"] == rows[1]["greedy"]
+
+
 def test_bench_e2e_rejects_unknown_backend(capsys):
     from jaxlander.bench import main
 

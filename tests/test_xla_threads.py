@@ -1,0 +1,60 @@
+"""XLA's CPU pool settings (jaxlander/xla_threads.py). They act once per process, so each case
+runs in a fresh interpreter."""
+
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+PROBE = """
+import json, os
+import jax.numpy as jnp
+from jaxlander.xla_threads import configure_for_env_loop, pool_threads
+first = configure_for_env_loop()
+(jnp.arange(4096.0) * 2).sum().block_until_ready()  # XLA starts its pool threads lazily
+second = configure_for_env_loop()
+print(json.dumps({"first": first, "second": second, "threads": pool_threads(),
+                  "affinity": sorted(os.sched_getaffinity(0))}))
+"""
+
+
+def probe(pool: str | None):
+    env = dict(os.environ, PYTHONPATH=ROOT)
+    env.pop("JAXLANDER_XLA_POOL", None)
+    if pool is not None:
+        env["JAXLANDER_XLA_POOL"] = pool
+    return subprocess.run([sys.executable, "-c", PROBE], env=env, capture_output=True, text=True, timeout=120)
+
+
+needs_linux = pytest.mark.skipif(not os.path.isdir("/proc/self/task") or not hasattr(os, "sched_setaffinity"),
+                                 reason="reads threads from /proc and sets CPU affinity")
+
+
+@needs_linux
+def test_default_gives_one_pool_thread_and_keeps_every_core():
+    out = probe(None)
+    assert out.returncode == 0, out.stderr
+    got = json.loads(out.stdout)
+    assert got["first"] == {"xla_pool": "one", "xla_pool_set_here": True}
+    assert got["second"] == {"xla_pool": "one", "xla_pool_set_here": False}  # the client exists now
+    assert got["threads"] == 1
+    assert got["affinity"] == sorted(os.sched_getaffinity(0))  # the mask is restored
+
+
+@needs_linux
+def test_all_leaves_one_pool_thread_per_core():
+    out = probe("all")
+    assert out.returncode == 0, out.stderr
+    got = json.loads(out.stdout)
+    assert got["first"] == {"xla_pool": "all", "xla_pool_set_here": False}
+    assert got["threads"] == len(os.sched_getaffinity(0))
+
+
+def test_bad_setting_names_the_allowed_ones():
+    out = probe("two")
+    assert out.returncode != 0
+    assert "JAXLANDER_XLA_POOL must be one of ('one', 'all'), got 'two'" in out.stderr
