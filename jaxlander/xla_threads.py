@@ -3,11 +3,12 @@
 XLA:CPU runs a compiled program's independent kernels concurrently on an intra-op thread pool,
 one thread per core this process may run on when JAX creates its CPU client. A Sarsa step is
 a few microseconds of work in ~18 kernels; between steps the pool threads fall asleep, and
-waking them costs more than the work. With one pool thread the jitted Sarsa step inside the
-gymnasium_mp loop went from 183-187 us to 86-96 us a call (results/sarsa/README.md). JAX has no
-setting for the pool size, and its maintainers point to the CPU affinity mask (jax-ml/jax#1539),
-so `one_pool_thread` narrows the mask to one core while the client is created, then restores it:
-the process still runs on every core, and only the pool is smaller.
+waking them costs more than the work. One pool thread made 10,000 Sarsa episodes on
+gymnasium_mp 11% faster, with the same table (python -m jaxlander.bench e2e sarsa --xla-pool
+all,one; results/bench/README.md). JAX has no setting for the pool size, and its maintainers
+point to the CPU affinity mask (jax-ml/jax#1539), so `one_pool_thread` narrows the mask to one
+core while the client is created, then restores it: the process still runs on every core, and
+only the pool is smaller.
 
 Both settings here act once per process, before its first JAX computation; later calls leave an
 existing client alone (and say so).
