@@ -36,19 +36,31 @@ def one_pool_thread() -> bool:
     if client_exists() or not hasattr(os, "sched_setaffinity"):
         return False
     cores = os.sched_getaffinity(0)
+    before = set(_thread_ids())
     os.sched_setaffinity(0, {min(cores)})
     try:
         jax.devices("cpu")  # creates the client, sizing its pool by the mask
     finally:
         os.sched_setaffinity(0, cores)
+        for tid in set(_thread_ids()) - before:  # threads started meanwhile inherited the narrow mask
+            try:
+                os.sched_setaffinity(tid, cores)
+            except OSError:  # the thread ended meanwhile
+                pass
     return True
+
+
+def _thread_ids() -> list[int]:
+    try:
+        return [int(t) for t in os.listdir("/proc/self/task")]
+    except OSError:
+        return []
 
 
 def pool_threads() -> int | None:
     """XLA:CPU pool threads in this process now, read from /proc (None where there is none)."""
-    try:
-        tasks = os.listdir("/proc/self/task")
-    except OSError:
+    tasks = _thread_ids()
+    if not tasks:
         return None
     names = []
     for task in tasks:

@@ -17,8 +17,8 @@ from jaxlander.xla_threads import configure_for_env_loop, pool_threads
 first = configure_for_env_loop()
 (jnp.arange(4096.0) * 2).sum().block_until_ready()  # XLA starts its pool threads lazily
 second = configure_for_env_loop()
-print(json.dumps({"first": first, "second": second, "threads": pool_threads(),
-                  "affinity": sorted(os.sched_getaffinity(0))}))
+masks = sorted({tuple(sorted(os.sched_getaffinity(int(t)))) for t in os.listdir("/proc/self/task")})
+print(json.dumps({"first": first, "second": second, "threads": pool_threads(), "masks": masks}))
 """
 
 
@@ -42,7 +42,8 @@ def test_default_gives_one_pool_thread_and_keeps_every_core():
     assert got["first"] == {"xla_pool": "one", "xla_pool_set_here": True}
     assert got["second"] == {"xla_pool": "one", "xla_pool_set_here": False}  # the client exists now
     assert got["threads"] == 1
-    assert got["affinity"] == sorted(os.sched_getaffinity(0))  # the mask is restored
+    # every thread, the pool's and those started while the mask was narrowed, runs on every core
+    assert got["masks"] == [sorted(os.sched_getaffinity(0))]
 
 
 @needs_linux
