@@ -26,15 +26,25 @@ import numpy as np
 from jaxlander.cli_common import add_env_args, env_options, parse_seeds
 
 
+def _names(text: str, allowed, what: str) -> tuple[str, ...]:
+    """A comma-separated list of distinct names from `allowed`, for argparse."""
+    names = tuple(t.strip() for t in text.split(",") if t.strip())
+    bad = [n for n in names if n not in allowed]
+    if not names or bad or len(set(names)) != len(names):
+        raise argparse.ArgumentTypeError(f"{what} must be distinct names from {list(allowed)}, got {text!r}")
+    return names
+
+
 def _backends(text: str) -> tuple[str, ...]:
     from jaxlander.backends import BACKEND_NAMES
 
-    names = tuple(t.strip() for t in text.split(",") if t.strip())
-    bad = [n for n in names if n not in BACKEND_NAMES]
-    if not names or bad or len(set(names)) != len(names):
-        raise argparse.ArgumentTypeError(f"backends must be distinct names from {list(BACKEND_NAMES)}, "
-                                         f"got {text!r}")
-    return names
+    return _names(text, BACKEND_NAMES, "backends")
+
+
+def _pools(text: str) -> tuple[str, ...]:
+    from jaxlander.xla_threads import POOL_SETTINGS
+
+    return _names(text, POOL_SETTINGS, "xla pools")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -56,16 +66,6 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default=None, help="write bench.json (+ provenance) here")
     add_env_args(p, backend=False)
     return p
-
-
-def _pools(text: str) -> tuple[str, ...]:
-    from jaxlander.xla_threads import POOL_SETTINGS
-
-    names = tuple(t.strip() for t in text.split(",") if t.strip())
-    if not names or any(n not in POOL_SETTINGS for n in names) or len(set(names)) != len(names):
-        raise argparse.ArgumentTypeError(f"xla pools must be distinct names from {list(POOL_SETTINGS)}, "
-                                         f"got {text!r}")
-    return names
 
 
 def _in_fresh_process(fn, *args):

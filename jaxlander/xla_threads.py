@@ -4,8 +4,8 @@ XLA:CPU runs a compiled program's independent kernels concurrently on an intra-o
 one thread per core this process may run on when JAX creates its CPU client. A Sarsa step is
 a few microseconds of work in ~18 kernels; between steps the pool threads fall asleep, and
 waking them costs more than the work. One pool thread made 10,000 Sarsa episodes on
-gymnasium_mp 11% faster, with the same table (python -m jaxlander.bench e2e sarsa --xla-pool
-all,one; results/bench/README.md). JAX has no setting for the pool size, and its maintainers
+gymnasium_mp 4-26% faster over five A/B runs, with the same table (python -m jaxlander.bench
+e2e sarsa --xla-pool all,one; results/bench/README.md). JAX has no setting for the pool size, and its maintainers
 point to the CPU affinity mask (jax-ml/jax#1539), so `one_pool_thread` narrows the mask to one
 core while the client is created, then restores it: the process still runs on every core, and
 only the pool is smaller.
@@ -21,6 +21,8 @@ import os
 import jax
 
 POOL_THREAD_NAME = "tf_XLAEigen"  # what XLA:CPU names its intra-op pool threads (Linux)
+POOL_ENV = "JAXLANDER_XLA_POOL"  # "one" (default) or "all": leave the pool at one thread per core
+POOL_SETTINGS = ("one", "all")
 
 
 def client_exists() -> bool:
@@ -70,10 +72,6 @@ def pool_threads() -> int | None:
         except OSError:  # the thread ended meanwhile
             pass
     return sum(name == POOL_THREAD_NAME for name in names)
-
-
-POOL_ENV = "JAXLANDER_XLA_POOL"  # "one" (default) or "all": leave the pool at one thread per core
-POOL_SETTINGS = ("one", "all")
 
 
 def pool_setting() -> str:

@@ -287,3 +287,12 @@ def test_bench_e2e_rejects_unknown_backend(capsys):
         main(["e2e", "sarsa", "--backends", "gymnasium,warp"])
     assert exc.value.code == 2
     assert "'gymnasium,warp'" in capsys.readouterr().err
+
+
+def test_bench_e2e_rejects_unknown_xla_pool(capsys):
+    from jaxlander.bench import main
+
+    with pytest.raises(SystemExit) as exc:
+        main(["e2e", "sarsa", "--xla-pool", "one,two"])
+    assert exc.value.code == 2
+    assert "xla pools must be distinct names from ['one', 'all'], got 'one,two'" in capsys.readouterr().err
