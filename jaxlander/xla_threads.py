@@ -34,7 +34,8 @@ def client_exists() -> bool:
 
 def one_pool_thread() -> bool:
     """Create JAX's CPU client with one intra-op pool thread. Returns False (and changes
-    nothing) if the client already exists or the OS cannot set affinities."""
+    nothing) if the client already exists, the OS cannot set affinities, or JAX runs without
+    a CPU backend (JAX_PLATFORMS without cpu)."""
     if client_exists() or not hasattr(os, "sched_setaffinity"):
         return False
     cores = os.sched_getaffinity(0)
@@ -42,6 +43,8 @@ def one_pool_thread() -> bool:
     os.sched_setaffinity(0, {min(cores)})
     try:
         jax.devices("cpu")  # creates the client, sizing its pool by the mask
+    except RuntimeError:  # no CPU backend in this process
+        return False
     finally:
         os.sched_setaffinity(0, cores)
         for tid in set(_thread_ids()) - before:  # threads started meanwhile inherited the narrow mask

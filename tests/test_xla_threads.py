@@ -59,3 +59,13 @@ def test_bad_setting_names_the_allowed_ones():
     out = probe("two")
     assert out.returncode != 0
     assert "JAXLANDER_XLA_POOL must be one of ('one', 'all'), got 'two'" in out.stderr
+
+
+@needs_linux
+def test_without_a_cpu_backend_it_changes_nothing():
+    env = dict(os.environ, PYTHONPATH=ROOT, JAX_PLATFORMS="tpu")
+    code = ("from jaxlander.xla_threads import one_pool_thread; import os; "
+            "before = os.sched_getaffinity(0); print(one_pool_thread(), os.sched_getaffinity(0) == before)")
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split() == ["False", "True"]
