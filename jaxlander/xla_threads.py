@@ -29,7 +29,8 @@ def client_exists() -> bool:
     """Whether JAX has created its backends in this process (after which these settings are fixed)."""
     from jax._src import xla_bridge  # no public API says this
 
-    return bool(xla_bridge.backends_are_initialized())
+    check = getattr(xla_bridge, "backends_are_initialized", None)
+    return bool(check()) if check is not None else bool(getattr(xla_bridge, "_backends", None))
 
 
 def one_pool_thread() -> bool:
