@@ -108,7 +108,8 @@ def median_seconds_to_solve(seconds: list) -> float | None:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    from jaxlander.dqn_train import preset, set_async_dispatch, train_dqn
+    from jaxlander.dqn_train import preset, train_dqn
+    from jaxlander.xla_threads import set_async_dispatch
 
     if args.sync_dispatch:
         set_async_dispatch(False)

@@ -133,11 +133,6 @@ def _evaluate_seed(log: _SeedLog, params, config: DQNConfig, env_options: dict, 
     return record
 
 
-def set_async_dispatch(enabled: bool) -> None:
-    """jax's CPU async dispatch; set before the first jax computation of the process."""
-    jax.config.update("jax_cpu_enable_async_dispatch", bool(enabled))
-
-
 def train_dqn(config: DQNConfig, seeds, env_options: dict, *, progress: bool = True,
               backend: BackendName = "auto", run_dir: RunDir | None = None) -> TrainResult:
     """Train one DQN per seed (a vmapped population) on LunarLander-v3 under `env_options`.

@@ -85,12 +85,17 @@ def pool_setting() -> str:
     return value
 
 
+def set_async_dispatch(enabled: bool) -> None:
+    """jax's CPU async dispatch; set before the first jax computation of the process."""
+    jax.config.update("jax_cpu_enable_async_dispatch", bool(enabled))
+
+
 def configure_for_env_loop() -> dict:
     """Synchronous dispatch (the call runs on this thread instead of waking a dispatch thread,
     measured ~2x cheaper in the env loop) and, unless JAXLANDER_XLA_POOL=all, one pool thread.
     Returns the setting and whether this call applied it (pool_threads() tells what the
     process has once a computation has run: XLA starts the pool threads lazily)."""
     setting = pool_setting()
-    jax.config.update("jax_cpu_enable_async_dispatch", False)
+    set_async_dispatch(False)
     applied = one_pool_thread() if setting == "one" else False
     return {"xla_pool": setting, "xla_pool_set_here": applied}

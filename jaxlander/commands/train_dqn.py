@@ -59,7 +59,8 @@ def overrides(args) -> dict:
 
 
 def run(args) -> int:
-    from jaxlander.dqn_train import preset, set_async_dispatch, train_dqn
+    from jaxlander.dqn_train import preset, train_dqn
+    from jaxlander.xla_threads import set_async_dispatch
     from jaxlander.evaluate import evaluate
     from jaxlander.outputs import write_training_outputs
 
