@@ -46,16 +46,30 @@ class CellSpec:
 # Cost units per seed of each part of a cell, chosen so that one unit takes about the same time
 # in every kind of cell (about 65 us on the 2-core reference machine; measured from the cells
 # of the committed paper sweep, tests/data/paper-cell-times.csv): a Sarsa training episode,
-# a DQN env step (its gradient steps included), a random agent's (short) episode, a greedy
-# evaluation episode. The ETA (eta.py) calibrates units to seconds per kind as cells finish.
-COST_UNITS = {"sarsa_episode": 300.0, "dqn_step": 2.7, "random_episode": 15.0, "eval_episode": 450.0}
+# a random agent's (short) episode, a greedy evaluation episode. The ETA (eta.py) calibrates
+# units to seconds per kind as cells finish.
+COST_UNITS = {"sarsa_episode": 300.0, "random_episode": 15.0, "eval_episode": 450.0}
+# A DQN env step: the step itself, its share of one act call per vector step, and its share of
+# one update call every train_every vector steps (a fixed dispatch cost plus one unit per
+# gradient step of 64 samples). The `fast` preset (8 envs, an update every 2 vector steps of
+# 4 x 128) comes to 2.7 units; the `paper` preset (1 env, an update of 1 x 64 every step) to
+# 19.6, since per-call costs are not shared: it measured 5.7 ms per env step for one seed.
+DQN_STEP_UNITS = {"env_step": 1.0, "act_call": 1.6, "update_call": 16.0, "grad_step_64": 1.0}
+
+
+def dqn_step_units(config: dict) -> float:
+    """Cost units of one DQN env step per seed under `config` (DQNConfig's defaults: fast)."""
+    u = DQN_STEP_UNITS
+    envs, every = config.get("envs_per_seed", 8), config.get("train_every", 2)
+    grad = config.get("grad_steps", 4) * config.get("batch_size", 128) / 64
+    return u["env_step"] + u["act_call"] / envs + (u["update_call"] + u["grad_step_64"] * grad) / (envs * every)
 
 
 def cell_cost(kind: str, algorithm: str, config: dict, eval_episodes: int, n_seeds: int) -> float:
     units = 0.0
     if kind == "train":
         if algorithm == "dqn":
-            units = COST_UNITS["dqn_step"] * config.get("total_steps", 100_000)
+            units = dqn_step_units(config) * config.get("total_steps", 100_000)
         else:
             units = COST_UNITS[f"{algorithm}_episode"] * config.get("episodes", 100)
     return n_seeds * (units + COST_UNITS["eval_episode"] * eval_episodes)

@@ -1,6 +1,7 @@
 """The scheduler: run every cell of a sweep not finished yet, longest first, on an executor.
 
-It submits every cell whose source is finished (longest first), commits each result to the
+It submits every cell whose source is finished (evaluate cells of finished agents first, as they
+take a minute each; then the longest first, see run_order), commits each result to the
 cell stores that want it as soon as it arrives, and then submits the evaluate cells that were
 waiting on it. A cell already finished in one of the stores (or in one of the `cache` stores:
 the project's other sweeps under the same results folder) is copied, not recomputed, unless
@@ -130,7 +131,7 @@ def run_jobs(jobs: dict[str, Job], *, executor: str = "local", workers: int = 2,
             else:
                 copied[h] = holder
     stats.reused, stats.present = len(finished), len(present)
-    todo = sorted((h for h in jobs if h not in finished), key=lambda h: -jobs[h].cell.cost)
+    todo = run_order([h for h in jobs if h not in finished], jobs, finished)
     for line in _plan_lines(jobs, todo, copied, present):
         log(line)
     if not todo or not compute:
@@ -174,6 +175,17 @@ def run_jobs(jobs: dict[str, Job], *, executor: str = "local", workers: int = 2,
             bar.close()
         stats.wall_s = time.perf_counter() - start
     return stats
+
+
+def run_order(todo: list[str], jobs: dict[str, Job], finished: set[str]) -> list[str]:
+    """Evaluate cells whose trained agents are already there first (a minute each: a run cut
+    short keeps their rows), then the rest longest first (so no long cell starts last)."""
+    def key(h):
+        cell = jobs[h].cell
+        ready_eval = cell.kind == "evaluate" and _ready(cell, finished)
+        return (not ready_eval, -cell.cost)
+
+    return sorted(todo, key=key)
 
 
 def _ready(cell, finished) -> bool:

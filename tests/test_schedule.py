@@ -1,0 +1,36 @@
+"""The sweep's run order and the cell costs it sorts by."""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+from jaxlander.sweep.cells import cell_cost, dqn_step_units
+from jaxlander.sweep.schedule import Job, run_order
+from jaxlander.train.dqn_config import preset
+
+
+def _job(kind: str, cost: float, source: str | None = None) -> Job:
+    src = SimpleNamespace(hash=source) if source else None
+    return Job(SimpleNamespace(kind=kind, cost=cost, source=src, label=kind))
+
+
+def test_ready_evaluations_go_first_then_the_longest_cells():
+    jobs = {"short": _job("train", 10.0), "long": _job("train", 100.0),
+            "eval-ready": _job("evaluate", 1.0, source="done"),
+            "eval-waiting": _job("evaluate", 2.0, source="long")}
+    order = run_order(list(jobs), jobs, finished={"done"})
+    assert order == ["eval-ready", "long", "short", "eval-waiting"]
+
+
+def test_fast_preset_keeps_its_calibrated_step_cost_and_the_paper_preset_costs_more():
+    fast, paper = preset("fast").to_dict(), preset("paper").to_dict()
+    assert abs(dqn_step_units(fast) - 2.7) < 1e-9  # tests/data/paper-cell-times.csv is in these units
+    # one update call per env step, its dispatch cost not shared by 8 envs: about 7x the cost
+    assert 5 < dqn_step_units(paper) / dqn_step_units(fast) < 10
+
+
+def test_the_paper_dqn_cell_sorts_before_a_10000_episode_sarsa_cell():
+    paper = preset("paper").to_dict()
+    sarsa = cell_cost("train", "sarsa", {"episodes": 10_000}, 100, 3)
+    dqn = cell_cost("train", "dqn", {**paper, "total_steps": 400_000}, 100, 3)
+    assert dqn > 2 * sarsa
