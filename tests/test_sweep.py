@@ -237,7 +237,7 @@ def _affinity_after(seconds: float) -> tuple[int, list[int]]:
 
 def test_worker_core_policy():
     assert [worker_core(i, 2, [0, 1]) for i in range(2)] == [0, 1]
-    assert worker_core(0, 1, [3, 5]) == 3
+    assert worker_core(0, 1, [3, 5]) is None  # one worker: two one-worker sweeps must not share a core
     assert worker_core(0, 3, [0, 1]) is None  # more workers than cores: leave them to the OS
 
 

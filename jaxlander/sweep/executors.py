@@ -34,8 +34,9 @@ def pin_worker_env() -> None:
 
 
 def worker_core(index: int, workers: int, cores: list[int]) -> int | None:
-    """The core worker `index` of `workers` is pinned to, or None (more workers than cores)."""
-    return cores[index] if workers <= len(cores) else None
+    """The core worker `index` of `workers` is pinned to, or None: with more workers than cores,
+    and with a single worker (another sweep beside it would be pinned to the same first core)."""
+    return cores[index] if 1 < workers <= len(cores) else None
 
 
 def _pin_to_core(counter, workers: int) -> None:
