@@ -34,3 +34,13 @@ def test_the_paper_dqn_cell_sorts_before_a_10000_episode_sarsa_cell():
     sarsa = cell_cost("train", "sarsa", {"episodes": 10_000}, 100, 3)
     dqn = cell_cost("train", "dqn", {**paper, "total_steps": 400_000}, 100, 3)
     assert dqn > 2 * sarsa
+
+
+def test_a_cell_under_a_random_force_costs_more_than_the_same_cell_clean():
+    clean = cell_cost("train", "sarsa", {"episodes": 10_000}, 100, 3, env={"force": "none"})
+    forced = cell_cost("train", "sarsa", {"episodes": 10_000}, 100, 3, env={"force": "medium"})
+    assert clean == cell_cost("train", "sarsa", {"episodes": 10_000}, 100, 3)
+    assert 2.5 < forced / clean < 3.0
+    # DQN: only the env's share of a step grows
+    fast = preset("fast").to_dict()
+    assert dqn_step_units(fast) < dqn_step_units(fast, 2.8) < 2.8 * dqn_step_units(fast)

@@ -40,7 +40,7 @@ class CellSpec:
     def cost(self) -> float:
         """A rough relative cost, to start the longest cells first and to estimate the ETA."""
         return cell_cost(self.kind, self.algorithm, self.settings["config"],
-                         self.settings["eval"]["episodes"], len(self.seeds))
+                         self.settings["eval"]["episodes"], len(self.seeds), env=self.settings.get("env"))
 
 
 # Cost units per seed of each part of a cell, chosen so that one unit takes about the same time
@@ -57,22 +57,35 @@ COST_UNITS = {"sarsa_episode": 300.0, "random_episode": 15.0, "eval_episode": 45
 DQN_STEP_UNITS = {"env_step": 1.0, "act_call": 1.6, "update_call": 16.0, "grad_step_64": 1.0}
 
 
-def dqn_step_units(config: dict) -> float:
+# A Box2D step under a random force takes longer: the pushed lander stays awake. 10,000-episode
+# Sarsa 5x4y cells took 1686-1737 s under regular_01/regular_10 against 600-630 s clean, with
+# the same number of env steps (quiet machine, one cell per core).
+FORCE_STEP_FACTOR = 2.8
+
+
+def dqn_step_units(config: dict, step_factor: float = 1.0) -> float:
     """Cost units of one DQN env step per seed under `config` (DQNConfig's defaults: fast)."""
     u = DQN_STEP_UNITS
     envs, every = config.get("envs_per_seed", 8), config.get("train_every", 2)
     grad = config.get("grad_steps", 4) * config.get("batch_size", 128) / 64
-    return u["env_step"] + u["act_call"] / envs + (u["update_call"] + u["grad_step_64"] * grad) / (envs * every)
+    update = (u["update_call"] + u["grad_step_64"] * grad) / (envs * every)
+    return u["env_step"] * step_factor + u["act_call"] / envs + update
 
 
-def cell_cost(kind: str, algorithm: str, config: dict, eval_episodes: int, n_seeds: int) -> float:
-    units = 0.0
+def env_step_factor(env: dict | None) -> float:
+    """How much longer an env step takes in `env` than in the clean env."""
+    return FORCE_STEP_FACTOR if env and env.get("force", "none") != "none" else 1.0
+
+
+def cell_cost(kind: str, algorithm: str, config: dict, eval_episodes: int, n_seeds: int,
+              env: dict | None = None) -> float:
+    units, f = 0.0, env_step_factor(env)
     if kind == "train":
         if algorithm == "dqn":
-            units = dqn_step_units(config) * config.get("total_steps", 100_000)
+            units = dqn_step_units(config, f) * config.get("total_steps", 100_000)
         else:
-            units = COST_UNITS[f"{algorithm}_episode"] * config.get("episodes", 100)
-    return n_seeds * (units + COST_UNITS["eval_episode"] * eval_episodes)
+            units = COST_UNITS[f"{algorithm}_episode"] * config.get("episodes", 100) * f
+    return n_seeds * (units + COST_UNITS["eval_episode"] * eval_episodes * f)
 
 
 def _hashed(settings: dict) -> dict:
