@@ -27,22 +27,13 @@ from jaxlander.sweep.config import SweepConfigError, load_sweep
 from jaxlander.sweep.executors import LocalExecutor, worker_core
 from jaxlander.sweep.schedule import collect_jobs, run_jobs
 from jaxlander.sweep.store import CellStore
+from tiny_sweeps import TINY_GRID, write
 
 REPO = Path(__file__).resolve().parent.parent
 PY = sys.executable
 
 # Real but tiny: Sarsa 4 episodes per seed, the random agent, 4 greedy evaluation episodes.
-TINY = """
-description = "tiny"
-[base]
-sarsa.episodes = 4
-random.episodes = 4
-random.num_envs = 2
-eval.episodes = 4
-eval.num_envs = 2
-[grid]
-agent = [{ label = "sarsa", algorithm = "sarsa", sarsa.scheme = "1x1y" }, { label = "random", algorithm = "random" }]
-"env.failure" = [0.0, 0.2]
+TINY = 'description = "tiny"\n' + TINY_GRID + """
 [[figures]]
 name = "scores"
 type = "scores"
@@ -62,13 +53,6 @@ env.failure = 0.2
 [grid]
 variant = [{ label = "vanilla", kind = "evaluate" }, { label = "retrained", kind = "train" }]
 """
-
-
-def write(tmp_path: Path, text: str, name: str = "tiny.toml") -> Path:
-    tmp_path.mkdir(parents=True, exist_ok=True)
-    path = tmp_path / name
-    path.write_text(text)
-    return path
 
 
 def bad(tmp_path, text, *needles):

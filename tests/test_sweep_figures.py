@@ -10,20 +10,11 @@ import jaxlander.analysis.plots as plots
 from jaxlander.sweep import cli as sweep
 from jaxlander.sweep.config import SweepConfigError, load_sweep
 from jaxlander.sweep.outputs import QUICK_TITLE, check_paper_names, figure_cells
+from tiny_sweeps import TINY_GRID, write
 
 REPO = Path(__file__).resolve().parent.parent
 
-TINY = """
-[base]
-sarsa.episodes = 4
-random.episodes = 4
-random.num_envs = 2
-eval.episodes = 4
-eval.num_envs = 2
-[grid]
-agent = [{ label = "sarsa", algorithm = "sarsa", sarsa.scheme = "1x1y" }, { label = "random", algorithm = "random" }]
-"env.failure" = [0.0, 0.2]
-
+TINY = TINY_GRID + """
 [[figures]]
 name = "scores"
 title = "tiny scores"
@@ -51,12 +42,6 @@ label = "paper (abstract): 170+"
 y = 170
 group = "sarsa / 0.0"
 """
-
-
-def write(tmp_path: Path, text: str, name: str = "tiny.toml") -> Path:
-    path = tmp_path / name
-    path.write_text(text)
-    return path
 
 
 @pytest.fixture
