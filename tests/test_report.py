@@ -101,3 +101,26 @@ def test_full_budget_claims_judge_each_gamma_and_skip_missing_cells(tmp_path: Pa
         "Sarsa 5x4y reaches 170+ (10,000 episodes, gamma 0.99 (improved))": True,
         "Vanilla sarsa >= 100 under engine failure 0.2 (10,000 episodes, gamma 0.99 (improved))": True,
     }  # no noise-order claim for gamma 0.99: its retrained cell is not in the grid
+
+
+def test_force_claims_compare_each_regular_regime_with_the_authors_table(tmp_path: Path):
+    from jaxlander.sweep.report import AUTHORS_FORCE, FORCE_TABLE_CLAIM, Sweep, claim_reasons, claims
+
+    def row(mean, **match):
+        return {**match, "mean": str(mean), "ci_low": str(mean - 40), "ci_high": str(mean + 40),
+                "budget_note": "", "hash": "none", "n_seeds": "3", "seeds": "0;1;2", "eval.episodes": "100"}
+
+    ours = {"regular_00": 146.3, "regular_01": 143.7, "regular_10": 150.9, "regular_11": 148.0,
+            "medium": 63.2, "large": -10.1}
+    forces = Sweep("forces", tmp_path / "forces",
+                   [row(m, agent="sarsa", variant="vanilla", **{"env.force": f}) for f, m in ours.items()], {})
+    disc = Sweep("discretization", tmp_path / "discretization", [row(154.6, agent="5x4y")], {})
+    verdicts = {claim: (number, ok) for claim, _, number, ok in claims({"forces": forces, "discretization": disc})}
+    number, ok = verdicts[FORCE_TABLE_CLAIM]
+    assert ok is False  # regular_01 (-18.3), regular_10 (-19.1), regular_11 (-23.0) miss by more than 15
+    assert "regular_00 146.3 (-12.7)" in number and "regular_11 148.0 (-23.0)" in number
+    assert verdicts["Regular forces cost little, medium and large a lot (vanilla Sarsa)"][1] is True
+    why = claim_reasons({"forces": forces, "discretization": disc})[FORCE_TABLE_CLAIM]
+    gap = sum(ours[f] - AUTHORS_FORCE[f] for f in list(AUTHORS_FORCE)[:4]) / 4
+    assert f"of the average gap ({gap:+.1f}), -6.4 is the clean table's" in why
+    assert "inside our 95% CI over seeds in 4 of 4 regimes" in why  # every CI here is +-40

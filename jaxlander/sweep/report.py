@@ -23,6 +23,9 @@ from jaxlander.sweep.outputs import provenance_digest
 AUTHORS_FORCE = {"regular_00": 159, "regular_01": 162, "regular_10": 170, "regular_11": 171,
                  "medium": 85, "large": 24}
 FORCES = tuple(AUTHORS_FORCE)
+VARIANT_AGENT = "sarsa gamma 0.99 (variant)"  # forces.toml's label of the labelled gamma 0.99 table
+FORCE_TABLE_CLAIM = "Vanilla Sarsa 5x4y under each regular force: the authors' table, within 15 points"
+AUTHORS_CLEAN_GREEDY = 161  # the authors' own greedy evaluation of their clean 5x4y table (NOTES.md)
 
 
 @dataclass
@@ -202,6 +205,12 @@ def claims(s: dict[str, Sweep]) -> list[tuple[str, str, str, bool | None]]:
         ok = regular >= mean(clean) - 30 and max(mean(vanilla["medium"]), mean(vanilla["large"])) < regular - 30
     else:
         ok = None
+    regular = {f: vanilla[f] for f in FORCES[:4]}
+    out.append((FORCE_TABLE_CLAIM, " / ".join(str(AUTHORS_FORCE[f]) for f in regular),
+                "; ".join(f"{f} {mean(r):.1f} ({mean(r) - AUTHORS_FORCE[f]:+.1f})" for f, r in regular.items() if r)
+                or "not run",
+                None if not all(regular.values()) else
+                all(abs(mean(r) - AUTHORS_FORCE[f]) <= 15 for f, r in regular.items())))
     out.append(("Regular forces cost little, medium and large a lot (vanilla Sarsa)", "see the table below",
                 "; ".join(f"{f} {mean(r):.0f}" for f, r in vanilla.items() if r) + (f"; clean {mean(clean):.0f}" if clean else "")
                 + next((r["budget_note"] for r in vanilla.values() if r), ""),
@@ -231,12 +240,14 @@ def full_budget_claims(full: Sweep | None) -> list[tuple[str, str, str, bool | N
 
 
 def force_table(fo: Sweep | None) -> list[str]:
-    lines = ["| regime | authors' vanilla Sarsa | our vanilla Sarsa | our retrained Sarsa | our vanilla DQN | our retrained DQN |",
-             "|---|---|---|---|---|---|"]
+    columns = [("sarsa", "vanilla"), ("sarsa", "retrained"), (VARIANT_AGENT, "vanilla"),
+               ("dqn", "vanilla"), ("dqn", "retrained")]
+    lines = ["| regime | authors' vanilla Sarsa | our vanilla Sarsa | our retrained Sarsa "
+             "| our vanilla Sarsa, gamma 0.99 (variant) | our vanilla DQN | our retrained DQN |",
+             "|---|---|---|---|---|---|---|"]
     for f, theirs in AUTHORS_FORCE.items():
-        cells = [score(fo.find(agent=a, variant=v, **{"env__force": f}) if fo else None)
-                 for a in ("sarsa", "dqn") for v in ("vanilla", "retrained")]
-        lines.append(f"| {f} | {theirs} | " + " | ".join(cells[:2] + cells[2:]) + " |")
+        cells = [score(fo.find(agent=a, variant=v, **{"env__force": f}) if fo else None) for a, v in columns]
+        lines.append(f"| {f} | {theirs} | " + " | ".join(cells) + " |")
     return lines
 
 
@@ -387,6 +398,24 @@ def claim_reasons(s: dict[str, Sweep]) -> dict[str, str]:
                 d.folder, s54, fa.folder, fa.find(agent="sarsa", variant="vanilla"))
     if fo:
         means = {f: fo.find(agent="sarsa", variant="vanilla", **{"env__force": f}) for f in FORCES}
+        regular = [means[f] for f in FORCES[:4]]
+        clean = d.find(agent="5x4y") if d else None
+        if all(regular) and clean is not None:
+            ours = sum(float(r["mean"]) for r in regular) / 4 - float(clean["mean"])
+            theirs = sum(AUTHORS_FORCE[f] for f in FORCES[:4]) / 4 - AUTHORS_CLEAN_GREEDY
+            variant = [fo.find(agent=VARIANT_AGENT, variant="vanilla", **{"env__force": f}) for f in FORCES[:4]]
+            inside = sum(float(r["ci_low"]) <= AUTHORS_FORCE[f] <= float(r["ci_high"])
+                         for f, r in zip(FORCES[:4], regular))
+            why[FORCE_TABLE_CLAIM] = (
+                f"of the average gap ({ours + float(clean['mean']) - sum(AUTHORS_FORCE[f] for f in FORCES[:4]) / 4:+.1f}), "
+                f"{float(clean['mean']) - AUTHORS_CLEAN_GREEDY:+.1f} is the clean table's (ours "
+                f"{float(clean['mean']):.1f} greedy, the authors' greedy evaluation {AUTHORS_CLEAN_GREEDY}) and "
+                f"{ours - theirs:+.1f} the forces': the regular forces change our score by {ours:+.1f} on average, "
+                f"the authors' table sits {theirs:+.1f} above their clean evaluation; the authors' value lies inside "
+                f"our 95% CI over seeds in {inside} of 4 regimes"
+                + (f"; the gamma 0.99 variant's table scores "
+                   + ", ".join(f"{float(r['mean']):.1f}" for r in variant) + " under the same forces"
+                   if all(variant) else ""))
         why["Regular forces cost little, medium and large a lot (vanilla Sarsa)"] = (
             "vanilla Sarsa means " + ", ".join(f"{f} {float(r['mean']):.1f}" for f, r in means.items() if r)
             + "; the verdict needs every regular regime within 30 of clean and medium/large 30 below the regulars")
