@@ -44,3 +44,13 @@ def test_a_cell_under_a_random_force_costs_more_than_the_same_cell_clean():
     # DQN: only the env's share of a step grows
     fast = preset("fast").to_dict()
     assert dqn_step_units(fast) < dqn_step_units(fast, 2.8) < 2.8 * dqn_step_units(fast)
+
+
+def test_a_sarsa_cell_with_one_env_per_seed_costs_what_it_measured():
+    from jaxlander.sweep.cells import sarsa_env_share
+
+    assert sarsa_env_share(16) == 1.0
+    assert abs(sarsa_env_share(1) - 7.3) < 0.05  # 4478 s against about 615 s at 16 envs per seed
+    one = cell_cost("train", "sarsa", {"episodes": 10_000, "envs_per_seed": 1}, 100, 3)
+    sixteen = cell_cost("train", "sarsa", {"episodes": 10_000, "envs_per_seed": 16}, 100, 3)
+    assert 6 < one / sixteen < 7.3  # the evaluation's share is the same for both

@@ -72,6 +72,18 @@ def dqn_step_units(config: dict, step_factor: float = 1.0) -> float:
     return u["env_step"] * step_factor + u["act_call"] / envs + update
 
 
+# A Sarsa vector step has a fixed cost (one jitted update call and the Python around it) that
+# the envs of a seed share: 5x4y for 10,000 episodes took 4478 s with 1 env per seed against
+# 600-630 s with 16 (quiet machine, one cell per core), 7.3x = 1 + 15 * 0.42. So at 16 envs per
+# seed (the unit) 42% of an episode's cost is that shared part.
+SARSA_SHARED_AT_16 = 0.42
+
+
+def sarsa_env_share(envs_per_seed: int) -> float:
+    """Cost of a Sarsa episode with `envs_per_seed` envs per seed, relative to 16 envs."""
+    return 1.0 - SARSA_SHARED_AT_16 + SARSA_SHARED_AT_16 * 16 / envs_per_seed
+
+
 def env_step_factor(env: dict | None) -> float:
     """How much longer an env step takes in `env` than in the clean env."""
     return FORCE_STEP_FACTOR if env and env.get("force", "none") != "none" else 1.0
@@ -85,6 +97,8 @@ def cell_cost(kind: str, algorithm: str, config: dict, eval_episodes: int, n_see
             units = dqn_step_units(config, f) * config.get("total_steps", 100_000)
         else:
             units = COST_UNITS[f"{algorithm}_episode"] * config.get("episodes", 100) * f
+            if algorithm == "sarsa":
+                units *= sarsa_env_share(config.get("envs_per_seed", 16))
     return n_seeds * (units + COST_UNITS["eval_episode"] * eval_episodes * f)
 
 
