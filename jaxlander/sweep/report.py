@@ -401,15 +401,16 @@ def claim_reasons(s: dict[str, Sweep]) -> dict[str, str]:
         regular = [means[f] for f in FORCES[:4]]
         clean = d.find(agent="5x4y") if d else None
         if all(regular) and clean is not None:
-            ours = sum(float(r["mean"]) for r in regular) / 4 - float(clean["mean"])
-            theirs = sum(AUTHORS_FORCE[f] for f in FORCES[:4]) / 4 - AUTHORS_CLEAN_GREEDY
+            ours_mean, clean_mean = float(np.mean([mean(r) for r in regular])), mean(clean)
+            theirs_mean = float(np.mean([AUTHORS_FORCE[f] for f in FORCES[:4]]))
+            ours, theirs = ours_mean - clean_mean, theirs_mean - AUTHORS_CLEAN_GREEDY
             variant = [fo.find(agent=VARIANT_AGENT, variant="vanilla", **{"env__force": f}) for f in FORCES[:4]]
             inside = sum(float(r["ci_low"]) <= AUTHORS_FORCE[f] <= float(r["ci_high"])
                          for f, r in zip(FORCES[:4], regular))
             why[FORCE_TABLE_CLAIM] = (
-                f"of the average gap ({ours + float(clean['mean']) - sum(AUTHORS_FORCE[f] for f in FORCES[:4]) / 4:+.1f}), "
-                f"{float(clean['mean']) - AUTHORS_CLEAN_GREEDY:+.1f} is the clean table's (ours "
-                f"{float(clean['mean']):.1f} greedy, the authors' greedy evaluation {AUTHORS_CLEAN_GREEDY}) and "
+                f"of the average gap ({ours_mean - theirs_mean:+.1f}), "
+                f"{clean_mean - AUTHORS_CLEAN_GREEDY:+.1f} is the clean table's (ours "
+                f"{clean_mean:.1f} greedy, the authors' greedy evaluation {AUTHORS_CLEAN_GREEDY}) and "
                 f"{ours - theirs:+.1f} the forces': the regular forces change our score by {ours:+.1f} on average, "
                 f"the authors' table sits {theirs:+.1f} above their clean evaluation; the authors' value lies inside "
                 f"our 95% CI over seeds in {inside} of 4 regimes"
