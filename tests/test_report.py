@@ -124,3 +124,19 @@ def test_force_claims_compare_each_regular_regime_with_the_authors_table(tmp_pat
     gap = sum(ours[f] - AUTHORS_FORCE[f] for f in list(AUTHORS_FORCE)[:4]) / 4
     assert f"of the average gap ({gap:+.1f}), -6.4 is the clean table's" in why
     assert "inside our 95% CI over seeds in 4 of 4 regimes" in why  # every CI here is +-40
+
+
+def test_noise_reason_weighs_each_belief_agent_against_the_seed_spread():
+    from jaxlander.sweep.reasons import noise_order
+
+    def row(mean, half):
+        return {"mean": str(mean), "ci_low": str(mean - half), "ci_high": str(mean + half)}
+
+    agents = {"authors' POMDP": row(137.1, 77.7), "vanilla": row(143.2, 21.5), "retrained": row(89.9, 45.4)}
+    why = noise_order("0.05", row(154.6, 46.0), agents)
+    assert "costs the clean table 11.4" in why and "authors' POMDP -6.1" in why
+    assert "smaller than every 95% CI half-width (from 21.5 to 77.7)" in why
+    assert "retrained scores 89.9, 53.3 below vanilla" in why
+    resolved = noise_order("0.1", None, {"filter": row(200.0, 5.0), "vanilla": row(120.0, 5.0)})
+    assert "filter +80.0" in resolved and "at least one gap is a measured difference" in resolved
+    assert noise_order("0.1", None, {"vanilla": None}) == "the vanilla evaluation has not run"

@@ -83,3 +83,36 @@ def failure_cost(clean_folder: Path, clean_row, failure_folder: Path, failure_ro
     if variant_row is not None:
         parts.append(f"the gamma 0.99 variant's table scores {float(variant_row['mean']):.1f} under the same failure")
     return "; ".join(p for p in parts if p) or "no evals.csv to measure"
+
+
+def _half_width(row: dict) -> float | None:
+    return (float(row["ci_high"]) - float(row["ci_low"])) / 2 if row.get("ci_low") else None
+
+
+def noise_order(sd: str, clean_row, agents: dict[str, dict | None]) -> str:
+    """Why the noisy-x ordering (belief > vanilla > retrained) missed: what the noise costs the clean
+    table, what each belief agent gains over vanilla, and whether those gains exceed the seed spread.
+    `agents` maps a name to its summary row, "vanilla" and "retrained" among them."""
+    vanilla = agents.get("vanilla")
+    if vanilla is None:
+        return "the vanilla evaluation has not run"
+    v = float(vanilla["mean"])
+    parts = []
+    if clean_row is not None:
+        parts.append(f"noise sd {sd} costs the clean table {float(clean_row['mean']) - v:.1f} "
+                     f"({float(clean_row['mean']):.1f} clean, {v:.1f} vanilla)")
+    beliefs = {k: r for k, r in agents.items() if r is not None and k not in ("vanilla", "retrained")}
+    if beliefs:
+        parts.append("over vanilla: " + ", ".join(f"{k} {float(r['mean']) - v:+.1f}" for k, r in beliefs.items()))
+        biggest = max(abs(float(r["mean"]) - v) for r in beliefs.values())
+        widths = [w for w in (_half_width(r) for r in (vanilla, *beliefs.values())) if w is not None]
+        if widths:
+            parts.append(f"the largest of these ({biggest:.1f}) is "
+                         + ("smaller" if biggest < min(widths) else "not smaller")
+                         + f" than every 95% CI half-width (from {min(widths):.1f} to {max(widths):.1f}), so "
+                         + ("3 seeds do not resolve the belief agents from vanilla" if biggest < min(widths)
+                            else "at least one gap is a measured difference"))
+    retrained = agents.get("retrained")
+    if retrained is not None:
+        parts.append(f"retrained scores {float(retrained['mean']):.1f}, {v - float(retrained['mean']):.1f} below vanilla")
+    return "; ".join(parts)

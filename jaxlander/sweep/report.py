@@ -25,6 +25,8 @@ AUTHORS_FORCE = {"regular_00": 159, "regular_01": 162, "regular_10": 170, "regul
 FORCES = tuple(AUTHORS_FORCE)
 VARIANT_AGENT = "sarsa gamma 0.99 (variant)"  # forces.toml's label of the labelled gamma 0.99 table
 FORCE_TABLE_CLAIM = "Vanilla Sarsa 5x4y under each regular force: the authors' table, within 15 points"
+NOISE_AGENTS = (("authors' POMDP", "pomdp-authors"), ("improved POMDP", "pomdp"), ("Kalman filter", "filter"),
+                ("vanilla", "vanilla"), ("retrained", "retrained"))  # (name in the reason, noise.toml's variant)
 AUTHORS_CLEAN_GREEDY = 161  # the authors' own greedy evaluation of their clean 5x4y table (NOTES.md)
 
 
@@ -393,6 +395,10 @@ def claim_reasons(s: dict[str, Sweep]) -> dict[str, str]:
         schemes = {a: d.find(agent=a) for a in ("5x4y", "7x5y", "3x3y", "1x1y")}
         why["5x4y is the best scheme"] = "; ".join(
             x for x in (reasons.ranking(schemes, "5x4y"), reasons.ablation(s.get("sarsa-ablation"))) if x)
+        no = s.get("noise")
+        for sd in ("0.05", "0.1") if no else ():
+            agents = {name: no.find(agent="sarsa", variant=v, **{"env__noise": sd}) for name, v in NOISE_AGENTS}
+            why[f"Noise sd {sd}: POMDP > vanilla > retrained (Sarsa)"] = reasons.noise_order(sd, s54, agents)
         if fa:
             why["Vanilla sarsa >= 100 under engine failure 0.2"] = reasons.failure_cost(
                 d.folder, s54, fa.folder, fa.find(agent="sarsa", variant="vanilla"))
