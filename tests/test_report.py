@@ -140,3 +140,21 @@ def test_noise_reason_weighs_each_belief_agent_against_the_seed_spread():
     resolved = noise_order("0.1", None, {"filter": row(200.0, 5.0), "vanilla": row(120.0, 5.0)})
     assert "filter +80.0" in resolved and "at least one gap is a measured difference" in resolved
     assert noise_order("0.1", None, {"vanilla": None}) == "the vanilla evaluation has not run"
+
+
+def test_level_off_names_the_env_steps_of_each_seeds_best_rolling_mean(tmp_path: Path):
+    from jaxlander.sweep.report import Sweep, level_off
+
+    cell = tmp_path / "hidden" / "cells" / "abc"
+    cell.mkdir(parents=True)
+    lines = ["seed,episode,return,length,truncated,env_steps"]
+    for seed in (0, 1):  # 300 episodes of 10 steps; seed 0 peaks in episodes 100-199, seed 1 at the end
+        for ep in range(300):
+            peak = 100 <= ep < 200 if seed == 0 else ep >= 200
+            lines.append(f"{seed},{ep},{200.0 if peak else 0.0},10,0,{10 * (ep + 1)}")
+    (cell / "returns.csv").write_text("\n".join(lines) + "\n")
+    sweep = Sweep("hidden", tmp_path / "hidden", [], {})
+    text = level_off(sweep, {"hash": "abc"})
+    assert "best reached after 2,500 env steps" in text  # (2,000 + 3,000) / 2
+    assert "final rolling-100 100.0 after 3,000 env steps" in text  # (0 + 200) / 2
+    assert level_off(sweep, {"hash": "missing"}) == ""

@@ -84,9 +84,9 @@ def mean(row) -> float | None:
     return None if row is None else float(row["mean"])
 
 
-def seed_returns(sweep: Sweep | None, row: dict | None) -> dict[str, np.ndarray] | None:
-    """{seed: training returns in episode order} of a train cell, from its returns.csv; None when
-    the cell or its curve is missing."""
+def seed_column(sweep: Sweep | None, row: dict | None, column: str = "return") -> dict[str, np.ndarray] | None:
+    """{seed: one returns.csv column in episode order} of a train cell (the training returns by
+    default); None when the cell or its curve is missing."""
     if sweep is None or row is None:
         return None
     path = sweep.folder / "cells" / row["hash"] / "returns.csv"
@@ -95,8 +95,11 @@ def seed_returns(sweep: Sweep | None, row: dict | None) -> dict[str, np.ndarray]
     per_seed: dict[str, list] = {}
     with path.open(newline="") as f:
         for r in csv.DictReader(f):
-            per_seed.setdefault(r["seed"], []).append(float(r["return"]))
+            per_seed.setdefault(r["seed"], []).append(float(r[column]))
     return {seed: np.array(v) for seed, v in per_seed.items()}
+
+
+seed_returns = seed_column
 
 
 def best_block(sweep: Sweep | None, row: dict | None, block: int = 100) -> float | None:
@@ -135,6 +138,20 @@ def best_rolling(sweep: Sweep, row: dict | None, window: int = 100) -> str:
     ci = mean_ci(bests)
     return f"{ci.mean:.1f} (seeds: {', '.join(f'{b:.0f}@ep{w}' for b, w in zip(bests, where))})"
 
+
+
+def level_off(sweep: Sweep | None, row: dict | None, window: int = 100) -> str:
+    """Where a long DQN curve got to: the env steps (per seed, mean over seeds) at which each seed's
+    best rolling-100 mean ended, and the final rolling-100 mean after the whole budget."""
+    returns, steps = seed_column(sweep, row), seed_column(sweep, row, "env_steps")
+    if not returns or not steps:
+        return ""
+    _, where = rolling_bests(returns, window)
+    at_best = [steps[seed][episode - 1] for seed, episode in zip(returns, where)]
+    final = [float(rets[-window:].mean()) for rets in returns.values()]
+    total = [float(v[-1]) for v in steps.values()]
+    return (f"; best reached after {np.mean(at_best):,.0f} env steps (mean over seeds); final rolling-100 "
+            f"{np.mean(final):.1f} after {np.mean(total):,.0f} env steps")
 
 
 def verdict(ok: bool | None) -> str:
@@ -186,7 +203,8 @@ def claims(s: dict[str, Sweep]) -> list[tuple[str, str, str, bool | None]]:
         best = best_rolling_value(h, row)
         out.append((f"The paper's DQN (preset paper), {units.split(',')[0]} hidden units: rolling-100 training "
                     f"mean {paper}", str(paper),
-                    f"best rolling-100 {best_rolling(h, row) if h else 'not run'}; greedy {score(row)}",
+                    f"best rolling-100 {best_rolling(h, row) if h else 'not run'}{level_off(h, row)}; "
+                    f"greedy {score(row)}",
                     None if best is None else best >= paper - 20))
     for algo in ("sarsa", "dqn"):
         row = get(fa, agent=algo, variant="vanilla")
