@@ -54,3 +54,15 @@ def test_a_sarsa_cell_with_one_env_per_seed_costs_what_it_measured():
     one = cell_cost("train", "sarsa", {"episodes": 10_000, "envs_per_seed": 1}, 100, 3)
     sixteen = cell_cost("train", "sarsa", {"episodes": 10_000, "envs_per_seed": 16}, 100, 3)
     assert 6 < one / sixteen < 7.3  # the evaluation's share is the same for both
+
+
+def test_a_resolved_cell_with_one_env_per_seed_costs_more_than_the_16_env_one():
+    """envs_per_seed is a Sarsa trainer option (train_options), not a config field: the cost of
+    the resolved cell must still see it, or the 1-env ablation cell is scheduled as a short one."""
+    from jaxlander.sweep.cells import resolve_cell
+
+    def cost(envs: int) -> float:
+        flat = {"algorithm": "sarsa", "sarsa.episodes": 10_000, "sarsa.envs_per_seed": envs}
+        return resolve_cell(flat, (0, 1, 2)).cost
+
+    assert 6 < cost(1) / cost(16) < 7.3

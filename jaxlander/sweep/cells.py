@@ -39,7 +39,9 @@ class CellSpec:
     @property
     def cost(self) -> float:
         """A rough relative cost, to start the longest cells first and to estimate the ETA."""
-        return cell_cost(self.kind, self.algorithm, self.settings["config"],
+        # a trainer's options (Sarsa's envs_per_seed) change the cost as much as its config
+        config = {**self.settings.get("train_options", {}), **self.settings["config"]}
+        return cell_cost(self.kind, self.algorithm, config,
                          self.settings["eval"]["episodes"], len(self.seeds), env=self.settings.get("env"))
 
 
