@@ -6,24 +6,31 @@ from __future__ import annotations
 
 import csv
 import heapq
+import json
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from jaxlander.sweep.cells import cell_cost
-from jaxlander.sweep.eta import Eta, EtaCell, eta_group, format_duration
+from jaxlander.sweep.cells import cell_cost, cost_parts
+from jaxlander.sweep.eta import Eta, EtaCell, eta_group, format_duration, progress_curve
 
 DATA = Path(__file__).resolve().parent / "data"
 
 
+def run_order(cells: dict[str, EtaCell]) -> list[str]:
+    """schedule.run_order on EtaCells: evaluations of agents already there first, then the
+    longest first."""
+    return sorted(cells, key=lambda h: (cells[h].source is None or cells[h].source in cells, -cells[h].cost))
+
+
 def simulate(cells: dict[str, EtaCell], took: dict[str, float], workers: int):
     """The scheduler's run, exactly: [(time, "submitted" | "finished", hash)], time-ordered."""
-    waiting = sorted(cells, key=lambda h: -cells[h].cost)
+    waiting = run_order(cells)
     events, queue, done, running = [], [], set(), []  # running: heap of (end, hash)
 
     def submit_and_start(now):
-        for h in [h for h in waiting if cells[h].source is None or cells[h].source in done]:
+        for h in [h for h in waiting if cells[h].source in done or cells[h].source not in cells]:
             waiting.remove(h)
             queue.append(h)
             events.append((now, "submitted", h))
@@ -40,17 +47,22 @@ def simulate(cells: dict[str, EtaCell], took: dict[str, float], workers: int):
     return events
 
 
-def eta_errors(cells, took, workers, *, lo=0.10, hi=0.90, estimate=None, ticks=200):
+def eta_errors(cells, took, workers, *, lo=0.10, hi=0.90, estimate=None, ticks=200, reports=None):
     """|ETA - true time left| / true time left at every check while lo..hi of the work is done
-    (the work done: finished cells' seconds plus the running ones' elapsed, over all seconds)."""
+    (the work done: finished cells' seconds plus the running ones' elapsed, over all seconds).
+    With `reports` ({hash: fraction of its budget after t seconds}), each running cell reports
+    its progress at every check, as the local executor's workers do."""
     events = simulate(cells, took, workers)
     true_end, total = events[-1][0], sum(took.values())
-    eta = Eta(cells, sorted(cells, key=lambda h: -cells[h].cost), workers)
+    eta = Eta(cells, run_order(cells), workers)
     estimate = estimate or (lambda eta, now: eta.remaining(now))
     moments = list(np.linspace(0.0, true_end, ticks, endpoint=False)[1:])
     errors, finished = [], 0.0
 
     def check(now):
+        for h, start in eta.running.items():
+            if reports and h in reports:
+                eta.progressed(h, reports[h](now - start), now - start, now)
         work = (finished + sum(min(now - s, took[h]) for h, s in eta.running.items())) / total
         if eta.took and lo <= work <= hi:
             errors.append(abs(estimate(eta, now) - (true_end - now)) / (true_end - now))
@@ -79,6 +91,30 @@ def committed_paper_sweep():
             cells[row["hash"]] = EtaCell(cost, group, row["source"] or None)
             took[row["hash"]] = float(row["wall_time_s"])
     return cells, took
+
+
+def paper_budget_cells(revision: str | None = None, sweep: str | None = None):
+    """Committed cells of the paper's sweeps at the paper's budgets (tests/data/paper_budget_cells.py),
+    those computed at `revision` for `sweep` if given: their costs under today's cost model, the seconds each
+    took, and for each fixed-budget training cell the fraction of its budget it would report after
+    t seconds (from its own returns.csv: its env steps so far taken as its training time so far)."""
+    cells, took, reports = {}, {}, {}
+    with (DATA / "paper-budget-cells.csv").open(newline="") as f:
+        for row in csv.DictReader(f):
+            if (revision and not row["git_revision"].startswith(revision)) or (sweep and row["sweep"] != sweep):
+                continue
+            config, env = json.loads(row["config"]), json.loads(row["env"])
+            args = (row["kind"], row["algorithm"], config, int(row["eval_episodes"]), int(row["seeds"]))
+            train, evaluation = cost_parts(*args, env=env)
+            cells[row["hash"]] = EtaCell(train + evaluation, eta_group(*args[:3]), row["source"] or None,
+                                         curve=progress_curve(*args[:3]), train_share=train / (train + evaluation))
+            took[row["hash"]] = float(row["wall_time_s"])
+            if row["step_shares"]:
+                shares = [0.0, *map(float, row["step_shares"].split(";"))]
+                budget = np.linspace(0.0, 1.0, len(shares))
+                train_s = float(row["train_wall_time_s"])
+                reports[row["hash"]] = lambda t, s=shares, b=budget, w=train_s: float(np.interp(t / w, s, b))
+    return cells, took, reports
 
 
 def paper_like(rng, spread=0.2):
@@ -117,6 +153,46 @@ def test_eta_of_synthetic_paper_sized_sweeps_is_within_25_percent_after_10_perce
                              for seed in range(20)])
     assert np.median(errors) <= 0.10
     assert np.quantile(errors, 0.9) <= 0.25, f"90th percentile {np.quantile(errors, 0.9):.2f}"
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_running_cells_reports_keep_the_live_forces_runs_eta_honest(workers):
+    """The forces sweep of session 2 at 9886506 (15 cells: 12 evaluations of the clean tables
+    under the forces, then the medium, large and regular_11 retrained tables; 7339 s on 1 worker)
+    showed +46% once its evaluations were done: the Sarsa tables borrowed the evaluations' rate
+    (forced Sarsa evaluations take 1.5-3x a training unit) until the first one ended 45 min
+    later. The cost model's force factors are measured on these very cells, so the replay checks
+    the estimator, not the model: with the running cells' reports it holds; without, it cannot."""
+    cells, took, reports = paper_budget_cells(revision="9886506", sweep="forces")
+    assert len(cells) == 15
+    blind = eta_errors(cells, took, workers)
+    told = eta_errors(cells, took, workers, reports=reports)
+    assert np.median(told) <= 0.05, f"median {np.median(told):.2f}"
+    assert np.quantile(told, 0.9) <= 0.20 and told.max() <= 0.30, f"worst {told.max():.2f}"
+    assert np.median(told) < np.median(blind) and told.max() < blind.max()
+
+
+def test_a_report_of_a_cell_slower_than_its_cost_says_moves_the_eta_before_it_ends():
+    cells = {"a": EtaCell(100.0, "train sarsa", curve="linear"), "b": EtaCell(100.0, "train sarsa", curve="linear"),
+             "e": EtaCell(10.0, "evaluate sarsa")}
+    eta = Eta(cells, ["e", "a", "b"], 1)
+    for h in ("e", "a", "b"):
+        eta.submitted(h, 0.0)
+    eta.finished("e", 1.0, 1.0)  # 0.1 s per unit: a and b 10 s each, by the evaluation's rate
+    assert eta.remaining(1.0) == pytest.approx(20.0)
+    eta.progressed("a", 0.25, 10.0, 11.0)  # a quarter of a in 10 s: a takes 40 s, and so will b
+    assert eta.remaining(11.0) == pytest.approx(30.0 + 40.0, rel=0.02)
+    eta.progressed("a", 0.01, 0.4, 1.4)  # under TRUST_SHARE: not used
+    assert "a" in eta.reports and eta._self_estimate("a", 1.4, 10.0) is None
+
+
+def test_time_share_follows_the_sarsa_curve_and_a_fixed_budget_is_linear():
+    from jaxlander.sweep.eta import SARSA_TIME_AT_EPISODES, time_share
+
+    assert time_share("linear", 0.3) == pytest.approx(0.3)
+    assert time_share("sarsa", 0.1) == pytest.approx(SARSA_TIME_AT_EPISODES[1])
+    assert time_share("sarsa", 0.125) == pytest.approx((SARSA_TIME_AT_EPISODES[1] + SARSA_TIME_AT_EPISODES[2]) / 2)
+    assert time_share("sarsa", 0.0) == 0.0 and time_share("sarsa", 1.5) == 1.0
 
 
 def test_a_cells_per_second_eta_is_not_honest_on_the_same_sweep():

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from types import SimpleNamespace
 
+import pytest
+
 from jaxlander.sweep.cells import cell_cost, dqn_step_units
 from jaxlander.sweep.schedule import Job, run_order
 from jaxlander.train.dqn_config import preset
@@ -37,10 +39,15 @@ def test_the_paper_dqn_cell_sorts_before_a_10000_episode_sarsa_cell():
 
 
 def test_a_cell_under_a_random_force_costs_more_than_the_same_cell_clean():
-    clean = cell_cost("train", "sarsa", {"episodes": 10_000}, 100, 3, env={"force": "none"})
-    forced = cell_cost("train", "sarsa", {"episodes": 10_000}, 100, 3, env={"force": "medium"})
+    def sarsa(force):
+        return cell_cost("train", "sarsa", {"episodes": 10_000}, 100, 3, env={"force": force})
+
+    clean = sarsa("none")
     assert clean == cell_cost("train", "sarsa", {"episodes": 10_000}, 100, 3)
-    assert 2.5 < forced / clean < 3.0
+    assert 2.5 < sarsa("regular_01") / clean < 3.0  # 1686-1764 s against 600-630 s
+    # medium and large episodes run longer: 2644 s and 2315 s against the regular forces' 1729
+    assert sarsa("medium") / sarsa("regular_01") == pytest.approx(2644 / 1729)
+    assert sarsa("regular_01") < sarsa("large") < sarsa("medium")
     # DQN: only the env's share of a step grows
     fast = preset("fast").to_dict()
     assert dqn_step_units(fast) < dqn_step_units(fast, 2.8) < 2.8 * dqn_step_units(fast)

@@ -39,10 +39,18 @@ class CellSpec:
     @property
     def cost(self) -> float:
         """A rough relative cost, to start the longest cells first and to estimate the ETA."""
+        return sum(self._cost_parts())
+
+    @property
+    def eval_cost(self) -> float:
+        """The part of `cost` that is the final greedy evaluation."""
+        return self._cost_parts()[1]
+
+    def _cost_parts(self) -> tuple[float, float]:
         # a trainer's options (Sarsa's envs_per_seed) change the cost as much as its config
         config = {**self.settings.get("train_options", {}), **self.settings["config"]}
-        return cell_cost(self.kind, self.algorithm, config,
-                         self.settings["eval"]["episodes"], len(self.seeds), env=self.settings.get("env"))
+        return cost_parts(self.kind, self.algorithm, config, self.settings["eval"]["episodes"],
+                          len(self.seeds), env=self.settings.get("env"))
 
 
 # Cost units per seed of each part of a cell, chosen so that one unit takes about the same time
@@ -59,10 +67,22 @@ COST_UNITS = {"sarsa_episode": 300.0, "random_episode": 15.0, "eval_episode": 45
 DQN_STEP_UNITS = {"env_step": 1.0, "act_call": 1.6, "update_call": 16.0, "grad_step_64": 1.0}
 
 
-# A Box2D step under a random force takes longer: the pushed lander stays awake. 10,000-episode
-# Sarsa 5x4y cells took 1686-1737 s under regular_01/regular_10 against 600-630 s clean, with
-# the same number of env steps (quiet machine, one cell per core).
+# A random force makes a cell dearer: a pushed lander stays awake in Box2D (each step costs
+# more) and medium and large forces make the greedy and learning episodes longer (more steps).
+# 10,000-episode Sarsa 5x4y cells, retrained under each force: 1686-1764 s under the regular
+# ones (18.4-19.6 M env steps), 2644 s under medium (25.5 M), 2315 s under large (22.6 M), against
+# 600-630 s clean (18.4 M). The regular cells and the clean ones ran in different sessions; medium,
+# large and regular_11 ran in one (1 worker, the other core busy).
 FORCE_STEP_FACTOR = 2.8
+FORCE_REGIME_FACTOR = {"medium": 2644 / 1729, "large": 2315 / 1729}  # over the regular forces' mean
+
+
+def env_step_factor(env: dict | None) -> float:
+    """How much dearer an env step of a cell is in `env` than in the clean env."""
+    force = (env or {}).get("force", "none")
+    if force == "none":
+        return 1.0
+    return FORCE_STEP_FACTOR * FORCE_REGIME_FACTOR.get(force, 1.0)
 
 
 def dqn_step_units(config: dict, step_factor: float = 1.0) -> float:
@@ -76,7 +96,7 @@ def dqn_step_units(config: dict, step_factor: float = 1.0) -> float:
 
 # A Sarsa vector step has a fixed cost (one jitted update call and the Python around it) that
 # the envs of a seed share: 5x4y for 10,000 episodes took 4478 s with 1 env per seed against
-# 600-630 s with 16 (quiet machine, one cell per core), 7.3x = 1 + 15 * 0.42. So at 16 envs per
+# 600-630 s with 16 (one cell per core; the two in different sessions), 7.3x = 1 + 15 * 0.42. So at 16 envs per
 # seed (the unit) 42% of an episode's cost is that shared part.
 SARSA_SHARED_AT_16 = 0.42
 
@@ -86,13 +106,9 @@ def sarsa_env_share(envs_per_seed: int) -> float:
     return 1.0 - SARSA_SHARED_AT_16 + SARSA_SHARED_AT_16 * 16 / envs_per_seed
 
 
-def env_step_factor(env: dict | None) -> float:
-    """How much longer an env step takes in `env` than in the clean env."""
-    return FORCE_STEP_FACTOR if env and env.get("force", "none") != "none" else 1.0
-
-
-def cell_cost(kind: str, algorithm: str, config: dict, eval_episodes: int, n_seeds: int,
-              env: dict | None = None) -> float:
+def cost_parts(kind: str, algorithm: str, config: dict, eval_episodes: int, n_seeds: int,
+               env: dict | None = None) -> tuple[float, float]:
+    """(training, final evaluation) cost units of a cell."""
     units, f = 0.0, env_step_factor(env)
     if kind == "train":
         if algorithm == "dqn":
@@ -101,7 +117,12 @@ def cell_cost(kind: str, algorithm: str, config: dict, eval_episodes: int, n_see
             units = COST_UNITS[f"{algorithm}_episode"] * config.get("episodes", 100) * f
             if algorithm == "sarsa":
                 units *= sarsa_env_share(config.get("envs_per_seed", 16))
-    return n_seeds * (units + COST_UNITS["eval_episode"] * eval_episodes * f)
+    return n_seeds * units, n_seeds * COST_UNITS["eval_episode"] * eval_episodes * f
+
+
+def cell_cost(kind: str, algorithm: str, config: dict, eval_episodes: int, n_seeds: int,
+              env: dict | None = None) -> float:
+    return sum(cost_parts(kind, algorithm, config, eval_episodes, n_seeds, env))
 
 
 def _hashed(settings: dict) -> dict:

@@ -15,6 +15,13 @@ the committed paper sweep's cell times, and synthetic sweeps with that spread): 
 the work is done the error is typically under 10% and rarely past 25%. A sweep of a few long
 cells (sarsa-full: 4) cannot be predicted that well from its first one.
 
+A running cell can also say how far it is (`progressed`: the share of its training budget
+behind it, which the local executor's workers report). That share becomes a share of the cell's
+time through the cell's progress curve (a Sarsa table's episodes lengthen as it learns, so its
+first tenth of the episodes is about 5% of its time; a fixed budget of DQN env steps is linear),
+and the cell then predicts itself: its elapsed time over that share. That prediction joins the
+finished cells in the group's rate, so a group is calibrated before its first cell ends.
+
 Times are arguments (`now`), never read from a clock here, so the estimator is tested on
 synthetic costs and durations.
 """
@@ -25,11 +32,42 @@ import heapq
 from dataclasses import dataclass
 
 
+# The share of a 10,000-episode Sarsa cell's training time behind it after each twentieth of its
+# episodes: its env steps so far over all of them (a Sarsa episode's cost is its steps), the
+# mean over the 17 committed paper-budget Sarsa cells (sd at most 0.03; tests/data/paper_budget_cells.py).
+SARSA_TIME_AT_EPISODES = (0.019, 0.053, 0.095, 0.142, 0.191, 0.245, 0.299, 0.354, 0.409, 0.464,
+                          0.519, 0.574, 0.629, 0.682, 0.737, 0.789, 0.842, 0.894, 0.947, 1.0)
+CURVES = {"linear": None, "sarsa": SARSA_TIME_AT_EPISODES}
+# A running cell predicts its own end once this share of its time is behind it: the Sarsa curve's
+# spread there (sd 0.005 at 1.9%) is already smaller than the 1.5-3x between cost-unit rates of
+# kinds of cell, which is what a group without a finished cell of its own falls back on.
+TRUST_SHARE = 0.02
+# ... but its first few percent still vary from cell to cell (a forced cell's early episodes run
+# longer than the curve's), so until this share its own pace is blended with its group's rate.
+BLEND_SHARE = 0.20
+
+
+def time_share(curve: str, fraction: float) -> float:
+    """The share of a cell's training time behind it when `fraction` of its budget is."""
+    f = min(max(float(fraction), 0.0), 1.0)
+    points = CURVES[curve]
+    if points is None:
+        return f
+    xs = [i / len(points) for i in range(len(points) + 1)]
+    ys = [0.0, *points]
+    for x0, x1, y0, y1 in zip(xs, xs[1:], ys, ys[1:]):
+        if f <= x1:
+            return y0 + (y1 - y0) * (f - x0) / (x1 - x0)
+    return 1.0
+
+
 @dataclass(frozen=True)
 class EtaCell:
     cost: float  # CellSpec.cost: relative, not seconds
     group: str  # cells whose cost converts to seconds at one rate (eta_group)
     source: str | None = None  # the cell that must finish before this one is submitted
+    curve: str | None = None  # how its reported progress maps to time (CURVES); None: it reports none
+    train_share: float = 1.0  # the share of its cost that is training (the rest: the final evaluation)
 
 
 def eta_group(kind: str, algorithm: str, config: dict) -> str:
@@ -41,12 +79,30 @@ def eta_group(kind: str, algorithm: str, config: dict) -> str:
     return f"{kind} {algorithm} {budget}"
 
 
+def progress_curve(kind: str, algorithm: str, config: dict) -> str | None:
+    """How a cell's reported progress maps to time: a fixed budget only (a DQN that stops on a
+    solve cannot say how far it is)."""
+    if kind != "train":
+        return None
+    if algorithm == "sarsa":
+        return "sarsa"
+    if algorithm == "dqn" and config.get("stop_on_solve", True):
+        return None
+    return "linear"
+
+
 def eta_cells(jobs: dict) -> dict[str, EtaCell]:
     """EtaCells of the scheduler's jobs (hash -> Job)."""
-    return {h: EtaCell(cost=float(j.cell.cost),
-                       group=eta_group(j.cell.kind, j.cell.algorithm, j.cell.settings["config"]),
-                       source=j.cell.source.hash if j.cell.source is not None else None)
-            for h, j in jobs.items()}
+    out = {}
+    for h, j in jobs.items():
+        c = j.cell
+        config = c.settings["config"]
+        evaluation = c.eval_cost if c.kind == "train" else 0.0
+        out[h] = EtaCell(cost=float(c.cost), group=eta_group(c.kind, c.algorithm, config),
+                         source=c.source.hash if c.source is not None else None,
+                         curve=progress_curve(c.kind, c.algorithm, config),
+                         train_share=1.0 - evaluation / c.cost if c.cost > 0 else 1.0)
+    return out
 
 
 class Eta:
@@ -59,6 +115,7 @@ class Eta:
         self.queued: list[str] = []  # submitted, waiting for a free worker (first in, first out)
         self.running: dict[str, float] = {}  # hash -> start time
         self.took: dict[str, float] = {}  # finished: hash -> seconds
+        self.reports: dict[str, tuple[float, float, float]] = {}  # running: hash -> (time share, elapsed, at)
         groups: dict[str, list[float]] = {}
         for c in cells.values():
             groups.setdefault(c.group, []).append(c.cost)
@@ -82,36 +139,61 @@ class Eta:
         if seconds is None:
             seconds = now - start if start is not None else 0.0
         self.took[h] = max(float(seconds), 0.0)
+        self.reports.pop(h, None)
         while self.queued and len(self.running) < self.workers:
             self.running[self.queued.pop(0)] = now
 
+    def progressed(self, h: str, fraction: float, elapsed: float, now: float) -> None:
+        """Running cell h says `fraction` of its training budget is behind it after `elapsed`
+        seconds of its own (as of `now`). Ignored for a cell without a progress curve."""
+        cell = self.cells.get(h)
+        if cell is None or cell.curve is None or h not in self.running:
+            return
+        share = cell.train_share * time_share(cell.curve, fraction)
+        self.reports[h] = (share, max(float(elapsed), 0.0), float(now))
+
+    def _self_estimate(self, h: str, now: float, expected: float) -> float | None:
+        """Seconds left of running cell h by its own report, once it has TRUST_SHARE behind it:
+        its pace so far, blended with `expected` (its group's rate times its cost) until
+        BLEND_SHARE."""
+        report = self.reports.get(h)
+        if report is None or report[0] < TRUST_SHARE:
+            return None
+        share, elapsed, at = report
+        weight = min(share / BLEND_SHARE, 1.0)
+        total = weight * elapsed / share + (1.0 - weight) * max(expected, elapsed)
+        return max(total - elapsed - (now - at), 0.0)
+
     # --- estimates ------------------------------------------------------------------------
 
-    def _rate(self, group: str, samples: list[tuple[EtaCell, float]]) -> float | None:
+    def _rate(self, group: str, samples: list[tuple[EtaCell, float, float]]) -> float | None:
         """Seconds per cost unit of `group` from (cell, seconds) samples: the group's own ratio,
         shrunk toward the ratio over all samples by one pseudo-cell of the group's mean cost
         (a group's first cell or two say little on their own; cost units are meant to take
         about the same time in every group, so the other groups' cells inform it too)."""
-        cost = sum(c.cost for c, _ in samples)
+        cost = sum(c for _, c, _ in samples)
         if cost <= 0:
             return None
-        overall = sum(s for _, s in samples) / cost
-        mine = [(c.cost, s) for c, s in samples if c.group == group]
+        overall = sum(s for _, _, s in samples) / cost
+        mine = [(c, s) for cell, c, s in samples if cell.group == group]
         prior = self.mean_cost.get(group, 0.0)
         if not mine and prior == 0:
             return overall
         return (sum(s for _, s in mine) + prior * overall) / (sum(c for c, _ in mine) + prior)
 
     def rate(self, group: str, now: float | None = None) -> float | None:
-        """Seconds per cost unit for `group`, from the finished cells (None before the first).
-        Given `now`, a running cell already past its expected time counts as if it ended now:
-        a lower bound on its time, which pulls up a rate the finished cells put too low."""
-        samples = [(self.cells[h], s) for h, s in self.took.items()]
+        """Seconds per cost unit for `group`, from the finished cells and the running cells'
+        reports (each as the whole cell at its pace so far); None before either. Given `now`,
+        a running cell already past its expected time counts as if it ended now: a lower bound
+        on its time, which pulls up a rate the finished cells put too low."""
+        samples = [(self.cells[h], self.cells[h].cost, s) for h, s in self.took.items()]
+        samples += [(self.cells[h], self.cells[h].cost, elapsed / share)  # as if finished at its own pace
+                    for h, (share, elapsed, _) in self.reports.items() if share >= TRUST_SHARE]
         rate = self._rate(group, samples)
         if rate is None or now is None:
             return rate
-        overdue = [(self.cells[h], now - start) for h, start in self.running.items()
-                   if now - start > self._rate(self.cells[h].group, samples) * self.cells[h].cost]
+        overdue = [(self.cells[h], self.cells[h].cost, now - start) for h, start in self.running.items()
+                   if h not in self.reports and now - start > self._rate(self.cells[h].group, samples) * self.cells[h].cost]
         return self._rate(group, samples + overdue) if overdue else rate
 
     def _expected(self, now: float) -> dict[str, float] | None:
@@ -128,7 +210,8 @@ class Eta:
             return None
         end = {}  # simulated end of each unfinished cell, in seconds from now
         for h, start in self.running.items():
-            end[h] = max(start + expected[h] - now, 0.0)
+            own = self._self_estimate(h, now, expected[h])
+            end[h] = own if own is not None else max(start + expected[h] - now, 0.0)
         free = sorted(end.values()) + [0.0] * max(self.workers - len(self.running), 0)
         heapq.heapify(free)  # when each worker is next free
         waiting = self.queued + self.pending  # the queued ones first: submitted, ready now
@@ -162,8 +245,9 @@ class Eta:
         done = sum(self.took.values())
         left = sum(expected[h] for h in self.queued + self.pending)
         for h, start in self.running.items():
-            done += min(now - start, expected[h])
-            left += max(expected[h] - (now - start), 0.0)
+            own = self._self_estimate(h, now, expected[h])
+            done += now - start if own is not None else min(now - start, expected[h])
+            left += own if own is not None else max(expected[h] - (now - start), 0.0)
         return done / (done + left) if done + left > 0 else 1.0
 
 
