@@ -8,13 +8,14 @@ so a worker on another machine needs no shared disk, and a killed worker leaves 
 
 from __future__ import annotations
 
+import json
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 
-from jaxlander.io import json_text
+from jaxlander.io import atomic_write_text, json_text
 from jaxlander.sweep.schema import ALGORITHM_TRAINERS, POLICIES, EnvSettings, load_object
 
 CELL_FILE = "cell.json"
@@ -39,7 +40,33 @@ def cell_provenance(payload: dict) -> dict:
             "machine": machine(), "packages": package_versions()}
 
 
-def _random_train(config, seeds, env_options: dict):
+class ProgressFile:
+    """A running cell's progress for the driver's ETA (eta.Eta.progressed): {"fraction": share of
+    the training budget behind it, "elapsed_s": since the cell started}, written atomically at
+    most every `every_s`. Only where the driver can read the worker's disk (the local executor)."""
+
+    def __init__(self, path, start: float, every_s: float = 5.0):
+        self.path, self.start, self.every_s, self.last = Path(path), start, every_s, float("-inf")
+
+    def __call__(self, fraction: float) -> None:
+        now = time.perf_counter()
+        if now - self.last < self.every_s:
+            return
+        self.last = now
+        atomic_write_text(self.path, json_text({"fraction": float(fraction), "elapsed_s": now - self.start}))
+
+
+def read_progress(path) -> tuple[float, float, float] | None:
+    """(fraction, elapsed_s, seconds since it was written) from a ProgressFile, or None."""
+    try:
+        path = Path(path)
+        report = json.loads(path.read_text())
+        return float(report["fraction"]), float(report["elapsed_s"]), max(time.time() - path.stat().st_mtime, 0.0)
+    except (OSError, ValueError, KeyError, TypeError):
+        return None  # not written yet, or gone with its finished cell
+
+
+def _random_train(config, seeds, env_options: dict, on_progress=None):
     """The random agent's 'training': it plays config.episodes episodes per seed, learning nothing."""
     from jaxlander.agents.baselines import RandomAgent
     from jaxlander.env.make import make_vec_env
@@ -53,8 +80,12 @@ def _random_train(config, seeds, env_options: dict):
     try:
         rollout = VecRollout(env, population_env_seeds(seeds, n), num_groups=len(seeds))
         rngs = [np.random.default_rng([seed, 1]) for seed in seeds]
+        steps = 0
         while (rollout.episodes_done < config.episodes).any():
             rollout.step(np.concatenate([r.integers(0, 4, size=n) for r in rngs]))
+            steps += 1
+            if on_progress is not None and steps % 256 == 0:
+                on_progress(float(np.minimum(rollout.episodes_done, config.episodes).mean()) / config.episodes)
     finally:
         env.close()
     runs = []
@@ -67,11 +98,11 @@ def _random_train(config, seeds, env_options: dict):
                        wall_time_s=time.perf_counter() - start, env_steps=int(rollout.group_steps.sum()))
 
 
-def train(algorithm: str, config, seeds, env_options: dict, options: dict):
+def train(algorithm: str, config, seeds, env_options: dict, options: dict, on_progress=None):
     spec = ALGORITHM_TRAINERS[algorithm]
     if spec is None:
-        return _random_train(config, seeds, env_options)
-    return load_object(spec)(config, tuple(seeds), env_options, progress=False, **options)
+        return _random_train(config, seeds, env_options, on_progress)
+    return load_object(spec)(config, tuple(seeds), env_options, progress=False, on_progress=on_progress, **options)
 
 
 def _agent_bytes(agent) -> bytes:
@@ -119,8 +150,9 @@ def run_cell(payload: dict) -> dict[str, bytes]:
     record = {k: payload[k] for k in ("hash", "kind", "algorithm", "label", "point", "settings", "seeds")}
     if payload["kind"] == "train":
         config, _ = build_config(payload["algorithm"], settings["config"])
+        report = ProgressFile(payload["progress_file"], start) if payload.get("progress_file") else None
         result = train(payload["algorithm"], config, seeds, EnvSettings(**settings["env"]).make_env_kwargs(),
-                       settings["train_options"])
+                       settings["train_options"], on_progress=report)
         agents = {run.seed: run.agent for run in result.runs}
         files["returns.csv"] = csv_text(["seed", "episode", "return", "length", "truncated", "env_steps"],
                                         returns_rows(result)).encode()

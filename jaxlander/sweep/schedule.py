@@ -11,7 +11,9 @@ log: the grid's cells plus the sources they evaluate = cells to compute + cells 
 
 from __future__ import annotations
 
+import shutil
 import sys
+import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -108,9 +110,11 @@ def _plan_lines(jobs: dict[str, Job], todo: list[str], copied: dict[str, CellSto
 
 def run_jobs(jobs: dict[str, Job], *, executor: str = "local", workers: int = 2,
              address: str | None = None, rerun: bool = False, cache: list[CellStore] = (),
-             progress: bool = True, log=None, refresh_s: float = 5.0, compute: bool = True) -> RunStats:
+             progress: bool = True, log=None, refresh_s: float = 5.0, compute: bool = True,
+             status_every_s: float = 600.0) -> RunStats:
     """Run every job not finished yet; commit each result as it arrives. With compute=False,
-    only copy finished cells from the cache and say what is left to compute."""
+    only copy finished cells from the cache and say what is left to compute. Without a
+    progress bar, a line every `status_every_s` says what is running and the ETA."""
     from jaxlander.sweep.eta import Eta, eta_cells
 
     log = log or (lambda msg: print(msg, file=sys.stderr, flush=True))
@@ -139,8 +143,11 @@ def run_jobs(jobs: dict[str, Job], *, executor: str = "local", workers: int = 2,
     eta = Eta(eta_cells({h: jobs[h] for h in todo}), todo, workers if executor != "inline" else 1)
     bar = _bar(len(todo), progress)
     runner = make_executor(executor, workers, address)
+    # Running cells report their progress through files only where we share their disk.
+    reports = Path(tempfile.mkdtemp(prefix="jaxlander-progress-")) if executor == "local" else None
     running: dict = {}
     interrupted = False
+    last_status = time.perf_counter()
     try:
         while todo or running:
             for h in [h for h in todo if _ready(jobs[h].cell, finished)]:
@@ -149,11 +156,14 @@ def run_jobs(jobs: dict[str, Job], *, executor: str = "local", workers: int = 2,
                 agents = None
                 if cell.source is not None:
                     agents = jobs[cell.source.hash].stores[0].agent_files(cell.source.hash)
-                running[runner.submit(cell_payload(cell, agents))] = h
+                payload = cell_payload(cell, agents)
+                if reports is not None:
+                    payload["progress_file"] = str(reports / f"{h}.json")
+                running[runner.submit(payload)] = h
                 eta.submitted(h, time.perf_counter())
             if not running:
                 raise RuntimeError(f"cells waiting on sources that never finish: {todo}")
-            for handle in runner.wait(list(running), timeout=refresh_s if bar is not None else None):
+            for handle in runner.wait(list(running), timeout=refresh_s):
                 h = running.pop(handle)
                 files = runner.result(handle)
                 for store in jobs[h].stores:
@@ -164,8 +174,12 @@ def run_jobs(jobs: dict[str, Job], *, executor: str = "local", workers: int = 2,
                 record = jobs[h].stores[0].record(h)
                 eta.finished(h, time.perf_counter(), record.get("wall_time_s"))
                 _report(jobs[h], record, stats, eta, bar, log)
+            shares = _read_reports(eta, reports, list(running.values()))
             if bar is not None:
                 bar.set_postfix_str(_eta_text(eta), refresh=True)
+            elif time.perf_counter() - last_status >= status_every_s:
+                last_status = time.perf_counter()
+                log(_status_line(jobs, shares, eta))
     except BaseException:
         interrupted = True
         raise
@@ -173,8 +187,32 @@ def run_jobs(jobs: dict[str, Job], *, executor: str = "local", workers: int = 2,
         runner.shutdown(interrupted=interrupted)
         if bar is not None:
             bar.close()
+        if reports is not None:
+            shutil.rmtree(reports, ignore_errors=True)
         stats.wall_s = time.perf_counter() - start
     return stats
+
+
+def _read_reports(eta, folder: Path | None, running: list[str]) -> dict[str, float]:
+    """Pass the running cells' progress files (run.ProgressFile) to the ETA; {hash: fraction}."""
+    from jaxlander.sweep.run import read_progress
+
+    shares = {}
+    for h in running if folder is not None else ():
+        got = read_progress(folder / f"{h}.json")
+        if got is not None:
+            fraction, elapsed, age = got
+            now = time.perf_counter()
+            eta.progressed(h, fraction, elapsed, now - age)
+            shares[h] = fraction
+    return shares
+
+
+def _status_line(jobs: dict[str, Job], shares: dict[str, float], eta) -> str:
+    """'running: A (41% of its training), B; ETA 1h02m, 35% of the work done'."""
+    names = [f"{jobs[h].cell.label}" + (f" ({shares[h]:.0%} of its training)" if h in shares else "")
+             for h in eta.running]
+    return f"running: {', '.join(names) or 'nothing'}; {_eta_text(eta)}"
 
 
 def run_order(todo: list[str], jobs: dict[str, Job], finished: set[str]) -> list[str]:
@@ -200,7 +238,7 @@ def _bar(total: int, progress: bool):
     # The ETA is ours (eta.py: cost-calibrated, per worker), not tqdm's cells-per-second one.
     return tqdm(total=total, unit="cell", desc="cells to compute", dynamic_ncols=True, file=sys.stderr,
                 bar_format="{desc}: {percentage:3.0f}%|{bar}| {n_fmt}/{total_fmt} [{elapsed}{postfix}]",
-                postfix="ETA after the first cell")
+                postfix="ETA once a cell has finished or reported")
 
 
 def _eta_text(eta) -> str:
@@ -209,7 +247,7 @@ def _eta_text(eta) -> str:
     now = time.perf_counter()
     left = eta.remaining(now)
     if left is None:
-        return "ETA after the first cell"
+        return "ETA once a cell has finished or reported"
     return f"ETA {format_duration(left)}, {eta.work_done(now):.0%} of the work done"
 
 

@@ -31,7 +31,7 @@ ALGORITHM_TRAINERS = {
     "dqn": "jaxlander.train.dqn:train_dqn",
     "random": None,
 }
-NOT_TRAINER_OPTIONS = ("progress", "bench_steps")
+NOT_TRAINER_OPTIONS = ("progress", "bench_steps", "on_progress")
 # Policies an `evaluate` cell can wrap a trained agent in: name -> "module:function" called as
 # fn(agent, env_settings: EnvSettings) -> agent. "greedy" is the agent itself.
 POLICIES: dict[str, str | None] = {

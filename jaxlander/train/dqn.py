@@ -141,13 +141,15 @@ def _evaluate_seed(log: _SeedLog, params, config: DQNConfig, env_options: dict, 
 
 
 def train_dqn(config: DQNConfig, seeds, env_options: dict, *, progress: bool = True,
-              backend: BackendName = "auto", run_dir: RunDir | None = None) -> TrainResult:
+              backend: BackendName = "auto", run_dir: RunDir | None = None, on_progress=None) -> TrainResult:
     """Train one DQN per seed (a vmapped population) on LunarLander-v3 under `env_options`.
 
     With `run_dir` (resume.RunDir) the run writes metrics.csv, checkpoints at its check points
     (every 64 update chunks), guards against non-finite losses and parameters and saves on
     Ctrl-C; a RunDir opened with resume=True continues from its checkpoint (resume.py).
-    `backend`: make_vec_env's (the one used is recorded in the result and its provenance)."""
+    `backend`: make_vec_env's (the one used is recorded in the result and its provenance).
+    `on_progress`, if given, is called at each check point with the share of the env-step
+    budget behind the population (a sweep's ETA reads it)."""
     seeds = tuple(int(s) for s in seeds)
     if not seeds or len(set(seeds)) != len(seeds):
         raise ValueError(f"seeds must be distinct ints, got {seeds!r}")
@@ -210,6 +212,8 @@ def train_dqn(config: DQNConfig, seeds, env_options: dict, *, progress: bool = T
                     timer.lap("wait")
             if chunks % 64 == 0:
                 _check_seeds(logs, done, rollout, state, c, eval_options, start, timer, bar)
+                if on_progress is not None:
+                    on_progress(bar.counted(rollout.group_steps, [log.stop_step for log in logs]) / c.total_steps)
                 if bar.enabled:
                     post = {"ret100": f"{rollout.recent_mean_return():.0f}", "eps": f"{eps.mean():.3f}"}
                     if shown is not None:

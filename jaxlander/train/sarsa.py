@@ -139,14 +139,17 @@ def _host_epsilon(schedule: str, episodes: np.ndarray) -> np.ndarray:
 
 def train_sarsa(config: SarsaConfig, seeds, env_options: dict, *, progress: bool = True,
                 envs_per_seed: int = DEFAULT_ENVS_PER_SEED, bench_steps: int = 0,
-                backend: BackendName = "auto", run_dir: RunDir | None = None) -> TrainResult:
+                backend: BackendName = "auto", run_dir: RunDir | None = None,
+                on_progress=None) -> TrainResult:
     """Train one Sarsa agent per seed (a population, in one process) under `env_options`.
 
     bench_steps > 0 afterwards steps the same vector env that many times with random actions and
     records training vs bare env steps/s in `extra`. `backend`: make_vec_env's (the one used is
     recorded in the result and its provenance). With `run_dir` (resume.RunDir) the run
     writes metrics.csv, checkpoints, guards against non-finite Q-values and saves on Ctrl-C;
-    a RunDir opened with resume=True continues from its checkpoint (resume.py)."""
+    a RunDir opened with resume=True continues from its checkpoint (resume.py). `on_progress`,
+    if given, is called every CHECK_EVERY vector steps with the share of the episodes behind the
+    population (a sweep's ETA reads it)."""
     seeds = tuple(int(s) for s in seeds)
     if not seeds or len(set(seeds)) != len(seeds):
         raise ValueError(f"seeds must be distinct ints, got {seeds!r}")
@@ -188,6 +191,8 @@ def train_sarsa(config: SarsaConfig, seeds, env_options: dict, *, progress: bool
             vec_steps += 1  # the agent learns from the one it chose
             inp = pack(t.obs, t.reward, t.terminated, t.truncated, t.reset_step, num_seeds)
             bar.update(rollout, config.episodes, vec_steps * n)
+            if on_progress is not None and vec_steps % CHECK_EVERY == 0:
+                on_progress(float(np.minimum(rollout.episodes_done, config.episodes).mean()) / config.episodes)
             if actions_log is None:
                 continue
             actions_log.append(actions)
