@@ -156,5 +156,6 @@ def test_level_off_names_the_env_steps_of_each_seeds_best_rolling_mean(tmp_path:
     sweep = Sweep("hidden", tmp_path / "hidden", [], {})
     text = level_off(sweep, {"hash": "abc"})
     assert "best reached after 2,500 env steps" in text  # (2,000 + 3,000) / 2
-    assert "final rolling-100 100.0 after 3,000 env steps" in text  # (0 + 200) / 2
+    # at 75% of 3,000 steps (episode 224): episodes 124-223, 76 of them at 200 for seed 0, 24 for seed 1
+    assert "rolling-100 100.0 at 75% of the budget, 100.0 at its end (3,000 env steps)" in text
     assert level_off(sweep, {"hash": "missing"}) == ""

@@ -150,8 +150,14 @@ def level_off(sweep: Sweep | None, row: dict | None, window: int = 100) -> str:
     at_best = [steps[seed][episode - 1] for seed, episode in zip(returns, where)]
     final = [float(rets[-window:].mean()) for rets in returns.values()]
     total = [float(v[-1]) for v in steps.values()]
-    return (f"; best reached after {np.mean(at_best):,.0f} env steps (mean over seeds); final rolling-100 "
-            f"{np.mean(final):.1f} after {np.mean(total):,.0f} env steps")
+    # the rolling mean a quarter of the budget before the end: whether the curve still rises
+    earlier = []
+    for seed, rets in returns.items():
+        end = max(int(np.searchsorted(steps[seed], 0.75 * steps[seed][-1])), min(window, len(rets)))
+        earlier.append(float(rets[end - min(window, end):end].mean()))
+    return (f"; best reached after {np.mean(at_best):,.0f} env steps (mean over seeds); rolling-100 "
+            f"{np.mean(earlier):.1f} at 75% of the budget, {np.mean(final):.1f} at its end "
+            f"({np.mean(total):,.0f} env steps)")
 
 
 def verdict(ok: bool | None) -> str:
