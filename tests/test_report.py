@@ -159,3 +159,18 @@ def test_level_off_names_the_env_steps_of_each_seeds_best_rolling_mean(tmp_path:
     # at 75% of 3,000 steps (episode 224): episodes 124-223, 76 of them at 200 for seed 0, 24 for seed 1
     assert "rolling-100 100.0 at 75% of the budget, 100.0 at its end (3,000 env steps)" in text
     assert level_off(sweep, {"hash": "missing"}) == ""
+
+
+def test_divergence_counts_the_seeds_that_end_below_their_first_episodes(tmp_path: Path):
+    from jaxlander.sweep.report import Sweep, divergence
+
+    cell = tmp_path / "hidden" / "cells" / "abc"
+    cell.mkdir(parents=True)
+    lines = ["seed,episode,return,length,truncated,env_steps"]
+    for seed, curve in ((0, lambda ep: -100.0 + ep), (1, lambda ep: -100.0 - 5 * ep)):  # learns / diverges
+        lines += [f"{seed},{ep},{curve(ep)},10,0,{10 * (ep + 1)}" for ep in range(200)]
+    (cell / "returns.csv").write_text("\n".join(lines) + "\n")
+    text = divergence(Sweep("hidden", tmp_path / "hidden", [], {}), {"hash": "abc"})
+    assert "seed 0: -50 -> best 50 -> 50" in text  # means of episodes 0-99 and 100-199
+    assert "seed 1: -348 -> best -348 -> -848" in text
+    assert text.endswith("1 of 2 seeds ended below their first 100 episodes (seed 1: diverged)")

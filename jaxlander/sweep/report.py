@@ -204,11 +204,10 @@ def claims(s: dict[str, Sweep]) -> list[tuple[str, str, str, bool | None]]:
         out.append((f"DQN {units.split(',')[0]} hidden units: rolling-100 training mean {paper}", str(paper),
                     f"best rolling-100 {best_rolling(h, row) if h else 'not run'}; greedy {score(row)}",
                     _ge(row, paper - 20)))
-    for units, paper in (("128,128", 205), ("64,64", 178), ("256,256", 190)):
+    for units, paper in PAPER_DQN:
         row = get(h, **{"dqn__hidden": units, "preset": "paper"})
         best = best_rolling_value(h, row)
-        out.append((f"The paper's DQN (preset paper), {units.split(',')[0]} hidden units: rolling-100 training "
-                    f"mean {paper}", str(paper),
+        out.append((paper_dqn_claim(units, paper), str(paper),
                     f"best rolling-100 {best_rolling(h, row) if h else 'not run'}{level_off(h, row)}; "
                     f"greedy {score(row)}",
                     None if best is None else best >= paper - 20))
@@ -242,6 +241,30 @@ def claims(s: dict[str, Sweep]) -> list[tuple[str, str, str, bool | None]]:
                 + next((r["budget_note"] for r in vanilla.values() if r), ""),
                 ok))
     return out + full_budget_claims(s.get("sarsa-full"))
+
+
+PAPER_DQN = (("128,128", 205), ("64,64", 178), ("256,256", 190))  # hidden units, the authors' rolling-100
+
+
+def paper_dqn_claim(units: str, paper: int) -> str:
+    return f"The paper's DQN (preset paper), {units.split(',')[0]} hidden units: rolling-100 training mean {paper}"
+
+
+def divergence(sweep: Sweep | None, row: dict | None, window: int = 100) -> str:
+    """Per seed: the first, best and final rolling-100 training means, and how many seeds ended
+    below their own first 100 episodes (a curve that fell as it trained: divergence)."""
+    returns = seed_column(sweep, row)
+    if not returns:
+        return ""
+    first = [float(r[:window].mean()) for r in returns.values()]
+    bests, _ = rolling_bests(returns, window)
+    final = [float(r[-window:].mean()) for r in returns.values()]
+    fell = [seed for seed, f0, f1 in zip(returns, first, final) if f1 < f0]
+    per_seed = "; ".join(f"seed {seed}: {a:.0f} -> best {b:.0f} -> {c:.0f}"
+                         for seed, a, b, c in zip(returns, first, bests, final))
+    return (f"rolling-100 training mean, first 100 episodes -> best -> last 100, {per_seed}; "
+            f"{len(fell)} of {len(returns)} seeds ended below their first 100 episodes"
+            + (f" (seed{'s' * (len(fell) > 1)} {', '.join(fell)}: diverged)" if fell else ""))
 
 
 def full_budget_claims(full: Sweep | None) -> list[tuple[str, str, str, bool | None]]:
@@ -406,6 +429,16 @@ def claim_reasons(s: dict[str, Sweep]) -> dict[str, str]:
 
     d, fo, fa, full = (s.get(n) for n in ("discretization", "forces", "failure", "sarsa-full"))
     why = {}
+    h = s.get("hidden")
+    for units, paper in PAPER_DQN if h else ():
+        row = h.find(**{"dqn__hidden": units, "preset": "paper"})
+        tuned = h.find(**{"dqn__hidden": units, "preset": "fast (tuned)"})
+        text = divergence(h, row)
+        if text and tuned is not None:
+            text += (f"; the tuned preset (target network, Double DQN, Huber loss, 8 envs, 4 x 128 per update) "
+                     f"scores {float(tuned['mean']):.1f} greedy at the same width; which of those differences "
+                     f"prevents the divergence is not measured")
+        why[paper_dqn_claim(units, paper)] = text
     if d:
         s54, var = d.find(agent="5x4y"), d.find(agent="5x4y gamma 0.99 (variant)")
         why["Sarsa 5x4y reaches 170+ (the paper's measure: best 100-episode training block; authors' logs ~179, "
