@@ -11,9 +11,9 @@ submitted; an evaluate cell only once its source has finished; a running cell ha
 time behind it), and the ETA is when the last one ends.
 
 How close that gets depends on how much the cells of a group vary (tests/test_eta.py replays
-the committed paper sweep's cell times, and synthetic sweeps with that spread): once 10% of
-the work is done the error is typically under 10% and rarely past 25%. A sweep of a few long
-cells (sarsa-full: 4) cannot be predicted that well from its first one.
+committed sweeps' cell times, and synthetic sweeps with that spread): once 10% of the work is
+done the error is typically under 10% and rarely past 25%. A sweep of a few long cells
+(sarsa-full: 4) cannot be predicted that well from its first one, unless they report (below).
 
 A running cell can also say how far it is (`progressed`: the share of its training budget
 behind it, which the local executor's workers report). That share becomes a share of the cell's
@@ -166,16 +166,16 @@ class Eta:
 
     # --- estimates ------------------------------------------------------------------------
 
-    def _rate(self, group: str, samples: list[tuple[EtaCell, float, float]]) -> float | None:
+    def _rate(self, group: str, samples: list[tuple[EtaCell, float]]) -> float | None:
         """Seconds per cost unit of `group` from (cell, seconds) samples: the group's own ratio,
         shrunk toward the ratio over all samples by one pseudo-cell of the group's mean cost
         (a group's first cell or two say little on their own; cost units are meant to take
         about the same time in every group, so the other groups' cells inform it too)."""
-        cost = sum(c for _, c, _ in samples)
+        cost = sum(c.cost for c, _ in samples)
         if cost <= 0:
             return None
-        overall = sum(s for _, _, s in samples) / cost
-        mine = [(c, s) for cell, c, s in samples if cell.group == group]
+        overall = sum(s for _, s in samples) / cost
+        mine = [(c.cost, s) for c, s in samples if c.group == group]
         prior = self.mean_cost.get(group, 0.0)
         if not mine and prior == 0:
             return overall
@@ -186,13 +186,13 @@ class Eta:
         reports (each as the whole cell at its pace so far); None before either. Given `now`,
         a running cell already past its expected time counts as if it ended now: a lower bound
         on its time, which pulls up a rate the finished cells put too low."""
-        samples = [(self.cells[h], self.cells[h].cost, s) for h, s in self.took.items()]
-        samples += [(self.cells[h], self.cells[h].cost, elapsed / share)  # as if finished at its own pace
+        samples = [(self.cells[h], s) for h, s in self.took.items()]
+        samples += [(self.cells[h], elapsed / share)  # as if it finished at its pace so far
                     for h, (share, elapsed, _) in self.reports.items() if share >= TRUST_SHARE]
         rate = self._rate(group, samples)
         if rate is None or now is None:
             return rate
-        overdue = [(self.cells[h], self.cells[h].cost, now - start) for h, start in self.running.items()
+        overdue = [(self.cells[h], now - start) for h, start in self.running.items()
                    if h not in self.reports and now - start > self._rate(self.cells[h].group, samples) * self.cells[h].cost]
         return self._rate(group, samples + overdue) if overdue else rate
 
