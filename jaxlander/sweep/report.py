@@ -99,13 +99,10 @@ def seed_column(sweep: Sweep | None, row: dict | None, column: str = "return") -
     return {seed: np.array(v) for seed, v in per_seed.items()}
 
 
-seed_returns = seed_column
-
-
 def best_block(sweep: Sweep | None, row: dict | None, block: int = 100) -> float | None:
     """The paper's Sarsa measure: each seed's best mean of a 100-episode training block, mean over
     seeds (the authors' logs: ~179 for 5x4y); None when the cell or its curve is missing."""
-    returns = seed_returns(sweep, row)
+    returns = seed_column(sweep, row)
     bests = [float(block_means(v, block).max()) for v in (returns or {}).values() if len(v) >= block]
     return float(np.mean(bests)) if bests else None
 
@@ -123,7 +120,7 @@ def rolling_bests(returns: dict[str, np.ndarray], window: int = 100) -> tuple[li
 
 def best_rolling_value(sweep: Sweep | None, row: dict | None, window: int = 100) -> float | None:
     """The mean over seeds of each seed's best rolling-100 training mean, or None."""
-    returns = seed_returns(sweep, row)
+    returns = seed_column(sweep, row)
     return None if not returns else mean_ci(rolling_bests(returns, window)[0]).mean
 
 
@@ -131,7 +128,7 @@ def best_rolling(sweep: Sweep, row: dict | None, window: int = 100) -> str:
     """Max over training of the rolling-100 mean (every episode counted), mean over seeds."""
     if row is None:
         return "not run"
-    returns = seed_returns(sweep, row)
+    returns = seed_column(sweep, row)
     if not returns:
         return "no curve"
     bests, where = rolling_bests(returns, window)
