@@ -174,3 +174,23 @@ def test_divergence_counts_the_seeds_that_end_below_their_first_episodes(tmp_pat
     assert "seed 0: -50 -> best 50 -> 50" in text  # means of episodes 0-99 and 100-199
     assert "seed 1: -348 -> best -348 -> -848" in text
     assert text.endswith("1 of 2 seeds ended below their first 100 episodes (seed 1: diverged)")
+
+
+def test_target_network_ablation_reads_the_pair_and_says_when_it_has_not_run(tmp_path: Path):
+    from jaxlander.sweep.report import Sweep, target_network_ablation
+
+    cell = tmp_path / "dqn-ablation" / "cells" / "tgt"
+    cell.mkdir(parents=True)
+    lines = ["seed,episode,return,length,truncated,env_steps"]
+    lines += [f"0,{ep},{-100.0 + ep},10,0,{10 * (ep + 1)}" for ep in range(200)]  # learns, never falls
+    (cell / "returns.csv").write_text("\n".join(lines) + "\n")
+    row = {"mean": "240.5", "ci_low": "", "ci_high": "", "n_seeds": "1", "seeds": "0", "eval.episodes": "100"}
+    faithful = {**row, "change": "faithful", "hash": "fth", "mean": "-686.0"}
+    target = {**row, "change": "target network", "hash": "tgt"}
+    text = target_network_ablation(Sweep("dqn-ablation", tmp_path / "dqn-ablation", [faithful, target], {}))
+    assert "only a target network added" in text
+    assert "scores 240.5 (n=1 seeds: 0; 100 ep/seed) greedy, against -686.0" in text
+    assert text.endswith("0 of 1 seeds ended below their first 100 episodes")
+    only_faithful = Sweep("dqn-ablation", tmp_path / "dqn-ablation", [faithful], {})
+    assert target_network_ablation(only_faithful) == "the target-network cell of sweep dqn-ablation has not run yet"
+    assert "has not run yet" in target_network_ablation(None)

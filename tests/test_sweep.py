@@ -432,7 +432,8 @@ def test_sweep_name_help_shows_its_grid_budgets_and_output_folder(capsys):
     assert "5x4y gamma 0.99 (variant)  sarsa.scheme = \"5x4y\", sarsa.gamma = 0.99" in capsys.readouterr().out
     assert sweep.main(["paper", "--help"]) == 0
     out = capsys.readouterr().out
-    assert all(name in out for name in ("discretization", "hidden", "forces", "noise", "failure", "combined", "sarsa-ablation"))
+    names = ("discretization", "hidden", "forces", "noise", "failure", "combined", "sarsa-ablation", "dqn-ablation")
+    assert all(name in out for name in names)
     assert "REPORT.md" in out
 
 
@@ -699,3 +700,19 @@ def test_outputs_only_writes_what_is_finished_and_says_what_is_missing(tmp_path)
     assert len(rows) == len(cells) - 1 and gone.hash not in {r["hash"] for r in rows}
     prov = json.loads((out / "provenance.json").read_text())
     assert prov["cells"] == len(cells) - 1 and prov["cells_missing"] == 1
+
+
+def test_each_ablation_shares_its_faithful_cell_with_the_sweep_it_explains():
+    """The faithful cell of an ablation is the same cell (same hash) as the one in the sweep whose
+    result it explains, so `paper` computes it once and the pair compares like with like."""
+    from jaxlander.sweep.catalog import sweep_path
+    from jaxlander.sweep.config import load_sweep
+
+    def cells(name):
+        return {c.label: c.hash for c in load_sweep(sweep_path(name)).cells((0, 1, 2))}
+
+    hidden, dqn = cells("hidden"), cells("dqn-ablation")
+    assert dqn["faithful"] == hidden["128,128 / paper"]
+    assert dqn["target network"] not in hidden.values()
+    discretization, sarsa = cells("discretization"), cells("sarsa-ablation")
+    assert sarsa["5x4y / faithful"] == discretization["5x4y"]

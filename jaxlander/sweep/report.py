@@ -324,6 +324,18 @@ VARIANTS = """## Faithful and improved variants
 """
 
 
+def target_network_ablation(ablation: Sweep | None) -> str:
+    """What a target network alone does to the paper's DQN at 128 units (sweep dqn-ablation)."""
+    if ablation is None:
+        return "the target-network ablation (`python -m jaxlander.sweep dqn-ablation`) has not run yet"
+    faithful, target = ablation.find(change="faithful"), ablation.find(change="target network")
+    if target is None:
+        return "the target-network cell of sweep dqn-ablation has not run yet"
+    return (f"ablation (sweep dqn-ablation, 128 units): the paper's DQN with only a target network added "
+            f"(copied every 250 gradient steps) scores {score(target)} greedy, against {score(faithful)} "
+            f"without; {divergence(ablation, target)}")
+
+
 def write_report(root, names=None, out: Path | None = None) -> Path:
     from jaxlander.sweep.catalog import PAPER_SWEEPS
 
@@ -433,8 +445,9 @@ def claim_reasons(s: dict[str, Sweep]) -> dict[str, str]:
         text = divergence(h, row)
         if text and tuned is not None:
             text += (f"; the tuned preset (target network, Double DQN, Huber loss, 8 envs, 4 x 128 per update) "
-                     f"scores {float(tuned['mean']):.1f} greedy at the same width; which of those differences "
-                     f"prevents the divergence is not measured")
+                     f"scores {float(tuned['mean']):.1f} greedy at the same width")
+        if text:
+            text += "; " + target_network_ablation(s.get("dqn-ablation"))
         why[paper_dqn_claim(units, paper)] = text
     if d:
         s54, var = d.find(agent="5x4y"), d.find(agent="5x4y gamma 0.99 (variant)")
