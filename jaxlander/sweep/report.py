@@ -9,6 +9,7 @@ over seeds with a 95% t-interval over the per-seed means.
 from __future__ import annotations
 
 import csv
+import functools
 import json
 import math
 from dataclasses import dataclass
@@ -92,11 +93,20 @@ def seed_column(sweep: Sweep | None, row: dict | None, column: str = "return") -
     path = sweep.folder / "cells" / row["hash"] / "returns.csv"
     if not path.is_file():
         return None
-    per_seed: dict[str, list] = {}
-    with path.open(newline="") as f:
+    return _returns_columns(str(path), path.stat().st_mtime_ns)[column]
+
+
+@functools.lru_cache(maxsize=8)
+def _returns_columns(path: str, mtime_ns: int) -> dict[str, dict[str, np.ndarray]]:
+    """{column: {seed: values in episode order}} of one returns.csv, read once per report (the
+    paper-DQN rows ask five questions of each curve); mtime_ns keys out a rewritten file."""
+    per_seed: dict[str, dict[str, list]] = {}
+    with open(path, newline="") as f:
         for r in csv.DictReader(f):
-            per_seed.setdefault(r["seed"], []).append(float(r[column]))
-    return {seed: np.array(v) for seed, v in per_seed.items()}
+            for column, value in r.items():
+                if column != "seed":
+                    per_seed.setdefault(column, {}).setdefault(r["seed"], []).append(float(value))
+    return {column: {seed: np.array(v) for seed, v in seeds.items()} for column, seeds in per_seed.items()}
 
 
 def best_block(sweep: Sweep | None, row: dict | None, block: int = 100) -> float | None:
