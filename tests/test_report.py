@@ -186,9 +186,9 @@ def test_target_network_ablation_reads_the_pair_and_says_when_it_has_not_run(tmp
     (cell / "returns.csv").write_text("\n".join(lines) + "\n")
     row = {"mean": "240.5", "ci_low": "", "ci_high": "", "n_seeds": "1", "seeds": "0", "eval.episodes": "100"}
     faithful = {**row, "change": "faithful", "hash": "fth", "mean": "-686.0"}
-    target = {**row, "change": "target network", "hash": "tgt"}
+    target = {**row, "change": "target network", "hash": "tgt", "dqn.target_update": "250"}
     text = target_network_ablation(Sweep("dqn-ablation", tmp_path / "dqn-ablation", [faithful, target], {}))
-    assert "only a target network added" in text
+    assert "only a target network added (copied every 250 gradient steps)" in text
     assert "scores 240.5 (n=1 seeds: 0; 100 ep/seed) greedy, against -686.0" in text
     assert text.endswith("0 of 1 seeds ended below their first 100 episodes")
     only_faithful = Sweep("dqn-ablation", tmp_path / "dqn-ablation", [faithful], {})

@@ -342,7 +342,7 @@ def target_network_ablation(ablation: Sweep | None) -> str:
     if target is None:
         return "the target-network cell of sweep dqn-ablation has not run yet"
     return (f"ablation (sweep dqn-ablation, 128 units): the paper's DQN with only a target network added "
-            f"(copied every 250 gradient steps) scores {score(target)} greedy, against {score(faithful)} "
+            f"(copied every {target.get('dqn.target_update', '?')} gradient steps) scores {score(target)} greedy, against {score(faithful)} "
             f"without; {divergence(ablation, target)}")
 
 
