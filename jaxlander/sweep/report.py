@@ -341,9 +341,10 @@ def target_network_ablation(ablation: Sweep | None) -> str:
     faithful, target = ablation.find(change="faithful"), ablation.find(change="target network")
     if target is None:
         return "the target-network cell of sweep dqn-ablation has not run yet"
+    every = target.get("dqn.target_update", "?")
     return (f"ablation (sweep dqn-ablation, 128 units): the paper's DQN with only a target network added "
-            f"(copied every {target.get('dqn.target_update', '?')} gradient steps) scores {score(target)} greedy, against {score(faithful)} "
-            f"without; {divergence(ablation, target)}")
+            f"(copied every {every} gradient steps) scores {score(target)} greedy, "
+            f"against {score(faithful)} without; {divergence(ablation, target)}")
 
 
 def write_report(root, names=None, out: Path | None = None) -> Path:
