@@ -70,3 +70,10 @@ def rolling_mean(values, window: int = 100) -> np.ndarray:
     idx = np.arange(1, values.size + 1)
     lo = np.maximum(0, idx - window)
     return (csum[idx] - csum[lo]) / (idx - lo)
+
+
+def ends_below_start(values, window: int = 100) -> bool:
+    """Whether the mean of the last `window` values lies below that of the first `window`: a
+    training curve that fell as it trained (a diverged seed)."""
+    values = np.asarray(values, dtype=np.float64)
+    return values.size > 0 and float(values[-window:].mean()) < float(values[:window].mean())

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 import jaxlander.analysis.plots as plots
+import jaxlander.analysis.seed_curves as seed_curves
 from jaxlander.analysis.outputs import write_training_outputs
 from jaxlander.env.rollout import Episodes
 from jaxlander.train.evaluate import EvalResult
@@ -25,6 +26,7 @@ def figures(monkeypatch):
         return real(path, fig)
 
     monkeypatch.setattr(plots, "atomic_write_figure", keep)
+    monkeypatch.setattr(seed_curves, "atomic_write_figure", keep)
     return kept
 
 
@@ -146,3 +148,65 @@ def test_scores_figure_puts_the_papers_markers_on_the_hues_bars(tmp_path, figure
     assert texts[:2] == ["variant: vanilla", "variant: retrained"]
     assert {"each seed", "solved (200)", "paper (authors' table)"} <= set(texts)
     assert_legend_outside(fig, ax)
+
+
+def test_scores_figure_refuses_two_bars_on_one_spot(tmp_path):
+    bars = [plots.Bar(x="128,128", hue="", mean=m, low=np.nan, high=np.nan) for m in (-686.0, 234.9)]
+    with pytest.raises(ValueError, match=r"'hidden'.*\[\('128,128', ''\)\].*one bar must be one result"):
+        plots.scores_figure(tmp_path / "s.png", bars, title="hidden", xs=["128,128"], hues=[""])
+    assert not (tmp_path / "s.png").exists()
+
+
+def test_scores_figure_keeps_its_ylim_and_writes_what_lies_outside(tmp_path, figures):
+    bars = [plots.Bar(x="128", hue="fast", mean=234.9, low=189.2, high=280.7, seed_means=(221.5, 227.3, 255.9)),
+            plots.Bar(x="128", hue="paper", mean=-686.0, low=-2728.2, high=1356.3,
+                      seed_means=(-1298.7, 248.2, -1007.4))]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        plots.scores_figure(tmp_path / "s.png", bars, title="hidden", xs=["128"], hues=["fast", "paper"],
+                            hue_title="preset", hue_labels={"paper": "paper preset (the paper's DQN)"},
+                            ylim=(-400, 320))
+    ax = figures[-1].axes[0]
+    assert ax.get_ylim() == (-400, 320) and "y axis clipped to [-400, 320]" in ax.get_title()
+    (note,) = [t.get_text() for t in ax.texts]  # only the paper preset's bar leaves the axis
+    assert note == "mean -686\nCI [-2728, 1356]\nseeds -1299, -1007"
+    edge = [c for c in ax.collections if c.get_label().startswith("a seed off the axis")]
+    texts = legend_texts(ax)
+    assert texts[:2] == ["preset: fast", "paper preset (the paper's DQN)"]  # words where given
+    assert "a seed off the axis (its score written beside it)" in texts
+    offsets = np.concatenate([np.asarray(c.get_offsets()) for c in ax.collections if c.get_paths()
+                              and c.get_offsets()[:, 1].min() == -400])
+    assert len(edge) == 1 and offsets.shape[0] == 2  # the two seeds below it, on the edge
+
+
+def test_seed_curves_name_the_diverged_seed_and_put_the_papers_line_in_its_panel(tmp_path, figures):
+    from jaxlander.analysis.seed_curves import SeedCurve, draw
+
+    steps = np.arange(1, 301) * 1000  # env steps when each episode ended
+    learns, falls = np.linspace(-200, 250, 300), np.linspace(-200, -1500, 300)
+    curves = [SeedCurve(panel="fast", hue="128 units", group="128 / fast", seed=0, returns=learns[:150],
+                        steps=steps[:150]),
+              SeedCurve(panel="paper", hue="128 units", group="128 / paper", seed=0, returns=falls, steps=steps),
+              SeedCurve(panel="paper", hue="128 units", group="128 / paper", seed=1, returns=learns, steps=steps)]
+    ref = plots.Reference(label="paper (authors' log): 128 units, 205", y=205, group="128 / paper")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        draw(tmp_path / "c.png", curves, title="hidden", ylim=(-400, 300), references=[ref],
+             panel_titles={"fast": "fast preset", "paper": "paper preset"}, x_label="env steps per seed")
+    fast, paper = figures[-1].axes
+    assert (fast.get_title(), paper.get_title()) == ("fast preset", "paper preset")
+    assert paper.get_ylim() == (-400, 300) and "clipped to [-400, 300]" in figures[-1]._suptitle.get_text()
+    assert [ln.get_label() for ln in fast.lines if ln.get_label().startswith("paper")] == []
+    line = next(ln for ln in paper.lines if ln.get_label().startswith("paper (authors' log)"))
+    seeds = [ln for ln in paper.lines if ln.get_label().startswith("128 units")]
+    assert line.get_color() == seeds[0].get_color() and len(seeds) == 2
+    assert list(seeds[1].get_xdata()) == list(steps)  # env steps on x
+    texts = legend_texts(paper)  # one legend, right of the last panel
+    assert texts[0] == "128 units (each seed one line)"
+    diverged = texts[1]
+    # a straight fall of 1300/299 per episode: its first 100 average -415, its last 100 -1285; the
+    # rolling mean over the first i+1 episodes, -200 - 2.17 i, passes -400 at episode 93 (94,000 steps)
+    assert diverged == ("128 units, seed 0: diverged (first 100 episodes -415, last 100 -1285); "
+                        "below the axis from 94k env steps, down to -1285")
+    (mark,) = [c for c in paper.collections if np.asarray(c.get_offsets())[0, 1] == -400]
+    assert seeds[0].get_linestyle() == "-." and seeds[1].get_linestyle() == "-"

@@ -1,5 +1,6 @@
 """Sweep figures: the paper's values from [[figures.paper]] on the same axes, validated when the
-file is read; --quick titles say so. Tiny real cells (Sarsa 4 episodes, the random agent)."""
+file is read; one mark per result (two cells on one spot are refused); --quick titles say so.
+Tiny real cells (Sarsa 4 episodes, the random agent)."""
 
 from pathlib import Path
 
@@ -9,7 +10,7 @@ import pytest
 import jaxlander.analysis.plots as plots
 from jaxlander.sweep import cli as sweep
 from jaxlander.sweep.config import SweepConfigError, load_sweep
-from jaxlander.sweep.outputs import QUICK_TITLE, check_paper_names, figure_cells
+from jaxlander.sweep.figures import QUICK_TITLE, check_figures, check_paper_names, figure_cells
 from tiny_sweeps import TINY_GRID, write
 
 REPO = Path(__file__).resolve().parent.parent
@@ -126,7 +127,8 @@ SHIPPED = [n for n in sweep.SWEEP_NAMES if n != "paper"]
 def test_every_shipped_figure_of_a_paper_figure_draws_the_papers_values(name):
     spec = load_sweep(REPO / "sweeps" / f"{name}.toml")
     cells = spec.cells((0, 1, 2))
-    check_paper_names(spec, cells)  # every category named is in the full grid
+    check_figures(spec, cells)  # every category named is in the full grid; one spot per cell
+    check_figures(spec, spec.cells((0,), quick=True), quick=True)
     for fig in spec.figures:
         if "(paper Fig" in fig.get("title", ""):
             assert fig.get("paper"), f"{name}: {fig['name']} reproduces a paper figure without its values"
@@ -139,7 +141,8 @@ def test_the_authors_force_table_and_rolling_means_are_in_the_sweep_files():
     (table,) = forces["fig-force-sarsa"]["paper"]
     assert table["values"] == {"regular_00": 159, "regular_01": 162, "regular_10": 170,
                                "regular_11": 171, "medium": 85, "large": 24}
-    assert table["hue"] == "vanilla" and "authors' table" in table["label"]
+    # on the faithful table's vanilla bars, not the gamma 0.99 variant's
+    assert table["hue"] == "sarsa / vanilla" and "authors' table" in table["label"]
     hidden = {f["name"]: f for f in load_sweep(REPO / "sweeps" / "hidden.toml").figures}
     lines = {e["group"]: e["y"] for e in hidden["fig-dqn-hidden"]["paper"]}
     assert lines == {"64,64 / paper": 178, "128,128 / paper": 205, "256,256 / paper": 190}
@@ -152,14 +155,83 @@ def test_the_authors_force_table_and_rolling_means_are_in_the_sweep_files():
 
 def test_quick_figures_of_a_shipped_sweep_keep_only_the_categories_they_have(tmp_path, figures):
     """forces --quick has two of the six regimes: the table's markers for those two only."""
-    from jaxlander.sweep.outputs import scores_figure, references
+    from jaxlander.sweep.figures import references, scores_figure
 
     spec = load_sweep(REPO / "sweeps" / "forces.toml")
     fig = next(f for f in spec.figures if f["name"] == "fig-force-sarsa")
     chosen = figure_cells(fig, spec.cells((0,), quick=True))
     records = {c.hash: {"mean": 0.0, "ci_low": None, "ci_high": None, "seed_means": [0.0]} for c in chosen}
-    scores_figure(tmp_path / "f.png", chosen, records, title="t", x="env.force", hue="variant",
-                  refs=references(fig))
+    scores_figure(tmp_path / "f.png", fig, chosen, records, title="t", refs=references(fig))
     ax = figures["f"].axes[0]
     marks = next(c for c in ax.collections if c.get_label().startswith("paper (authors' table)"))
     assert sorted(np.asarray(marks.get_offsets())[:, 1].tolist()) == [24, 159]
+    # three bars per regime, the faithful vanilla ones first; the authors' stars sit on those
+    assert len(ax.patches) == 6
+    faithful = sorted(b.get_x() + b.get_width() / 2 for b in ax.patches if b.get_facecolor() == ax.patches[0].get_facecolor())
+    assert sorted(np.asarray(marks.get_offsets())[:, 0].tolist()) == pytest.approx(faithful)
+    texts = legend_texts(ax)
+    assert texts[:3] == ["faithful table (gamma 0.95), trained clean",
+                         "faithful table (gamma 0.95), retrained under the force",
+                         "gamma 0.99 table (labelled variant), trained clean"]
+    assert not any(t.startswith("agent / variant:") for t in texts)
+
+
+SPOT = TINY_GRID + """
+[[figures]]
+name = "two-on-one"
+type = "scores"
+x = "env.failure"
+"""
+
+
+def test_two_cells_on_one_spot_are_refused_with_the_figure_and_cells_named(tmp_path):
+    spec = load_sweep(path := write(tmp_path, SPOT))
+    for quick in (False, True):
+        with pytest.raises(SweepConfigError) as info:
+            check_figures(spec, spec.cells((0,), quick=quick), quick=quick)
+        message = str(info.value)
+        assert "figures[0] (two-on-one) draws 2 cells on one spot (x '0'): 'sarsa / 0.0', 'random / 0.0'" in message
+        assert "one mark must be one result" in message
+    out = tmp_path / "out"  # the CLI refuses it before anything trains, under --quick too
+    assert sweep.main([str(path), "--out", str(out), "--executor", "inline", "--quick", "--no-progress"]) == 2
+    assert not out.exists()
+    # a hue of one key or of several (joined " / ") tells them apart: side by side, one bar each
+    for hue in ('"agent"', '["agent", "env.failure"]'):
+        spec = load_sweep(write(tmp_path, SPOT + f"hue = {hue}\n", "ok.toml"))
+        check_figures(spec, spec.cells((0,)))
+
+
+def test_two_train_cells_on_one_curve_are_refused(tmp_path):
+    text = TINY_GRID.replace("[base]\n", '[base]\nlabel = "same"\n') + """
+[[figures]]
+name = "one-curve"
+type = "curves"
+where = { algorithm = "sarsa" }
+"""
+    spec = load_sweep(write(tmp_path, text))
+    with pytest.raises(SweepConfigError, match=r"\(one-curve\) draws 2 cells on one spot \(curve 'same'\)"):
+        check_figures(spec, spec.cells((0,)))
+
+
+def test_figure_shape_keys_are_checked_when_the_file_is_read(tmp_path):
+    curves = '[[figures]]\nname = "c"\ntype = "curves"\n'
+    bad(tmp_path, curves + 'panel = "agent"\n', "figures[0] (c): panel of a curves figure", "set seeds = true")
+    bad(tmp_path, curves + 'seeds = true\nx = "agent"\n', "x of a curves figure must be one of ['episode', 'env_steps']")
+    scores = '[[figures]]\nname = "s"\ntype = "scores"\nx = "agent"\n'
+    bad(tmp_path, scores + "seeds = true\n", "seeds is for curves figures only")
+    bad(tmp_path, scores + "ylim = [300, -400]\n", "ylim must be [low, high] with low < high")
+    bad(tmp_path, scores + "hue = []\n", "hue must be a key or a non-empty array of keys")
+    bad(tmp_path, scores + "hue = 3\n", "hue must be str or list, got 3")
+    spec = load_sweep(write(tmp_path, TINY.split("[[figures]]")[0] + scores + 'labels = { sarsa = "Sarsa" }\n'))
+    with pytest.raises(SweepConfigError, match=r"labels names \['sarsa'\], not a hue or panel"):
+        check_paper_names(spec, spec.cells((0,)))
+
+
+def test_shipped_hidden_size_figures_split_the_presets(tmp_path):
+    """hidden: the scores give each preset its own bar; the curves one panel per preset, on env
+    steps, each seed its own line, the paper's lines in the paper preset's panel only."""
+    hidden = {f["name"]: f for f in load_sweep(REPO / "sweeps" / "hidden.toml").figures}
+    assert hidden["scores"]["hue"] == "preset" and hidden["scores"]["ylim"]
+    curves = hidden["fig-dqn-hidden"]
+    assert (curves["panel"], curves["hue"], curves["x"], curves["seeds"]) == ("preset", "dqn.hidden", "env_steps", True)
+    assert all(e["group"].endswith(" / paper") for e in curves["paper"])

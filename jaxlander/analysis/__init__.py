@@ -2,6 +2,7 @@
 
   outputs          what `train` writes under --out (CSV, JSON, curve.png, agents)
   plots            figures (matplotlib imported inside the functions, headless)
+  seed_curves      training curves with one thin line per seed, in panels, outliers named
   robustness       every saved agent under every condition: CSV + heatmap
   render           headless GIFs of greedy episodes
   uncertainty/     the uncertainty study (belief agents, noise, failure, forces)

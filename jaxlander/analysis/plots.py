@@ -100,15 +100,15 @@ def _pyplot():
     return plt
 
 
-def _legend(ax, extra=(), first: str | None = None) -> None:
+def _legend(ax, extra=(), first=()) -> None:
     """Outside the axes, right of them (the saved figure is cropped to fit it); none if empty.
-    `extra`: proxy artists for things that have no line of their own (CI bands); labels
-    starting with `first` are listed first."""
+    `extra`: proxy artists for things that have no line of their own (CI bands); the labels in
+    `first` are listed first, in that order."""
     handles, labels = ax.get_legend_handles_labels()
     handles, labels = handles + list(extra), labels + [h.get_label() for h in extra]
-    if first:
-        order = sorted(range(len(labels)), key=lambda i: not labels[i].startswith(first))
-        handles, labels = [handles[i] for i in order], [labels[i] for i in order]
+    first = list(first)
+    order = sorted(range(len(labels)), key=lambda i: first.index(labels[i]) if labels[i] in first else len(first))
+    handles, labels = [handles[i] for i in order], [labels[i] for i in order]
     if handles:
         ax.legend(handles, labels, fontsize=8, loc="upper left", bbox_to_anchor=(1.02, 1.0),
                   borderaxespad=0.0, frameon=False)
@@ -220,9 +220,20 @@ def training_curve_figure(path, per_seed: list[np.ndarray], *, curve: str, title
 
 
 def scores_figure(path, bars: list[Bar], *, title: str, xs: list[str], hues: list[str],
-                  hue_title: str | None = None, references=(), ylabel: str | None = None):
+                  hue_title: str | None = None, hue_labels: dict | None = None, references=(),
+                  ylabel: str | None = None, ylim=None):
     """Bars of mean greedy score with 95% CIs per x category (one colour per hue), each
-    seed's score as a dot, the 200 line, and the paper's values as markers or lines."""
+    seed's score as a dot, the 200 line, and the paper's values as markers or lines.
+
+    One bar per (x, hue): two bars on one spot are refused (ValueError naming them). A hue's
+    legend entry is its words in `hue_labels`, else "hue_title: hue". With `ylim` the axis stays
+    there and what lies outside it (a mean, a CI, a seed) is written beside its bar."""
+    spots = [(b.x, b.hue) for b in bars]
+    twice = sorted({s for s in spots if spots.count(s) > 1})
+    if twice:
+        raise ValueError(f"{title!r}: two or more bars on one (x, hue): {twice}; one bar must be one result")
+    hue_labels = hue_labels or {}
+    words = {h: hue_labels.get(h) or (f"{hue_title}: {h}" if hue_title is not None else None) for h in hues}
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(max(6, 1.1 * len(xs) * max(1, len(hues)) ** 0.5 + 2), 4.2))
     width = 0.8 / len(hues)
@@ -238,22 +249,49 @@ def scores_figure(path, bars: list[Bar], *, title: str, xs: list[str], hues: lis
         j = hues.index(b.hue)
         pos = position(b.x, b.hue)
         err = None if np.isnan(b.low) else [[b.mean - b.low], [b.high - b.mean]]
-        show = hue_title is not None and b.hue not in labelled
         ax.bar(pos, b.mean, width * 0.9, yerr=err, capsize=3, color=f"C{j}",
-               label=f"{hue_title}: {b.hue}" if show else None)
+               label=words[b.hue] if b.hue not in labelled else None)
         labelled.add(b.hue)
         if b.seed_means:
             ax.scatter([pos] * len(b.seed_means), b.seed_means, s=9, color="black", zorder=3,
                        label="each seed" if "seeds" not in labelled else None)
             labelled.add("seeds")
+        if ylim is not None and _off_axis(ax, pos, b, ylim, first="off" not in labelled):
+            labelled.add("off")
     ax.set_xticks(range(len(xs)))
     ax.set_xticklabels(xs, rotation=20, ha="right", fontsize=8)
     ax.axhline(0, color="grey", lw=0.8)
     ax.axhline(SOLVED, color="grey", ls=":", lw=1, label=f"solved ({SOLVED:g})")
     draw_references(ax, references, position=position)
+    if ylim is not None:
+        ax.set_ylim(*ylim)
+        title += f"\n(y axis clipped to [{ylim[0]:g}, {ylim[1]:g}]: what lies outside is written as numbers)"
     ax.set_ylabel(ylabel or "greedy return (mean over seeds, 95% CI)")
     ax.set_title(title, fontsize=10)
     ax.grid(alpha=0.3, axis="y")
-    _legend(ax, first=f"{hue_title}: " if hue_title else None)
+    _legend(ax, first=[w for w in words.values() if w])
     atomic_write_figure(path, fig)
     plt.close(fig)
+
+
+def _off_axis(ax, pos: float, b: Bar, ylim, *, first: bool) -> bool:
+    """What of bar `b` lies outside `ylim`: seeds as triangles on the edge, and the mean, CI and
+    those seeds written as numbers at the edge they leave by. True if a seed was marked."""
+    lo, hi = ylim
+    out = [m for m in b.seed_means if not lo <= m <= hi]
+    for i, m in enumerate(out):
+        ax.scatter([pos], [lo if m < lo else hi], marker="v" if m < lo else "^", s=40, color="white",
+                   edgecolor="black", zorder=4, clip_on=False,
+                   label="a seed off the axis (its score written beside it)" if first and i == 0 else None)
+    parts = [f"mean {b.mean:.0f}"] if not lo <= b.mean <= hi else []
+    has_ci = not np.isnan(b.low)
+    if has_ci and (b.low < lo or b.high > hi):
+        parts.append(f"CI [{b.low:.0f}, {b.high:.0f}]")
+    if out:
+        parts.append("seed" + "s" * (len(out) > 1) + " " + ", ".join(f"{m:.0f}" for m in out))
+    if parts:
+        below = b.mean < lo or any(m < lo for m in out) or (has_ci and b.low < lo)
+        ax.text(pos, lo + 0.06 * (hi - lo) if below else hi - 0.06 * (hi - lo), "\n".join(parts), fontsize=7,
+                ha="center", va="bottom" if below else "top", zorder=5,
+                bbox={"facecolor": "white", "edgecolor": "grey", "alpha": 0.9, "pad": 1.5})
+    return bool(out)

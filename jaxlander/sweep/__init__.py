@@ -10,7 +10,8 @@
   executors   local process pool (workers die with their driver), Ray, inline
   schedule    the longest-first scheduler: reuse, submit, commit, one count of what it did
   eta         the remaining time, from each cell's cost calibrated on the finished ones
-  outputs     summary.csv, figures, provenance.json (every run kept, each cell's origin)
+  outputs     summary.csv, provenance.json (every run kept, each cell's origin)
+  figures     curves.png and the [[figures]]: one mark per result, the paper's values beside
   report      results/REPORT.md: the paper's claims beside our numbers
   describe    NAME --help: a sweep's grid, budgets and output folder
   cli         the command line

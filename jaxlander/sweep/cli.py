@@ -126,8 +126,8 @@ def run_sweeps(paths: list[Path], root: Path | None, args, *, single_out: Path |
     """Validate every cell of every file, lock the output folders, run all the cells on one
     executor, then write each sweep's outputs."""
     from jaxlander.sweep.config import load_sweep
+    from jaxlander.sweep.figures import check_figures
     from jaxlander.sweep.lock import SweepLocks
-    from jaxlander.sweep.outputs import check_paper_names
     from jaxlander.sweep.schedule import collect_jobs, run_jobs, shown
     from jaxlander.sweep.store import CellStore, project_stores
 
@@ -137,8 +137,7 @@ def run_sweeps(paths: list[Path], root: Path | None, args, *, single_out: Path |
         spec = load_sweep(path)
         out = single_out or (root / spec.name)
         cells = spec.cells(args.seeds, quick=args.quick)
-        if not args.quick:  # --quick drops categories the paper's values name
-            check_paper_names(spec, cells)
+        check_figures(spec, cells, quick=args.quick)  # --quick drops categories the paper's values name
         plans.append((spec, out, CellStore(out / "cells"), cells))
     log = (lambda msg: print(msg, file=sys.stderr, flush=True))
     with SweepLocks([out for _, out, _, _ in plans], log=log):
@@ -156,7 +155,8 @@ def run_sweeps(paths: list[Path], root: Path | None, args, *, single_out: Path |
                          compute=not args.outputs_only)
         wall = time.perf_counter() - start
         outs = []
-        from jaxlander.sweep.outputs import write_figures, write_provenance, write_summary
+        from jaxlander.sweep.figures import write_figures
+        from jaxlander.sweep.outputs import write_provenance, write_summary
 
         for spec, out, store, cells in plans:
             grid = len(cells)

@@ -9,16 +9,23 @@
   exclude = [...]   tables of settings; a cell matching every key of one is dropped
   [quick]           settings applied last under --quick (small budgets for smoke tests);
   [quick.grid]      replaces the values of some [grid] axes under --quick
-  [[figures]]       figures this sweep reproduces (sweep/outputs.py): name, type ("curves" or
-                    "scores"), title, where, x, hue, curve, and the paper's own values to draw
+  [[figures]]       figures this sweep reproduces (sweep/figures.py): name, type ("curves" or
+                    "scores"), title, where (the cells drawn), x (scores: the setting on x;
+                    curves: "episode" or "env_steps"), hue (a key or an array of keys: one
+                    colour per value), labels (the words a hue or panel value is shown as:
+                    { vanilla = "trained clean" }), ylim ([low, high]: what lies outside is
+                    named, not drawn), curves only: curve, panel (one axes per value of a key),
+                    seeds (true: each seed its own thin line); and the paper's own values to draw
                     on the same axes, one [[figures.paper]] table each:
                       label = "paper (authors' table)"   the legend entry (required)
                       y = 170                            a reference line, or
                       values = { regular_00 = 159 }      markers at x categories (scores only)
                       hue = "vanilla"                    the bars the markers sit on (scores)
                       group = "5x4y"                     the curve whose colour a line takes (curves)
-                    Without --quick, every x category, hue and group named must be in the figure
-                    (sweep.outputs.check_paper_names, run before anything trains).
+                    Without --quick, every x category, hue, group and label named must be in the
+                    figure, and under any budget each cell drawn must have a spot of its own: two
+                    cells on one (x, hue) of a scores figure, or on one curve, are refused
+                    (sweep.figures.check_figures, run before anything trains).
 
 Every cell is resolved (all its config objects built) when the file is loaded, so a bad key,
 type or value stops the sweep before anything trains, with the file and key in the message.
@@ -35,9 +42,11 @@ from jaxlander.sweep.cells import CellSpec, resolve_cell
 from jaxlander.sweep.schema import SettingsError
 
 TOP_LEVEL = ("description", "base", "grid", "exclude", "quick", "figures")
-FIGURE_KEYS = {"name": str, "type": str, "title": str, "where": dict, "x": str, "hue": str,
-               "curve": str, "paper": list}
+FIGURE_KEYS = {"name": str, "type": str, "title": str, "where": dict, "x": str, "hue": (str, list),
+               "labels": dict, "ylim": list, "curve": str, "panel": str, "seeds": bool, "paper": list}
 FIGURE_TYPES = ("curves", "scores")
+CURVES_ONLY = ("curve", "panel", "seeds")
+CURVES_X = ("episode", "env_steps")
 PAPER_KEYS = {"label": str, "y": (int, float), "values": dict, "hue": str, "group": str}
 
 
@@ -151,12 +160,41 @@ def _check_figures(path, figures) -> tuple[dict, ...]:
                 raise SweepConfigError(f"{path}: figures[{i}]: unknown key {key!r}; allowed: "
                                        f"{', '.join(FIGURE_KEYS)}")
             if not isinstance(value, FIGURE_KEYS[key]):
-                raise SweepConfigError(f"{path}: figures[{i}].{key} must be {FIGURE_KEYS[key].__name__}")
+                kinds = FIGURE_KEYS[key] if isinstance(FIGURE_KEYS[key], tuple) else (FIGURE_KEYS[key],)
+                raise SweepConfigError(f"{path}: figures[{i}].{key} must be "
+                                       f"{' or '.join(k.__name__ for k in kinds)}, got {value!r}")
         if fig.get("type") not in FIGURE_TYPES or "name" not in fig:
             raise SweepConfigError(f"{path}: figures[{i}] needs name and type (one of {list(FIGURE_TYPES)})")
+        _check_figure_shape(f"{path}: figures[{i}] ({fig['name']})", fig)
         for j, entry in enumerate(fig.get("paper", [])):
             _check_paper_entry(f"{path}: figures[{i}].paper[{j}]", entry, fig["type"])
     return tuple(figures)
+
+
+def _check_figure_shape(where: str, fig: dict) -> None:
+    """The keys that say how a figure is drawn: hue, labels, ylim, and the curves-only ones."""
+    hue = fig.get("hue")
+    if isinstance(hue, list) and (not hue or not all(isinstance(k, str) for k in hue)):
+        raise SweepConfigError(f"{where}.hue must be a key or a non-empty array of keys, got {hue!r}")
+    bad = {k: v for k, v in fig.get("labels", {}).items() if not isinstance(v, str) or not v}
+    if bad:
+        raise SweepConfigError(f"{where}.labels must map values to words (strings); bad: {bad}")
+    ylim = fig.get("ylim")
+    if ylim is not None and not (len(ylim) == 2 and all(_is_number(v) for v in ylim) and ylim[0] < ylim[1]):
+        raise SweepConfigError(f"{where}.ylim must be [low, high] with low < high, got {ylim!r}")
+    if fig["type"] == "curves":
+        if fig.get("x", "episode") not in CURVES_X:
+            raise SweepConfigError(f"{where}.x of a curves figure must be one of {list(CURVES_X)}, "
+                                   f"got {fig['x']!r}")
+        per_seed = [k for k in ("panel", "hue", "ylim") if k in fig] + (["x"] if "x" in fig else [])
+        if per_seed and not fig.get("seeds"):
+            raise SweepConfigError(f"{where}: {', '.join(per_seed)} of a curves figure draw each seed "
+                                   f"as its own line: set seeds = true")
+    else:
+        given = [k for k in CURVES_ONLY if k in fig]
+        if given:
+            raise SweepConfigError(f"{where}: {', '.join(given)} {'is' if len(given) == 1 else 'are'} "
+                                   f"for curves figures only")
 
 
 def _is_number(v) -> bool:

@@ -1,10 +1,7 @@
 """What a sweep writes under results/NAME/ once its cells are finished (all atomically).
 
   summary.csv      one row per cell: its settings, mean, 95% CI over per-seed means, per-seed scores
-  curves.png       learning curves of the train cells, mean over seeds with a 95% CI band
-  FIGURE.png       each [[figures]] entry of the sweep file ("curves" or "scores"), with the
-                   paper's values from its `paper` entries on the same axes; figures of a
-                   --quick run say so in their titles
+  curves.png and each [[figures]] entry: sweep/figures.py
   provenance.json  the latest run (command, git revision, seeds, versions, machine, wall time),
                    every earlier run, and where each cell came from (write_provenance)
 """
@@ -41,7 +38,7 @@ def cell_view(cell) -> dict:
     return view
 
 
-def _fmt(value, digits: bool = False) -> str:
+def fmt(value, digits: bool = False) -> str:
     """Settings as written in sweep files (0.05, 128,128); scores with 4 decimals (digits)."""
     if isinstance(value, float):
         return "" if math.isnan(value) else (f"{value:.4f}" if digits else f"{value:g}")
@@ -77,7 +74,7 @@ def summary_rows(cells, records: dict) -> tuple[list[str], list[list[str]]]:
                     ";".join(map(str, r["seeds"])), len(r["seeds"])]
         numbers = [r["mean"], _nan(r["ci_low"]), _nan(r["ci_high"]),
                    *(per_seed.get(s, float("nan")) for s in seeds)]
-        rows.append([_fmt(x) for x in settings] + [_fmt(float(x), digits=True) for x in numbers]
+        rows.append([fmt(x) for x in settings] + [fmt(float(x), digits=True) for x in numbers]
                     + [str(r.get("train_episodes", 0)), str(r.get("env_steps", 0))])
     return header, rows
 
@@ -95,134 +92,17 @@ def write_summary(path, cells, records) -> Path:
     return atomic_write_text(path, buffer.getvalue())
 
 
-def read_returns(cell_dir: Path) -> dict[int, np.ndarray]:
-    """{seed: training returns in episode order} from a train cell's returns.csv."""
+def read_returns(cell_dir: Path, column: str = "return") -> dict[int, np.ndarray]:
+    """{seed: one column of a train cell's returns.csv in episode order}: the training returns,
+    or e.g. "env_steps" (the seed's env steps when each episode ended)."""
     per_seed: dict[int, list] = {}
     path = cell_dir / "returns.csv"
     if not path.is_file():
         return {}
     with path.open(newline="") as f:
         for row in csv.DictReader(f):
-            per_seed.setdefault(int(row["seed"]), []).append(float(row["return"]))
+            per_seed.setdefault(int(row["seed"]), []).append(float(row[column]))
     return {s: np.array(v) for s, v in per_seed.items()}
-
-
-def _matches(view: dict, where: dict) -> bool:
-    from jaxlander.sweep.config import flatten
-
-    def ok(have, want):
-        if isinstance(want, list) and not isinstance(have, list):
-            return have in want  # a list of allowed values
-        return have == want
-
-    return all(ok(view.get(k), v) for k, v in flatten(where).items())
-
-
-QUICK_TITLE = "\n(quick budget: not the paper's)"
-
-
-def references(fig: dict) -> list:
-    """A [[figures]] table's `paper` entries as plots.Reference objects."""
-    from jaxlander.analysis.plots import Reference
-
-    return [Reference(label=e["label"], y=None if "y" not in e else float(e["y"]),
-                      values={str(k): float(v) for k, v in e.get("values", {}).items()},
-                      hue=e.get("hue"), group=e.get("group"))
-            for e in fig.get("paper", [])]
-
-
-def figure_categories(fig: dict, cells) -> dict[str, list[str]]:
-    """What a figure's `paper` entries may name: its x categories and hues (scores), and the
-    curve labels of its train cells (curves), in the order they are drawn."""
-    x, hue = fig.get("x"), fig.get("hue")
-    views = [cell_view(c) for c in cells]
-    return {"x": list(dict.fromkeys(_fmt(v.get(x, "")) if x else v["label"] for v in views)),
-            "hue": list(dict.fromkeys(_fmt(v.get(hue, "")) for v in views)) if hue else [],
-            "group": list(dict.fromkeys(c.label for c in cells if c.kind == "train"))}
-
-
-def figure_cells(fig: dict, cells) -> list:
-    return [c for c in cells if _matches(cell_view(c), fig.get("where", {}))]
-
-
-def check_paper_names(spec, cells) -> None:
-    """Every x category, hue and curve group a figure's `paper` entry names is in that figure
-    (for the full grid: --quick drops categories); SweepConfigError naming the entry if not."""
-    from jaxlander.sweep.config import SweepConfigError
-
-    for i, fig in enumerate(spec.figures):
-        cats = figure_categories(fig, figure_cells(fig, cells))
-        for j, entry in enumerate(fig.get("paper", [])):
-            named = {"x": list(entry.get("values", {})), "hue": [entry["hue"]] if "hue" in entry else [],
-                     "group": [entry["group"]] if "group" in entry else []}
-            for what, names in named.items():
-                missing = [n for n in names if n not in cats[what]]
-                if missing:
-                    key = "values" if what == "x" else what
-                    raise SweepConfigError(
-                        f"{spec.path}: figures[{i}] ({fig['name']}).paper[{j}].{key} names {missing}, "
-                        f"not in the figure; it has {what} {cats[what]}")
-
-
-def curves_figure(path, cells, store, *, title: str, curve: str | None = None,
-                  refs=()) -> Path | None:
-    from jaxlander.analysis.plots import compare_curves_figure
-
-    groups = {}
-    for c in cells:
-        if c.kind != "train":
-            continue
-        returns = read_returns(store.path(c.hash))
-        if returns:
-            groups[c.label] = [returns[s] for s in sorted(returns)]
-    if not groups:
-        return None
-    if curve is None:
-        curve = "blocks" if all(c.algorithm != "dqn" for c in cells if c.kind == "train") else "rolling"
-    compare_curves_figure(path, groups, curve=curve, title=title, references=refs)
-    return Path(path)
-
-
-def scores_figure(path, cells, records, *, title: str, x: str | None, hue: str | None,
-                  refs=()) -> Path:
-    from jaxlander.analysis.plots import Bar, scores_figure as draw
-
-    cats = figure_categories({"x": x, "hue": hue}, cells)
-    bars = []
-    for c in cells:
-        v, r = cell_view(c), records[c.hash]
-        bars.append(Bar(x=_fmt(v.get(x, "")) if x else v["label"],
-                        hue=_fmt(v.get(hue, "")) if hue else "", mean=float(r["mean"]),
-                        low=_nan(r["ci_low"]), high=_nan(r["ci_high"]),
-                        seed_means=tuple(float(m) for m in r["seed_means"])))
-    draw(path, bars, title=title, xs=cats["x"], hues=cats["hue"] or [""], hue_title=hue,
-         references=refs)
-    return Path(path)
-
-
-def write_figures(out: Path, spec, cells, records, store, *, quick: bool = False, note: str = "") -> list[Path]:
-    """curves.png and every [[figures]] entry; under --quick every title says so, and `note`
-    (e.g. that some cells are not run yet) ends every title."""
-    suffix = (QUICK_TITLE if quick else "") + note
-    written = []
-    p = curves_figure(out / "curves.png", cells, store, title=f"{spec.name}: training curves{suffix}")
-    if p:
-        written.append(p)
-    for fig in spec.figures:
-        chosen = figure_cells(fig, cells)
-        if not chosen:
-            continue
-        path = out / f"{fig['name']}.png"
-        title = fig.get("title", fig["name"]) + suffix
-        if fig["type"] == "curves":
-            p = curves_figure(path, chosen, store, title=title, curve=fig.get("curve"),
-                              refs=references(fig))
-        else:
-            p = scores_figure(path, chosen, records, title=title, x=fig.get("x"), hue=fig.get("hue"),
-                              refs=references(fig))
-        if p:
-            written.append(p)
-    return written
 
 
 def time_by_kind(cells, records) -> dict:
