@@ -208,5 +208,5 @@ def test_seed_curves_name_the_diverged_seed_and_put_the_papers_line_in_its_panel
     # rolling mean over the first i+1 episodes, -200 - 2.17 i, passes -400 at episode 93 (94,000 steps)
     assert diverged == ("128 units, seed 0: diverged (first 100 episodes -415, last 100 -1285); "
                         "below the axis from 94k env steps, down to -1285")
-    (mark,) = [c for c in paper.collections if np.asarray(c.get_offsets())[0, 1] == -400]
+    assert len([c for c in paper.collections if np.asarray(c.get_offsets())[0, 1] == -400]) == 1  # where it leaves
     assert seeds[0].get_linestyle() == "-." and seeds[1].get_linestyle() == "-"

@@ -12,7 +12,10 @@
   eta         the remaining time, from each cell's cost calibrated on the finished ones
   outputs     summary.csv, provenance.json (every run kept, each cell's origin)
   figures     curves.png and the [[figures]]: one mark per result, the paper's values beside
-  report      results/REPORT.md: the paper's claims beside our numbers
+  measures    what the report reads of a sweep's outputs: scores and the paper's training measures
+  claims      each paper claim as one record: its measure, our value, verdict and reason
+  reasons     why a claim missed, measured from the cells' own files
+  report      results/REPORT.md: the claims rendered beside the force table, runs and figures
   describe    NAME --help: a sweep's grid, budgets and output folder
   cli         the command line
 

@@ -9,6 +9,10 @@ from __future__ import annotations
 import csv
 from pathlib import Path
 
+import numpy as np
+
+from jaxlander.sweep.measures import divergence, score, seed_column
+
 TIME_LIMIT = 1000  # LunarLander-v3's TimeLimit: an episode this long hovered until cut off
 
 
@@ -34,12 +38,14 @@ def _lengths_text(folder: Path, row: dict | None, what: str) -> str:
     return f"{what}: greedy episodes last {mean_len:.0f} steps on average, {cut:.0%} cut off at {TIME_LIMIT}"
 
 
-def table_facts(sweep, row, variant_row, best_training_block: str) -> str:
-    """The faithful table's measured shortfall: its greedy episode lengths, its best training block
-    (the measure the paper's 170+ is), and the labelled gamma 0.99 variant beside it."""
-    parts = [_lengths_text(sweep.folder, row, "faithful gamma 0.95"),
-             f"its best rolling-100 training mean is {best_training_block} (the paper's 170+ is that "
-             f"measure, from one run; the authors' own greedy evaluation gave 161)"]
+def table_facts(sweep, row, variant_row) -> str:
+    """What the faithful table's cells show beside its training measure: its greedy score and
+    episode lengths (the authors' own greedy evaluation gave 161), and the labelled gamma 0.99
+    variant beside it."""
+    if row is None:
+        return "the faithful 5x4y cell has not run"
+    parts = [f"its greedy score is {float(row['mean']):.1f} (the authors' own greedy evaluation gave 161)",
+             _lengths_text(sweep.folder, row, "faithful gamma 0.95")]
     if variant_row is not None:
         parts.append(f"the same scheme with gamma 0.99 (labelled variant) scores {float(variant_row['mean']):.1f} "
                      + _lengths_text(sweep.folder, variant_row, "with").removeprefix("with: "))
@@ -116,3 +122,30 @@ def noise_order(sd: str, clean_row, agents: dict[str, dict | None]) -> str:
     if retrained is not None:
         parts.append(f"retrained scores {float(retrained['mean']):.1f}, {v - float(retrained['mean']):.1f} below vanilla")
     return "; ".join(parts)
+
+
+def target_network_ablation(ablation) -> str:
+    """What a target network alone does to the paper's DQN at 128 units (sweep dqn-ablation)."""
+    if ablation is None:
+        return "the target-network ablation (`python -m jaxlander.sweep dqn-ablation`) has not run yet"
+    faithful, target = ablation.find(change="faithful"), ablation.find(change="target network")
+    if target is None:
+        return "the target-network cell of sweep dqn-ablation has not run yet"
+    every = target.get("dqn.target_update", "?")
+    return (f"ablation (sweep dqn-ablation, 128 units): the paper's DQN with only a target network added "
+            f"(copied every {every} gradient steps) scores {score(target)} greedy, "
+            f"against {score(faithful)} without; {divergence(ablation, target)}")
+
+
+def stopped_on_solving(sweep, row, window: int = 100) -> str:
+    """Why a run that stops once a greedy evaluation reaches 200 has a low training mean: where it
+    stopped, what its last `window` training episodes averaged, and its saved agent's greedy score."""
+    returns, steps = seed_column(sweep, row), seed_column(sweep, row, "env_steps")
+    if not returns or not steps:
+        return ""
+    episodes = np.mean([len(r) for r in returns.values()])
+    at_end = np.mean([float(r[-window:].mean()) for r in returns.values()])
+    return (f"it stops once a greedy evaluation reaches 200: after {episodes:,.0f} training episodes "
+            f"({np.mean([float(v[-1]) for v in steps.values()]):,.0f} env steps) per seed on average, when its "
+            f"last {window} training episodes (epsilon-greedy, as trained) average {at_end:.1f}; the saved "
+            f"agent's greedy score is {score(row)}")

@@ -1,0 +1,179 @@
+"""What the report reads from a sweep's committed outputs, and the measures it takes of them.
+
+A Sweep is one folder under results/ (its summary.csv rows, provenance.json, and the train cells'
+returns.csv). The measures: a cell's greedy score as written (score), the paper's Sarsa measure
+(best_block: each seed's best 100-episode training block), the paper's DQN measure (best_rolling:
+each seed's best rolling-100 training mean), where a long curve got to (level_off) and which seeds
+fell as they trained (divergence).
+"""
+
+from __future__ import annotations
+
+import csv
+import functools
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from jaxlander.stats import block_means, ends_below_start, mean_ci, rolling_mean
+
+
+@dataclass
+class Sweep:
+    name: str
+    folder: Path
+    rows: list[dict]
+    provenance: dict
+
+    def find(self, **match) -> dict | None:
+        for row in self.rows:
+            if all(row.get(k.replace("__", ".")) == v for k, v in match.items()):
+                return row
+        return None
+
+
+def load_sweeps(root: Path, names) -> dict[str, Sweep]:
+    found = {}
+    for name in names:
+        folder = root / name
+        if (folder / "summary.csv").is_file():
+            with (folder / "summary.csv").open(newline="") as f:
+                rows = list(csv.DictReader(f))
+            prov = json.loads((folder / "provenance.json").read_text()) if (folder / "provenance.json").is_file() else {}
+            note = reduced_budget(rows)
+            for row in rows:
+                row["budget_note"] = note
+            found[name] = Sweep(name, folder, rows, prov)
+    return found
+
+
+PAPER_SARSA_EPISODES = 10_000
+
+
+def reduced_budget(rows: list[dict]) -> str:
+    """' [reduced budget: ...]' when the sweep's Sarsa tables trained fewer episodes per seed than
+    the paper's 10,000 (outputs of an earlier run), else ''. Every row of that sweep carries it."""
+    per_seed = {int(r["train_episodes"]) // max(int(r["n_seeds"]), 1)
+                for r in rows if r.get("kind") == "train" and r.get("algorithm") == "sarsa"}
+    low = sorted(e for e in per_seed if e < PAPER_SARSA_EPISODES)
+    return f" [reduced budget: Sarsa {low[0]:,} episodes per seed, not the paper's 10,000]" if low else ""
+
+
+def score(row: dict | None) -> str:
+    if row is None:
+        return "not run"
+    lo, hi = row["ci_low"], row["ci_high"]
+    ci = f" [{float(lo):.1f}, {float(hi):.1f}]" if lo and hi else ""
+    return (f"{float(row['mean']):.1f}{ci} (n={row['n_seeds']} seeds: {row['seeds'].replace(';', ',')}; "
+            f"{row['eval.episodes']} ep/seed){row.get('budget_note', '')}")
+
+
+def mean(row) -> float | None:
+    return None if row is None else float(row["mean"])
+
+
+def seed_column(sweep: Sweep | None, row: dict | None, column: str = "return") -> dict[str, np.ndarray] | None:
+    """{seed: one returns.csv column in episode order} of a train cell (the training returns by
+    default); None when the cell or its curve is missing."""
+    if sweep is None or row is None:
+        return None
+    path = sweep.folder / "cells" / row["hash"] / "returns.csv"
+    if not path.is_file():
+        return None
+    return _returns_columns(str(path), path.stat().st_mtime_ns)[column]
+
+
+@functools.lru_cache(maxsize=8)
+def _returns_columns(path: str, mtime_ns: int) -> dict[str, dict[str, np.ndarray]]:
+    """{column: {seed: values in episode order}} of one returns.csv, read once per report (the
+    paper-DQN rows ask five questions of each curve); mtime_ns keys out a rewritten file."""
+    per_seed: dict[str, dict[str, list]] = {}
+    with open(path, newline="") as f:
+        for r in csv.DictReader(f):
+            for column, value in r.items():
+                if column != "seed":
+                    per_seed.setdefault(column, {}).setdefault(r["seed"], []).append(float(value))
+    return {column: {seed: np.array(v) for seed, v in seeds.items()} for column, seeds in per_seed.items()}
+
+
+def block_bests(sweep: Sweep | None, row: dict | None, block: int = 100) -> dict[str, float]:
+    """{seed: its best mean of a `block`-episode training block}; seeds with fewer episodes, or a
+    missing cell or curve, give none."""
+    returns = seed_column(sweep, row) or {}
+    return {seed: float(block_means(v, block).max()) for seed, v in returns.items() if len(v) >= block}
+
+
+def best_block(sweep: Sweep | None, row: dict | None, block: int = 100) -> float | None:
+    """The paper's Sarsa measure: each seed's best mean of a 100-episode training block, mean over
+    seeds (the authors' logs: ~179 for 5x4y); None when the cell or its curve is missing."""
+    bests = block_bests(sweep, row, block)
+    return float(np.mean(list(bests.values()))) if bests else None
+
+
+def rolling_bests(returns: dict[str, np.ndarray], window: int = 100) -> tuple[list[float], list[int]]:
+    """Each seed's best rolling-`window` training mean (every episode counted) and the episode
+    where it ends."""
+    bests, where = [], []
+    for rets in returns.values():
+        curve = rolling_mean(rets, window)[window - 1:] if len(rets) >= window else rolling_mean(rets, window)
+        bests.append(float(curve.max()))
+        where.append(int(np.argmax(curve)) + min(window, len(rets)))
+    return bests, where
+
+
+def best_rolling_value(sweep: Sweep | None, row: dict | None, window: int = 100) -> float | None:
+    """The mean over seeds of each seed's best rolling-100 training mean, or None."""
+    returns = seed_column(sweep, row)
+    return None if not returns else mean_ci(rolling_bests(returns, window)[0]).mean
+
+
+def best_rolling(sweep: Sweep, row: dict | None, window: int = 100) -> str:
+    """Max over training of the rolling-100 mean (every episode counted), mean over seeds."""
+    if row is None:
+        return "not run"
+    returns = seed_column(sweep, row)
+    if not returns:
+        return "no curve"
+    bests, where = rolling_bests(returns, window)
+    ci = mean_ci(bests)
+    return f"{ci.mean:.1f} (seeds: {', '.join(f'{b:.0f}@ep{w}' for b, w in zip(bests, where))})"
+
+
+def level_off(sweep: Sweep | None, row: dict | None, window: int = 100) -> str:
+    """Where a long DQN curve got to: the env steps (per seed, mean over seeds) at which each seed's
+    best rolling-100 mean ended, and the final rolling-100 mean after the whole budget."""
+    returns, steps = seed_column(sweep, row), seed_column(sweep, row, "env_steps")
+    if not returns or not steps:
+        return ""
+    _, where = rolling_bests(returns, window)
+    at_best = [steps[seed][episode - 1] for seed, episode in zip(returns, where)]
+    final = [float(rets[-window:].mean()) for rets in returns.values()]
+    total = [float(v[-1]) for v in steps.values()]
+    # the rolling mean a quarter of the budget before the end: whether the curve still rises
+    earlier = []
+    for seed, rets in returns.items():
+        end = max(int(np.searchsorted(steps[seed], 0.75 * steps[seed][-1])), min(window, len(rets)))
+        earlier.append(float(rets[end - min(window, end):end].mean()))
+    return (f"; best reached after {np.mean(at_best):,.0f} env steps (mean over seeds); rolling-100 "
+            f"{np.mean(earlier):.1f} at 75% of the budget, {np.mean(final):.1f} at its end "
+            f"({np.mean(total):,.0f} env steps)")
+
+
+def divergence(sweep: Sweep | None, row: dict | None, window: int = 100) -> str:
+    """Per seed: the first, best and final rolling-100 training means, and how many seeds ended
+    below their own first 100 episodes (a curve that fell as it trained: divergence)."""
+    returns = seed_column(sweep, row)
+    if not returns:
+        return ""
+    first = [float(r[:window].mean()) for r in returns.values()]
+    bests, _ = rolling_bests(returns, window)
+    final = [float(r[-window:].mean()) for r in returns.values()]
+    fell = [seed for seed, r in returns.items() if ends_below_start(r, window)]
+    per_seed = "; ".join(f"seed {seed}: {a:.0f} -> best {b:.0f} -> {c:.0f}"
+                         for seed, a, b, c in zip(returns, first, bests, final))
+    return (f"rolling-100 training mean, first 100 episodes -> best -> last 100, {per_seed}; "
+            f"{len(fell)} of {len(returns)} seeds ended below their first 100 episodes"
+            + (f" (seed{'s' * (len(fell) > 1)} {', '.join(fell)}: diverged)" if fell else ""))
+
