@@ -10,8 +10,12 @@
   executors   local process pool (workers die with their driver), Ray, inline
   schedule    the longest-first scheduler: reuse, submit, commit, one count of what it did
   eta         the remaining time, from each cell's cost calibrated on the finished ones
-  outputs     summary.csv, figures, provenance.json (every run kept, each cell's origin)
-  report      results/REPORT.md: the paper's claims beside our numbers
+  outputs     summary.csv, provenance.json (every run kept, each cell's origin)
+  figures     curves.png and the [[figures]]: one mark per result, the paper's values beside
+  measures    what the report reads of a sweep's outputs: scores and the paper's training measures
+  claims      each paper claim as one record: its measure, our value, verdict and reason
+  reasons     why a claim missed, measured from the cells' own files
+  report      results/REPORT.md: the claims rendered beside the force table, runs and figures
   describe    NAME --help: a sweep's grid, budgets and output folder
   cli         the command line
 
