@@ -59,26 +59,84 @@ def machine() -> dict[str, object]:
     }
 
 
-def _package_main(path: str) -> str | None:
-    """'pkg.sub' for a path .../pkg/sub/__main__.py inside packages, else None."""
-    here = Path(path)
-    if here.name != "__main__.py":
+OUTSIDE = "<outside>"
+
+
+def repository_root() -> Path | None:
+    """The checkout the package runs from (the folder with pyproject.toml above it), or None
+    for an installed package."""
+    root = Path(__file__).resolve().parent.parent
+    return root if (root / "pyproject.toml").is_file() else None
+
+
+def _relative(path: Path, base: Path | None) -> str | None:
+    if base is None:
         return None
-    parts, folder = [], here.parent
+    for p, b in ((Path(os.path.abspath(path)), Path(os.path.abspath(base))), (path.resolve(), base.resolve())):
+        try:
+            return p.relative_to(b).as_posix() or "."
+        except ValueError:
+            continue
+    return None
+
+
+def recorded_path(path) -> str:
+    """A path as a result records it. A relative path is kept as typed. An absolute one inside
+    the repository is recorded relative to the repository root, else inside the working
+    directory relative to it; anywhere else as `<outside>/NAME`: nothing of the machine's
+    layout (home, /work, /tmp) belongs in a result, which must read the same on every machine."""
+    text = os.fspath(path)
+    if not os.path.isabs(text):
+        return text
+    full = Path(text)
+    inside = _relative(full, repository_root()) or _relative(full, Path.cwd())
+    return inside if inside is not None else f"{OUTSIDE}/{full.name}"
+
+
+def relative_paths(value):
+    """`value` (a JSON-like tree) with every absolute path string recorded by recorded_path."""
+    if isinstance(value, dict):
+        return {k: relative_paths(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [relative_paths(v) for v in value]
+    if isinstance(value, os.PathLike) or (isinstance(value, str) and os.path.isabs(value) and "\n" not in value):
+        return recorded_path(value)
+    return value
+
+
+def _module_of(path: str) -> str | None:
+    """'pkg.sub' for a path .../pkg/sub/__main__.py inside packages, and 'pkg.mod' for an
+    absolute .../pkg/mod.py (what `python -m pkg.mod` puts in sys.argv[0]); else None."""
+    here = Path(path)
+    if here.suffix != ".py" or (here.name != "__main__.py" and not here.is_absolute()):
+        return None
+    parts, folder = ([] if here.name == "__main__.py" else [here.stem]), here.parent
     while (folder / "__init__.py").is_file() and folder.name:
         parts.insert(0, folder.name)
         folder = folder.parent
+    if here.name != "__main__.py" and len(parts) == 1:
+        return None  # a script in a folder that is no package
     return ".".join(parts) or None
 
 
+def _recorded_argument(arg: str) -> str:
+    """An argument with an absolute path in it (`/a/b` or `--out=/a/b`) recorded by recorded_path."""
+    option, eq, value = arg.partition("=") if arg.startswith("-") else ("", "", arg)
+    if not eq:
+        option, value = "", arg
+    return option + eq + recorded_path(value) if os.path.isabs(value) else arg
+
+
 def command_line(argv: list[str] | None = None, main_module=None) -> str:
-    """The command as the user typed it: `python -m jaxlander train dqn ...`.
+    """The command as the user typed it: `python -m jaxlander train dqn ...`, from the folder it
+    ran in (the repository root for every committed result).
 
     For `python -m PKG`, sys.argv[0] is the path of PKG/__main__.py. The module name comes back
     from the __main__ module's __spec__ (`-m` sets it), else from that path (a process started
     by multiprocessing keeps the parent's sys.argv but not its __spec__). A console script
-    (`jaxlander train ...`) is recorded by its name alone. Arguments are shell-quoted where
-    they need it."""
+    (`jaxlander train ...`) is recorded by its name alone. Absolute paths among the arguments
+    are recorded by recorded_path (relative to the repository, or `<outside>/NAME`), so no
+    record names the machine's folders. Arguments are shell-quoted where they need it."""
     argv = list(sys.argv if argv is None else argv)
     main_module = sys.modules.get("__main__") if main_module is None else main_module
     spec = getattr(main_module, "__spec__", None)
@@ -86,22 +144,23 @@ def command_line(argv: list[str] | None = None, main_module=None) -> str:
     first = argv[0] if argv else ""
     if spec is not None and spec.name:
         head = [python, "-m", spec.name.removesuffix(".__main__")]
-    elif first and _package_main(first):
-        head = [python, "-m", _package_main(first)]
+    elif first and _module_of(first):
+        head = [python, "-m", _module_of(first)]
     elif first and not first.endswith(".py") and os.path.isfile(first) and os.access(first, os.X_OK):
         head = [os.path.basename(first)]  # a console script: its name is the command
     else:
-        head = [python, *argv[:1]]
-    return " ".join(head + [shlex.quote(a) for a in argv[1:]])
+        head = [python, *(shlex.quote(_recorded_argument(a)) for a in argv[:1])]
+    return " ".join(head + [shlex.quote(_recorded_argument(a)) for a in argv[1:]])
 
 
 def provenance(**extra) -> dict[str, object]:
-    """A record to write beside a result; `extra` holds seeds, settings, wall time, ..."""
+    """A record to write beside a result; `extra` holds seeds, settings, wall time, ...
+    Absolute paths in `extra` are recorded by recorded_path."""
     return {
         "command": command_line(),
         "git_revision": pin_revision(),
         "date": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
         "packages": package_versions(),
         "machine": machine(),
-        **extra,
+        **relative_paths(extra),
     }

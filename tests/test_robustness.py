@@ -32,7 +32,8 @@ def test_conditions_cover_the_issue():
         select_conditions(["clean", "hail"])
 
 
-def test_cli_writes_csv_heatmap_and_provenance(tmp_path, agents, capsys):
+def test_cli_writes_csv_heatmap_and_provenance(tmp_path, agents, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # the agents are recorded relative to it, so --resume finds their rows
     out = tmp_path / "rob"
     rc = main(["robustness", "--agents", *map(str, agents), "--out", str(out),
                "--conditions", "wind_15,clean", "--episodes", "2", "--num-envs", "2"])
@@ -43,6 +44,7 @@ def test_cli_writes_csv_heatmap_and_provenance(tmp_path, agents, capsys):
     assert [(r["agent"], r["condition"]) for r in rows] == [
         ("random", "clean"), ("random", "wind_15"), ("noop-filter", "clean"), ("noop-filter", "wind_15")]
     assert {r["kind"] for r in rows} == {"random", "sarsa-filter"}
+    assert {r["path"] for r in rows} == {"random.npz", "noop-filter.npz"}
     for r in rows:
         assert int(r["episodes"]) == 2
         assert float(r["ci_low"]) <= float(r["mean"]) <= float(r["ci_high"])
@@ -58,6 +60,18 @@ def test_cli_writes_csv_heatmap_and_provenance(tmp_path, agents, capsys):
     after = (out / "robustness.csv").read_text().splitlines()
     assert len(after) == 7 and set(before) <= set(after)
     assert json.loads((out / "provenance.json").read_text())["reused_cells"] == 4
+
+
+def test_an_agent_outside_the_repository_and_working_directory_is_never_reused(tmp_path, agents):
+    """Its recorded path is `<outside>/NAME`, which another folder's agent can share."""
+    from jaxlander.analysis.robustness import robustness_rows
+
+    clean = {"clean": CONDITIONS["clean"]}
+    first = robustness_rows(agents[:1], clean, episodes=2, num_envs=2, log=None)
+    assert first[0]["path"] == "<outside>/random.npz"
+    other = save_agent_object(tmp_path / "elsewhere" / "random.npz", RandomAgent(seed=4))
+    again = robustness_rows([other], clean, episodes=2, num_envs=2, log=None, done=first)
+    assert again[0]["path"] == "<outside>/random.npz" and again[0]["mean"] != first[0]["mean"]
 
 
 def test_cli_rejects_an_unknown_condition(tmp_path, agents, capsys):

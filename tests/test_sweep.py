@@ -19,6 +19,7 @@ from pathlib import Path
 
 import pytest
 
+from jaxlander.provenance import recorded_path
 from jaxlander.sweep import cli as sweep
 from jaxlander.sweep.catalog import FILE_SWEEPS
 from jaxlander.sweep.cells import resolve_cell
@@ -513,7 +514,8 @@ def test_cells_are_reused_only_from_the_projects_sweep_folders_and_the_log_says_
     assert "= 3 cells: 0 to compute, 3 reused" in err and f"reusing finished cells from {source}" in err
     assert err.count(f") from {source}") == 3
     origins = strict_json(tmp_path / "c" / "provenance.json")["cell_origins"].values()
-    assert {(o["origin"], o.get("from")) for o in origins} == {("reused", str(source))}
+    # provenance.json names the store as a result does (relative to the repository, else <outside>/NAME)
+    assert {(o["origin"], o.get("from")) for o in origins} == {("reused", recorded_path(source))}
 
 
 def test_project_stores_are_the_shipped_sweeps_folders_only(tmp_path):

@@ -82,26 +82,37 @@ def read_rows(path) -> list[dict]:
     return rows
 
 
+def reusable(done, *, episodes: int, seed: int) -> dict[tuple[str, str], dict]:
+    """The rows of `done` a rerun keeps, by (recorded agent path, condition): same episodes and
+    eval seed, and an agent file whose recorded path names it (an `<outside>/NAME`, which two
+    folders can share, is evaluated again)."""
+    from jaxlander.provenance import OUTSIDE
+
+    return {(r["path"], r["condition"]): r for r in done
+            if r["episodes"] == episodes and r["eval_seed"] == seed and not r["path"].startswith(OUTSIDE)}
+
+
 def robustness_rows(agent_paths, conditions: dict[str, dict], *, episodes: int = 100, seed: int = 0,
                     num_envs: int | None = None, log=print, done=()) -> list[dict]:
     """One row per (agent, condition): the evaluation protocol's figures. Rows in `done` with
-    the same agent file, condition, episodes and eval seed are reused, not re-evaluated."""
+    the same agent file, condition, episodes and eval seed are reused (see `reusable`), not
+    re-evaluated. The file is recorded by provenance.recorded_path."""
     from jaxlander.agents.saved import load_agent
+    from jaxlander.provenance import recorded_path
 
     paths = [Path(p) for p in agent_paths]
     labels = agent_labels(paths)
-    reuse = {(r["path"], r["condition"]): r for r in done
-              if r["episodes"] == episodes and r["eval_seed"] == seed}
+    reuse = reusable(done, episodes=episodes, seed=seed)
     agents = [load_agent(path) for path in paths]  # every file is checked before any cell runs
     rows = []
     for path, label, agent in zip(paths, labels, agents):
         for name, condition in conditions.items():
-            if (str(path), name) in reuse:
-                rows.append({**reuse[(str(path), name)], "agent": label})
+            if (recorded_path(path), name) in reuse:
+                rows.append({**reuse[(recorded_path(path), name)], "agent": label})
                 continue
             row = {"agent": label, "kind": agent.kind, "condition": name,
                    **evaluate_cell(agent, condition, episodes=episodes, seed=seed, num_envs=num_envs),
-                   "path": str(path)}
+                   "path": recorded_path(path)}
             rows.append(row)
             if log:
                 log(f"{label:28s} {name:18s} {row['mean']:8.1f} [{row['ci_low']:.1f}, {row['ci_high']:.1f}]")
@@ -167,8 +178,8 @@ def run_robustness(agent_paths, out_dir, *, conditions=None, episodes: int = 100
     done = read_rows(Path(out_dir) / "robustness.csv") if resume else []
     rows = robustness_rows(agent_paths, conds, episodes=episodes, seed=seed, num_envs=num_envs, log=log,
                            done=done)
+    kept = reusable(done, episodes=episodes, seed=seed)
     write_robustness(out_dir, rows, conds, agents=[str(p) for p in agent_paths], episodes=episodes,
-                     reused_cells=sum(1 for r in rows if (r["path"], r["condition"]) in
-                                      {(d["path"], d["condition"]) for d in done}),
+                     reused_cells=sum(1 for r in rows if (r["path"], r["condition"]) in kept),
                      eval_seed=seed, num_envs=num_envs, wall_time_s=round(time.perf_counter() - t0, 1))
     return rows

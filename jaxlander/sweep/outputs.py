@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from jaxlander.io import atomic_write_json, atomic_write_text
-from jaxlander.provenance import provenance
+from jaxlander.provenance import provenance, recorded_path
 
 SETTING_COLUMNS = ("env.noise", "env.failure", "env.force", "env.wind", "trained_in.noise",
                    "trained_in.failure", "trained_in.force", "trained_in.wind", "agent.policy",
@@ -281,7 +281,7 @@ def cell_origin(cell, record: dict, now: dict | None, earlier: dict | None, run:
     else:
         where = {"origin": now["origin"], "run": run}
         if now.get("from"):
-            where["from"] = now["from"]
+            where["from"] = recorded_path(now["from"])
     return {"label": cell.label, **where, "provenance": record.get("provenance"),
             **{k: record.get(k) for k in ("wall_time_s", "train_wall_time_s", "cpu_time_s")}}
 

@@ -174,13 +174,15 @@ def retrained_result(algorithm: str, condition_name: str, train_dir=TRAIN_DIR) -
     import json
     from pathlib import Path
 
+    from jaxlander.provenance import recorded_path
+
     path = Path(train_dir) / f"{algorithm}-{RETRAINED_IN[condition_name]}" / "evaluation.json"
     if not path.is_file():
         return None
     ev = json.loads(path.read_text())
     return {"per_seed": ev["per_seed"], "seed_means": ev["seed_means"],
             "mean_over_seeds": ev["mean_over_seeds"], "ci_low_over_seeds": ev["ci_low_over_seeds"],
-            "ci_high_over_seeds": ev["ci_high_over_seeds"], "source": str(path)}
+            "ci_high_over_seeds": ev["ci_high_over_seeds"], "source": recorded_path(path)}
 
 
 def run_study(out_path, algorithms=("sarsa", "dqn"), *, episodes: int = 100, train_dir=TRAIN_DIR,
@@ -191,8 +193,9 @@ def run_study(out_path, algorithms=("sarsa", "dqn"), *, episodes: int = 100, tra
     import time
     from pathlib import Path
 
-    from jaxlander.io import atomic_write_json
     from jaxlander.analysis.robustness import CONDITIONS
+    from jaxlander.io import atomic_write_json
+    from jaxlander.provenance import recorded_path
 
     out_path = Path(out_path)
     cache = json.loads(out_path.read_text()) if out_path.is_file() else {}
@@ -209,7 +212,7 @@ def run_study(out_path, algorithms=("sarsa", "dqn"), *, episodes: int = 100, tra
                 condition = CONDITIONS[cond_name]
                 cell = evaluate_agents({s: variant(a, name, condition) for s, a in clean.items()},
                                        condition, episodes=episodes, eval_seed=EVAL_SEEDS[algorithm])
-                cell["source"] = clean_dir
+                cell["source"] = recorded_path(clean_dir)
             else:
                 cell = None
             if cell is None:
