@@ -238,8 +238,8 @@ def test_the_parsers_lists_match_what_they_name():
 
 
 def test_a_real_run_records_the_command_typed_and_benchmarks_nothing_by_default(tmp_path):
-    """provenance.json says `python -m jaxlander train sarsa ...` (not .../jaxlander/__main__.py),
-    and Sarsa's speed benchmark (--bench-steps, a developer's measurement) is off unless asked."""
+    """provenance.json says `python -m jaxlander train sarsa ...` (not .../jaxlander/__main__.py)
+    and names no machine folder, and Sarsa's speed benchmark (--bench-steps, a developer's measurement) is off unless asked."""
     import os
 
     assert build_parser().parse_args(["train", "sarsa", "--out", "x"])._settings_defaults["bench_steps"] == 0
@@ -249,5 +249,6 @@ def test_a_real_run_records_the_command_typed_and_benchmarks_nothing_by_default(
     proc = subprocess.run([sys.executable, *argv], cwd=ROOT, capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr
     prov = json.loads((out / "provenance.json").read_text())
-    assert prov["command"] == " ".join([os.path.basename(sys.executable), *argv])
+    # --out lies outside the repository: recorded by its name only, no machine folder
+    assert prov["command"] == " ".join([os.path.basename(sys.executable), *argv[:-1], "'<outside>/run'"])
     assert "bench_steps" not in prov and "bare_env_steps_per_s" not in prov
