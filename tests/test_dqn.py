@@ -277,6 +277,8 @@ def test_cli_tiny_run_writes_files(tmp_path):
     assert cfg["algorithm"] == "dqn" and cfg["config"]["hidden"] == [16, 16]
     agent = load_agent(out / "agents/dqn-16-16-seed1.npz")
     assert agent.act(np.zeros((3, 8), np.float32)).shape == (3,)
+    per_seed = json.loads((out / "evaluation.json").read_text())["per_seed"]
+    assert {s: e["eval_seed"] for s, e in per_seed.items()} == {"0": 0, "1": 1}  # each on its own seed
 
 
 def test_cli_rejects_bad_hidden(capsys):

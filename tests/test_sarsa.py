@@ -187,6 +187,7 @@ def test_cli_tiny(tmp_path, capsys):
     assert len(rows) == 6 and set(rows[0]) >= {"seed", "episode", "return", "length"}
     ev = json.loads((out / "evaluation.json").read_text())
     assert set(ev["per_seed"]) == {"0", "1"} and ev["per_seed"]["0"]["episodes"] == 2
+    assert {s: e["eval_seed"] for s, e in ev["per_seed"].items()} == {"0": 0, "1": 1}  # each on its own seed
     prov = json.loads((out / "provenance.json").read_text())
     assert prov["seeds"] == [0, 1] and "train_vs_bare" in prov
     assert load_agent(out / "agents/sarsa-3x3y-seed1.npz").scheme.name == "3x3y"

@@ -185,6 +185,8 @@ def test_resume_skips_finished_cells_and_rerun_recomputes(tmp_path):
     cells, store, stats = run_spec(TINY_EVAL, tmp_path, executor="inline")
     assert stats.computed == 3  # the retrained cell, the clean source and the vanilla evaluation
     first = scores(store, cells)
+    for _, per_seed in first.values():  # each seed's agent on its own eval seed, as `train` does
+        assert {s: e["eval_seed"] for s, e in per_seed.items()} == {"0": 0, "1": 1}
     for c in cells:
         files = {p.name for p in store.path(c.hash).rglob("*") if p.is_file()}
         assert {"cell.json", "evals.csv"} <= files

@@ -67,7 +67,8 @@ def publish(run_dir: Path, name: str, agents_dir: Path) -> dict:
     atomic_write_bytes(dst, src.read_bytes())
     record = provenance(
         agent=str(dst), source=str(src), seed=int(chosen),
-        selection="best greedy evaluation during training (eval seeds 1000+, disjoint from the final evaluation's seed 0)",
+        selection="best greedy evaluation during training (eval seeds 1000+, disjoint from the final evaluation's, "
+                  "the seed's own training seed)",
         training_eval_of_chosen=candidates[chosen],
         final_greedy_eval_of_chosen=ev["per_seed"][chosen],
         all_seeds={s: {"best_training_eval": candidates[s], "final_greedy_eval": ev["per_seed"][s]}

@@ -107,7 +107,7 @@ def run(args) -> int:
     fill_settings(args, "dqn")  # defaults, or the checkpoint's on --resume; nothing written yet
     from jaxlander.analysis.outputs import write_training_outputs
     from jaxlander.train.dqn import preset, train_dqn
-    from jaxlander.train.evaluate import DEFAULT_EVAL_ENVS, evaluate
+    from jaxlander.train.evaluate import DEFAULT_EVAL_ENVS, evaluate_population
     from jaxlander.train.xla_threads import set_async_dispatch
 
     if args.sync_dispatch:
@@ -123,13 +123,11 @@ def run(args) -> int:
     result, run_dir, code = train_in_run_dir(args, "dqn", train)
     if code is not None:
         return code
-    finals = {}
-    for run in result.runs:
-        if not args.no_progress:
-            print(f"final evaluation of seed {run.seed}: {args.eval_episodes} greedy episodes on "
-                  f"held-out env seeds ...", file=sys.stderr, flush=True)
-        finals[run.seed] = evaluate(run.agent, episodes=args.eval_episodes, seed=0,
-                                    backend=args.backend, **options)
+    if not args.no_progress:
+        print(f"final evaluation of seeds {list(args.seeds)}: {args.eval_episodes} greedy episodes each "
+              f"on held-out env seeds ...", file=sys.stderr, flush=True)
+    finals = evaluate_population({run.seed: run.agent for run in result.runs}, episodes=args.eval_episodes,
+                                 backend=args.backend, **options)
     name = "dqn-" + "-".join(str(h) for h in config.hidden)
     summary = write_training_outputs(args.out, result, final_evals=finals, curve="rolling", name=name)
     finish_run(run_dir)

@@ -78,7 +78,7 @@ def add_parser(algos) -> None:
 
 
 def run(args) -> int:
-    from jaxlander.train.evaluate import DEFAULT_EVAL_ENVS, evaluate
+    from jaxlander.train.evaluate import DEFAULT_EVAL_ENVS, evaluate_population
 
     # Everything is checked before the run folder is opened, the cheap checks before JAX starts.
     fill_settings(args, "sarsa")  # defaults, or the checkpoint's on --resume; nothing written yet
@@ -98,9 +98,8 @@ def run(args) -> int:
     result, run_dir, code = train_in_run_dir(args, "sarsa", train)
     if code is not None:
         return code
-    final = {run.seed: evaluate(run.agent, episodes=args.eval_episodes, seed=run.seed,
+    final = evaluate_population({run.seed: run.agent for run in result.runs}, episodes=args.eval_episodes,
                                 backend=args.backend, **options)
-             for run in result.runs}
     summary = write_training_outputs(args.out, result, final_evals=final, curve="blocks",
                                      name=f"sarsa-{args.scheme}")
     finish_run(run_dir)

@@ -122,13 +122,11 @@ def _load_agent_bytes(blob: bytes):
 
 
 def _evaluate_all(agents: dict[int, object], settings: dict) -> dict:
-    from jaxlander.train.evaluate import evaluate
+    from jaxlander.train.evaluate import evaluate_population
 
-    env = EnvSettings(**settings["env"])
     ev = settings["eval"]
-    return {seed: evaluate(agent, episodes=ev["episodes"], seed=seed, num_envs=ev["num_envs"],
-                           **env.make_env_kwargs())
-            for seed, agent in agents.items()}
+    return evaluate_population(agents, episodes=ev["episodes"], num_envs=ev["num_envs"],
+                               **EnvSettings(**settings["env"]).make_env_kwargs())
 
 
 def _evals_csv(evals: dict) -> str:

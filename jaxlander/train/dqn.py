@@ -31,13 +31,12 @@ from jaxlander.train.progress import DQNProgress, stop_reason
 from jaxlander.train.resume import (ActionLog, RunDir, TrainingInterrupted, check_replay,
                               replay_actions)
 from jaxlander.env.rollout import Episodes, VecRollout
-from jaxlander.env.seeding import population_env_seeds
+from jaxlander.env.seeding import DURING_TRAINING_EVAL_SEED, during_training_eval_seed, population_env_seeds
 from jaxlander.train.result import SeedRun, TrainResult
 
 from jaxlander.train.dqn_config import (  # noqa: F401 - re-exported: the config lives beside the loop
     EPSILON_SCHEDULES, PRESETS, DQNConfig, epsilon, preset)
 
-EVAL_SEED_OFFSET = 1000  # evaluations during training use eval seeds 1000 + i; the final one seed 0
 
 
 def _host_copy(tree):
@@ -126,7 +125,7 @@ def _evaluate_seed(log: _SeedLog, params, config: DQNConfig, env_options: dict, 
     progress.evaluating(log.seed, env_steps, config.eval_episodes)
     agent = DQNAgent(params, config.hidden)
     ev = evaluate(agent, episodes=config.eval_episodes,
-                  seed=EVAL_SEED_OFFSET + len(log.evaluations), **env_options)
+                  seed=during_training_eval_seed(len(log.evaluations)), **env_options)
     record = {**ev.as_dict(), "index": len(log.evaluations), "env_steps": int(env_steps),
               "train_episodes": int(episodes), "wall_s": round(wall_s, 3)}
     log.evaluations.append(record)
@@ -153,6 +152,10 @@ def train_dqn(config: DQNConfig, seeds, env_options: dict, *, progress: bool = T
     seeds = tuple(int(s) for s in seeds)
     if not seeds or len(set(seeds)) != len(seeds):
         raise ValueError(f"seeds must be distinct ints, got {seeds!r}")
+    if max(seeds) >= DURING_TRAINING_EVAL_SEED or min(seeds) < 0:
+        raise ValueError(f"DQN seeds must be in [0, {DURING_TRAINING_EVAL_SEED}), got {seeds!r}: a seed's final "
+                         f"evaluation plays its own eval seed, and the evaluations during training play eval "
+                         f"seeds {DURING_TRAINING_EVAL_SEED} and up")
     c, num_seeds, envs = config, len(seeds), config.envs_per_seed
     options = EnvOptions.build(**env_options)
     eval_options = {**env_options, "backend": backend}  # the evaluations use the same backend

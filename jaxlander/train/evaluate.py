@@ -14,7 +14,7 @@ import numpy as np
 
 from jaxlander.env.make import make_vec_env
 from jaxlander.env.rollout import VecRollout
-from jaxlander.env.seeding import eval_env_seeds
+from jaxlander.env.seeding import eval_env_seeds, final_eval_seed
 from jaxlander.stats import MeanCI, mean_ci
 
 DEFAULT_EVAL_ENVS = 20
@@ -80,3 +80,13 @@ def evaluate(agent, episodes: int = 100, seed: int = 0, num_envs: int | None = N
         seen[e] += 1
     sel = order[keep[order]]
     return EvalResult(returns=log.ret[sel], lengths=log.length[sel], seed=seed)
+
+
+def evaluate_population(agents: dict[int, object], episodes: int = 100, num_envs: int | None = None,
+                        **env_options) -> dict[int, EvalResult]:
+    """The final evaluation of a population, {training seed: agent}: each agent on evaluation
+    seed `final_eval_seed(training seed)` (its own training seed). The one rule of `train
+    sarsa`, `train dqn`, the sweeps and the uncertainty study."""
+    return {seed: evaluate(agent, episodes=episodes, seed=final_eval_seed(int(seed)), num_envs=num_envs,
+                           **env_options)
+            for seed, agent in agents.items()}

@@ -72,17 +72,17 @@ def best_process_var(rows: list[dict]) -> float:
 
 
 def evaluate_agents(agents: dict[int, object], condition: dict, *, episodes: int = 100,
-                    eval_seed: int | None = None, num_envs: int | None = None) -> dict:
-    """Evaluate one agent per training seed in one condition: per-seed figures and returns,
-    and the mean over seeds with its 95% CI (over the per-seed means). eval_seed None: each
-    agent's training seed, as `train` evaluates, so agents of one seed meet the same episodes."""
-    from jaxlander.train.evaluate import evaluate
+                    num_envs: int | None = None) -> dict:
+    """Evaluate one agent per training seed in one condition by the one final-evaluation rule
+    (train.evaluate.evaluate_population, as `train` and the sweeps evaluate, so the study's cells
+    and the retrained runs' own evaluations meet the same episodes): per-seed figures and
+    returns, and the mean over seeds with its 95% CI (over the per-seed means)."""
     from jaxlander.stats import mean_ci
+    from jaxlander.train.evaluate import evaluate_population
 
     per_seed, returns = {}, {}
-    for seed, agent in sorted(agents.items()):
-        result = evaluate(agent, episodes=episodes, seed=seed if eval_seed is None else eval_seed,
-                          num_envs=num_envs, **condition)
+    results = evaluate_population(dict(sorted(agents.items())), episodes=episodes, num_envs=num_envs, **condition)
+    for seed, result in results.items():
         per_seed[str(seed)] = result.as_dict()
         returns[str(seed)] = [round(float(r), 3) for r in result.returns]
     means = [d["mean"] for d in per_seed.values()]
@@ -101,9 +101,6 @@ STUDY_SEEDS = (0, 1, 2)
 # published 128-128 population (same settings as the queue's retrained DQN runs), else ours
 CLEAN_DIRS = {"sarsa": (f"{TRAIN_DIR}/sarsa-clean",),
               "dqn": ("results/dqn/hidden-128", f"{TRAIN_DIR}/dqn-clean")}
-# the eval seed `train` uses for its final evaluation (None: each agent's training seed), so
-# the study's cells and the retrained runs' own evaluations meet the same episodes
-EVAL_SEEDS = {"sarsa": None, "dqn": 0}
 NOISE_CONDITIONS = ("noise_0.05", "noise_0.1")
 FORCE_CONDITIONS = tuple(f"force_{n}" for n in
                          ("regular_00", "regular_01", "regular_10", "regular_11", "medium", "large"))
@@ -170,7 +167,7 @@ def variant(agent, name: str, condition: dict):
 
 
 def retrained_result(algorithm: str, condition_name: str, train_dir=TRAIN_DIR) -> dict | None:
-    """The `train` run's own final evaluation (eval seed = training seed, as evaluate_agents)."""
+    """The `train` run's own final evaluation (the rule evaluate_agents follows too)."""
     import json
     from pathlib import Path
 
@@ -211,7 +208,7 @@ def run_study(out_path, algorithms=("sarsa", "dqn"), *, episodes: int = 100, tra
             elif clean:
                 condition = CONDITIONS[cond_name]
                 cell = evaluate_agents({s: variant(a, name, condition) for s, a in clean.items()},
-                                       condition, episodes=episodes, eval_seed=EVAL_SEEDS[algorithm])
+                                       condition, episodes=episodes)
                 cell["source"] = recorded_path(clean_dir)
             else:
                 cell = None
