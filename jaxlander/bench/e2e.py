@@ -76,13 +76,13 @@ def _in_fresh_process(fn, *args):
 
 def _sarsa_row(config, seeds, options: dict, envs: int, backend: str, xla_pool: str, eval_episodes: int):
     """One training run and its held-out evaluation: (Q-tables, row, printable scores)."""
-    from jaxlander.train.evaluate import evaluate
+    from jaxlander.train.evaluate import evaluate_population
     from jaxlander.train.sarsa import train_sarsa
     from jaxlander.train.xla_threads import POOL_ENV
 
     os.environ[POOL_ENV] = xla_pool
     r = train_sarsa(config, seeds, options, progress=False, envs_per_seed=envs, backend=backend)
-    evals = {run.seed: evaluate(run.agent, episodes=eval_episodes, seed=run.seed, **options) for run in r.runs}
+    evals = evaluate_population({run.seed: run.agent for run in r.runs}, episodes=eval_episodes, **options)
     row = {"backend": r.backend, "xla_pool": xla_pool, "xla_pool_threads": r.extra["xla_pool_threads"],
            "wall_s": round(r.wall_time_s, 2), "sub_env_steps": r.extra["sub_env_steps"],
            "env_steps_per_s": round(r.extra["train_env_steps_per_s"]),
