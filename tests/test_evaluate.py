@@ -4,9 +4,9 @@ import pytest
 import jaxlander as jl
 from jaxlander.agents.baselines import RandomAgent
 from jaxlander.env.heuristic import HeuristicAgent
-from jaxlander.train.evaluate import evaluate, evaluate_population
 from jaxlander.env.seeding import DURING_TRAINING_EVAL_SEED, eval_env_seeds, final_eval_seed
 from jaxlander.stats import block_means, mean_ci, rolling_mean
+from jaxlander.train.evaluate import evaluate, evaluate_population
 
 
 def test_evaluation_counts_exactly_the_requested_episodes_and_is_deterministic():
