@@ -6,6 +6,7 @@ import csv
 import struct
 import sys
 from pathlib import Path
+from types import SimpleNamespace
 
 import pytest
 
@@ -85,8 +86,12 @@ def test_dqn_run_logs_td_loss_and_q_values(tmp_path):
 
 def test_resumed_run_purges_the_steps_logged_after_its_checkpoint(tmp_path, monkeypatch):
     """Checkpoint at the 2nd check point, crash at the 4th: the rows of the 3rd and 4th are
-    logged again on resume; metrics.csv is truncated back, TensorBoard purges them."""
+    logged again on resume; metrics.csv is truncated back, TensorBoard purges them. Both runs
+    start in the same second (a frozen clock): tensorboardX names an event file by the second
+    and the host, and the resumed writer must not overwrite the crashed run's file."""
     pytest.importorskip("tensorboardX")
+    import tensorboardX.event_file_writer as event_file_writer
+
     from jaxlander.train.dqn import DQNConfig, train_dqn
     from jaxlander.train.resume import CheckpointEvery, RunDir
 
@@ -102,6 +107,7 @@ def test_resumed_run_purges_the_steps_logged_after_its_checkpoint(tmp_path, monk
             raise RuntimeError("crash")
         return checks["n"] == 2
 
+    monkeypatch.setattr(event_file_writer, "time", SimpleNamespace(time=lambda: 1_700_000_000.0))
     monkeypatch.setattr(RunDir, "due", due)
     run_dir = RunDir(out, CheckpointEvery.parse("off"), algorithm="dqn", tensorboard=tb)
     with pytest.raises(RuntimeError, match="crash"):
@@ -115,6 +121,7 @@ def test_resumed_run_purges_the_steps_logged_after_its_checkpoint(tmp_path, monk
     rows = metrics_rows(out, 0)
     got = read_scalars(tb / "seed0")["charts/episodic_return"]
     assert len(list((tb / "seed0").glob("events.out.tfevents.*"))) == 2
+    assert sorted(p.name.rsplit(".", 1)[1] for p in (tb / "seed0").glob("events.out.tfevents.*")) == ["run000", "run001"]
     assert before > 0 and [s for s, _ in got] == [int(r["env_steps"]) for r in rows]
     assert [v for _, v in got] == pytest.approx([float(r["return"]) for r in rows], rel=1e-6)
 

@@ -6,6 +6,13 @@ when its episode ended (metrics.csv's env_steps); empty cells (no TD loss before
 starts, none for Sarsa) are not written. On --resume each seed's writer purges the steps after
 the checkpoint, which are logged again, as metrics.csv is truncated back to it.
 
+Each writer opens an event file of its own: tensorboardX names the file by the second and the
+host (events.out.tfevents.SECONDS.HOST) and opens it for writing from scratch, so a resumed
+run that starts in the crashed run's second would empty the crashed run's file and lose every
+step before the checkpoint. The k-th writer of a seed's folder adds the suffix .runK (three
+digits, so the files of one second sort in the order they were written, as TensorBoard reads
+them).
+
 tensorboardX is optional: `pip install "jaxlander[tensorboard]"`. It is imported only when the
 flag is given, so a run without it is unchanged; asking for it without the package is a
 ValueError naming the install command (the CLI prints it on one line and exits 2, before
@@ -40,6 +47,16 @@ def require_tensorboardx():
     return SummaryWriter
 
 
+def fresh_suffix(folder: Path) -> str:
+    """`.runK`, K the number of event files already in `folder`, or the next K no file there
+    ends with."""
+    names = [p.name for p in folder.glob("events.out.tfevents.*")] if folder.is_dir() else []
+    k = len(names)
+    while any(name.endswith(f".run{k:03d}") for name in names):
+        k += 1
+    return f".run{k:03d}"
+
+
 class TensorBoardLog:
     """Per-seed SummaryWriters under `logdir`; `purge_steps`: {seed: first step to drop}."""
 
@@ -51,8 +68,9 @@ class TensorBoardLog:
 
     def _writer(self, seed: int):
         if seed not in self._writers:
-            self._writers[seed] = self._writer_class(str(self.logdir / f"seed{seed}"),
-                                                     purge_step=self.purge_steps.get(seed))
+            folder = self.logdir / f"seed{seed}"
+            self._writers[seed] = self._writer_class(str(folder), purge_step=self.purge_steps.get(seed),
+                                                     filename_suffix=fresh_suffix(folder))
         return self._writers[seed]
 
     def write(self, row: dict) -> None:
