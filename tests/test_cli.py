@@ -239,7 +239,8 @@ def test_the_parsers_lists_match_what_they_name():
 
 def test_a_real_run_records_the_command_typed_and_benchmarks_nothing_by_default(tmp_path):
     """provenance.json says `python -m jaxlander train sarsa ...` (not .../jaxlander/__main__.py)
-    and names no machine folder, and Sarsa's speed benchmark (--bench-steps, a developer's measurement) is off unless asked."""
+    and names no machine folder, and Sarsa's speed benchmark (--bench-steps, a developer's
+    measurement) is off unless asked."""
     import os
 
     assert build_parser().parse_args(["train", "sarsa", "--out", "x"])._settings_defaults["bench_steps"] == 0

@@ -120,5 +120,6 @@ def test_the_absolute_path_check_sees_what_it_must():
 def test_no_committed_result_names_an_absolute_path(report):
     files = [p for p in committed_results() if (p.name == "REPORT.md") == report]
     assert files
-    found = {str(p.relative_to(ROOT)): sorted(set(hits)) for p in files if (hits := absolute_paths_in(recorded_text(p)))}
+    found = {str(p.relative_to(ROOT)): sorted(set(hits))
+             for p in files if (hits := absolute_paths_in(recorded_text(p)))}
     assert found == {}

@@ -121,7 +121,8 @@ def test_resumed_run_purges_the_steps_logged_after_its_checkpoint(tmp_path, monk
     rows = metrics_rows(out, 0)
     got = read_scalars(tb / "seed0")["charts/episodic_return"]
     assert len(list((tb / "seed0").glob("events.out.tfevents.*"))) == 2
-    assert sorted(p.name.rsplit(".", 1)[1] for p in (tb / "seed0").glob("events.out.tfevents.*")) == ["run000", "run001"]
+    suffixes = sorted(p.name.rsplit(".", 1)[1] for p in (tb / "seed0").glob("events.out.tfevents.*"))
+    assert suffixes == ["run000", "run001"]  # one file per writer, though both started in one second
     assert before > 0 and [s for s, _ in got] == [int(r["env_steps"]) for r in rows]
     assert [v for _, v in got] == pytest.approx([float(r["return"]) for r in rows], rel=1e-6)
 
