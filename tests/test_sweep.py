@@ -19,6 +19,7 @@ from pathlib import Path
 
 import pytest
 
+from jaxlander.provenance import recorded_path
 from jaxlander.sweep import cli as sweep
 from jaxlander.sweep.catalog import FILE_SWEEPS
 from jaxlander.sweep.cells import resolve_cell
@@ -184,6 +185,8 @@ def test_resume_skips_finished_cells_and_rerun_recomputes(tmp_path):
     cells, store, stats = run_spec(TINY_EVAL, tmp_path, executor="inline")
     assert stats.computed == 3  # the retrained cell, the clean source and the vanilla evaluation
     first = scores(store, cells)
+    for _, per_seed in first.values():  # each seed's agent on its own eval seed, as `train` does
+        assert {s: e["eval_seed"] for s, e in per_seed.items()} == {"0": 0, "1": 1}
     for c in cells:
         files = {p.name for p in store.path(c.hash).rglob("*") if p.is_file()}
         assert {"cell.json", "evals.csv"} <= files
@@ -513,7 +516,8 @@ def test_cells_are_reused_only_from_the_projects_sweep_folders_and_the_log_says_
     assert "= 3 cells: 0 to compute, 3 reused" in err and f"reusing finished cells from {source}" in err
     assert err.count(f") from {source}") == 3
     origins = strict_json(tmp_path / "c" / "provenance.json")["cell_origins"].values()
-    assert {(o["origin"], o.get("from")) for o in origins} == {("reused", str(source))}
+    # provenance.json names the store as a result does (relative to the repository, else <outside>/NAME)
+    assert {(o["origin"], o.get("from")) for o in origins} == {("reused", recorded_path(source))}
 
 
 def test_project_stores_are_the_shipped_sweeps_folders_only(tmp_path):
