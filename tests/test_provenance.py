@@ -115,10 +115,8 @@ def test_the_absolute_path_check_sees_what_it_must():
     assert absolute_paths_in("5x4y/7x5y, https://arxiv.org/abs/1, results/forces, '<outside>/a'") == []
 
 
-@pytest.mark.parametrize("report", [False, pytest.param(True, marks=pytest.mark.xfail(
-    strict=True, reason="REPORT.md is regenerated from the migrated provenance by `python -m jaxlander report`"))])
-def test_no_committed_result_names_an_absolute_path(report):
-    files = [p for p in committed_results() if (p.name == "REPORT.md") == report]
+def test_no_committed_result_names_an_absolute_path():
+    files = committed_results()
     assert files
     found = {str(p.relative_to(ROOT)): sorted(set(hits))
              for p in files if (hits := absolute_paths_in(recorded_text(p)))}
