@@ -1,8 +1,8 @@
 """jaxlander: RL agents on gymnasium's LunarLander under the uncertainties of Gadgil, Xin, Xu (2020).
 
 The public API, imported on first use so that `import jaxlander` (and every command's --help)
-stays fast: make_env, make_vec_env, EnvOptions, FORCE_REGIMES, ForceSpec, load_agent,
-save_agent_object, evaluate, EvalResult.
+stays fast: make_env, make_vec_env, EnvOptions, ConditionMixture, FORCE_REGIMES, ForceSpec,
+load_agent, save_agent_object, evaluate, EvalResult.
 
 Layout (imports point down this list; the shared top-level modules lander, io, provenance and
 stats import nothing of jaxlander's):
@@ -19,7 +19,7 @@ import importlib
 
 _API = {
     "make_env": "jaxlander.env.make", "make_vec_env": "jaxlander.env.make",
-    "EnvOptions": "jaxlander.env.options",
+    "EnvOptions": "jaxlander.env.options", "ConditionMixture": "jaxlander.env.mixture",
     "FORCE_REGIMES": "jaxlander.env.forces", "ForceSpec": "jaxlander.env.forces",
     "load_agent": "jaxlander.agents.saved", "save_agent_object": "jaxlander.agents.saved",
     "evaluate": "jaxlander.train.evaluate", "EvalResult": "jaxlander.train.evaluate",

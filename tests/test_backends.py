@@ -22,6 +22,8 @@ UNCERTAINTIES = [
     {"force": "regular_11"},
     {"noise": 0.05, "failure": 0.2, "force": "large"},
 ]
+# A condition drawn per episode (tests/test_mixture.py compares lean with gymnasium under it)
+MIXTURE = [{"weight": 2, "force": "large"}, {"noise": [0.0, 0.1], "failure": [0.0, 0.3], "force": ["none", "medium"]}]
 
 
 def _assert_same_trajectory(opts, *, n, steps, heuristic, seeds, backend="lean"):
@@ -88,7 +90,9 @@ def test_lean_time_limit_truncates_like_gymnasium():
     ("lean", "lean_mp", {"noise": 0.05, "failure": 0.2, "force": "medium"}),
     ("gymnasium", "gymnasium_mp", {"noise": 0.05, "failure": 0.2, "force": "medium"}),
     ("gymnasium", "gymnasium_mp", {"enable_wind": True, "wind_power": 15.0}),
-], ids=["lean_mp", "gymnasium_mp", "gymnasium_mp-wind"])
+    ("lean", "lean_mp", {"mixture": MIXTURE}),
+    ("gymnasium", "gymnasium_mp", {"mixture": MIXTURE}),
+], ids=["lean_mp", "gymnasium_mp", "gymnasium_mp-wind", "lean_mp-mixture", "gymnasium_mp-mixture"])
 def test_two_process_backend_equals_its_one_process_twin_including_info(one, two, opts):
     from jaxlander.env.backends.parallel import applied_forces
 

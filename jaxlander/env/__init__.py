@@ -1,8 +1,9 @@
 """The environment: gymnasium's LunarLander-v3 with the paper's uncertainties, and everything the
 one Python env loop needs around it.
 
-  options        EnvOptions: noise, failure, force, gymnasium kwargs, validated
-  wrappers       one gymnasium wrapper per uncertainty, each with its own RNG
+  options        EnvOptions: noise, failure, force (or a mixture), gymnasium kwargs, validated
+  mixture        ConditionMixture: a distribution over those conditions, one draw per episode
+  wrappers       one gymnasium wrapper per uncertainty, each with its own RNG, and the mixture's
   forces         the paper's six random-force regimes, in engine-power units
   gymnasium_env  the reference env: gymnasium's own LunarLander under those wrappers
   make           make_env / make_vec_env (picks a backend)

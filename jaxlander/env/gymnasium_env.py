@@ -7,14 +7,17 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, SyncVectorEnv
 
 from jaxlander.env.options import EnvOptions
-from jaxlander.env.wrappers import EngineFailure, NoisyObservation, RandomForce
+from jaxlander.env.wrappers import EngineFailure, NoisyObservation, RandomForce, wrap_mixture
 from jaxlander.lander import ENV_ID
 
 AUTORESET_MODE = AutoresetMode.NEXT_STEP
 
 
 def wrap(env: gym.Env, options: EnvOptions) -> gym.Env:
-    """Stack the perturbations: force nearest the physics, observation noise outermost."""
+    """Stack the perturbations: force nearest the physics, observation noise outermost (under a
+    mixture, the condition's draw outside them all)."""
+    if options.mixture is not None:
+        return wrap_mixture(env, options.mixture)
     if options.force is not None:
         env = RandomForce(env, options.force)
     if options.failure > 0:

@@ -6,6 +6,9 @@ Options compose; each perturbation is a wrapper with its own RNG (see wrappers.p
   failure  probability per step that the executed action is no-op.
   force    a regime from FORCE_REGIMES, a ForceSpec, or ((mean_x, sd_x), (mean_y, sd_y)) in
            engine-power units.
+  mixture  instead of the three: a ConditionMixture (or its list of tables, env/mixture.py); each
+           sub-env draws noise, failure and force afresh at every reset, and reports them in
+           info (condition_noise, condition_failure, condition_force).
 Vector envs use gymnasium's NEXT_STEP autoreset: the step after an episode ends resets that
 sub-env, ignores its action and returns reward 0. Learners mask that step (rollout.py).
 """
@@ -18,16 +21,17 @@ from jaxlander.env.gymnasium_env import make_single, gymnasium_vec_env
 from jaxlander.env.options import EnvOptions
 
 
-def make_env(*, noise=0.0, failure=0.0, force=None, seed=None, render_mode=None, **gym_kwargs) -> gym.Env:
+def make_env(*, noise=0.0, failure=0.0, force=None, mixture=None, seed=None, render_mode=None,
+             **gym_kwargs) -> gym.Env:
     """One LunarLander-v3 with the given uncertainties; reset once with `seed` if given."""
-    options = EnvOptions.build(noise=noise, failure=failure, force=force, **gym_kwargs)
+    options = EnvOptions.build(noise=noise, failure=failure, force=force, mixture=mixture, **gym_kwargs)
     env = make_single(options, render_mode=render_mode)
     if seed is not None:
         env.reset(seed=seed)
     return env
 
 
-def make_vec_env(num_envs: int, *, noise=0.0, failure=0.0, force=None, seed=None,
+def make_vec_env(num_envs: int, *, noise=0.0, failure=0.0, force=None, mixture=None, seed=None,
                  render_mode=None, backend="auto", **gym_kwargs) -> gym.vector.VectorEnv:
     """`num_envs` sub-envs with NEXT_STEP autoreset.
 
@@ -38,7 +42,7 @@ def make_vec_env(num_envs: int, *, noise=0.0, failure=0.0, force=None, seed=None
     """
     if not isinstance(num_envs, int) or isinstance(num_envs, bool) or num_envs < 1:
         raise ValueError(f"num_envs must be an int >= 1, got {num_envs!r}")
-    options = EnvOptions.build(noise=noise, failure=failure, force=force, **gym_kwargs)
+    options = EnvOptions.build(noise=noise, failure=failure, force=force, mixture=mixture, **gym_kwargs)
     from jaxlander.env.backends import choose_backend, make_backend_vec_env
 
     name = choose_backend(backend, num_envs, options, render_mode)

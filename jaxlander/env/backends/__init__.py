@@ -4,7 +4,7 @@
              Supports every option. Always available.
   lean       backends/lean.py: the same physics, random streams and wrappers, batched, bit-identical
              to gymnasium for the same seed and actions. Discrete actions, gravity, noise, failure,
-             force; no continuous actions, wind or rendering.
+             force and mixtures of them (env/mixture.py); no continuous actions, wind or rendering.
   lean_mp    lean split over two processes (backends/parallel.py): this process steps the first
              half of the sub-envs while a worker process steps the second half. Same results as
              lean; uses the second core. Needs num_envs >= 2.

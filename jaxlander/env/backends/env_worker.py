@@ -13,10 +13,11 @@ import os
 import sys
 
 
-from jaxlander.env.backends.parallel import applied_forces, half_env, read_byte, options_from_json, shared_arrays
+from jaxlander.env.backends.parallel import (applied_forces, half_env, options_from_json, read_byte, shared_arrays,
+                                             write_conditions)
 
 
-def _write_step(sh: dict, result) -> None:
+def _write_step(sh: dict, result, force_names) -> None:
     obs, reward, terminated, truncated, info = result
     sh["obs"][:] = obs
     sh["reward"][:] = reward
@@ -27,11 +28,15 @@ def _write_step(sh: dict, result) -> None:
     sh["executed"][:] = info.get("executed_action", 0)
     sh["failed"][:] = info.get("engine_failed", False)
     sh["applied"][:] = applied_forces(info, len(reward))
+    if force_names is not None:
+        write_conditions(sh, info, force_names)
 
 
 def serve(path: str, n: int, kind: str, options_json: str) -> None:
     sh = shared_arrays(path, n, create=False)
-    env = half_env(kind, n, options_from_json(options_json))
+    options = options_from_json(options_json)
+    env = half_env(kind, n, options)
+    force_names = None if options.mixture is None else options.mixture.force_names
     stdin, stdout = sys.stdin.fileno(), sys.stdout.fileno()
     os.set_blocking(stdin, False)
     while True:
@@ -40,10 +45,12 @@ def serve(path: str, n: int, kind: str, options_json: str) -> None:
             return
         if cmd == b"r":
             seeds = [int(s) if ok else None for s, ok in zip(sh["seeds"], sh["seeded"])]
-            obs, _ = env.reset(seed=seeds)
+            obs, info = env.reset(seed=seeds)
             sh["obs"][:] = obs
+            if force_names is not None:
+                write_conditions(sh, info, force_names)
         elif cmd == b"s":
-            _write_step(sh, env.step(sh["actions"].copy()))
+            _write_step(sh, env.step(sh["actions"].copy()), force_names)
         elif cmd != b"h":
             raise ValueError(f"unknown command {cmd!r}")
         os.write(stdout, b"k")

@@ -22,6 +22,8 @@ def envpool_why_not(num_envs, options, render_mode) -> str | None:
         import envpool  # noqa: F401
     except ImportError as err:
         return f"envpool is not installed ({err}; pip install 'jaxlander[envpool]')"
+    if options.mixture is not None:
+        return "mixture (conditions drawn per episode are not implemented on the envpool backend)"
     if options.force is not None:
         return f"force={options.force.name!r} (EnvPool has no access to the lander body)"
     if options.gym_kwargs:

@@ -10,8 +10,12 @@ Same seed and actions give bit-identical observations, rewards, terminations and
     over all sub-envs at once; the 1000-step time limit is a counter array.
 NEXT_STEP autoreset as gymnasium's SyncVectorEnv: the step after an episode ends resets that
 sub-env, ignores its action and returns reward 0 (seedless reset: the streams carry on).
-Supported: discrete actions, gravity, noise, failure, force. Not supported: continuous actions,
-wind, rendering (backends/__init__.py falls back to gymnasium for those).
+Each sub-env's episode condition (noise sd, failure probability, force) lives in arrays
+(conditions.py): fixed, or under a ConditionMixture drawn at every reset exactly as the
+reference wrapper draws it; a perturbation that is off in an episode draws nothing, as in
+wrappers.py.
+Supported: discrete actions, gravity, noise, failure, force, mixtures of them. Not supported:
+continuous actions, wind, rendering (backends/__init__.py falls back to gymnasium for those).
 """
 
 from __future__ import annotations
@@ -24,6 +28,7 @@ from gymnasium.envs.box2d.lunar_lander import FPS, LEG_DOWN, SCALE, VIEWPORT_H, 
 from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode
 
+from jaxlander.env.backends.conditions import EpisodeConditions
 from jaxlander.env.backends.lander_physics import HELIPAD_Y, RESET_DRAWS, Definitions, Lander, step_landers
 from jaxlander.env.backends.streams import SMALL, Streams, std_normal, uniform01
 from jaxlander.env.backends.spaces import set_lunar_lander_spaces
@@ -61,13 +66,10 @@ class LeanLunarLanderVec(gym.vector.VectorEnv):
         self._landers = [Lander() for _ in range(num_envs)]
         n = num_envs
         self._env_stream = Streams(n, uniform01, _BLOCK, _unseeded_env_rng)
-        self._noise_sd = np.array(options.noise) if options.noisy else None
         self._noise = Streams(n, std_normal, 8 * 32, lambda: _own_rng(None, _NOISE_STREAM))
         self._failure = Streams(n, uniform01, _BLOCK, lambda: _own_rng(None, _FAILURE_STREAM))
         self._force = Streams(n, std_normal, _BLOCK, lambda: _own_rng(None, _FORCE_STREAM))
-        if options.force is not None:
-            self._force_mean = np.array(options.force.mean_newtons, dtype=np.float64)
-            self._force_sd = np.array(options.force.sd_newtons, dtype=np.float64)
+        self._cond = EpisodeConditions(n, options)
         self._before = [[0.0, 0.0, 0.0] for _ in range(n)]  # (x, y, angle) after the last step
         self._prev_shaping = np.zeros(n)
         self._elapsed = np.zeros(n, dtype=np.int64)
@@ -92,7 +94,7 @@ class LeanLunarLanderVec(gym.vector.VectorEnv):
         self._started = True
         obs, _ = self._advance_any(np.ones(n, dtype=bool), np.zeros(n, dtype=np.int64))
         self._autoreset[:] = False
-        return obs, {}
+        return obs, self._cond.info()
 
     def step(self, actions):
         if not self._started:
@@ -119,18 +121,30 @@ class LeanLunarLanderVec(gym.vector.VectorEnv):
         self._noise.seed(i, _own_rng(seed, _NOISE_STREAM))
         self._failure.seed(i, _own_rng(seed, _FAILURE_STREAM))
         self._force.seed(i, _own_rng(seed, _FORCE_STREAM))
+        self._cond.seed(i, seed)
 
     def _advance_any(self, resetting: np.ndarray, actions: np.ndarray):
         return (self._advance_small if self.num_envs <= SMALL else self._advance)(resetting, actions)
 
     def _finish(self, obs, reward, terminated, resetting, info):
-        """Time limit and observation noise, shared by both paths."""
+        """Time limit, observation noise and the condition's info, shared by both paths."""
         self._elapsed = np.where(resetting, 0, self._elapsed + 1)
         truncated = ~resetting & (self._elapsed >= MAX_EPISODE_STEPS)
-        if self._noise_sd is not None:
-            z = self._noise.take(self._all, 8)  # (N, 8), reset observations are noisy too
-            obs = (obs + z * self._noise_sd).astype(np.float32)
+        c = self._cond
+        if c.may_noise:
+            rows = c.on(self._all, c.noise_on)
+            if rows.size == self.num_envs:
+                z = self._noise.take(self._all, 8)  # (N, 8), reset observations are noisy too
+                obs = (obs + z * c.noise_sd).astype(np.float32)
+            elif rows.size:
+                obs[rows] = (obs[rows] + self._noise.take(rows, 8) * c.noise_sd[rows]).astype(np.float32)
+        info.update(c.info())
         return obs, (reward, terminated, truncated, info)
+
+    def _build(self, i: int) -> None:
+        """Start sub-env i's next episode: its lander, and under a mixture its condition."""
+        self._landers[i].build(self._defs, self.gravity, self._env_stream.take_one(i, RESET_DRAWS))
+        self._cond.start_episode(i)
 
     def _advance_small(self, resetting: np.ndarray, actions: np.ndarray):
         """_advance for a few envs: the same draws and float64 operations, on Python lists."""
@@ -138,20 +152,23 @@ class LeanLunarLanderVec(gym.vector.VectorEnv):
         reset_l = resetting.tolist()
         for i, r in enumerate(reset_l):
             if r:
-                self._landers[i].build(self._defs, self.gravity, self._env_stream.take_one(i, RESET_DRAWS))
+                self._build(i)
         executed = [0 if r else a for r, a in zip(reset_l, actions.tolist())]
         info = {}
         stepping = ~resetting
-        if self.options.failure > 0 and not all(reset_l):
-            failed = [not r and self._failure.take_one(i, 1)[0] < self.options.failure for i, r in enumerate(reset_l)]
+        c = self._cond
+        if c.may_fail and not all(reset_l):
+            p = c.p.tolist()
+            failed = [not r and p[i] > 0 and self._failure.take_one(i, 1)[0] < p[i] for i, r in enumerate(reset_l)]
             executed = [0 if f else a for f, a in zip(failed, executed)]
             info.update(executed_action=np.array(executed, dtype=np.int64), _executed_action=stepping.copy(),
                         engine_failed=np.array(failed, dtype=bool), _engine_failed=stepping.copy())
         forces = None
-        if self.options.force is not None and not all(reset_l):
-            (mx, my), (sx, sy) = self._force_mean.tolist(), self._force_sd.tolist()
-            forces = [None if r else self._force.take_one(i, 2) for i, r in enumerate(reset_l)]
-            forces = [None if z is None else (mx + sx * z[0], my + sy * z[1]) for z in forces]
+        if c.may_force and not all(reset_l):
+            mean, sd, on = c.force_mean.tolist(), c.force_sd.tolist(), c.force_on.tolist()
+            forces = [None if r or not on[i] else self._force.take_one(i, 2) for i, r in enumerate(reset_l)]
+            forces = [None if z is None else (m[0] + s[0] * z[0], m[1] + s[1] * z[1])
+                      for z, m, s in zip(forces, mean, sd)]
             info.update(applied_force=np.array([f or (0.0, 0.0) for f in forces]), _applied_force=stepping.copy())
         dispersion = [self._env_stream.take_one(i, 2) for i in range(n)]
         flat = step_landers(self._landers, executed, dispersion, self._before, forces)
@@ -165,21 +182,27 @@ class LeanLunarLanderVec(gym.vector.VectorEnv):
         n = self.num_envs
         stepping = ~resetting
         for i in np.flatnonzero(resetting).tolist():
-            self._landers[i].build(self._defs, self.gravity, self._env_stream.take_one(i, RESET_DRAWS))
+            self._build(i)
         info = {}
         executed = np.where(stepping, actions, 0)
         rows_step = self._all[stepping]
-        if self.options.failure > 0 and rows_step.size:
+        c = self._cond
+        if c.may_fail and rows_step.size:
             failed = np.zeros(n, dtype=bool)
-            failed[rows_step] = self._failure.take(rows_step, 1)[:, 0] < self.options.failure
+            rows = c.on(rows_step, c.p > 0)
+            if rows.size:
+                failed[rows] = self._failure.take(rows, 1)[:, 0] < c.p[rows]
             executed = np.where(failed, 0, executed)
             info.update(executed_action=executed.copy(), _executed_action=stepping.copy(),
                         engine_failed=failed, _engine_failed=stepping.copy())
         forces = None
-        if self.options.force is not None and rows_step.size:
+        if c.may_force and rows_step.size:
             applied = np.zeros((n, 2))
-            applied[rows_step] = self._force_mean + self._force_sd * self._force.take(rows_step, 2)
-            forces = [tuple(f) if s else None for f, s in zip(applied.tolist(), stepping.tolist())]
+            rows = c.on(rows_step, c.force_on)
+            if rows.size:
+                applied[rows] = c.force_mean[rows] + c.force_sd[rows] * self._force.take(rows, 2)
+            pushed = (stepping & c.force_on).tolist()
+            forces = [tuple(f) if s else None for f, s in zip(applied.tolist(), pushed)]
             info.update(applied_force=applied, _applied_force=stepping.copy())
         dispersion = self._env_stream.take(self._all, 2).tolist()
         raw = np.array(step_landers(self._landers, executed.tolist(), dispersion, self._before, forces),

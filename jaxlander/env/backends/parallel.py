@@ -75,6 +75,7 @@ def _fields(n: int) -> list[tuple[str, str, tuple]]:
         ("obs", "f4", (n, 8)), ("reward", "f8", (n,)), ("terminated", "u1", (n,)),
         ("truncated", "u1", (n,)), ("executed", "i8", (n,)), ("failed", "u1", (n,)),
         ("applied", "f8", (n, 2)), ("stepped", "u1", (n,)),
+        ("cond_noise", "f8", (n,)), ("cond_failure", "f8", (n,)), ("cond_force", "i8", (n,)),
     ]
 
 
@@ -99,6 +100,7 @@ def options_to_json(options) -> str:
     return json.dumps({
         "noise": list(options.noise), "failure": options.failure, "gym_kwargs": options.gym_kwargs,
         "force": None if force is None else {"mean": list(force.mean), "sd": list(force.sd), "name": force.name},
+        "mixture": None if options.mixture is None else options.mixture.to_list(),
     })
 
 
@@ -108,7 +110,29 @@ def options_from_json(text: str):
 
     d = json.loads(text)
     force = d["force"] and ForceSpec(mean=tuple(d["force"]["mean"]), sd=tuple(d["force"]["sd"]), name=d["force"]["name"])
-    return EnvOptions.build(noise=d["noise"], failure=d["failure"], force=force, **d["gym_kwargs"])
+    return EnvOptions.build(noise=d["noise"], failure=d["failure"], force=force, mixture=d.get("mixture"),
+                            **d["gym_kwargs"])
+
+
+CONDITION_KEYS = ("condition_noise", "condition_failure", "condition_force")
+
+
+def write_conditions(sh: dict, info: dict, force_names: tuple[str, ...]) -> None:
+    """A half env's episode conditions (its info under a mixture) into the shared file; the
+    force as its index in the mixture's force_names."""
+    sh["cond_noise"][:] = info["condition_noise"]
+    sh["cond_failure"][:] = info["condition_failure"]
+    sh["cond_force"][:] = [force_names.index(f) for f in info["condition_force"].tolist()]
+
+
+def read_conditions(here: dict, sh: dict, force_names: tuple[str, ...]) -> dict:
+    """The conditions of both halves as one info dict (every sub-env has one: masks all true)."""
+    far_force = np.array([force_names[i] for i in sh["cond_force"].tolist()], dtype=object)
+    out = {}
+    for key, far in zip(CONDITION_KEYS, (sh["cond_noise"].copy(), sh["cond_failure"].copy(), far_force)):
+        out[key] = np.concatenate([np.asarray(here[key], dtype=far.dtype), far])
+        out["_" + key] = np.ones(len(out[key]), dtype=bool)
+    return out
 
 
 def _worker_environ() -> dict[str, str]:
@@ -169,9 +193,11 @@ class TwoProcessVec(gym.vector.VectorEnv):
         self._shared["seeded"][:] = [s is not None for s in far]
         self._shared["seeds"][:] = [0 if s is None else s for s in far]
         self._send(b"r")
-        obs_here, _ = self._here.reset(seed=seeds[: self.local])
+        obs_here, info_here = self._here.reset(seed=seeds[: self.local])
         self._wait()
-        return np.concatenate([obs_here, self._shared["obs"]]), {}
+        info = {} if self.options.mixture is None else read_conditions(
+            info_here, self._shared, self.options.mixture.force_names)
+        return np.concatenate([obs_here, self._shared["obs"]]), info
 
     def step(self, actions):
         actions = np.asarray(actions)
@@ -191,9 +217,9 @@ class TwoProcessVec(gym.vector.VectorEnv):
         stepped_far = sh["stepped"].astype(bool)
         out = {}
         pairs = []
-        if self.options.failure > 0:
+        if self.options.may_fail:
             pairs += [("executed_action", sh["executed"]), ("engine_failed", sh["failed"].astype(bool))]
-        if self.options.force is not None:
+        if self.options.may_force:
             pairs += [("applied_force", sh["applied"])]
         for key, far in pairs:
             if key not in here and not stepped_far.any():
@@ -206,6 +232,8 @@ class TwoProcessVec(gym.vector.VectorEnv):
                 mask = np.zeros(self.local, dtype=bool)
             out[key] = np.concatenate([mine, far])  # the worker wrote zeros where it did not step
             out["_" + key] = np.concatenate([mask, stepped_far])
+        if self.options.mixture is not None:
+            out.update(read_conditions(here, sh, self.options.mixture.force_names))
         return out
 
     def close(self, **kwargs):
