@@ -1,6 +1,8 @@
 """What `train` writes under its --out folder, every file atomically.
 
-  returns.csv        seed, episode, return, length, truncated, env_steps (every episode)
+  returns.csv        seed, episode, return, length, truncated, env_steps (every episode); trained
+                     under a condition mixture, also noise, failure, force: the condition the
+                     episode ran in (readers that name their columns read both kinds)
   evaluations.csv    greedy evaluations during training, if the trainer made any
   evaluation.json    final greedy evaluation per seed and the across-seed mean with 95% CI
   curve.png          the paper's curve ("blocks": means of 100-episode blocks; "rolling":
@@ -34,12 +36,27 @@ def csv_text(header: list[str], rows) -> str:
     return buffer.getvalue()
 
 
-def returns_rows(result: TrainResult):
+RETURNS_COLUMNS = ["seed", "episode", "return", "length", "truncated", "env_steps"]
+CONDITION_COLUMNS = ["noise", "failure", "force"]  # under a mixture: the episode's condition
+
+
+def returns_rows(result: TrainResult, conditions: bool = False):
+    """returns.csv's rows: RETURNS_COLUMNS, and with `conditions` CONDITION_COLUMNS after them."""
     for run in result.runs:
         ep = run.episodes
         for i in range(ep.ret.size):
-            yield (run.seed, i, f"{ep.ret[i]:.4f}", int(ep.length[i]), int(ep.truncated[i]),
+            row = (run.seed, i, f"{ep.ret[i]:.4f}", int(ep.length[i]), int(ep.truncated[i]),
                    int(ep.end_step[i]))
+            if conditions:
+                row += (f"{ep.noise[i]:.6g}", f"{ep.failure[i]:.6g}", str(ep.force[i]))
+            yield row
+
+
+def returns_csv(result: TrainResult) -> str:
+    """returns.csv of a run; the condition columns when it trained under a mixture."""
+    conditions = bool(result.env_options.get("mixture"))
+    header = RETURNS_COLUMNS + (CONDITION_COLUMNS if conditions else [])
+    return csv_text(header, returns_rows(result, conditions))
 
 
 def evaluation_summary(final_evals: dict) -> dict:
@@ -64,8 +81,7 @@ def write_training_outputs(out_dir, result: TrainResult, *, final_evals: dict, c
     if curve not in CURVES:
         raise ValueError(f"curve must be one of {CURVES}, got {curve!r}")
     out = Path(out_dir)
-    atomic_write_text(out / "returns.csv", csv_text(
-        ["seed", "episode", "return", "length", "truncated", "env_steps"], returns_rows(result)))
+    atomic_write_text(out / "returns.csv", returns_csv(result))
     evals = [dict(seed=run.seed, **e) for run in result.runs for e in run.evaluations]
     if evals:
         keys = sorted({k for e in evals for k in e})

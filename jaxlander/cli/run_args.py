@@ -15,7 +15,7 @@ from jaxlander.cli.errors import UsageError, refused, writable_folder
 from jaxlander.train.resume import (CHECKPOINT_NAME, DEFAULT_CHECKPOINT_EVERY, CheckpointEvery, RunDir,
                                     read_run_meta, resume_hint)
 
-ENV_DEFAULTS = {"noise": 0.0, "failure": 0.0, "force": None, "wind": None, "backend": "auto"}
+ENV_DEFAULTS = {"noise": 0.0, "failure": 0.0, "force": None, "mixture": None, "wind": None, "backend": "auto"}
 
 
 def _every(text: str) -> CheckpointEvery:

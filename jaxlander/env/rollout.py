@@ -4,7 +4,8 @@ gymnasium's NEXT_STEP autoreset: after sub-env i ends an episode (terminated or 
 the next `step` resets it, ignores its action and returns the first observation of a new
 episode with reward 0. That step is not a transition; `Transition.reset_step` marks it so
 learners can mask it. Sub-envs are grouped (a population: group g owns sub-envs
-g*E .. g*E+E-1), and each group counts its finished episodes separately.
+g*E .. g*E+E-1), and each group counts its finished episodes separately. Under a condition
+mixture each finished episode also keeps the condition it ran in (from the step's info).
 """
 
 from __future__ import annotations
@@ -34,6 +35,11 @@ class Episodes(NamedTuple):
     length: np.ndarray  # (n,) int32, steps
     truncated: np.ndarray  # (n,) bool, ended by the time limit
     end_step: np.ndarray  # (n,) int64, the group's env steps when it ended
+    # The episode's condition under a mixture (env/mixture.py); NaN and "" where the env draws
+    # none. None only in Episodes built by hand.
+    noise: np.ndarray | None = None  # (n,) float64, sd on the observed x
+    failure: np.ndarray | None = None  # (n,) float64, no-op probability
+    force: np.ndarray | None = None  # (n,) str, a regime name or "none"
 
 
 class VecRollout:
@@ -57,7 +63,8 @@ class VecRollout:
         self._prev_done = np.zeros(n, dtype=bool)
         self.group_steps = np.zeros(num_groups, dtype=np.int64)  # real transitions per group
         self.episodes_done = np.zeros(num_groups, dtype=np.int64)
-        self._log: list[tuple] = []
+        self._log: list[tuple] = []  # (group, env, return, length, truncated, end_step) per episode
+        self._conditions: list[tuple] = []  # (noise, failure, force) per episode, beside _log
 
     def step(self, actions: np.ndarray) -> Transition:
         obs, reward, terminated, truncated, info = self.env.step(np.asarray(actions))
@@ -73,14 +80,15 @@ class VecRollout:
             np.add.at(self.episodes_done, groups, 1)
             for i, g in zip(idx, groups):
                 self._log.append((g, i, self._ret[i], self._len[i], truncated[i], self.group_steps[g]))
+            self._conditions.extend(_conditions(info, idx))
         self._prev_done = done
         self.obs = obs
         return Transition(obs, reward.astype(np.float32), terminated & real, truncated & real,
                           reset_step, info)
 
     def episodes(self, group: int | None = None) -> Episodes:
-        rows = self._log if group is None else [r for r in self._log if r[0] == group]
-        cols = list(zip(*rows)) if rows else [()] * 6
+        rows = [(*r, *c) for r, c in zip(self._log, self._conditions) if group is None or r[0] == group]
+        cols = list(zip(*rows)) if rows else [()] * 9
         return Episodes(
             group=np.array(cols[0], dtype=np.int32),
             env=np.array(cols[1], dtype=np.int32),
@@ -88,8 +96,21 @@ class VecRollout:
             length=np.array(cols[3], dtype=np.int32),
             truncated=np.array(cols[4], dtype=bool),
             end_step=np.array(cols[5], dtype=np.int64),
+            noise=np.array(cols[6], dtype=np.float64),
+            failure=np.array(cols[7], dtype=np.float64),
+            force=np.array(cols[8], dtype=str),
         )
 
     def recent_mean_return(self, window: int = 100) -> float:
         rets = [r[2] for r in self._log[-window:]]
         return float(np.mean(rets)) if rets else float("nan")
+
+
+def _conditions(info: dict, idx: np.ndarray) -> list[tuple]:
+    """(noise, failure, force) of the sub-envs `idx` from a step's info: the episode that just
+    ended, since NEXT_STEP autoreset draws the next condition only on the following step."""
+    if "condition_force" not in info:
+        return [(np.nan, np.nan, "")] * len(idx)
+    noise, failure, force = (info[k][idx].tolist() for k in ("condition_noise", "condition_failure",
+                                                               "condition_force"))
+    return list(zip(noise, failure, force))

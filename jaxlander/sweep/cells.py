@@ -77,12 +77,22 @@ FORCE_STEP_FACTOR = 2.8
 FORCE_REGIME_FACTOR = {"medium": 2644 / 1729, "large": 2315 / 1729}  # over the regular forces' mean
 
 
-def env_step_factor(env: dict | None) -> float:
-    """How much dearer an env step of a cell is in `env` than in the clean env."""
-    force = (env or {}).get("force", "none")
+def _force_step_factor(force: str) -> float:
     if force == "none":
         return 1.0
     return FORCE_STEP_FACTOR * FORCE_REGIME_FACTOR.get(force, 1.0)
+
+
+def env_step_factor(env: dict | None) -> float:
+    """How much dearer an env step of a cell is in `env` than in the clean env (under a mixture,
+    the mean over its components' forces, by weight: a guess until mixture cells are timed)."""
+    env = env or {}
+    if env.get("mixture"):
+        comps = env["mixture"]
+        total = sum(c["weight"] for c in comps)
+        return sum(c["weight"] * sum(map(_force_step_factor, c["force"])) / len(c["force"])
+                   for c in comps) / total
+    return _force_step_factor(env.get("force", "none"))
 
 
 def dqn_step_units(config: dict, step_factor: float = 1.0) -> float:
@@ -224,6 +234,10 @@ def env_label(env: EnvSettings) -> str:
         parts.append(env.force)
     if env.wind:
         parts.append(f"wind {env.wind:g}")
+    if env.mixture:
+        from jaxlander.env.mixture import ConditionMixture
+
+        parts.append(ConditionMixture.build(list(env.mixture)).describe())
     return " + ".join(parts) or "clean"
 
 

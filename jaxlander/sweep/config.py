@@ -1,7 +1,10 @@
 """Sweep files: sweeps/NAME.toml, read with the standard library's tomllib.
 
   description = "..."
-  [base]            settings every cell starts from (dotted keys: sarsa.alpha = 0.3)
+  [base]            settings every cell starts from (dotted keys: sarsa.alpha = 0.3); the env's
+                    condition is env.noise / env.failure / env.force / env.wind, or a condition
+                    drawn per episode, env.mixture = [{weight = 2, force = "large"},
+                    {noise = [0, 0.1], failure = [0, 0.3]}] (jaxlander.env.mixture)
   [grid]            axes; the cells are their product. An axis is either a setting key with a
                     list of values ("sarsa.scheme" = ["5x4y", "naive"]) or a free name with a
                     list of tables of settings (agent = [{algorithm = "sarsa"}, ...]); a

@@ -13,7 +13,7 @@ import importlib
 import inspect
 import types
 import typing
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from numbers import Real
 
 KINDS = ("train", "evaluate")
@@ -54,9 +54,17 @@ class EnvSettings:
     failure: float = 0.0  # probability per step that the executed action is no-op
     force: str = "none"  # a regime of jaxlander.env.forces.FORCE_REGIMES, or "none"
     wind: float = 0.0  # gymnasium's wind_power; 0 = no wind
+    # A condition drawn per episode instead of noise/failure/force (jaxlander.env.mixture): the
+    # tables {weight, noise, failure, force}, held in their canonical spelling. Left out of the
+    # cell hash while empty, so the cells stored before it existed keep theirs.
+    mixture: tuple[dict, ...] = field(default=(), metadata={"omit_default": True})
 
     def __post_init__(self):
         from jaxlander.env.forces import FORCE_REGIMES
+        from jaxlander.env.mixture import ConditionMixture
+
+        if self.mixture:
+            object.__setattr__(self, "mixture", tuple(ConditionMixture.build(list(self.mixture)).to_list()))
 
         if self.force != "none" and self.force not in FORCE_REGIMES:
             raise ValueError(f"force must be 'none' or one of {sorted(FORCE_REGIMES)}, got {self.force!r}")
@@ -71,6 +79,8 @@ class EnvSettings:
                   "force": None if self.force == "none" else self.force}
         if self.wind > 0:
             kwargs.update(enable_wind=True, wind_power=self.wind)
+        if self.mixture:
+            kwargs["mixture"] = list(self.mixture)
         return kwargs
 
     @property
@@ -246,7 +256,8 @@ def build_dataclass(cls, values: dict, section: str, base=None):
 
 
 def config_dict(obj) -> dict:
-    """A built config as JSON-friendly data (tuples -> lists), for hashing and cell.json."""
+    """A built config as JSON-friendly data (tuples -> lists), for hashing and cell.json. A field
+    declared with metadata {"omit_default": True} is left out while it holds its default."""
     def plain(v):
         if isinstance(v, (tuple, list)):
             return [plain(x) for x in v]
@@ -256,4 +267,5 @@ def config_dict(obj) -> dict:
             return v
         return str(v)
 
-    return {f.name: plain(getattr(obj, f.name)) for f in dataclasses.fields(obj) if f.init}
+    return {f.name: plain(getattr(obj, f.name)) for f in dataclasses.fields(obj)
+            if f.init and not (f.metadata.get("omit_default") and getattr(obj, f.name) == f.default)}

@@ -11,6 +11,7 @@ import argparse
 import math
 
 from jaxlander.env.forces import FORCE_REGIMES
+from jaxlander.env.mixture import ConditionMixture
 
 
 def int_range(low: int, high: int | None = None):
@@ -92,6 +93,26 @@ def parse_hidden(text: str) -> tuple[int, ...]:
     return sizes * 2 if len(sizes) == 1 else sizes
 
 
+def mixture_spec(text: str) -> list[dict]:
+    """--mixture: a .toml file or an inline TOML list of tables -> the mixture's canonical list
+    (JSON-friendly, so a checkpoint can store it and --resume compare it)."""
+    try:
+        return ConditionMixture.parse(text).to_list()
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+MIXTURE_HELP = (
+    "draw every episode's condition from a mixture: each sub-env draws its noise, failure and "
+    "force afresh at each reset, from a seeded stream of its own (a training run's returns.csv "
+    "records each episode's). SPEC is a .toml file holding `mixture = [...]` (or [[mixture]] tables), or that "
+    "list inline: '[{weight = 2, force = \"large\"}, {noise = [0, 0.1], failure = [0, 0.3], "
+    "force = [\"none\", \"medium\"]}]'. Each table: weight (default 1), noise (an sd on x, or "
+    "[low, high] drawn uniformly; default 0), failure (a probability or [low, high]; default 0), "
+    "force (a regime, 'none', or a list to pick from uniformly; default 'none'). Replaces --noise, "
+    "--failure and --force (default: no mixture)")
+
+
 def add_env_args(parser: argparse.ArgumentParser, backend: bool = True) -> None:
     g = parser.add_argument_group("environment (the paper's uncertainties; they combine; default: none)")
     g.add_argument("--noise", type=noise_sd, default=0.0, metavar="SD",
@@ -102,6 +123,7 @@ def add_env_args(parser: argparse.ArgumentParser, backend: bool = True) -> None:
     g.add_argument("--force", default=None, metavar="REGIME", choices=tuple(FORCE_REGIMES),
                    help=f"push the lander with a random force each step; REGIME is one of "
                         f"{', '.join(FORCE_REGIMES)} (the paper's, weakest to strongest; default: none)")
+    g.add_argument("--mixture", type=mixture_spec, default=None, metavar="SPEC", help=MIXTURE_HELP)
     g.add_argument("--wind", type=float_range(None), default=None, metavar="POWER",
                    help="gymnasium's own wind at this power (gymnasium suggests 0 to 20; default: no wind)")
     if backend:
@@ -120,6 +142,8 @@ def env_options(args: argparse.Namespace) -> dict:
     """The make_env keyword arguments named by the CLI flags (validated by make_env); the
     backend is separate (args.backend)."""
     options = {"noise": args.noise, "failure": args.failure, "force": args.force}
+    if getattr(args, "mixture", None) is not None:
+        options["mixture"] = args.mixture
     if getattr(args, "wind", None) is not None:
         options.update(enable_wind=True, wind_power=args.wind)
     return options
