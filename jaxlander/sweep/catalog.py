@@ -26,6 +26,7 @@ SWEEP_HELP = {
     "sarsa-full": "Sarsa at 10,000 episodes, gamma 0.95 and 0.99: clean, noise, failure (not in paper)",
     "sarsa-ablation": "Sarsa 5x4y vs 7x5y, one setting changed: gamma, envs per seed, epsilon (part of paper)",
     "dqn-ablation": "the paper's DQN at 128 units with and without a target network (part of paper)",
+    "robust": "beyond the paper: a generalist DQN trained over a mixture of conditions vs the specialists",
 }
 SWEEP_NAMES = tuple(SWEEP_HELP)
 FILE_SWEEPS = tuple(n for n in SWEEP_NAMES if n != "paper")  # the names with a file of their own

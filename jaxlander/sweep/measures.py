@@ -93,7 +93,7 @@ def _returns_columns(path: str, mtime_ns: int) -> dict[str, dict[str, np.ndarray
     with open(path, newline="") as f:
         for r in csv.DictReader(f):
             for column, value in r.items():
-                if column != "seed":
+                if column not in ("seed", "force"):  # force: a mixture cell's regime name, not a number
                     per_seed.setdefault(column, {}).setdefault(r["seed"], []).append(float(value))
     return {column: {seed: np.array(v) for seed, v in seeds.items()} for column, seeds in per_seed.items()}
 

@@ -139,7 +139,7 @@ def _evals_csv(evals: dict) -> str:
 
 def run_cell(payload: dict) -> dict[str, bytes]:
     """Train and/or evaluate one cell; its files as {relative path: bytes}."""
-    from jaxlander.analysis.outputs import csv_text, evaluation_summary, returns_rows
+    from jaxlander.analysis.outputs import evaluation_summary, returns_csv
     from jaxlander.sweep.cells import build_config
 
     start, cpu_start = time.perf_counter(), time.process_time()
@@ -152,8 +152,7 @@ def run_cell(payload: dict) -> dict[str, bytes]:
         result = train(payload["algorithm"], config, seeds, EnvSettings(**settings["env"]).make_env_kwargs(),
                        settings["train_options"], on_progress=report)
         agents = {run.seed: run.agent for run in result.runs}
-        files["returns.csv"] = csv_text(["seed", "episode", "return", "length", "truncated", "env_steps"],
-                                        returns_rows(result)).encode()
+        files["returns.csv"] = returns_csv(result).encode()  # + the condition columns under a mixture
         for seed, agent in agents.items():
             files[f"agents/seed{seed}.npz"] = _agent_bytes(agent)
         record.update(train_wall_time_s=result.wall_time_s, env_steps=result.env_steps,
