@@ -50,10 +50,34 @@ def package_versions() -> dict[str, str]:
     return versions
 
 
+# The vector extensions XLA's CPU code generator may use: a matrix product can round differently
+# with and without them, so a DQN's floats (and its score) are the same only on the same kind.
+VECTOR_EXTENSIONS = ("sse4_2", "avx", "avx2", "fma", "avx512f", "avx512bw", "avx512vl", "avx512_vnni",
+                     "avx512_bf16", "amx_tile", "asimd", "sve", "sve2")
+
+
+def cpu_description(cpuinfo: str | None = None) -> dict[str, object]:
+    """{"cpu_model", "vector_extensions"} from /proc/cpuinfo (Linux); the platform's name elsewhere."""
+    if cpuinfo is None:
+        try:
+            cpuinfo = Path("/proc/cpuinfo").read_text(encoding="utf-8", errors="replace")
+        except OSError:
+            cpuinfo = ""
+    fields: dict[str, str] = {}
+    for line in cpuinfo.splitlines():
+        key, sep, value = line.partition(":")
+        if sep:
+            fields.setdefault(key.strip().lower(), value.strip())
+    model = fields.get("model name") or fields.get("cpu model") or platform.processor() or platform.machine()
+    flags = set((fields.get("flags") or fields.get("features") or "").split())
+    return {"cpu_model": model, "vector_extensions": [f for f in VECTOR_EXTENSIONS if f in flags]}
+
+
 def machine() -> dict[str, object]:
     return {
         "platform": platform.platform(),
         "processor": platform.processor() or platform.machine(),
+        **cpu_description(),
         "cpu_count": os.cpu_count(),
         "python": sys.version.split()[0],
     }

@@ -121,3 +121,22 @@ def test_no_committed_result_names_an_absolute_path():
     found = {str(p.relative_to(ROOT)): sorted(set(hits))
              for p in files if (hits := absolute_paths_in(recorded_text(p)))}
     assert found == {}
+
+
+# The CPU a result ran on: a DQN's floats can differ between CPUs with other vector extensions.
+
+def test_the_cpu_model_and_its_vector_extensions_are_read_from_cpuinfo():
+    from jaxlander.provenance import cpu_description
+
+    x86 = "processor\t: 0\nmodel name\t: AMD EPYC 7B13\nflags\t\t: fpu sse4_2 avx avx2 fma\n\nprocessor\t: 1\n"
+    assert cpu_description(x86) == {"cpu_model": "AMD EPYC 7B13", "vector_extensions": ["sse4_2", "avx", "avx2", "fma"]}
+    arm = "processor\t: 0\nFeatures\t: fp asimd evtstrm sve\nCPU implementer\t: 0x41\n"
+    assert cpu_description(arm)["vector_extensions"] == ["asimd", "sve"]
+
+
+def test_provenance_names_the_cpu_it_ran_on():
+    from jaxlander.provenance import machine
+
+    described = machine()
+    assert isinstance(described["cpu_model"], str) and described["cpu_model"]
+    assert isinstance(described["vector_extensions"], list)
