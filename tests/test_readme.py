@@ -20,11 +20,27 @@ def test_the_readme_commands_install_through_the_constraints_file(marker):
     assert "pip install -c constraints.txt " in _command(marker)
 
 
-@pytest.mark.parametrize("page", ["README.md", "results/NOTES.md"])
-def test_every_relative_link_resolves(page):
+PAGES = ["README.md", "results/REPORT.md"] + sorted(
+    str(p.relative_to(ROOT)) for p in (ROOT / "results").glob("*/README.md"))
+
+
+def _targets(text: str) -> list[str]:
+    """Markdown links and images, and HTML <img src>: the local ones, without #anchors."""
+    found = re.findall(r'\]\(([^)\s]+)(?:\s+"[^"]*")?\)', text) + re.findall(r'<img[^>]*\ssrc="([^"]+)"', text)
+    return [t.split("#", 1)[0] for t in found if not re.match(r"[a-z]+:", t) and not t.startswith("#")]
+
+
+def test_the_link_finder_sees_links_and_images():
+    text = '[a](x/y.md) ![b](p.png "t") <img src="g.gif" width="3"> [c](https://e.org) [d](#s) [e](z.md#s)'
+    assert _targets(text) == ["x/y.md", "p.png", "z.md", "g.gif"]
+
+
+@pytest.mark.parametrize("page", PAGES)
+def test_every_relative_link_and_image_resolves(page):
     path = ROOT / page
-    targets = re.findall(r"\]\(([^)#\s]+)(?:#[^)]*)?\)", path.read_text(encoding="utf-8"))
-    local = [t for t in targets if not re.match(r"[a-z]+:", t)]
-    assert local, f"{page} links nothing"
-    missing = [t for t in local if not (path.parent / t).exists()]
+    missing = [t for t in _targets(path.read_text(encoding="utf-8")) if not (path.parent / t).exists()]
     assert missing == [], f"{page} links to missing files"
+
+
+def test_the_readme_stays_a_front_page():
+    assert len((ROOT / "README.md").read_text(encoding="utf-8")) <= 10_000
