@@ -322,7 +322,7 @@ def test_quick_shipped_sweep_smoke(tmp_path, name):
     assert r.returncode == 0, r.stderr
     rows = read_csv(out / "summary.csv")
     assert {(row["agent"], row["variant"]) for row in rows} == {
-        (a, v) for a in ("sarsa", "dqn") for v in ("vanilla", "retrained")}
+        (a, v) for a in ("sarsa", "dqn") for v in ("vanilla", "retrained")} | {("sarsa gamma 0.99 (variant)", "vanilla")}
     assert all(row["env.failure"] == "0.2" and row["mean"] for row in rows)
     assert (out / "fig-failure.png").is_file() and (out / "provenance.json").is_file()
 

@@ -222,9 +222,22 @@ def test_figure_shape_keys_are_checked_when_the_file_is_read(tmp_path):
     bad(tmp_path, scores + "ylim = [300, -400]\n", "ylim must be [low, high] with low < high")
     bad(tmp_path, scores + "hue = []\n", "hue must be a key or a non-empty array of keys")
     bad(tmp_path, scores + "hue = 3\n", "hue must be str or list, got 3")
-    spec = load_sweep(write(tmp_path, TINY.split("[[figures]]")[0] + scores + 'labels = { sarsa = "Sarsa" }\n'))
-    with pytest.raises(SweepConfigError, match=r"labels names \['sarsa'\], not a hue or panel"):
+    spec = load_sweep(write(tmp_path, TINY.split("[[figures]]")[0] + scores + 'labels = { sarsaa = "Sarsa" }\n'))
+    with pytest.raises(SweepConfigError, match=r"labels names \['sarsaa'\], not an x category, hue or panel"):
         check_paper_names(spec, spec.cells((0,)))
+
+
+def test_labels_word_the_x_categories_of_a_scores_figure(tmp_path, figures):
+    """`labels` may name an x category: its tick reads as the words, the data keep the name."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    bars = [plots.Bar(x="sarsa", hue="", mean=1.0, low=0.0, high=2.0, seed_means=(1.0,)),
+            plots.Bar(x="dqn", hue="", mean=2.0, low=1.0, high=3.0, seed_means=(2.0,))]
+    plots.scores_figure(tmp_path / "s.png", bars, title="t", xs=["sarsa", "dqn"], hues=[""],
+                        x_labels={"sarsa": "faithful table (gamma 0.95)"})
+    ax = figures["s"].axes[0]
+    assert [t.get_text() for t in ax.get_xticklabels()] == ["faithful table (gamma 0.95)", "dqn"]
 
 
 def test_shipped_hidden_size_figures_split_the_presets(tmp_path):

@@ -220,13 +220,14 @@ def training_curve_figure(path, per_seed: list[np.ndarray], *, curve: str, title
 
 
 def scores_figure(path, bars: list[Bar], *, title: str, xs: list[str], hues: list[str],
-                  hue_title: str | None = None, hue_labels: dict | None = None, references=(),
-                  ylabel: str | None = None, ylim=None):
+                  hue_title: str | None = None, hue_labels: dict | None = None, x_labels: dict | None = None,
+                  references=(), ylabel: str | None = None, ylim=None):
     """Bars of mean greedy score with 95% CIs per x category (one colour per hue), each
     seed's score as a dot, the 200 line, and the paper's values as markers or lines.
 
     One bar per (x, hue): two bars on one spot are refused (ValueError naming them). A hue's
-    legend entry is its words in `hue_labels`, else "hue_title: hue". With `ylim` the axis stays
+    legend entry is its words in `hue_labels`, else "hue_title: hue"; an x category's tick is its
+    words in `x_labels`, else the category. With `ylim` the axis stays
     there and what lies outside it (a mean, a CI, a seed) is written beside its bar."""
     spots = [(b.x, b.hue) for b in bars]
     twice = sorted({s for s in spots if spots.count(s) > 1})
@@ -259,7 +260,7 @@ def scores_figure(path, bars: list[Bar], *, title: str, xs: list[str], hues: lis
         if ylim is not None and _off_axis(ax, pos, b, ylim, first="off" not in labelled):
             labelled.add("off")
     ax.set_xticks(range(len(xs)))
-    ax.set_xticklabels(xs, rotation=20, ha="right", fontsize=8)
+    ax.set_xticklabels([(x_labels or {}).get(x, x) for x in xs], rotation=20, ha="right", fontsize=8)
     ax.axhline(0, color="grey", lw=0.8)
     ax.axhline(SOLVED, color="grey", ls=":", lw=1, label=f"solved ({SOLVED:g})")
     draw_references(ax, references, position=position)

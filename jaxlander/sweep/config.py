@@ -15,7 +15,7 @@
   [[figures]]       figures this sweep reproduces (sweep/figures.py): name, type ("curves" or
                     "scores"), title, where (the cells drawn), x (scores: the setting on x;
                     curves: "episode" or "env_steps"), hue (a key or an array of keys: one
-                    colour per value), labels (the words a hue or panel value is shown as:
+                    colour per value), labels (the words an x, hue or panel value is shown as:
                     { vanilla = "trained clean" }), ylim ([low, high]: what lies outside is
                     named, not drawn), curves only: curve, panel (one axes per value of a key),
                     seeds (true: each seed its own thin line); and the paper's own values to draw

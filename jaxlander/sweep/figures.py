@@ -106,11 +106,11 @@ def check_paper_names(spec, cells) -> None:
                     raise SweepConfigError(
                         f"{spec.path}: figures[{i}] ({fig['name']}).paper[{j}].{key} names {missing}, "
                         f"not in the figure; it has {what} {cats[what]}")
-        unknown = [k for k in fig.get("labels", {}) if k not in cats["hue"] + cats["panel"]]
+        unknown = [k for k in fig.get("labels", {}) if k not in cats["x"] + cats["hue"] + cats["panel"]]
         if unknown:
             raise SweepConfigError(f"{spec.path}: figures[{i}] ({fig['name']}).labels names {unknown}, "
-                                   f"not a hue or panel of the figure; it has hue {cats['hue']}, "
-                                   f"panel {cats['panel']}")
+                                   f"not an x category, hue or panel of the figure; it has x {cats['x']}, "
+                                   f"hue {cats['hue']}, panel {cats['panel']}")
 
 
 def check_figures(spec, cells, *, quick: bool = False) -> None:
@@ -185,7 +185,7 @@ def scores_figure(path, fig: dict, cells, records, *, title: str, refs=()) -> Pa
     hue = fig.get("hue")
     draw(path, bars, title=title, xs=cats["x"], hues=cats["hue"] or [""], references=refs,
          hue_title=" / ".join(hue) if isinstance(hue, list) else hue, hue_labels=fig.get("labels", {}),
-         ylim=fig.get("ylim"))
+         x_labels=fig.get("labels", {}), ylim=fig.get("ylim"))
     return Path(path)
 
 
