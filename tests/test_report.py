@@ -294,3 +294,14 @@ def test_target_network_ablation_reads_the_pair_and_says_when_it_has_not_run(tmp
     only_faithful = Sweep("dqn-ablation", tmp_path / "dqn-ablation", [faithful], {})
     assert target_network_ablation(only_faithful) == "the target-network cell of sweep dqn-ablation has not run yet"
     assert "has not run yet" in target_network_ablation(None)
+
+
+def test_the_robustness_note_says_what_an_entry_is_from_the_matrix_itself():
+    from jaxlander.sweep.report import robustness_note
+
+    cell = {"ci_over": "seeds", "episodes": "100"}
+    assert robustness_note([cell]).startswith("Each row is a sweep cell's agents: the mean over its seeds")
+    assert "95% CIs over seed means" in robustness_note([cell])
+    mixed = robustness_note([cell, {"ci_over": "episodes", "episodes": "100"}])
+    assert mixed.startswith("A row is a sweep cell's agents") and "over episodes or seed means" in mixed
+    assert robustness_note([{"agent": "x"}]).startswith("One agent per row; 100 held-out episodes")  # an older CSV

@@ -1,21 +1,26 @@
-"""The robustness matrix: every saved agent under every test condition -> CSV + heatmap.
+"""The robustness matrix: trained agents under every test condition -> CSV + heatmap.
 
-Each cell is the evaluation protocol (evaluate.py: greedy, held-out env seeds, mean with a 95%
-t-interval over episodes). Stateful agents (the filtered ones) are reset per episode by
-`evaluate`. Conditions are make_env keyword arguments; CONDITIONS holds the issue-5 set:
-clean, each of the paper's uncertainties, their combination, and gymnasium's own wind at
-wind_power 15, which no agent trained on.
+A row is an AgentSource: a saved agent file, or a sweep cell's agents, one per training seed
+(built by jaxlander.sweep.cell_agents). Each entry is the evaluation protocol (evaluate.py:
+greedy, held-out env seeds), applied by the one rule of evaluate_population: each seed's agent
+on its own evaluation seed; the entry is the mean over seeds with a 95% t-interval over the seed
+means, or, for a row of one agent, the mean with a 95% t-interval over its episodes. Stateful
+agents (the filtered ones) are reset per episode by `evaluate`. Conditions are make_env keyword
+arguments; CONDITIONS holds the issue-5 set: clean, each of the paper's uncertainties, their
+combination, and gymnasium's own wind at wind_power 15, which no agent trained on.
 """
 
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from jaxlander.env.forces import FORCE_REGIMES
 from jaxlander.io import atomic_write_json, atomic_write_text
+from jaxlander.stats import mean_ci
 
 CONDITIONS: dict[str, dict] = {
     "clean": {},
@@ -27,8 +32,22 @@ CONDITIONS: dict[str, dict] = {
     "wind_15": {"enable_wind": True, "wind_power": 15.0},
 }
 
-COLUMNS = ("agent", "kind", "condition", "mean", "ci_low", "ci_high", "episodes", "share_ge_200",
-           "mean_length", "eval_seed", "wall_s", "path")
+# Where a row came from: a saved agent file (`--agents`) or a sweep cell's agents (`--cells`).
+ABOUT = ("source", "sweep", "cell", "cell_label", "algorithm", "trained_in", "budget", "env_steps_per_seed")
+COLUMNS = ("agent", "kind", "condition", "mean", "ci_low", "ci_high", "ci_over", "seeds", "seed_means",
+           "episodes", "share_ge_200", "mean_length", "eval_seeds", *ABOUT, "wall_s", "path")
+NUMBERS = ("mean", "ci_low", "ci_high", "share_ge_200", "mean_length", "wall_s")
+
+
+@dataclass(frozen=True)
+class AgentSource:
+    """One row of the matrix: its label, the agent file of each training seed, the file or cell
+    folder `path` records, and the ABOUT columns that say where the agents came from."""
+
+    label: str
+    agents: dict[int, Path]  # training seed -> agent file; each plays its own evaluation seed
+    path: Path
+    about: dict = field(default_factory=dict)
 
 
 def select_conditions(names=None) -> dict[str, dict]:
@@ -55,67 +74,101 @@ def agent_labels(paths) -> list[str]:
     return labels
 
 
-def evaluate_cell(agent, condition: dict, *, episodes: int, seed: int, num_envs: int | None) -> dict:
-    from jaxlander.train.evaluate import evaluate
+def file_sources(paths, seed: int = 0) -> list[AgentSource]:
+    """Saved agent files, one row each, labelled by file name; each plays evaluation seed `seed`
+    (as `evaluate --seed` does), so its interval is over that seed's episodes."""
+    return [AgentSource(label, {seed: Path(p)}, Path(p), {"source": "file"})
+            for p, label in zip(paths, agent_labels(paths))]
+
+
+def evaluate_row(agents: dict[int, object], condition: dict, *, episodes: int, num_envs: int | None) -> dict:
+    """The evaluation protocol for one row and condition: each seed's agent on its own held-out
+    evaluation seed (evaluate_population); the mean over seeds with a 95% CI over the seed
+    means, or with one seed its mean with a 95% CI over its episodes (`ci_over` says which)."""
+    from jaxlander.train.evaluate import evaluate_population
 
     t0 = time.perf_counter()
-    result = evaluate(agent, episodes=episodes, seed=seed, num_envs=num_envs, **condition)
-    d = result.as_dict()
-    return {"mean": d["mean"], "ci_low": d["ci_low"], "ci_high": d["ci_high"], "episodes": d["episodes"],
-            "share_ge_200": d["share_ge_200"], "mean_length": d["mean_length"], "eval_seed": seed,
-            "wall_s": round(time.perf_counter() - t0, 2)}
+    evals = evaluate_population(agents, episodes=episodes, num_envs=num_envs, **condition)
+    seeds = sorted(evals)
+    means = [evals[s].score.mean for s in seeds]
+    score = evals[seeds[0]].score if len(seeds) == 1 else mean_ci(means)
+    returns = np.concatenate([evals[s].returns for s in seeds])
+    lengths = np.concatenate([evals[s].lengths for s in seeds])
+    return {"mean": score.mean, "ci_low": score.low, "ci_high": score.high,
+            "ci_over": "episodes" if len(seeds) == 1 else "seeds", "seeds": ";".join(map(str, seeds)),
+            "seed_means": ";".join(f"{m:.4f}" for m in means), "episodes": episodes,
+            "share_ge_200": float(np.mean(returns >= 200)), "mean_length": float(np.mean(lengths)),
+            "eval_seeds": ";".join(str(evals[s].seed) for s in seeds), "wall_s": round(time.perf_counter() - t0, 2)}
 
 
 def read_rows(path) -> list[dict]:
-    """Rows of an existing robustness.csv (numbers as floats), [] when there is none."""
+    """Rows of an existing robustness.csv (numbers as floats); [] when there is none or when it
+    has other columns (a matrix of an earlier layout is not reused)."""
     import csv
 
     path = Path(path)
     if not path.is_file():
         return []
     with open(path) as f:
-        rows = list(csv.DictReader(f))
+        reader = csv.DictReader(f)
+        rows = list(reader)
+    if tuple(reader.fieldnames or ()) != COLUMNS:
+        return []
     for r in rows:
-        for c in ("mean", "ci_low", "ci_high", "share_ge_200", "mean_length", "wall_s"):
+        for c in NUMBERS:
             r[c] = float(r[c])
-        r["episodes"], r["eval_seed"] = int(r["episodes"]), int(r["eval_seed"])
+        r["episodes"] = int(r["episodes"])
     return rows
 
 
-def reusable(done, *, episodes: int, seed: int) -> dict[tuple[str, str], dict]:
-    """The rows of `done` a rerun keeps, by (recorded agent path, condition): same episodes and
-    eval seed, and an agent file whose recorded path names it (an `<outside>/NAME`, which two
-    folders can share, is evaluated again)."""
+def reusable(done, *, episodes: int) -> dict[tuple[str, str, str], dict]:
+    """The rows of `done` a rerun keeps, by (recorded path, condition, seeds): same episodes, and
+    a file or cell whose recorded path names it (an `<outside>/NAME`, which two folders can
+    share, is evaluated again)."""
     from jaxlander.provenance import OUTSIDE
 
-    return {(r["path"], r["condition"]): r for r in done
-            if r["episodes"] == episodes and r["eval_seed"] == seed and not r["path"].startswith(OUTSIDE)}
+    return {(r["path"], r["condition"], r["seeds"]): r for r in done
+            if r["episodes"] == episodes and not r["path"].startswith(OUTSIDE)}
 
 
-def robustness_rows(agent_paths, conditions: dict[str, dict], *, episodes: int = 100, seed: int = 0,
-                    num_envs: int | None = None, log=print, done=()) -> list[dict]:
-    """One row per (agent, condition): the evaluation protocol's figures. Rows in `done` with
-    the same agent file, condition, episodes and eval seed are reused (see `reusable`), not
-    re-evaluated. The file is recorded by provenance.recorded_path."""
+def check_labels(sources: list[AgentSource]) -> None:
+    """ValueError naming the labels given to more than one row (the same cell or file twice)."""
+    labels = [s.label for s in sources]
+    twice = sorted({x for x in labels if labels.count(x) > 1})
+    if twice:
+        raise ValueError(f"each row must have its own label; given more than once: {twice} "
+                         f"(the same cell or agent file named twice?)")
+
+
+def robustness_rows(sources: list[AgentSource], conditions: dict[str, dict], *, episodes: int = 100,
+                    num_envs: int | None = None, log=print, done=(), on_entry=None) -> list[dict]:
+    """One row per (source, condition): the evaluation protocol's figures (evaluate_row). Rows
+    in `done` with the same recorded path, condition, seeds and episodes are reused (see
+    `reusable`), not re-evaluated; `on_entry(rows so far)` after each one evaluated. Paths are
+    recorded by provenance.recorded_path."""
     from jaxlander.agents.saved import load_agent
     from jaxlander.provenance import recorded_path
 
-    paths = [Path(p) for p in agent_paths]
-    labels = agent_labels(paths)
-    reuse = reusable(done, episodes=episodes, seed=seed)
-    agents = [load_agent(path) for path in paths]  # every file is checked before any cell runs
+    check_labels(sources)
+    reuse = reusable(done, episodes=episodes)
+    loaded = [{seed: load_agent(p) for seed, p in s.agents.items()} for s in sources]  # all checked first
     rows = []
-    for path, label, agent in zip(paths, labels, agents):
+    for src, agents in zip(sources, loaded):
+        path, seeds = recorded_path(src.path), ";".join(map(str, sorted(agents)))
+        kind = next(iter(agents.values())).kind
+        about = {c: src.about.get(c, "") for c in ABOUT}
         for name, condition in conditions.items():
-            if (recorded_path(path), name) in reuse:
-                rows.append({**reuse[(recorded_path(path), name)], "agent": label})
+            if (path, name, seeds) in reuse:
+                rows.append({**reuse[(path, name, seeds)], "agent": src.label, **about})
                 continue
-            row = {"agent": label, "kind": agent.kind, "condition": name,
-                   **evaluate_cell(agent, condition, episodes=episodes, seed=seed, num_envs=num_envs),
-                   "path": recorded_path(path)}
+            row = {"agent": src.label, "kind": kind, "condition": name, **about, "path": path,
+                   **evaluate_row(agents, condition, episodes=episodes, num_envs=num_envs)}
             rows.append(row)
+            if on_entry:
+                on_entry(rows)
             if log:
-                log(f"{label:28s} {name:18s} {row['mean']:8.1f} [{row['ci_low']:.1f}, {row['ci_high']:.1f}]")
+                log(f"{src.label[:60]:60s} {name:18s} {row['mean']:8.1f} [{row['ci_low']:.1f}, {row['ci_high']:.1f}] "
+                    f"over {row['ci_over']}")
     return rows
 
 
@@ -138,12 +191,16 @@ def matrix(rows: list[dict]):
     return agents, conds, m
 
 
-def heatmap_figure(path, rows: list[dict], title: str = "greedy return (mean of 100 episodes)"):
-    from jaxlander.io import atomic_write_figure
+def heatmap_figure(path, rows: list[dict], title: str | None = None):
     from jaxlander.analysis.plots import _pyplot
+    from jaxlander.io import atomic_write_figure
 
     plt = _pyplot()
     agents, conds, m = matrix(rows)
+    if title is None:
+        episodes = sorted({int(r["episodes"]) for r in rows})
+        title = (f"greedy return: mean over a row's seeds, each seed's agent on its own held-out episodes "
+                 f"({'/'.join(map(str, episodes))} per seed);\na row of one agent: the mean of its episodes")
     fig, ax = plt.subplots(figsize=(1.0 + 0.85 * len(conds), 1.2 + 0.45 * len(agents)))
     im = ax.imshow(m, cmap="RdYlGn", vmin=-150, vmax=250, aspect="auto")
     for i in range(len(agents)):
@@ -169,17 +226,29 @@ def write_robustness(out_dir, rows: list[dict], conditions: dict[str, dict], **s
     return out
 
 
-def run_robustness(agent_paths, out_dir, *, conditions=None, episodes: int = 100, seed: int = 0,
+def run_robustness(sources: list[AgentSource], out_dir, *, conditions=None, episodes: int = 100,
                    num_envs: int | None = None, log=print, resume: bool = False) -> list[dict]:
-    """The matrix; with resume, cells already in out_dir/robustness.csv (same agent file,
-    condition, episodes and eval seed) are kept instead of re-evaluated."""
+    """The matrix, one row per source; with resume, entries already in out_dir/robustness.csv
+    (same file or cell, condition, seeds and episodes) are kept instead of re-evaluated. The
+    CSV is rewritten after each entry, so a killed run resumes where it stopped."""
+    from jaxlander.provenance import recorded_path
+
     conds = select_conditions(conditions)
     t0 = time.perf_counter()
-    done = read_rows(Path(out_dir) / "robustness.csv") if resume else []
-    rows = robustness_rows(agent_paths, conds, episodes=episodes, seed=seed, num_envs=num_envs, log=log,
-                           done=done)
-    kept = reusable(done, episodes=episodes, seed=seed)
-    write_robustness(out_dir, rows, conds, agents=[str(p) for p in agent_paths], episodes=episodes,
-                     reused_cells=sum(1 for r in rows if (r["path"], r["condition"]) in kept),
-                     eval_seed=seed, num_envs=num_envs, wall_time_s=round(time.perf_counter() - t0, 1))
+    csv_path = Path(out_dir) / "robustness.csv"
+    done = read_rows(csv_path) if resume else []
+
+    def so_far(rows):  # the entries so far, and those of `done` still to come
+        have = {(r["path"], r["condition"], r["seeds"]) for r in rows}
+        atomic_write_text(csv_path, rows_csv(rows + [d for d in done if (d["path"], d["condition"], d["seeds"])
+                                                      not in have]))
+
+    rows = robustness_rows(sources, conds, episodes=episodes, num_envs=num_envs, log=log, done=done,
+                           on_entry=so_far)
+    kept = reusable(done, episodes=episodes)
+    rows_of = [{"label": s.label, "path": recorded_path(s.path), **s.about,
+                "agents": {str(k): recorded_path(p) for k, p in sorted(s.agents.items())}} for s in sources]
+    write_robustness(out_dir, rows, conds, sources=rows_of, episodes=episodes,
+                     reused_entries=sum(1 for r in rows if (r["path"], r["condition"], r["seeds"]) in kept),
+                     num_envs=num_envs, wall_time_s=round(time.perf_counter() - t0, 1))
     return rows

@@ -16,6 +16,7 @@
   claims      each paper claim as one record: its measure, our value, verdict and reason
   reasons     why a claim missed, measured from the cells' own files
   report      results/REPORT.md: the claims rendered beside the force table, runs and figures
+  cell_agents a finished train cell's agents, one per seed, as a row of the robustness matrix
   describe    NAME --help: a sweep's grid, budgets and output folder
   cli         the command line
 

@@ -175,7 +175,23 @@ def robustness_table(root: Path) -> list[str]:
     lines = ["| agent | " + " | ".join(conditions) + " |", "|---|" + "---|" * len(conditions)]
     for a in agents:
         lines.append(f"| {a} | " + " | ".join(f"{means[(a, c)]:.1f}" if (a, c) in means else "" for c in conditions) + " |")
-    return ["One saved agent per row, 100 held-out episodes per cell (CIs over episodes in "
-            "`robustness/robustness.csv`).", "", *lines]
+    return [robustness_note(cells), "", *lines]
+
+
+def robustness_note(cells: list[dict]) -> str:
+    """What a row and an entry of the matrix are, from its CSV: a sweep cell's seeds (CI over the
+    seed means) or one agent (CI over its episodes), and the episodes per seed."""
+    over = {c.get("ci_over") or "episodes" for c in cells}
+    per_seed = "/".join(sorted({c["episodes"] for c in cells if c.get("episodes")}, key=int)) or "100"
+    if over == {"seeds"}:
+        rows = ("Each row is a sweep cell's agents: the mean over its seeds, each seed's agent on its own "
+                "held-out episodes")
+    elif over == {"episodes"}:
+        rows = "One agent per row"
+    else:
+        rows = "A row is a sweep cell's agents (the mean over its seeds) or one agent (the mean of its episodes)"
+    return (f"{rows}; {per_seed} held-out episodes per seed and condition (95% CIs over "
+            f"{' or '.join(sorted({'seeds': 'seed means', 'episodes': 'episodes'}[o] for o in over))} "
+            f"in `robustness/robustness.csv`).")
 
 
