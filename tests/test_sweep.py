@@ -435,7 +435,7 @@ def test_sweep_name_help_shows_its_grid_budgets_and_output_folder(capsys):
     assert "5x4y gamma 0.99 (variant)  sarsa.scheme = \"5x4y\", sarsa.gamma = 0.99" in capsys.readouterr().out
     assert sweep.main(["paper", "--help"]) == 0
     out = capsys.readouterr().out
-    names = ("discretization", "hidden", "forces", "noise", "failure", "combined", "sarsa-ablation", "dqn-ablation")
+    names = ("discretization", "hidden", "forces", "noise", "failure", "combined", "sarsa-ablation", "dqn-ablation", "robust")
     assert all(name in out for name in names)
     assert "REPORT.md" in out
 

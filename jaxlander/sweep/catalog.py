@@ -11,10 +11,10 @@ from __future__ import annotations
 from importlib import resources
 from pathlib import Path
 
-# `paper` also runs the two ablations: the report explains the Sarsa scheme ranking and the
-# paper DQN's divergence with them.
+# `paper` also runs the two ablations (the report explains the Sarsa scheme ranking and the
+# paper DQN's divergence with them) and robust, the generalist beyond the paper.
 PAPER_SWEEPS = ("discretization", "hidden", "forces", "noise", "failure", "combined", "sarsa-ablation",
-                "dqn-ablation")
+                "dqn-ablation", "robust")
 SWEEP_HELP = {
     "discretization": "Sarsa schemes 5x4y, 7x5y, 3x3y, 1x1y, naive, and the random agent",
     "hidden": "DQN with 64, 128 and 256 hidden units",
@@ -22,11 +22,11 @@ SWEEP_HELP = {
     "noise": "noisy x (sd 0.05, 0.1) x Sarsa and DQN, vanilla and retrained",
     "failure": "engine failure p = 0.2 x Sarsa and DQN, vanilla and retrained",
     "combined": "noise 0.05 + failure 0.2 + regular_11, vanilla and retrained",
-    "paper": "the six above, sarsa-ablation and dqn-ablation, then results/REPORT.md",
+    "paper": "the six above, sarsa-ablation, dqn-ablation and robust, then results/REPORT.md",
     "sarsa-full": "Sarsa at 10,000 episodes, gamma 0.95 and 0.99: clean, noise, failure (not in paper)",
     "sarsa-ablation": "Sarsa 5x4y vs 7x5y, one setting changed: gamma, envs per seed, epsilon (part of paper)",
     "dqn-ablation": "the paper's DQN at 128 units with and without a target network (part of paper)",
-    "robust": "beyond the paper: a generalist DQN trained over a mixture of conditions vs the specialists",
+    "robust": "beyond the paper: a generalist DQN over a mixture of conditions vs the specialists (part of paper)",
 }
 SWEEP_NAMES = tuple(SWEEP_HELP)
 FILE_SWEEPS = tuple(n for n in SWEEP_NAMES if n != "paper")  # the names with a file of their own

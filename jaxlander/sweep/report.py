@@ -92,6 +92,14 @@ VARIANTS = """## Faithful and improved variants
 
 
 
+def generalist_lines(robust: Sweep | None) -> list[str]:
+    """The section on sweep robust (beyond the paper), when it ran."""
+    from jaxlander.sweep.generalist import section
+
+    body = section(robust.rows, robust.folder) if robust is not None else []
+    return ["## Beyond the paper: one generalist DQN for every condition (sweep robust)", "", *body, ""] if body else []
+
+
 def write_report(root, names=None, out: Path | None = None) -> Path:
     from jaxlander.sweep.catalog import PAPER_SWEEPS
 
@@ -120,6 +128,7 @@ def write_report(root, names=None, out: Path | None = None) -> Path:
               "These `train` runs outside the sweeps use the paper's budget (Sarsa: 10,000 episodes) "
               "or the tuned presets' full budgets; each links to its provenance.", "",
               *training_runs_table(root), "",
+              *generalist_lines(sweeps.get("robust")),
               "## Robustness matrix: every saved agent under every condition", "",
               *robustness_table(root), "", "## Figures", ""]
     for name, sw in sweeps.items():
