@@ -91,7 +91,7 @@ class SweepSpec:
             for axis, i in zip(axes, combo):
                 flat.update(axis.values[i])
                 point[axis.name] = axis.labels[i]
-            if any(all(flat.get(k, _MISSING) == v for k, v in ex.items()) for ex in self.exclude):
+            if any(excludes(ex, flat, point) for ex in self.exclude):
                 continue
             if quick:
                 flat.update(self.quick)
@@ -100,8 +100,27 @@ class SweepSpec:
                 flat["label"] = label
             yield flat, point
 
+    def check_exclude(self) -> None:
+        """Each exclude entry drops at least one point of the full grid: one that drops none
+        (a misspelt key or value) would silently keep cells the file means to leave out."""
+        axes = self.axes_for()
+        for i, ex in enumerate(self.exclude):
+            for combo in itertools.product(*(range(len(a.values)) for a in axes)):
+                flat, point = dict(self.base), {}
+                for axis, j in zip(axes, combo):
+                    flat.update(axis.values[j])
+                    point[axis.name] = axis.labels[j]
+                if excludes(ex, flat, point):
+                    break
+            else:
+                raise SweepConfigError(
+                    f"{self.path}: exclude[{i}] {ex} matches no cell of the grid; its keys are settings "
+                    f"(e.g. kind, sarsa.gamma) or axis names ({', '.join(a.name for a in axes)}) with one of "
+                    f"that axis's labels")
+
     def cells(self, seeds, *, quick: bool = False) -> list[CellSpec]:
         """Every cell of the grid, resolved; SweepConfigError naming the file and cell if bad."""
+        self.check_exclude()
         cells = []
         for flat, point in self.points(quick=quick):
             try:
@@ -116,6 +135,12 @@ class SweepSpec:
 
 
 _MISSING = object()
+
+
+def excludes(entry: dict, flat: dict, point: dict) -> bool:
+    """An exclude entry matches a grid point when each of its keys does: by the point's setting
+    of that key, or for an axis name, by the point's label on that axis."""
+    return all(flat.get(k, _MISSING) == v or point.get(k, _MISSING) == v for k, v in entry.items())
 
 
 def flatten(table: dict, prefix: str = "") -> dict:

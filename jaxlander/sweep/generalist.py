@@ -146,8 +146,9 @@ def section(rows: list[dict], folder: Path | None = None) -> list[str]:
     table = _by_condition(rows)
     lines = [f"The generalist is the attempt with the highest mean over the conditions inside its training "
              f"mixture: **{generalist}**. Each condition's best specialist is the better of the fast DQN 128 "
-             f"trained clean and the one retrained in that condition (sweeps forces, noise, failure, combined, "
-             f"hidden; none was retrained in the conditions never trained on). Greedy, 100 held-out episodes per "
+             f"trained clean and the one retrained in that condition (sweeps forces, noise, failure, combined and "
+             f"hidden, and robust itself for the three conditions outside the mixture, which only that "
+             f"specialist trained in). Greedy, 100 held-out episodes per "
              f"seed, mean over seeds [95% CI].", "",
              "| condition | generalist | best specialist | margin | verdict |", "|---|---|---|---|---|"]
     for v in versus(rows, generalist):
