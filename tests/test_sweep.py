@@ -454,20 +454,29 @@ def run_cli(tmp_path, out, *extra, seeds="0"):
                        "--no-progress", "--seeds", seeds, *extra])
 
 
-def test_a_rerun_keeps_the_earlier_runs_provenance_and_records_reuse_as_reuse(tmp_path):
+def test_a_run_that_computes_nothing_leaves_the_provenance_as_it_was(tmp_path):
+    """Reading the results must not dirty a checkout: the history belongs to runs that produce."""
+    out = tmp_path / "out"
+    assert run_cli(tmp_path, out) == 0
+    before = {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()}
+    assert run_cli(tmp_path, out) == 0  # computes nothing
+    assert {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()} == before
+
+
+def test_a_rerun_keeps_the_earlier_runs_provenance(tmp_path):
     out = tmp_path / "out"
     assert run_cli(tmp_path, out) == 0
     first = strict_json(out / "provenance.json")
     assert first["cells_computed"] == 2 and len(first["runs"]) == 1
-    assert run_cli(tmp_path, out) == 0  # computes nothing
-    prov = strict_json(out / "provenance.json")
-    assert prov["runs"][0] == first["runs"][0]  # the first run, with its command and timings
-    assert (prov["runs"][1]["cells_computed"], prov["runs"][1]["cells_reused"], prov["runs"][1]["cells_present"]) == (0, 2, 2)
-    assert prov["cells_computed"] == 0  # the top level is the latest run
-    for h, origin in prov["cell_origins"].items():
-        assert origin == first["cell_origins"][h]  # still "computed by run 0", with its own provenance
+    for h, origin in first["cell_origins"].items():
         assert (origin["origin"], origin["run"]) == ("computed", 0)
         assert origin["provenance"]["git_revision"] == first["git_revision"] and origin["wall_time_s"] > 0
+    assert run_cli(tmp_path, out, "--rerun") == 0  # computes both cells again
+    prov = strict_json(out / "provenance.json")
+    assert prov["runs"][0] == first["runs"][0]  # the first run, with its command and timings
+    assert (prov["runs"][1]["cells_computed"], prov["runs"][1]["cells_reused"]) == (2, 0)
+    assert prov["cells_computed"] == 2  # the top level is the latest run
+    assert {(o["origin"], o["run"]) for o in prov["cell_origins"].values()} == {("computed", 1)}
     for cell in (out / "cells").iterdir():
         strict_json(cell / "cell.json")  # one seed: an undefined CI is null
 

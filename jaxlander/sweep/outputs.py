@@ -182,6 +182,9 @@ def write_provenance(out: Path, spec, cells, stats, *, seeds, quick: bool, execu
                for c in cells}
     count = {kind: sum(1 for o in now.values() if o and o["origin"] == kind)
              for kind in ("computed", "reused", "present")}
+    if "runs" in previous and count["present"] == len(cells) and set(origins) == set(origins_before) \
+            and previous.get("cells_missing", 0) == missing:
+        return path  # a run that found every cell already here produced nothing: no history entry
     run = provenance(
         sweep_file=str(spec.path), seeds=list(seeds), quick=quick, executor=executor,
         workers=workers, wall_time_s=round(wall_s, 2), cells=len(cells), cells_missing=missing,
