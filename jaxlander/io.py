@@ -1,12 +1,15 @@
 """Atomic file writes: write to a temporary file in the same folder, then rename.
 
 An interrupted run therefore leaves either the old file or the new one, never half of one.
+A write that fails (a full disk, a read-only folder) removes its temporary file, leaves the old
+file as it was and raises WriteError: one line naming the file and the OS error.
 JSON is written strictly (RFC 8259): a non-finite float (an undefined CI, say) becomes null,
 never the bare NaN or Infinity that Python's json module would otherwise emit.
 """
 
 from __future__ import annotations
 
+import errno
 import io
 import json
 import math
@@ -23,22 +26,84 @@ def _umask() -> int:
     return mask
 
 
-def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> Path:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+class WriteError(OSError):
+    """A file or folder could not be written (ENOSPC, EROFS, EACCES, ...). str() is one line:
+    'cannot write PATH: No space left on device [Errno 28 ENOSPC]', then `hint` if given."""
+
+    def __init__(self, path, cause: OSError, hint: str = ""):
+        super().__init__(cause.errno, cause.strerror or str(cause), str(path))
+        self.path, self.cause, self.hint = Path(path), cause, hint
+
+    def __str__(self) -> str:
+        code = f" [Errno {self.errno} {errno.errorcode.get(self.errno, '?')}]" if self.errno else ""
+        return f"cannot write {self.path}: {self.strerror}{code}" + (f"; {self.hint}" if self.hint else "")
+
+    def with_hint(self, hint: str) -> WriteError:
+        return WriteError(self.path, self.cause, hint)
+
+
+def temporary_files(folder, name: str) -> list[Path]:
+    """The temporary files a killed atomic write of FOLDER/NAME left behind."""
+    return sorted(Path(folder).glob(f".{name}.*.tmp"))
+
+
+def fsync_dir(path) -> None:
+    """Make a rename inside folder PATH durable (best effort: not every OS can)."""
     try:
+        fd = os.open(path, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
+
+
+def atomic_write_bytes(path: str | os.PathLike, data: bytes, *, previous: str | os.PathLike | None = None) -> Path:
+    """Write DATA to PATH atomically. With PREVIOUS, the file PATH held (if any) becomes PREVIOUS
+    once DATA is safely written: at every moment PATH is whole, and PREVIOUS is whole or absent."""
+    path = Path(path)
+    tmp = None
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
         with os.fdopen(fd, "wb") as f:
             f.write(data)
             f.flush()
             os.fsync(f.fileno())
         os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; give the usual permissions
+        if previous is not None and path.exists():
+            _keep_previous(path, Path(previous))
         os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
+        fsync_dir(path.parent)
+    except BaseException as exc:
+        if tmp is not None and os.path.exists(tmp):
             os.unlink(tmp)
+        if isinstance(exc, OSError) and not isinstance(exc, WriteError):
+            raise WriteError(path, exc) from exc
         raise
     return path
+
+
+def _keep_previous(path: Path, previous: Path) -> None:
+    """PREVIOUS := the file at PATH, PATH untouched (a hard link, or a copy where links fail)."""
+    fd, tmp = tempfile.mkstemp(dir=previous.parent, prefix=f".{previous.name}.", suffix=".tmp")
+    os.close(fd)
+    try:
+        os.unlink(tmp)
+        try:
+            os.link(path, tmp)
+        except OSError:
+            with open(path, "rb") as src, open(tmp, "wb") as dst:
+                dst.write(src.read())
+                dst.flush()
+                os.fsync(dst.fileno())
+        os.replace(tmp, previous)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
 
 
 def atomic_write_text(path: str | os.PathLike, text: str) -> Path:
@@ -72,14 +137,19 @@ def atomic_write_json(path: str | os.PathLike, obj) -> Path:
     return atomic_write_text(path, json_text(obj))
 
 
-def atomic_savez(path: str | os.PathLike, **arrays: np.ndarray) -> Path:
-    """np.savez_compressed to `path` atomically. Object arrays are refused (they would need pickle)."""
+def savez_bytes(**arrays: np.ndarray) -> bytes:
+    """The bytes of np.savez_compressed(arrays). Object arrays are refused (they would need pickle)."""
     for name, value in arrays.items():
         if np.asarray(value).dtype == object:
             raise TypeError(f"array {name!r} has dtype object; only numeric arrays can be saved")
     buffer = io.BytesIO()
     np.savez_compressed(buffer, **arrays)
-    return atomic_write_bytes(path, buffer.getvalue())
+    return buffer.getvalue()
+
+
+def atomic_savez(path: str | os.PathLike, **arrays: np.ndarray) -> Path:
+    """np.savez_compressed to `path` atomically."""
+    return atomic_write_bytes(path, savez_bytes(**arrays))
 
 
 def atomic_write_figure(path: str | os.PathLike, fig) -> Path:

@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
+import errno
 import json
 import math
+import os
 
 import numpy as np
 import pytest
 
-from jaxlander.io import atomic_write_json, json_text
+from jaxlander.io import WriteError, atomic_write_bytes, atomic_write_json, json_text
 
 
 def strict_loads(text: str):
@@ -48,3 +50,30 @@ def test_evaluate_json_output_is_strict(tmp_path, capsys):
     assert main(["evaluate", str(path), "--episodes", "1", "--json"]) == 0
     result = strict_loads(capsys.readouterr().out)
     assert result["ci_low"] is None and result["episodes"] == 1
+
+
+def _fsync_fails(monkeypatch, code=errno.ENOSPC, text="No space left on device"):
+    def fsync(fd):
+        raise OSError(code, text)
+
+    monkeypatch.setattr(os, "fsync", fsync)
+
+
+def test_a_failed_write_leaves_the_old_file_and_says_which_file_and_why(tmp_path, monkeypatch):
+    path = atomic_write_bytes(tmp_path / "cell.json", b"old")
+    _fsync_fails(monkeypatch)
+    with pytest.raises(WriteError) as info:
+        atomic_write_bytes(path, b"new", previous=tmp_path / "cell.prev.json")
+    assert str(info.value) == f"cannot write {path}: No space left on device [Errno 28 ENOSPC]"
+    assert isinstance(info.value, OSError) and info.value.errno == errno.ENOSPC
+    assert path.read_bytes() == b"old" and sorted(p.name for p in tmp_path.iterdir()) == ["cell.json"]
+
+
+def test_previous_keeps_the_file_a_write_replaces(tmp_path):
+    path, prev = tmp_path / "c.npz", tmp_path / "c.prev.npz"
+    atomic_write_bytes(path, b"1", previous=prev)
+    assert path.read_bytes() == b"1" and not prev.exists()
+    atomic_write_bytes(path, b"2", previous=prev)
+    atomic_write_bytes(path, b"3", previous=prev)
+    assert (path.read_bytes(), prev.read_bytes()) == (b"3", b"2")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["c.npz", "c.prev.npz"]

@@ -684,7 +684,8 @@ def test_quick_outputs_and_the_readme_gif_are_git_ignored():
 
 def test_outputs_only_writes_what_is_finished_and_says_what_is_missing(tmp_path):
     """--outputs-only computes nothing: with one of the four cells removed after a full run, it
-    writes the three finished rows, records one missing cell and leaves the cell store alone."""
+    writes the three finished rows, records one missing cell, leaves the cell store alone and
+    exits 2 (one cell could not be used)."""
     path = write(tmp_path, TINY)
     out = tmp_path / "out"
     args = [str(path), "--out", str(out), "--seeds", "0", "--executor", "inline", "--no-progress"]
@@ -694,7 +695,7 @@ def test_outputs_only_writes_what_is_finished_and_says_what_is_missing(tmp_path)
     import shutil
 
     shutil.rmtree(out / "cells" / gone.hash)
-    assert sweep.main(args + ["--outputs-only"]) == 0
+    assert sweep.main(args + ["--outputs-only"]) == 2
     assert not (out / "cells" / gone.hash).exists()  # nothing computed
     rows = list(csv.DictReader(open(out / "summary.csv")))
     assert len(rows) == len(cells) - 1 and gone.hash not in {r["hash"] for r in rows}

@@ -3,7 +3,9 @@
 Each cell of the sweep file's grid is a population over --seeds (one train_* call with all
 of them), run on a pool of --workers processes (or Ray tasks with --executor ray). Finished
 cells are kept under OUT/cells/<hash>/ and skipped on the next run (--rerun recomputes), so
-an interrupted sweep resumes where it stopped. `paper` runs every sweep, then the report.
+an interrupted sweep resumes where it stopped. A cell whose files do not verify against its
+cell.json is named, moved to OUT/cells/.damaged/ and computed again. `paper` runs every sweep,
+then the report.
 `python -m jaxlander.sweep NAME --help` shows that sweep's grid, budgets and output folder.
 """
 
@@ -42,7 +44,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--rerun", action="store_true", help="recompute finished cells")
     p.add_argument("--outputs-only", action="store_true",
                    help="compute nothing: write summary.csv, figures and provenance.json from the cells "
-                        "finished so far (figure titles and provenance say how many are missing)")
+                        "finished so far (figure titles and provenance say how many are missing); "
+                        "exit 2, naming them, if any cell is missing")
     p.add_argument("--no-progress", dest="progress", action="store_false", help="no progress bar")
     return p
 
@@ -96,6 +99,7 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(str(exc))
     if args.workers < 1:
         parser.error(f"--workers must be >= 1, got {args.workers}")
+    from jaxlander.io import WriteError
     from jaxlander.sweep.config import SweepConfigError
     from jaxlander.sweep.executors import pin_worker_env
     from jaxlander.sweep.lock import SweepBusy
@@ -104,27 +108,32 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.name == "paper":
             root = args.out or default_root(args.quick)
-            run_sweeps(paths, root, args)
+            _, missing = run_sweeps(paths, root, args)
             from jaxlander.sweep.report import write_report
 
             report = write_report(root)
             print(f"report -> {report}", file=sys.stderr)
         else:
             out = args.out or _default_out(args.name, paths[0], args.quick)
-            run_sweeps(paths, None, args, single_out=out)
-    except (SweepConfigError, SweepBusy) as exc:
+            _, missing = run_sweeps(paths, None, args, single_out=out)
+    except (SweepConfigError, SweepBusy, WriteError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("interrupted: finished cells are kept; run the same command again to resume",
               file=sys.stderr)
         return 130
+    if missing:  # only --outputs-only leaves cells missing
+        print(f"error: {missing} cell{'s' * (missing > 1)} missing (named above); the outputs hold the "
+              f"rest; run without --outputs-only to compute them", file=sys.stderr)
+        return 2
     return 0
 
 
-def run_sweeps(paths: list[Path], root: Path | None, args, *, single_out: Path | None = None) -> list[Path]:
+def run_sweeps(paths: list[Path], root: Path | None, args, *,
+               single_out: Path | None = None) -> tuple[list[Path], int]:
     """Validate every cell of every file, lock the output folders, run all the cells on one
-    executor, then write each sweep's outputs."""
+    executor, then write each sweep's outputs: (the output folders, grid cells missing)."""
     from jaxlander.sweep.config import load_sweep
     from jaxlander.sweep.lock import SweepLocks
     from jaxlander.sweep.outputs import check_paper_names
@@ -155,12 +164,17 @@ def run_sweeps(paths: list[Path], root: Path | None, args, *, single_out: Path |
                          rerun=args.rerun, cache=cache, progress=args.progress, log=log,
                          compute=not args.outputs_only)
         wall = time.perf_counter() - start
-        outs = []
+        outs, missing = [], 0
         from jaxlander.sweep.outputs import write_figures, write_provenance, write_summary
 
         for spec, out, store, cells in plans:
             grid = len(cells)
-            cells = [c for c in cells if store.done(c.hash)]  # all of them unless --outputs-only
+            lost = [c for c in cells if not store.done(c.hash)]  # none unless --outputs-only
+            if lost:
+                log(f"{spec.name}: cannot use {len(lost)} of {grid} cells (not computed yet, or damaged "
+                    f"and moved aside): " + ", ".join(f"{c.label} ({c.hash})" for c in lost))
+                missing += len(lost)
+            cells = [c for c in cells if c not in lost]
             partial = f" [partial: {grid - len(cells)} of {grid} cells not run yet]" if len(cells) < grid else ""
             records = {c.hash: store.record(c.hash) for c in cells}
             write_summary(out / "summary.csv", cells, records)
@@ -171,7 +185,7 @@ def run_sweeps(paths: list[Path], root: Path | None, args, *, single_out: Path |
             log(f"{spec.name}: {len(cells)} grid cells{partial} -> {shown(out)}/summary.csv")
             outs.append(out)
     log(f"{len(jobs)} cells: {stats.computed} computed, {stats.reused} reused, {wall:.1f}s")
-    return outs
+    return outs, missing
 
 
 if __name__ == "__main__":

@@ -13,6 +13,8 @@ import os
 import sys
 from pathlib import Path
 
+from jaxlander.io import WriteError
+
 try:
     import fcntl
 except ImportError:  # not POSIX: no locking (the sweep still runs)
@@ -48,9 +50,15 @@ class SweepLock:
     def acquire(self) -> "SweepLock":
         if fcntl is None:
             return self
-        self.folder.mkdir(parents=True, exist_ok=True)
+        try:
+            self.folder.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise WriteError(self.folder, exc) from exc
         while True:
-            fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+            try:
+                fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+            except OSError as exc:  # a read-only folder
+                raise WriteError(self.path, exc) from exc
             try:
                 fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
             except BlockingIOError:
@@ -70,9 +78,13 @@ class SweepLock:
             self.log(f"taking over the stale lock {self.path} left by a sweep that is no longer "
                      f"running ({_describe(stale)})")
         record = json.dumps({"pid": os.getpid(), "command": self.command}) + "\n"
-        os.ftruncate(fd, 0)
-        os.pwrite(fd, record.encode("utf-8"), 0)
-        os.fsync(fd)
+        try:
+            os.ftruncate(fd, 0)
+            os.pwrite(fd, record.encode("utf-8"), 0)
+            os.fsync(fd)
+        except OSError as exc:  # a full disk
+            os.close(fd)
+            raise WriteError(self.path, exc) from exc
         self.fd = fd
         return self
 

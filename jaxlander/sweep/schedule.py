@@ -3,7 +3,8 @@
 It submits every cell whose source is finished (evaluate cells of finished agents first, as they
 take a minute each; then the longest first, see run_order), commits each result to the
 cell stores that want it as soon as it arrives, and then submits the evaluate cells that were
-waiting on it. A cell already finished in one of the stores (or in one of the `cache` stores:
+waiting on it. First each store is prepared: a cell in it that does not verify is moved aside
+(store.py), one line each, and computed again. A cell already finished in one of the stores (or in one of the `cache` stores:
 the project's other sweeps under the same results folder) is copied, not recomputed, unless
 `rerun`; where each one came from is logged and kept in RunStats. One count runs through the
 log: the grid's cells plus the sources they evaluate = cells to compute + cells reused.
@@ -73,13 +74,13 @@ def shown(path) -> str:
         return str(path)
 
 
-def _reuse(h: str, job: Job, cache: list[CellStore], stats: RunStats) -> tuple[bool, CellStore | None]:
+def _reuse(h: str, job: Job, cache: list[CellStore], stats: RunStats, log) -> tuple[bool, CellStore | None]:
     """Copy a finished cell into every store of the job that lacks it: (found, the store it
     was copied from, None when every store already had it)."""
     missing = [s for s in job.stores if not s.done(h)]
     holder = None
     if missing:
-        holder = find_elsewhere(job.stores, h) or find_elsewhere(cache, h)
+        holder = find_elsewhere(job.stores, h) or find_elsewhere(cache, h, log)
         if holder is None:
             return False, None
         files = holder.files(h)
@@ -120,13 +121,15 @@ def run_jobs(jobs: dict[str, Job], *, executor: str = "local", workers: int = 2,
     log = log or (lambda msg: print(msg, file=sys.stderr, flush=True))
     stats = RunStats()
     start = time.perf_counter()
-    for job in jobs.values():
+    for store in {str(s.root): s for job in jobs.values() for s in job.stores}.values():
+        store.clean_temporaries()
+    for h, job in jobs.items():
         for store in job.stores:
-            store.clean_temporaries()
+            store.prepare(h, job.cell.label, log)
     finished, copied, present = set(), {}, []
     if not rerun:
         for h, job in jobs.items():
-            found, holder = _reuse(h, job, list(cache), stats)
+            found, holder = _reuse(h, job, list(cache), stats, log)
             if not found:
                 continue
             finished.add(h)
