@@ -190,3 +190,15 @@ def test_a_rerun_killed_between_its_two_renames_gets_its_old_cell_back(clean, tm
     store.clean_temporaries()
     assert store.check(h).state == "finished" and not list(store.root.glob(".tmp-*"))
 
+
+def test_every_committed_cell_verifies_against_its_file_list():
+    """results/ holds no legacy or damaged cell: each lists its files and they match."""
+    roots = sorted({p.parent.parent for p in (REPO / "results").rglob("cells/*/cell.json")})
+    checked = {}
+    for root in roots:
+        store = CellStore(root)
+        for cell in root.iterdir():
+            if not cell.name.startswith("."):
+                checked[str(cell.relative_to(REPO))] = store.check(cell.name).state
+    assert len(checked) >= 80 and set(checked.values()) == {"finished"}, \
+        {k: v for k, v in checked.items() if v != "finished"}
