@@ -14,6 +14,7 @@ import io
 import json
 import math
 import os
+import shutil
 import tempfile
 from pathlib import Path
 
@@ -75,7 +76,7 @@ def atomic_write_bytes(path: str | os.PathLike, data: bytes, *, previous: str | 
             os.fsync(f.fileno())
         os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; give the usual permissions
         if previous is not None and path.exists():
-            _keep_previous(path, Path(previous))
+            atomic_copy(path, previous)
         os.replace(tmp, path)
         fsync_dir(path.parent)
     except BaseException as exc:
@@ -87,23 +88,26 @@ def atomic_write_bytes(path: str | os.PathLike, data: bytes, *, previous: str | 
     return path
 
 
-def _keep_previous(path: Path, previous: Path) -> None:
-    """PREVIOUS := the file at PATH, PATH untouched (a hard link, or a copy where links fail)."""
-    fd, tmp = tempfile.mkstemp(dir=previous.parent, prefix=f".{previous.name}.", suffix=".tmp")
+def atomic_copy(src: str | os.PathLike, dst: str | os.PathLike) -> Path:
+    """DST := the file at SRC, atomically, SRC untouched: a hard link, or a copy where the
+    filesystem has none. OSError (not wrapped) if it cannot."""
+    src, dst = Path(src), Path(dst)
+    fd, tmp = tempfile.mkstemp(dir=dst.parent, prefix=f".{dst.name}.", suffix=".tmp")
     os.close(fd)
     try:
         os.unlink(tmp)
         try:
-            os.link(path, tmp)
+            os.link(src, tmp)
         except OSError:
-            with open(path, "rb") as src, open(tmp, "wb") as dst:
-                dst.write(src.read())
-                dst.flush()
-                os.fsync(dst.fileno())
-        os.replace(tmp, previous)
+            with open(src, "rb") as s, open(tmp, "wb") as d:
+                shutil.copyfileobj(s, d)
+                d.flush()
+                os.fsync(d.fileno())
+        os.replace(tmp, dst)
     finally:
         if os.path.exists(tmp):
             os.unlink(tmp)
+    return dst
 
 
 def atomic_write_text(path: str | os.PathLike, text: str) -> Path:

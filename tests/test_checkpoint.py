@@ -69,3 +69,29 @@ def test_metrics_log_appends_and_rejects_unknown_columns(tmp_path):
         with pytest.raises(ValueError, match="unknown metric columns"):
             log.write(loss=1.0)
     assert path.read_text().splitlines() == ["episode,return", "0,-10.5", "1,3"]
+
+
+def test_a_truncated_or_corrupted_checkpoint_is_refused_whole(tmp_path):
+    """Every array is read whole: a flipped byte in its compressed data fails the zip's CRC-32
+    (or zlib), a cut file is no zip; both are CheckpointError, never a traceback or garbage."""
+    from jaxlander.train.checkpoint import read_checkpoint
+
+    q = np.random.default_rng(0).normal(size=(64, 64)).astype(np.float32)
+    path = save_checkpoint(tmp_path / "c.npz", {"q": q}, {"episode": 3})
+    data = path.read_bytes()
+    flipped = bytearray(data)
+    flipped[len(data) // 2] ^= 0xFF
+    for name, blob in {"cut": data[: len(data) // 2], "flipped": bytes(flipped)}.items():
+        bad = tmp_path / f"{name}.npz"
+        bad.write_bytes(blob)
+        with pytest.raises(CheckpointError, match="not a readable"):
+            read_checkpoint(bad)
+    arrays, header = read_checkpoint(path)
+    assert header["meta"] == {"episode": 3} and np.array_equal(arrays["['q']"], q)
+
+
+def test_save_keeps_the_checkpoint_it_replaces(tmp_path):
+    path, prev = tmp_path / "c.npz", tmp_path / "c.prev.npz"
+    for episode in (1, 2, 3):
+        save_checkpoint(path, _state(episode), {"episode": episode}, previous=prev)
+    assert read_meta(path) == {"episode": 3} and read_meta(prev) == {"episode": 2}

@@ -41,14 +41,14 @@ def _arrays(out: Path) -> dict:
     return got
 
 
-def _same_run(a: Path, b: Path):
+def _same_run(a: Path, b: Path, min_rows: int = 100):
     x, y = _arrays(a), _arrays(b)
     assert x.keys() == y.keys() and x
     assert all(np.array_equal(x[k], y[k]) for k in x)
     assert (a / "returns.csv").read_text() == (b / "returns.csv").read_text()
     ma = [r[:7] for r in csv.reader(open(a / "metrics.csv"))]  # up to epsilon (no timings)
     mb = [r[:7] for r in csv.reader(open(b / "metrics.csv"))]
-    assert ma == mb and len(ma) > 100
+    assert ma == mb and len(ma) > min_rows
 
 
 @pytest.fixture(scope="module")
@@ -164,3 +164,140 @@ def test_dqn_nonfinite_guard(tmp_path, monkeypatch):
     with pytest.raises(NonFiniteError, match=r"non-finite .* seed\(s\) \[0\] at env step .*none yet"):
         train_dqn(replace(TINY, eval_episodes=0), [0], {}, progress=False, run_dir=rd)
     rd.close()
+
+
+# --- damaged checkpoints, a full disk (issue 24) --------------------------------------------
+
+SMALL = ["train", "sarsa", "--scheme", "3x3y", "--episodes", "40", "--seeds", "0,1", "--envs-per-seed", "2",
+         "--eval-episodes", "1", "--no-progress"]
+
+
+class _Crash(Exception):
+    """A run that dies at a check point, as a kill would (no Ctrl-C checkpoint)."""
+
+
+@pytest.fixture(scope="module")
+def small_reference(tmp_path_factory):
+    out = tmp_path_factory.mktemp("small") / "run"
+    assert main(SMALL + ["--out", str(out)]) == 0
+    assert not [p.name for p in out.iterdir() if "checkpoint" in p.name or p.name == "run.json"]
+    return out
+
+
+@pytest.fixture(scope="module")
+def crashed(tmp_path_factory):
+    """A SMALL run that checkpointed at its first three check points and died at the fourth."""
+    out = tmp_path_factory.mktemp("crashed") / "run"
+    calls = {"n": 0}
+
+    def due(self, total):
+        calls["n"] += 1
+        if calls["n"] == 4:
+            raise _Crash
+        return True
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(RunDir, "due", due)
+        with pytest.raises(_Crash):
+            main(SMALL + ["--out", str(out)])
+    return out
+
+
+def _copy_run(crashed, tmp_path) -> Path:
+    import shutil
+
+    return Path(shutil.copytree(crashed, tmp_path / "run"))
+
+
+def _rewrite(path: Path, meta=None, drop: str | None = None):
+    """Rewrite checkpoint PATH with its metadata changed by META(meta) and/or one array dropped."""
+    import json
+
+    with np.load(path) as z:
+        arrays = {k: z[k] for k in z.files}
+    header = json.loads(arrays["__meta__"].tobytes())
+    if meta is not None:
+        meta(header["meta"])
+    arrays["__meta__"] = np.frombuffer(json.dumps(header).encode(), np.uint8)
+    if drop is not None:
+        del arrays[next(k for k in arrays if drop in k)]
+    with open(path, "wb") as f:
+        np.savez_compressed(f, **arrays)
+
+
+def test_the_last_two_checkpoints_are_kept_and_run_json_holds_the_settings(crashed):
+    import json
+
+    from jaxlander.train.checkpoint import read_meta
+
+    new, old = read_meta(crashed / "checkpoint.npz"), read_meta(crashed / "checkpoint.prev.npz")
+    assert old["vec_steps"] < new["vec_steps"] and old["cli"] == new["cli"]
+    run = json.loads((crashed / "run.json").read_text())
+    assert run == {"algorithm": "sarsa", "cli": new["cli"]} and run["cli"]["episodes"] == 40
+    assert sorted(p.name for p in crashed.iterdir()) == ["checkpoint.npz", "checkpoint.prev.npz", "metrics.csv", "run.json"]
+
+
+@pytest.mark.parametrize("damage", ["truncated", "mismatched", "another run's"])
+def test_a_damaged_checkpoint_falls_back_to_the_previous_one(small_reference, crashed, tmp_path, capsys, damage):
+    out = _copy_run(crashed, tmp_path)
+    newest = out / "checkpoint.npz"
+    if damage == "truncated":
+        newest.write_bytes(newest.read_bytes()[: newest.stat().st_size // 2])
+    elif damage == "mismatched":
+        _rewrite(newest, drop="inp")
+    else:
+        _rewrite(newest, meta=lambda m: m["cli"].update(episodes=99))
+    bad = newest.read_bytes()
+    assert main(["train", "sarsa", "--resume", str(out), "--no-progress"]) == 0
+    err = capsys.readouterr().err
+    [line] = [ln for ln in err.splitlines() if "checkpoint" in ln]
+    why = {"truncated": "not a readable", "mismatched": "structure differs", "another run's": "--episodes 99"}
+    assert line.startswith("checkpoint not usable: ") and why[damage] in line
+    assert line.endswith("resumed from the one before it, checkpoint.prev.npz")
+    [aside] = out.glob("checkpoint.damaged-*.npz")
+    assert aside.read_bytes() == bad and aside.name in line  # kept, not deleted
+    _same_run(small_reference, out, min_rows=60)
+
+
+def test_no_good_checkpoint_is_one_line_exit_2_and_the_files_are_left_as_they_are(crashed, tmp_path, capsys):
+    out = _copy_run(crashed, tmp_path)
+    (out / "checkpoint.npz").write_bytes(b"junk")
+    _rewrite(out / "checkpoint.prev.npz", meta=lambda m: m.update(seeds=[5, 6]))
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    assert main(["train", "sarsa", "--resume", str(out), "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "Traceback" not in err
+    assert err.startswith("python -m jaxlander train sarsa: error: no usable checkpoint (the files are left as they are): ")
+    assert "checkpoint.npz: not a readable" in err and "checkpoint.prev.npz: seeds is [5, 6], this run has [0, 1]" in err
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+
+
+def test_a_full_disk_while_checkpointing_is_one_line_exit_2_and_the_run_resumes(small_reference, tmp_path, monkeypatch,
+                                                                                 capsys):
+    import errno
+
+    from jaxlander.train import checkpoint
+    from jaxlander.train.checkpoint import read_meta
+
+    real, saves = checkpoint.atomic_write_bytes, {"n": 0}
+
+    def write(path, data, **kw):
+        saves["n"] += 1
+        if saves["n"] == 3:
+            raise OSError(errno.ENOSPC, "No space left on device")
+        return real(path, data, **kw)
+
+    monkeypatch.setattr(checkpoint, "atomic_write_bytes", write)
+    out = tmp_path / "run"
+    assert main(SMALL + ["--out", str(out), "--checkpoint-every", "1ep"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "Traceback" not in err
+    assert err.startswith(f"python -m jaxlander train sarsa: error: cannot write {out / 'checkpoint.npz'}: "
+                          f"No space left on device [Errno 28 ENOSPC]; the last good checkpoint, ")
+    assert err.rstrip().endswith(f"is unchanged; once the folder can be written: resume with: "
+                                 f"python -m jaxlander train sarsa --resume {out}")
+    second = read_meta(out / "checkpoint.npz")["vec_steps"]
+    assert read_meta(out / "checkpoint.prev.npz")["vec_steps"] < second and not list(out.glob(".*.tmp"))
+    monkeypatch.undo()  # space freed
+    assert main(["train", "sarsa", "--resume", str(out), "--no-progress"]) == 0
+    _same_run(small_reference, out, min_rows=60)

@@ -8,7 +8,9 @@ Mistakes are caught where they are cheapest. A bad option value is refused while
 it (the `type=` functions of jaxlander.train.arguments, and `Parser.error` below keeps that to
 one line). A bad file or a combination of options that cannot run is found by the command
 before it writes anything: it raises UsageError, or a loader raises AgentFileError or
-CheckpointError, and `jaxlander.cli.main.main` prints the line. No other exception is caught.
+CheckpointError, and `jaxlander.cli.main.main` prints the line. A file that cannot be written
+(a full disk, a read-only folder: jaxlander.io.WriteError) is reported the same way, naming the
+file and the OS error. No other exception is caught.
 """
 
 from __future__ import annotations
@@ -30,9 +32,10 @@ class Parser(argparse.ArgumentParser):
 def user_errors() -> tuple[type[Exception], ...]:
     """The exceptions that report a user's mistake (imported on use: they live below the CLI)."""
     from jaxlander.agents.saved import AgentFileError
+    from jaxlander.io import WriteError
     from jaxlander.train.checkpoint import CheckpointError
 
-    return (UsageError, AgentFileError, CheckpointError)
+    return (UsageError, AgentFileError, CheckpointError, WriteError)
 
 
 def refused(fn, *args, **kwargs):

@@ -13,7 +13,7 @@ from pathlib import Path
 
 from jaxlander.cli.errors import UsageError, refused, writable_folder
 from jaxlander.train.resume import (CHECKPOINT_NAME, DEFAULT_CHECKPOINT_EVERY, CheckpointEvery, RunDir,
-                                    read_run_meta, resume_hint)
+                                    checkpoint_files, resume_hint, run_settings)
 
 ENV_DEFAULTS = {"noise": 0.0, "failure": 0.0, "force": None, "wind": None, "backend": "auto"}
 
@@ -67,7 +67,7 @@ def fill_settings(args, algorithm: str) -> None:
             raise UsageError("--out DIR is required: the folder the run writes into (or --resume DIR "
                              "to continue an interrupted run)")
         writable_folder(args.out)
-        if (Path(args.out) / CHECKPOINT_NAME).exists():
+        if checkpoint_files(args.out):
             raise UsageError(f"{args.out} holds an interrupted run's {CHECKPOINT_NAME}: continue it "
                              f"with --resume {args.out}, or choose another --out")
         for k, v in defaults.items():
@@ -77,11 +77,10 @@ def fill_settings(args, algorithm: str) -> None:
     if args.out is not None and Path(args.out).resolve() != Path(args.resume).resolve():
         raise UsageError(f"--out {args.out} differs from --resume {args.resume}; a resumed run "
                          f"writes into its own folder (leave --out out)")
-    checkpoint = Path(args.resume) / CHECKPOINT_NAME
-    if not checkpoint.is_file():
+    if not checkpoint_files(args.resume):
         raise UsageError(f"--resume {args.resume}: no {CHECKPOINT_NAME} there (nothing to resume; "
                          f"give the --out folder of an interrupted run)")
-    saved = read_run_meta(checkpoint, algorithm).get("cli", {})
+    saved = run_settings(args.resume, algorithm)  # run.json's (or the newest readable checkpoint's)
     args.out = args.resume
     conflicts = []
     for k in defaults:
@@ -101,11 +100,10 @@ def fill_settings(args, algorithm: str) -> None:
 def open_run(args, algorithm: str) -> RunDir:
     """The run folder of settings filled by `fill_settings` (created, or reopened on --resume)."""
     every = args.checkpoint_every or CheckpointEvery.parse(DEFAULT_CHECKPOINT_EVERY)
-    run_dir = RunDir(args.out, every, algorithm=algorithm, resume=args.resume is not None,
-                     tensorboard=getattr(args, "tensorboard", None))
     defaults = {**args._settings_defaults, **ENV_DEFAULTS}
-    run_dir.extra_meta = {"cli": {k: _jsonable(getattr(args, k)) for k in defaults}}
-    return run_dir
+    return RunDir(args.out, every, algorithm=algorithm, resume=args.resume is not None,
+                  tensorboard=getattr(args, "tensorboard", None),
+                  settings={k: _jsonable(getattr(args, k)) for k in defaults})
 
 
 def train_in_run_dir(args, algorithm: str, train):
@@ -139,6 +137,6 @@ def report_stop(exc, algorithm: str, out) -> int:
 
 
 def finish_run(run_dir: RunDir) -> None:
-    """After the outputs are written: the checkpoint is no longer needed."""
+    """After the outputs are written: the checkpoints are no longer needed."""
     run_dir.close()
-    run_dir.checkpoint.unlink(missing_ok=True)
+    run_dir.remove_checkpoints()

@@ -3,7 +3,9 @@
 Leaves are stored under their pytree key paths; typed PRNG keys are stored as their raw key
 data and re-wrapped on load. Loading needs a template pytree of the same structure (the
 trainer builds a fresh state from its config), and checks every path, shape and dtype, so a
-checkpoint from a different config fails loudly instead of loading garbage.
+checkpoint from a different config fails loudly instead of loading garbage. Every array is read
+whole, so a truncated or corrupted file (the zip's CRC-32 of each array) is CheckpointError too.
+`previous=` keeps the file a save replaces (resume.RunDir keeps the last two).
 
 JAX is imported inside the functions that touch pytrees: reading a checkpoint's metadata
 (`read_meta`, what `train --resume` checks before anything starts) needs only NumPy.
@@ -13,12 +15,11 @@ from __future__ import annotations
 
 import json
 import zipfile
-import zlib
 from pathlib import Path
 
 import numpy as np
 
-from jaxlander.io import atomic_savez
+from jaxlander.io import atomic_write_bytes, savez_bytes
 
 FORMAT = "jaxlander-checkpoint"
 _META_KEY = "__meta__"
@@ -47,12 +48,14 @@ def _flatten(tree) -> tuple[dict[str, np.ndarray], list[str]]:
     return arrays, keys
 
 
-def save_checkpoint(path, tree, meta: dict) -> Path:
-    """Write `tree` and JSON-serialisable `meta` atomically to `path` (.npz)."""
+def save_checkpoint(path, tree, meta: dict, *, previous=None) -> Path:
+    """Write `tree` and JSON-serialisable `meta` atomically to `path` (.npz); with `previous`,
+    the file `path` held becomes `previous` once the new one is written (io.atomic_write_bytes).
+    A write that fails raises io.WriteError and leaves both files as they were."""
     arrays, keys = _flatten(tree)
     header = {"format": FORMAT, "prng_keys": keys, "meta": meta}
     blob = np.frombuffer(json.dumps(header, sort_keys=True).encode("utf-8"), dtype=np.uint8)
-    return atomic_savez(path, **{_META_KEY: blob}, **arrays)
+    return atomic_write_bytes(path, savez_bytes(**{_META_KEY: blob}, **arrays), previous=previous)
 
 
 def read_meta(path) -> dict:
@@ -70,18 +73,28 @@ def _read(path, header_only: bool = False) -> tuple[dict[str, np.ndarray], dict]
             names = [_META_KEY] if header_only else data.files
             arrays = {k: data[k] for k in names}
         header = json.loads(arrays.pop(_META_KEY).tobytes().decode("utf-8"))
-    except (OSError, zipfile.BadZipFile, zlib.error, ValueError, KeyError, EOFError) as exc:
-        raise CheckpointError(f"{path}: not a readable jaxlander checkpoint: {exc}") from exc
+    except Exception as exc:  # damaged bytes fail anywhere in the zip, zlib or .npy parsers
+        raise CheckpointError(f"{path}: not a readable jaxlander checkpoint: {exc or type(exc).__name__}") from exc
     if not isinstance(header, dict) or header.get("format") != FORMAT:
         raise CheckpointError(f"{path}: format is not {FORMAT!r}")
     return arrays, header
 
 
+def read_checkpoint(path) -> tuple[dict[str, np.ndarray], dict]:
+    """(arrays by key path, header) of a whole, readable checkpoint; CheckpointError otherwise."""
+    return _read(path)
+
+
 def load_checkpoint(path, template):
     """(tree shaped like `template`, meta) from `path`."""
+    return tree_from(read_checkpoint(path), template, path)
+
+
+def tree_from(checkpoint: tuple[dict[str, np.ndarray], dict], template, path):
+    """(tree shaped like `template`, meta) from what read_checkpoint returned."""
     import jax
 
-    arrays, header = _read(path)
+    arrays, header = checkpoint
     key_paths = set(header["prng_keys"])
     leaves_with_paths, treedef = jax.tree_util.tree_flatten_with_path(template)
     expected = {jax.tree_util.keystr(p) for p, _ in leaves_with_paths}

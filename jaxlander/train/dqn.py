@@ -20,7 +20,6 @@ import numpy as np
 
 from jaxlander.agents import replay
 from jaxlander.env.backends import BackendName
-from jaxlander.train.checkpoint import CheckpointError
 from jaxlander.agents.dqn import Metrics, make_population
 from jaxlander.agents.dqn_agent import DQNAgent
 from jaxlander.env.make import make_vec_env
@@ -348,11 +347,8 @@ def _check_point(run_dir: RunDir, run_meta, seeds, c: DQNConfig, rollout, logs, 
 
 
 def _restore(run_dir: RunDir, run_meta: dict, rollout, logs, done, timer, fresh: dict):
-    """Load the checkpoint's learner and loop state and replay its actions through the rollout."""
-    meta = run_dir.meta
-    for k, v in run_meta.items():
-        if meta.get(k) != v:
-            raise CheckpointError(f"{run_dir.checkpoint}: {k} is {meta.get(k)!r}, this run has {v!r}")
+    """Load the newest good checkpoint's learner and loop state and replay its actions through
+    the rollout."""
     n = rollout.num_envs
     one = _seed_slice(fresh["actor"], 0)
     zero_metrics = Metrics(*(np.zeros(len(logs), np.float32) for _ in Metrics._fields))
@@ -364,7 +360,7 @@ def _restore(run_dir: RunDir, run_meta: dict, rollout, logs, done, timer, fresh:
         t["actions"] = np.zeros((m["vec_steps"], n), np.int8)
         return t
 
-    tree, meta = run_dir.load(template)
+    tree, meta = run_dir.restore(run_meta, template)
     for g, (log, rec) in enumerate(zip(logs, meta["logs"])):
         log.evaluations = list(rec["evaluations"])
         log.solved, log.stop_step, log.last_eval_step = rec["solved"], rec["stop_step"], rec["last_eval_step"]

@@ -18,6 +18,14 @@ between two steps, with nothing half-done), atomically (jaxlander.train.checkpoi
 A non-finite Q-value or loss raises NonFiniteError naming the step, the seed and the last good
 checkpoint (a non-finite state is never saved).
 
+The last two are kept: checkpoint.npz and checkpoint.prev.npz (the one it replaced). A fresh run
+records the settings it was started with in run.json. Resuming takes the newest checkpoint that
+is whole (every array reads, CRC-checked), was written by this algorithm with run.json's
+settings, and fits the trainer's state; a newer one that fails is named on one line and moved
+aside (checkpoint.damaged-<UTC time>.npz, never deleted). If none is good, CheckpointError says
+why for each, and nothing in the folder has been changed. A checkpoint that cannot be written (a
+full disk) raises io.WriteError and leaves both as they were.
+
 metrics.csv (one row per finished training episode, flushed at each check point) is truncated
 back to its length at the checkpoint on resume, then appended, so it never holds rows twice.
 With `tensorboard=DIR` every row also goes to TensorBoard (train/tensorboard.py).
@@ -25,18 +33,24 @@ With `tensorboard=DIR` every row also goes to TensorBoard (train/tensorboard.py)
 
 from __future__ import annotations
 
+import json
+import os
 import re
 import signal
+import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from jaxlander.train.checkpoint import CheckpointError, load_checkpoint, read_meta, save_checkpoint
+from jaxlander.io import WriteError, atomic_copy, atomic_write_text, json_text, temporary_files
+from jaxlander.train.checkpoint import CheckpointError, read_checkpoint, read_meta, save_checkpoint, tree_from
 from jaxlander.train.metrics_log import MetricsLog
 
 CHECKPOINT_NAME = "checkpoint.npz"
+PREVIOUS_NAME = "checkpoint.prev.npz"  # the checkpoint before the last
+RUN_NAME = "run.json"  # {"algorithm", "cli": the settings the run was started with}
 METRICS_NAME = "metrics.csv"
 METRICS_COLUMNS = ("seed", "episode", "env_steps", "return", "length", "truncated", "epsilon",
                    "td_loss", "q_mean", "steps_per_s", "wall_s")
@@ -165,46 +179,159 @@ def read_run_meta(checkpoint, algorithm: str) -> dict:
     return meta
 
 
-class RunDir:
-    """A training run's folder: its checkpoint, metrics.csv, cadence and Ctrl-C handling.
+def checkpoint_files(folder) -> list[Path]:
+    """The checkpoints a run folder holds, newest first."""
+    return [p for p in (Path(folder) / CHECKPOINT_NAME, Path(folder) / PREVIOUS_NAME) if p.is_file()]
 
-    `resume=True` loads DIR/checkpoint.npz (see `load`) and appends to metrics.csv.
-    `tensorboard`: a folder for the same rows as TensorBoard scalars (needs tensorboardX)."""
+
+def run_settings(folder, algorithm: str) -> dict:
+    """The settings (the CLI's flags) the run in FOLDER was started with: its run.json, or, in a
+    folder without a readable one, those of the newest checkpoint that reads. Nothing written."""
+    try:
+        run = json.loads((Path(folder) / RUN_NAME).read_text(encoding="utf-8"))
+        found, settings = run["algorithm"], run["cli"]
+    except (OSError, ValueError, KeyError, TypeError):
+        pass
+    else:
+        if found != algorithm:
+            raise CheckpointError(f"{folder} holds a {found!r} run, not {algorithm!r}")
+        return settings
+    errors = []
+    for path in checkpoint_files(folder):
+        try:
+            return read_run_meta(path, algorithm).get("cli", {})
+        except CheckpointError as exc:
+            errors.append(str(exc))
+    raise CheckpointError("; ".join(errors) or f"{folder}: no {CHECKPOINT_NAME}")
+
+
+def _differences(want: dict, got) -> str:
+    got = got if isinstance(got, dict) else {}
+    keys = sorted(k for k in set(want) | set(got) if want.get(k) != got.get(k))
+    return ", ".join(f"--{k.replace('_', '-')} {got.get(k)!r} (the run has {want.get(k)!r})" for k in keys)
+
+
+class RunDir:
+    """A training run's folder: its checkpoints, metrics.csv, cadence and Ctrl-C handling.
+
+    `settings`: the CLI's settings, recorded in run.json by a fresh run and in every checkpoint.
+    `resume=True`: `restore` loads the newest good checkpoint (see the module's docstring) and
+    metrics.csv is appended to from there. `tensorboard`: a folder for the same rows as
+    TensorBoard scalars (needs tensorboardX). `log`: where a fallback is reported (stderr)."""
 
     def __init__(self, path, every: CheckpointEvery, *, algorithm: str, resume: bool = False,
-                 tensorboard=None):
+                 tensorboard=None, settings: dict | None = None, log=None):
         self.path = Path(path)
         self.every = every
         self.algorithm = algorithm
         self.checkpoint = self.path / CHECKPOINT_NAME
+        self.previous = self.path / PREVIOUS_NAME
         self.metrics_path = self.path / METRICS_NAME
-        self.last_good: Path | None = self.checkpoint if resume and self.checkpoint.exists() else None
         self.resume = resume
-        self.meta = read_run_meta(self.checkpoint, algorithm) if resume else None
-        if resume:  # drop rows logged after the checkpoint (they will be logged again)
-            size = int(self.meta.get("metrics_bytes", 0))
-            if self.metrics_path.exists() and self.metrics_path.stat().st_size > size:
-                with open(self.metrics_path, "r+b") as f:
-                    f.truncate(size)
-        self.tensorboard = None
-        if tensorboard is not None:
+        self.settings = settings
+        self.extra_meta: dict = {"cli": settings} if settings is not None else {}  # in every checkpoint
+        self.log = log or (lambda msg: print(msg, file=sys.stderr, flush=True))
+        self.meta: dict | None = None  # the checkpoint resumed from, once restored
+        self.last_good: Path | None = None
+        self.tensorboard_dir, self.tensorboard, self.metrics = tensorboard, None, None
+        self.logged = 0  # episodes in metrics.csv
+        self.saved_episodes = 0
+        if not resume:
+            if settings is not None:
+                self._write(self.path / RUN_NAME, lambda p: atomic_write_text(
+                    p, json_text({"algorithm": algorithm, "cli": settings})))
+            self._open_logs(None)
+        self.saved_at = time.monotonic()
+        self.interrupt = _Interrupt().install()
+
+    def restore(self, run_meta: dict, template_fn):
+        """(tree, meta) of the newest good checkpoint: `run_meta` must equal its own entries and
+        `template_fn(meta)` builds a template of the saved tree's structure. CheckpointError,
+        naming each checkpoint and why it failed, if none is good (nothing changed then)."""
+        rejected = []
+        for path in checkpoint_files(self.path):
+            try:
+                tree, meta = self._verified(path, run_meta, template_fn)
+                break
+            except CheckpointError as exc:
+                rejected.append(exc)
+        else:
+            why = "; ".join(map(str, rejected)) or f"no {CHECKPOINT_NAME} in {self.path}"
+            raise CheckpointError(f"no usable checkpoint (the files are left as they are): {why}")
+        if rejected:  # checkpoint.npz failed and the previous one is good
+            aside = self._aside()
+            self._write(self.checkpoint, lambda p: os.replace(p, aside))
+            self.log(f"checkpoint not usable: {rejected[0]}; moved it to {aside.name} and resumed from "
+                     f"the one before it, {path.name}")
+        if path != self.checkpoint:  # checkpoint.npz is the newest good one again
+            self._write(self.checkpoint, lambda p: atomic_copy(path, p))
+        self._adopt(meta)
+        return tree, meta
+
+    def _aside(self) -> Path:
+        stamp = time.strftime("%Y%m%dT%H%M%SZ", time.gmtime())
+        aside, k = self.path / f"checkpoint.damaged-{stamp}.npz", 1
+        while aside.exists():
+            aside, k = self.path / f"checkpoint.damaged-{stamp}-{k}.npz", k + 1
+        return aside
+
+    def _verified(self, path: Path, run_meta: dict, template_fn):
+        checkpoint = read_checkpoint(path)  # whole and readable
+        meta = checkpoint[1].get("meta")
+        if not isinstance(meta, dict) or meta.get("algorithm") != self.algorithm:
+            got = meta.get("algorithm") if isinstance(meta, dict) else None
+            raise CheckpointError(f"{path} is a {got!r} checkpoint, not {self.algorithm!r}")
+        if self.settings is not None and meta.get("cli") != self.settings:
+            raise CheckpointError(f"{path} is another run's: {_differences(self.settings, meta.get('cli'))}")
+        for k, v in run_meta.items():
+            if meta.get(k) != v:
+                raise CheckpointError(f"{path}: {k} is {meta.get(k)!r}, this run has {v!r}")
+        try:
+            return tree_from(checkpoint, template_fn(meta), path)
+        except CheckpointError:
+            raise
+        except (KeyError, TypeError, ValueError) as exc:
+            raise CheckpointError(f"{path}: its metadata is incomplete or inconsistent ({exc!r})") from exc
+
+    def _adopt(self, meta: dict) -> None:
+        """Continue from this checkpoint: metrics.csv cut back to its length, logs reopened."""
+        self.meta, self.last_good = meta, self.checkpoint
+        size = int(meta.get("metrics_bytes", 0))
+        if self.metrics_path.exists() and self.metrics_path.stat().st_size > size:
+            with open(self.metrics_path, "r+b") as f:
+                f.truncate(size)
+        self._open_logs(meta)
+        self.logged = int(meta.get("metrics_episodes", 0))
+        self.saved_at, self.saved_episodes = time.monotonic(), int(meta.get("episodes_total", 0))
+
+    def _open_logs(self, meta: dict | None) -> None:
+        for name in (CHECKPOINT_NAME, PREVIOUS_NAME, RUN_NAME):  # what killed writes left
+            for tmp in temporary_files(self.path, name):
+                tmp.unlink(missing_ok=True)
+        if self.tensorboard_dir is not None:
             from jaxlander.train.tensorboard import TensorBoardLog
 
             purge = None
-            if resume:  # the steps after the checkpoint are logged again
-                steps = self.meta["rollout"]["group_steps"]
-                purge = {int(s): int(n) + 1 for s, n in zip(self.meta["seeds"], steps)}
-            self.tensorboard = TensorBoardLog(tensorboard, purge_steps=purge)
-        self.metrics = MetricsLog(self.metrics_path, METRICS_COLUMNS, append=resume)
-        self.logged = int(self.meta.get("metrics_episodes", 0)) if resume else 0  # episodes in metrics.csv
-        self.saved_at = time.monotonic()
-        self.saved_episodes = int(self.meta.get("episodes_total", 0)) if resume else 0
-        self.extra_meta: dict = {}  # stored in every checkpoint (the CLI's settings)
-        self.interrupt = _Interrupt().install()
+            if meta is not None:  # the steps after the checkpoint are logged again
+                steps = meta["rollout"]["group_steps"]
+                purge = {int(s): int(n) + 1 for s, n in zip(meta["seeds"], steps)}
+            self.tensorboard = TensorBoardLog(self.tensorboard_dir, purge_steps=purge)
+        self.metrics = self._write(self.metrics_path, lambda p: MetricsLog(p, METRICS_COLUMNS, append=meta is not None))
 
-    def load(self, template_fn):
-        """(tree, meta): `template_fn(meta)` builds a template of the saved tree's structure."""
-        return load_checkpoint(self.checkpoint, template_fn(self.meta))
+    def _write(self, path: Path, write):
+        """write(path), an OSError from it as WriteError naming PATH and what is kept."""
+        try:
+            return write(path)
+        except WriteError as exc:
+            raise exc.with_hint(self._kept()) from None
+        except OSError as exc:
+            raise WriteError(path, exc, self._kept()) from None
+
+    def _kept(self) -> str:
+        if self.last_good is None:
+            return "no checkpoint of this run was written yet"
+        return (f"the last good checkpoint, {self.last_good}, is unchanged; once the folder can be written: "
+                f"{resume_hint(self.algorithm, self.path)}")
 
     def due(self, episodes_total: int) -> bool:
         if self.interrupt.requested:
@@ -215,10 +342,11 @@ class RunDir:
         return e.episodes is not None and episodes_total - self.saved_episodes >= e.episodes
 
     def save(self, tree, meta: dict, *, episodes_total: int) -> Path:
+        """Write checkpoint.npz, the one it replaces kept as checkpoint.prev.npz."""
         size = self.metrics_path.stat().st_size if self.metrics_path.exists() else 0
         meta = {**meta, **self.extra_meta, "algorithm": self.algorithm, "episodes_total": int(episodes_total),
                 "metrics_bytes": size, "metrics_episodes": self.logged}
-        save_checkpoint(self.checkpoint, tree, meta)
+        self._write(self.checkpoint, lambda p: save_checkpoint(p, tree, meta, previous=self.previous))
         self.last_good = self.checkpoint
         self.saved_at, self.saved_episodes = time.monotonic(), int(episodes_total)
         return self.checkpoint
@@ -239,7 +367,10 @@ class RunDir:
             for k in ("epsilon", "td_loss", "q_mean"):
                 v = step_of_run.get(k)
                 row[k] = "" if v is None else f"{float(v[g]):.6g}"
-            self.metrics.write(**row)
+            try:
+                self.metrics.write(**row)
+            except OSError as exc:  # a full disk
+                raise WriteError(self.metrics_path, exc, self._kept()) from None
             if self.tensorboard is not None:
                 self.tensorboard.write(row)
             counts[g] = counts.get(g, 0) + 1
@@ -255,9 +386,15 @@ class RunDir:
 
     def close(self) -> None:
         self.interrupt.restore()
-        self.metrics.close()
+        if self.metrics is not None:
+            self.metrics.close()
         if self.tensorboard is not None:
             self.tensorboard.close()
+
+    def remove_checkpoints(self) -> None:
+        """Once the run's outputs are written: its checkpoints and run.json are not needed."""
+        for path in (self.previous, self.checkpoint, self.path / RUN_NAME):
+            path.unlink(missing_ok=True)
 
 
 def resume_hint(algorithm: str, out: str) -> str:

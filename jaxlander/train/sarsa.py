@@ -24,7 +24,6 @@ import jax.numpy as jnp
 import numpy as np
 
 from jaxlander.env.backends import BackendName
-from jaxlander.train.checkpoint import CheckpointError
 from jaxlander.agents.discretize import get_scheme
 from jaxlander.env.make import make_vec_env
 from jaxlander.env.options import EnvOptions
@@ -258,13 +257,9 @@ def _check_point(run_dir: RunDir, run_meta, config, seeds, state, inp, rollout, 
 
 
 def _restore(run_dir: RunDir, run_meta: dict, state, inp, rollout, n: int):
-    """Load the checkpoint's state and replay its actions through the fresh rollout."""
-    meta = run_dir.meta
-    for k, v in run_meta.items():
-        if meta.get(k) != v:
-            raise CheckpointError(f"{run_dir.checkpoint}: {k} is {meta.get(k)!r}, this run has {v!r}")
-    tree, meta = run_dir.load(lambda m: {"state": state, "inp": inp,
-                                         "actions": np.zeros((m["vec_steps"], n), np.int8)})
+    """Load the newest good checkpoint's state and replay its actions through the fresh rollout."""
+    tree, meta = run_dir.restore(run_meta, lambda m: {"state": state, "inp": inp,
+                                                      "actions": np.zeros((m["vec_steps"], n), np.int8)})
     actions = np.asarray(tree["actions"])
     replay_actions(rollout, actions)
     check_replay(rollout, meta, run_dir.checkpoint)
