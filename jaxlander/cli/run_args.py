@@ -12,8 +12,8 @@ import sys
 from pathlib import Path
 
 from jaxlander.cli.errors import UsageError, refused, writable_folder
-from jaxlander.train.resume import (CHECKPOINT_NAME, DEFAULT_CHECKPOINT_EVERY, CheckpointEvery, RunDir,
-                                    checkpoint_files, resume_hint, run_settings)
+from jaxlander.train.resume import CHECKPOINT_NAME, DEFAULT_CHECKPOINT_EVERY, CheckpointEvery, RunDir, resume_hint
+from jaxlander.train.run_checkpoints import checkpoint_files, run_settings
 
 ENV_DEFAULTS = {"noise": 0.0, "failure": 0.0, "force": None, "wind": None, "backend": "auto"}
 

@@ -6,6 +6,7 @@
   result           TrainResult / SeedRun: what every trainer returns
   checkpoint       any pytree as .npz + JSON, no pickle
   resume           checkpoint cadence, env replay on --resume, Ctrl-C, metrics.csv
+  run_checkpoints  a run folder's last two checkpoints and run.json; the one a resume takes
   metrics_log      a CSV written as the run goes
   xla_threads      XLA's CPU thread setup for many tiny jitted calls
   arguments        the command-line vocabulary every command shares (seeds, env flags)

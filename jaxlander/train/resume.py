@@ -19,12 +19,12 @@ A non-finite Q-value or loss raises NonFiniteError naming the step, the seed and
 checkpoint (a non-finite state is never saved).
 
 The last two are kept: checkpoint.npz and checkpoint.prev.npz (the one it replaced). A fresh run
-records the settings it was started with in run.json. Resuming takes the newest checkpoint that
-is whole (every array reads, CRC-checked), was written by this algorithm with run.json's
-settings, and fits the trainer's state; a newer one that fails is named on one line and moved
-aside (checkpoint.damaged-<UTC time>.npz, never deleted). If none is good, CheckpointError says
-why for each, and nothing in the folder has been changed. A checkpoint that cannot be written (a
-full disk) raises io.WriteError and leaves both as they were.
+records the settings it was started with in run.json. Resuming takes the newest good checkpoint
+(run_checkpoints.py: whole, this algorithm's, run.json's settings, fits the trainer's state); a
+newer one that fails is named on one line and moved aside (checkpoint.damaged-<UTC time>.npz,
+never deleted). If none is good, CheckpointError says why for each, and nothing in the folder
+has been changed. A checkpoint or metrics row that cannot be written (a full disk) raises
+io.WriteError naming the file, and leaves both checkpoints as they were.
 
 metrics.csv (one row per finished training episode, flushed at each check point) is truncated
 back to its length at the checkpoint on resume, then appended, so it never holds rows twice.
@@ -33,8 +33,6 @@ With `tensorboard=DIR` every row also goes to TensorBoard (train/tensorboard.py)
 
 from __future__ import annotations
 
-import json
-import os
 import re
 import signal
 import sys
@@ -45,12 +43,10 @@ from pathlib import Path
 import numpy as np
 
 from jaxlander.io import WriteError, atomic_copy, atomic_write_text, json_text, temporary_files
-from jaxlander.train.checkpoint import CheckpointError, read_checkpoint, read_meta, save_checkpoint, tree_from
+from jaxlander.train.checkpoint import CheckpointError, save_checkpoint
 from jaxlander.train.metrics_log import MetricsLog
+from jaxlander.train.run_checkpoints import CHECKPOINT_NAME, PREVIOUS_NAME, RUN_NAME, newest_good, set_aside
 
-CHECKPOINT_NAME = "checkpoint.npz"
-PREVIOUS_NAME = "checkpoint.prev.npz"  # the checkpoint before the last
-RUN_NAME = "run.json"  # {"algorithm", "cli": the settings the run was started with}
 METRICS_NAME = "metrics.csv"
 METRICS_COLUMNS = ("seed", "episode", "env_steps", "return", "length", "truncated", "epsilon",
                    "td_loss", "q_mean", "steps_per_s", "wall_s")
@@ -170,47 +166,6 @@ class _Interrupt:
             self._old = None
 
 
-def read_run_meta(checkpoint, algorithm: str) -> dict:
-    """A run checkpoint's metadata (NumPy only, nothing written); CheckpointError if another
-    algorithm wrote it."""
-    meta = read_meta(checkpoint)
-    if meta.get("algorithm") != algorithm:
-        raise CheckpointError(f"{checkpoint} is a {meta.get('algorithm')!r} checkpoint, not {algorithm!r}")
-    return meta
-
-
-def checkpoint_files(folder) -> list[Path]:
-    """The checkpoints a run folder holds, newest first."""
-    return [p for p in (Path(folder) / CHECKPOINT_NAME, Path(folder) / PREVIOUS_NAME) if p.is_file()]
-
-
-def run_settings(folder, algorithm: str) -> dict:
-    """The settings (the CLI's flags) the run in FOLDER was started with: its run.json, or, in a
-    folder without a readable one, those of the newest checkpoint that reads. Nothing written."""
-    try:
-        run = json.loads((Path(folder) / RUN_NAME).read_text(encoding="utf-8"))
-        found, settings = run["algorithm"], run["cli"]
-    except (OSError, ValueError, KeyError, TypeError):
-        pass
-    else:
-        if found != algorithm:
-            raise CheckpointError(f"{folder} holds a {found!r} run, not {algorithm!r}")
-        return settings
-    errors = []
-    for path in checkpoint_files(folder):
-        try:
-            return read_run_meta(path, algorithm).get("cli", {})
-        except CheckpointError as exc:
-            errors.append(str(exc))
-    raise CheckpointError("; ".join(errors) or f"{folder}: no {CHECKPOINT_NAME}")
-
-
-def _differences(want: dict, got) -> str:
-    got = got if isinstance(got, dict) else {}
-    keys = sorted(k for k in set(want) | set(got) if want.get(k) != got.get(k))
-    return ", ".join(f"--{k.replace('_', '-')} {got.get(k)!r} (the run has {want.get(k)!r})" for k in keys)
-
-
 class RunDir:
     """A training run's folder: its checkpoints, metrics.csv, cadence and Ctrl-C handling.
 
@@ -245,53 +200,19 @@ class RunDir:
         self.interrupt = _Interrupt().install()
 
     def restore(self, run_meta: dict, template_fn):
-        """(tree, meta) of the newest good checkpoint: `run_meta` must equal its own entries and
-        `template_fn(meta)` builds a template of the saved tree's structure. CheckpointError,
-        naming each checkpoint and why it failed, if none is good (nothing changed then)."""
-        rejected = []
-        for path in checkpoint_files(self.path):
-            try:
-                tree, meta = self._verified(path, run_meta, template_fn)
-                break
-            except CheckpointError as exc:
-                rejected.append(exc)
-        else:
-            why = "; ".join(map(str, rejected)) or f"no {CHECKPOINT_NAME} in {self.path}"
-            raise CheckpointError(f"no usable checkpoint (the files are left as they are): {why}")
+        """(tree, meta) of the newest good checkpoint (run_checkpoints.newest_good: `run_meta`
+        must equal its own entries, `template_fn(meta)` builds a template of the saved tree).
+        CheckpointError, naming each checkpoint and why it failed, if none is: nothing changed."""
+        path, tree, meta, rejected = newest_good(self.path, algorithm=self.algorithm, settings=self.settings,
+                                                 run_meta=run_meta, template_fn=template_fn)
         if rejected:  # checkpoint.npz failed and the previous one is good
-            aside = self._aside()
-            self._write(self.checkpoint, lambda p: os.replace(p, aside))
+            aside = self._write(self.checkpoint, set_aside)
             self.log(f"checkpoint not usable: {rejected[0]}; moved it to {aside.name} and resumed from "
                      f"the one before it, {path.name}")
         if path != self.checkpoint:  # checkpoint.npz is the newest good one again
             self._write(self.checkpoint, lambda p: atomic_copy(path, p))
         self._adopt(meta)
         return tree, meta
-
-    def _aside(self) -> Path:
-        stamp = time.strftime("%Y%m%dT%H%M%SZ", time.gmtime())
-        aside, k = self.path / f"checkpoint.damaged-{stamp}.npz", 1
-        while aside.exists():
-            aside, k = self.path / f"checkpoint.damaged-{stamp}-{k}.npz", k + 1
-        return aside
-
-    def _verified(self, path: Path, run_meta: dict, template_fn):
-        checkpoint = read_checkpoint(path)  # whole and readable
-        meta = checkpoint[1].get("meta")
-        if not isinstance(meta, dict) or meta.get("algorithm") != self.algorithm:
-            got = meta.get("algorithm") if isinstance(meta, dict) else None
-            raise CheckpointError(f"{path} is a {got!r} checkpoint, not {self.algorithm!r}")
-        if self.settings is not None and meta.get("cli") != self.settings:
-            raise CheckpointError(f"{path} is another run's: {_differences(self.settings, meta.get('cli'))}")
-        for k, v in run_meta.items():
-            if meta.get(k) != v:
-                raise CheckpointError(f"{path}: {k} is {meta.get(k)!r}, this run has {v!r}")
-        try:
-            return tree_from(checkpoint, template_fn(meta), path)
-        except CheckpointError:
-            raise
-        except (KeyError, TypeError, ValueError) as exc:
-            raise CheckpointError(f"{path}: its metadata is incomplete or inconsistent ({exc!r})") from exc
 
     def _adopt(self, meta: dict) -> None:
         """Continue from this checkpoint: metrics.csv cut back to its length, logs reopened."""
