@@ -14,6 +14,7 @@ import io
 import json
 import math
 import os
+import re
 import shutil
 import tempfile
 from pathlib import Path
@@ -43,9 +44,14 @@ class WriteError(OSError):
         return WriteError(self.path, self.cause, hint)
 
 
-def temporary_files(folder, name: str) -> list[Path]:
-    """The temporary files a killed atomic write of FOLDER/NAME left behind."""
-    return sorted(Path(folder).glob(f".{name}.*.tmp"))
+_TEMPORARY = re.compile(r"\..+\.[a-z0-9_]{8}\.tmp")  # mkstemp(prefix=".NAME.", suffix=".tmp")
+
+
+def temporary_files(folder, name: str | None = None, *, recursive: bool = False) -> list[Path]:
+    """The temporary files killed atomic writes left in FOLDER (of FOLDER/NAME only, if given)."""
+    found = Path(folder).rglob(".*.tmp") if recursive else Path(folder).glob(".*.tmp")
+    return sorted(p for p in found if _TEMPORARY.fullmatch(p.name) and p.is_file()
+                  and (name is None or p.name.startswith(f".{name}.")))
 
 
 def fsync_dir(path) -> None:

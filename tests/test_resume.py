@@ -71,7 +71,8 @@ def _start_and_signal(out: Path, sig):
     return proc.returncode, err
 
 
-@pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGINT])
+# SIGKILL at random moments, resumed each time: tests/test_soak.py.
+@pytest.mark.parametrize("sig", [signal.SIGINT])
 def test_interrupted_sarsa_cli_resumes_to_the_same_run(tmp_path, reference, sig):
     out = tmp_path / "run"
     rc, err = _start_and_signal(out, sig)

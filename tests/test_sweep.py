@@ -243,32 +243,6 @@ def read_csv(path: Path) -> list[dict]:
         return list(csv.DictReader(f))
 
 
-def test_killed_then_resumed_sweep_equals_uninterrupted(tmp_path):
-    text = TINY.replace("sarsa.episodes = 4", "sarsa.episodes = 6")
-    path = write(tmp_path, text)
-    cmd = [PY, "-m", "jaxlander.sweep", str(path), "--workers", "1", "--no-progress", "--seeds", "0,1"]
-    env = dict(os.environ, PYTHONPATH=str(REPO))
-    killed = tmp_path / "killed"
-    proc = subprocess.Popen([*cmd, "--out", str(killed)], cwd=REPO, env=env, start_new_session=True,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    cells_dir = killed / "cells"
-    deadline = time.time() + 120
-    while time.time() < deadline and not any(cells_dir.glob("*/cell.json")):
-        time.sleep(0.05)
-    os.killpg(proc.pid, signal.SIGKILL)
-    proc.wait()
-    done = [p for p in cells_dir.iterdir() if not p.name.startswith(".")]
-    assert 1 <= len(done) < 4, "the kill should land mid-sweep"
-    assert all((p / "cell.json").is_file() for p in done)  # no half-written cell is visible
-    resumed = subprocess.run([*cmd, "--out", str(killed)], cwd=REPO, env=env, capture_output=True, text=True)
-    assert resumed.returncode == 0, resumed.stderr
-    assert f"{len(done)} reused" in resumed.stderr
-    clean = subprocess.run([*cmd, "--out", str(tmp_path / "clean")], cwd=REPO, env=env, capture_output=True, text=True)
-    assert clean.returncode == 0, clean.stderr
-    assert (killed / "summary.csv").read_text() == (tmp_path / "clean" / "summary.csv").read_text()
-    assert not list(cells_dir.glob(".tmp-*"))
-
-
 # --- CLI ----------------------------------------------------------------------------------
 
 def test_unknown_sweep_exits_2_listing_names():

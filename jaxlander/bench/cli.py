@@ -1,9 +1,10 @@
-"""Benchmarks: `python -m jaxlander.bench {env,dqn,e2e,replay} ...`.
+"""Benchmarks: `python -m jaxlander.bench {env,dqn,e2e,replay,soak} ...`.
 
   env  env steps/s of every backend beside the plain gymnasium reference (jaxlander/bench/env.py)
   dqn  DQN learner timings (jaxlander/bench/dqn.py; its own arguments follow `dqn`)
   e2e  one Sarsa or DQN training run per env backend, side by side (jaxlander/bench/e2e.py)
   replay  us per DQN update and store call, per replay capacity (jaxlander/bench/replay.py)
+  soak  SIGKILL a sweep / training run at random moments, resume, compare (jaxlander/bench/soak.py)
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ def build_parser() -> argparse.ArgumentParser:
     from jaxlander.bench import env as bench_env
 
     parser = argparse.ArgumentParser(prog="python -m jaxlander.bench", description=__doc__.split("\n\n")[0])
-    sub = parser.add_subparsers(dest="what", required=True, metavar="{env,dqn,e2e,replay}")
+    sub = parser.add_subparsers(dest="what", required=True, metavar="{env,dqn,e2e,replay,soak}")
     env = sub.add_parser("env", help="env steps/s per backend and uncertainty, with ratios")
     bench_env.add_arguments(env)
     sub.add_parser("dqn", help="DQN learner timings (arguments: python -m jaxlander.bench dqn --help)",
@@ -25,6 +26,9 @@ def build_parser() -> argparse.ArgumentParser:
                                "python -m jaxlander.bench e2e --help)", add_help=False)
     sub.add_parser("replay", help="us per update and store call per replay capacity (arguments: "
                                   "python -m jaxlander.bench replay --help)", add_help=False)
+    sub.add_parser("soak", help="kill a sweep or training run at random moments, resume it, compare it "
+                                "with an uninterrupted one (arguments: python -m jaxlander.bench soak "
+                                "--help)", add_help=False)
     return parser
 
 
@@ -44,6 +48,10 @@ def main(argv: list[str] | None = None) -> int:
         from jaxlander.bench import e2e as bench_e2e
 
         return bench_e2e.main(argv[1:]) or 0
+    if argv[:1] == ["soak"]:
+        from jaxlander.bench import soak as bench_soak
+
+        return bench_soak.main(argv[1:])
     if argv[:1] == ["replay"]:
         from jaxlander.bench import replay as bench_replay
 

@@ -134,6 +134,7 @@ def run_sweeps(paths: list[Path], root: Path | None, args, *,
                single_out: Path | None = None) -> tuple[list[Path], int]:
     """Validate every cell of every file, lock the output folders, run all the cells on one
     executor, then write each sweep's outputs: (the output folders, grid cells missing)."""
+    from jaxlander.io import temporary_files
     from jaxlander.sweep.config import load_sweep
     from jaxlander.sweep.lock import SweepLocks
     from jaxlander.sweep.outputs import check_paper_names
@@ -151,6 +152,9 @@ def run_sweeps(paths: list[Path], root: Path | None, args, *,
         plans.append((spec, out, CellStore(out / "cells"), cells))
     log = (lambda msg: print(msg, file=sys.stderr, flush=True))
     with SweepLocks([out for _, out, _, _ in plans], log=log):
+        for _, out, _, _ in plans:  # half-written outputs of a killed run (summary.csv, figures)
+            for tmp in temporary_files(out):
+                tmp.unlink(missing_ok=True)
         jobs = collect_jobs([(store, cells) for _, _, store, cells in plans])
         # Reuse only from the project's own results: the shipped sweeps' stores beside OUT.
         cache = project_stores(single_out.parent if single_out else root, FILE_SWEEPS,

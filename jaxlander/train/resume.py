@@ -226,9 +226,8 @@ class RunDir:
         self.saved_at, self.saved_episodes = time.monotonic(), int(meta.get("episodes_total", 0))
 
     def _open_logs(self, meta: dict | None) -> None:
-        for name in (CHECKPOINT_NAME, PREVIOUS_NAME, RUN_NAME):  # what killed writes left
-            for tmp in temporary_files(self.path, name):
-                tmp.unlink(missing_ok=True)
+        for tmp in temporary_files(self.path, recursive=True):  # what killed writes left
+            tmp.unlink(missing_ok=True)
         if self.tensorboard_dir is not None:
             from jaxlander.train.tensorboard import TensorBoardLog
 

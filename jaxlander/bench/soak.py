@@ -1,0 +1,281 @@
+"""python -m jaxlander.bench soak [sweep] [sarsa] [dqn]: SIGKILL a run at seeded random moments,
+resume it each time, and compare what it finally wrote with an uninterrupted run's.
+
+  sweep  a quick sweep (a built-in grid of six small cells, or --sweep FILE), 2 pool workers:
+         after a kill, the same command again (a sweep resumes by itself)
+  sarsa  `train sarsa --checkpoint-every 1ep`: after a kill, --resume (the same command again
+         when no checkpoint was written yet)
+  dqn    `train dqn --checkpoint-every 1ep`, the same way
+
+Each kind runs once uninterrupted (its wall time T), then killed runs: SIGKILL (the whole
+process group) at a moment uniform in (0, T), or, for a share --at-commit of the kills, the
+moment the process begins its second commit (a cell's temporary folder, a checkpoint's
+temporary file appears; the first one is let through so that every run gets further). A
+kill "landed during a commit" when it left such a temporary behind. A killed run that
+finishes is compared with the uninterrupted one, and a new one starts until --kills kills
+have landed. Compared (bench/compare.py): every file, hidden ones too (a leftover is a
+difference), with what differs between any two runs (timings, when, where) left out; .npz
+arrays bit for bit. The runs' own lines count the cells or checkpoints they found damaged
+(there should be none: a kill never damages). Prints one line per kind; --out writes
+soak.json with provenance.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from jaxlander.bench.compare import compare
+
+BUILTIN_SWEEP = """description = "soak: six small cells"
+[base]
+sarsa.episodes = 6
+random.episodes = 4
+random.num_envs = 2
+eval.episodes = 4
+eval.num_envs = 2
+[grid]
+agent = [{ label = "sarsa", algorithm = "sarsa", sarsa.scheme = "1x1y" }, { label = "random", algorithm = "random" }]
+"env.failure" = [0.0, 0.1, 0.2]
+"""
+SARSA = ("--scheme", "3x3y", "--episodes", "40", "--seeds", "0,1", "--envs-per-seed", "2", "--eval-episodes", "2")
+DQN = ("--hidden", "16", "--total-steps", "6000", "--envs-per-seed", "2", "--seeds", "0", "--eval-episodes", "2")
+KINDS = ("sweep", "sarsa", "dqn")
+
+
+@dataclass(frozen=True)
+class Target:
+    """How to start, resume and watch one kind of run writing into OUT."""
+
+    name: str
+    argv: object  # out -> argv of the next start (a resume, once there is something to resume)
+    commit_dir: object  # out -> the folder a commit's temporaries appear in
+    begins_commit: object  # file name -> whether it is the temporary a commit starts with
+    leftover: object  # file name -> whether a killed commit leaves it behind
+    damaged_marks: tuple[str, ...]  # what the runs print when they find a damaged cell or checkpoint
+
+
+def sweep_target(sweep_file: Path, workers: int, executor: str = "local") -> Target:
+    def argv(out):
+        return [sys.executable, "-m", "jaxlander.sweep", str(sweep_file), "--out", str(out), "--seeds", "0,1",
+                "--workers", str(workers), "--executor", executor, "--no-progress"]
+
+    def is_tmp(name):
+        return name.startswith(".tmp-")  # sweep/store.py: cells/.tmp-<hash>-XXXX/
+
+    return Target("sweep", argv, lambda out: Path(out) / "cells", is_tmp, is_tmp, ("damaged cell",))
+
+
+def train_target(algorithm: str, settings: tuple[str, ...], every: str) -> Target:
+    def argv(out):
+        resume = any((Path(out) / n).is_file() for n in ("checkpoint.npz", "checkpoint.prev.npz"))
+        where = ["--resume", str(out)] if resume else [*settings, "--out", str(out)]
+        return [sys.executable, "-m", "jaxlander", "train", algorithm, *where, "--checkpoint-every", every,
+                "--no-progress"]
+
+    def leftover(name):  # io.atomic_write_bytes' temporaries of the two checkpoints
+        return name.startswith((".checkpoint.npz.", ".checkpoint.prev.npz.")) and name.endswith(".tmp")
+
+    return Target(algorithm, argv, Path, lambda n: n.startswith(".checkpoint.npz.") and n.endswith(".tmp"),
+                  leftover, ("checkpoint not usable",))
+
+
+@dataclass
+class Soak:
+    """The figures of one kind's soak."""
+
+    kind: str
+    kills: int = 0
+    aimed_at_commits: int = 0  # kills that waited for a commit to begin
+    during_commit: int = 0  # kills that left a commit's temporary behind
+    found_damaged: int = 0  # lines of the runs saying a cell or checkpoint was damaged
+    starts: int = 0
+    runs_compared: int = 0  # killed runs resumed to the end and compared
+    files_compared: int = 0
+    differences: list[str] = field(default_factory=list)
+    clean_wall_s: float = 0.0
+    wall_s: float = 0.0
+
+
+def _start(target: Target, out: Path, log: Path) -> subprocess.Popen:
+    with open(log, "ab") as f:
+        return subprocess.Popen(target.argv(out), stdout=f, stderr=subprocess.STDOUT, start_new_session=True)
+
+
+def _watch(proc, target: Target, out: Path, until: float, at_commit: int | None) -> str:
+    """Wait until PROC exits ('exited'), the clock reaches UNTIL ('time') or, with AT_COMMIT=k,
+    the k-th commit of this process begins ('commit')."""
+    seen: set[str] = set()
+    while proc.poll() is None:
+        if at_commit is not None:
+            try:
+                seen.update(n for n in os.listdir(target.commit_dir(out)) if target.begins_commit(n))
+            except FileNotFoundError:
+                pass
+            if len(seen) >= at_commit:
+                return "commit"
+        if time.monotonic() >= until:
+            return "time"
+        time.sleep(0.0005 if at_commit is not None else 0.01)
+    return "exited"
+
+
+def _kill(proc) -> None:
+    try:
+        os.killpg(proc.pid, signal.SIGKILL)
+    except ProcessLookupError:
+        pass
+    proc.wait()
+
+
+class _Soaker:
+    def __init__(self, target: Target, workdir: Path, log):
+        self.target, self.workdir, self.log = target, workdir, log
+        self.logs = workdir / "logs"
+        self.logs.mkdir(parents=True, exist_ok=True)
+        self.clean = workdir / f"{target.name}-clean"
+        self.report = Soak(target.name)
+
+    def run_clean(self) -> float:
+        start = time.monotonic()
+        proc = _start(self.target, self.clean, self.logs / f"{self.clean.name}.log")
+        if proc.wait() != 0:
+            raise RuntimeError(f"the uninterrupted {self.target.name} run exited {proc.returncode}; see {self.logs}")
+        self.report.clean_wall_s = time.monotonic() - start
+        return self.report.clean_wall_s
+
+    def kill_once(self, out: Path, wait_s: float, at_commit: int | None) -> bool:
+        """Start (or resume) the run in OUT and kill it; False if it finished first."""
+        r = self.report
+        r.starts += 1
+        proc = _start(self.target, out, self.logs / f"{out.name}.log")
+        if _watch(proc, self.target, out, time.monotonic() + wait_s, at_commit) == "exited":
+            return self.finished(out, proc.returncode)
+        _kill(proc)
+        r.kills += 1
+        r.aimed_at_commits += at_commit is not None
+        try:
+            r.during_commit += any(self.target.leftover(n) for n in os.listdir(self.target.commit_dir(out)))
+        except FileNotFoundError:
+            pass
+        return True
+
+    def finish(self, out: Path) -> None:
+        self.report.starts += 1
+        proc = _start(self.target, out, self.logs / f"{out.name}.log")
+        self.finished(out, proc.wait())
+
+    def finished(self, out: Path, code: int) -> bool:
+        """Count the damage the runs in OUT reported and compare it; False (the run is done)."""
+        r = self.report
+        text = (self.logs / f"{out.name}.log").read_text(errors="replace")
+        r.found_damaged += sum(text.count(mark) for mark in self.target.damaged_marks)
+        if code != 0:
+            r.differences.append(f"{out.name}: a run exited {code}: {text.strip().splitlines()[-1:]}")
+            return False
+        diffs, n = compare(self.clean, out)
+        r.runs_compared += 1
+        r.files_compared += n
+        r.differences += [f"{out.name}: {d}" for d in diffs]
+        self.log(f"soak {r.kind}: {out.name} resumed to the end ({r.kills} kills so far): "
+                 f"{len(diffs)} differences in {n} files")
+        return False
+
+
+def soak(target: Target, workdir: Path, *, kills: int, seed: int, at_commit: float, log=print) -> Soak:
+    """Run TARGET once uninterrupted, then kill and resume runs until KILLS kills have landed;
+    each killed run is resumed to the end and compared with the uninterrupted one."""
+    rng = np.random.default_rng([seed, KINDS.index(target.name) if target.name in KINDS else len(KINDS)])
+    s = _Soaker(target, workdir, log)
+    t0 = time.monotonic()
+    clean_s = s.run_clean()
+    run, live = 0, False  # live: the run in folder `run` was killed and is not finished yet
+    while s.report.kills < kills and not s.report.differences:
+        if s.report.starts > 20 * kills + 20:
+            s.report.differences.append(f"gave up after {s.report.starts} starts")
+            break
+        aim = bool(rng.random() < at_commit)
+        wait_s = 3 * clean_s if aim else float(rng.uniform(0, clean_s))
+        live = s.kill_once(workdir / f"{target.name}-killed-{run}", wait_s, 2 if aim else None)
+        run += not live
+    if live and not s.report.differences:
+        s.finish(workdir / f"{target.name}-killed-{run}")
+    s.report.wall_s = time.monotonic() - t0
+    return s.report
+
+
+# --- the command ----------------------------------------------------------------------------
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="python -m jaxlander.bench soak", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("kinds", nargs="*", choices=KINDS, default=list(KINDS), metavar="KIND",
+                   help="sweep, sarsa and/or dqn (default all three)")
+    p.add_argument("--kills", type=int, default=30, help="kills of the sweep (default 30)")
+    p.add_argument("--train-kills", type=int, default=10, help="kills of each training run (default 10)")
+    p.add_argument("--seed", type=int, default=0, help="seeds the kill moments (default 0)")
+    p.add_argument("--at-commit", type=float, default=0.3,
+                   help="share of the kills that wait for a commit to begin (default 0.3)")
+    p.add_argument("--sweep", type=Path, default=None, help="a sweep file (default: a built-in grid of six cells)")
+    p.add_argument("--workers", type=int, default=2, help="the sweep's pool workers (default 2)")
+    p.add_argument("--workdir", type=Path, default=None, help="where the runs write (default: a temporary folder)")
+    p.add_argument("--keep", action="store_true", help="keep the runs' folders (kept anyway on a difference)")
+    p.add_argument("--out", default=None, help="write soak.json (+ provenance) here")
+    return p
+
+
+def summary_line(r: Soak, load: tuple[float, float]) -> str:
+    return (f"soak {r.kind}: {r.kills} kills ({r.aimed_at_commits} aimed at a commit), {r.during_commit} "
+            f"landed during a commit; {r.found_damaged} damaged cells or checkpoints found after them; "
+            f"{r.runs_compared} killed runs resumed to the end, {r.files_compared} files compared with the "
+            f"uninterrupted run's: {len(r.differences)} differences; {r.starts} starts in {r.wall_s:.0f} s "
+            f"(uninterrupted {r.clean_wall_s:.1f} s); load average {load[0]:.1f} -> {load[1]:.1f} on "
+            f"{os.cpu_count()} CPUs")
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    workdir = Path(args.workdir or tempfile.mkdtemp(prefix="jaxlander-soak-"))
+    workdir.mkdir(parents=True, exist_ok=True)
+    sweep_file = args.sweep
+    if sweep_file is None:
+        sweep_file = workdir / "soak.toml"
+        sweep_file.write_text(BUILTIN_SWEEP)
+    targets = {"sweep": lambda: sweep_target(sweep_file.resolve(), args.workers),
+               "sarsa": lambda: train_target("sarsa", SARSA, "1ep"),
+               "dqn": lambda: train_target("dqn", DQN, "1ep")}
+    t0, reports, lines = time.perf_counter(), [], []
+    for kind in dict.fromkeys(args.kinds):
+        load = os.getloadavg()[0]
+        r = soak(targets[kind](), workdir, kills=args.kills if kind == "sweep" else args.train_kills,
+                 seed=args.seed, at_commit=args.at_commit, log=lambda m: print(m, file=sys.stderr, flush=True))
+        lines.append(summary_line(r, (load, os.getloadavg()[0])))
+        print(lines[-1], flush=True)
+        for d in r.differences:
+            print(f"  {d}", flush=True)
+        reports.append(asdict(r))
+    failed = any(r["differences"] or r["found_damaged"] for r in reports)
+    if args.out:
+        from jaxlander.io import atomic_write_json
+        from jaxlander.provenance import provenance
+
+        atomic_write_json(f"{args.out}/soak.json", {
+            "kinds": list(args.kinds), "seed": args.seed, "at_commit": args.at_commit, "lines": lines,
+            "reports": reports, "provenance": provenance(wall_time_s=round(time.perf_counter() - t0, 2))})
+        print(json.dumps({"wrote": f"{args.out}/soak.json"}))
+    if failed or args.keep:
+        print(f"runs kept in {workdir}", file=sys.stderr)
+    else:
+        shutil.rmtree(workdir, ignore_errors=True)
+    return 1 if failed else 0
