@@ -202,3 +202,19 @@ def test_every_committed_cell_verifies_against_its_file_list():
                 checked[str(cell.relative_to(REPO))] = store.check(cell.name).state
     assert len(checked) >= 80 and set(checked.values()) == {"finished"}, \
         {k: v for k, v in checked.items() if v != "finished"}
+
+
+def test_a_damaged_cell_in_another_sweeps_store_is_passed_over_not_moved(clean, tmp_path):
+    from jaxlander.sweep.schedule import collect_jobs, run_jobs
+
+    _, _, cache, cells = _copy(clean, tmp_path)
+    _damage(cache, cells[:3])
+    lines = []
+    mine = CellStore(tmp_path / "mine" / "cells")
+    stats = run_jobs(collect_jobs([(mine, cells)]), executor="inline", cache=[cache], progress=False,
+                     log=lines.append)
+    assert (stats.computed, stats.reused) == (3, 1)
+    passed = [ln for ln in lines if ln.startswith("not reusing cell")]
+    assert len(passed) == 3 and all("damaged: " in ln and str(cache.root) in ln for ln in passed)
+    assert all(cache.path(c.hash).is_dir() for c in cells) and not (cache.root / DAMAGED_DIR).exists()
+    assert all(mine.check(c.hash).state == "finished" for c in cells)
