@@ -235,7 +235,8 @@ def test_the_last_two_checkpoints_are_kept_and_run_json_holds_the_settings(crash
     assert old["vec_steps"] < new["vec_steps"] and old["cli"] == new["cli"]
     run = json.loads((crashed / "run.json").read_text())
     assert run == {"algorithm": "sarsa", "cli": new["cli"]} and run["cli"]["episodes"] == 40
-    assert sorted(p.name for p in crashed.iterdir()) == ["checkpoint.npz", "checkpoint.prev.npz", "metrics.csv", "run.json"]
+    assert sorted(p.name for p in crashed.iterdir()) == ["checkpoint.npz", "checkpoint.prev.npz", "metrics.csv",
+                                                         "run.json"]
 
 
 @pytest.mark.parametrize("damage", ["truncated", "mismatched", "another run's"])
@@ -268,8 +269,10 @@ def test_no_good_checkpoint_is_one_line_exit_2_and_the_files_are_left_as_they_ar
     assert main(["train", "sarsa", "--resume", str(out), "--no-progress"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "Traceback" not in err
-    assert err.startswith("python -m jaxlander train sarsa: error: no usable checkpoint (the files are left as they are): ")
-    assert "checkpoint.npz: not a readable" in err and "checkpoint.prev.npz: seeds is [5, 6], this run has [0, 1]" in err
+    assert err.startswith("python -m jaxlander train sarsa: error: no usable checkpoint (the files are left as "
+                          "they are): ")
+    assert "checkpoint.npz: not a readable" in err
+    assert "checkpoint.prev.npz: seeds is [5, 6], this run has [0, 1]" in err
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before
 
 

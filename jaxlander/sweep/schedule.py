@@ -4,9 +4,10 @@ It submits every cell whose source is finished (evaluate cells of finished agent
 take a minute each; then the longest first, see run_order), commits each result to the
 cell stores that want it as soon as it arrives, and then submits the evaluate cells that were
 waiting on it. First each store is prepared: a cell in it that does not verify is moved aside
-(store.py), one line each, and computed again. A cell already finished in one of the stores (or in one of the `cache` stores:
-the project's other sweeps under the same results folder) is copied, not recomputed, unless
-`rerun`; where each one came from is logged and kept in RunStats. One count runs through the
+(store.py), one line each, and computed again. A cell already finished in one of the stores
+(or in one of the `cache` stores: the project's other sweeps under the same results folder) is
+copied, not recomputed, unless `rerun`; a damaged one in a cache store is passed over, one
+line each. Where each cell came from is logged and kept in RunStats. One count runs through the
 log: the grid's cells plus the sources they evaluate = cells to compute + cells reused.
 """
 

@@ -249,7 +249,8 @@ class RunDir:
 
     def _kept(self) -> str:
         if self.last_good is None:
-            return "no checkpoint of this run was written yet"
+            return ("no checkpoint of this run was written yet; run the same command again once the "
+                    "folder can be written")
         return (f"the last good checkpoint, {self.last_good}, is unchanged; once the folder can be written: "
                 f"{resume_hint(self.algorithm, self.path)}")
 
