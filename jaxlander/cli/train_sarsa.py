@@ -28,8 +28,10 @@ Writes into --out:
   returns.csv                    the return of every training episode
   curve.png                      the training curve: means of 100-episode blocks, over seeds
   config.json, provenance.json   the settings; the command, code revision, versions, machine
-While it runs: metrics.csv (one row per finished episode) and checkpoint.npz. Ctrl-C saves a
-checkpoint and stops; `--resume OUT` continues the run exactly where it stopped."""
+While it runs: metrics.csv (one row per finished episode), checkpoint.npz and the one before
+it (checkpoint.prev.npz), and run.json (the settings). Ctrl-C saves a checkpoint and stops;
+`--resume OUT` continues the run exactly where it stopped (from the previous checkpoint if the
+last one is damaged)."""
 
 EPILOG = """\
 examples:

@@ -124,9 +124,10 @@ def run_jobs(jobs: dict[str, Job], *, executor: str = "local", workers: int = 2,
     start = time.perf_counter()
     for store in {str(s.root): s for job in jobs.values() for s in job.stores}.values():
         store.clean_temporaries()
+    then = "computing it again" if compute else "a run without --outputs-only computes it again"
     for h, job in jobs.items():
         for store in job.stores:
-            store.prepare(h, job.cell.label, log)
+            store.prepare(h, job.cell.label, log, then)
     finished, copied, present = set(), {}, []
     if not rerun:
         for h, job in jobs.items():

@@ -170,13 +170,14 @@ class CellStore:
     def record(self, cell_hash: str) -> dict:
         return json.loads((self.path(cell_hash) / CELL_FILE).read_text(encoding="utf-8"))
 
-    def prepare(self, cell_hash: str, label: str, log) -> Check:
-        """Before a run uses this (its own) store: a damaged cell is set aside, saying so on one
-        line; a legacy one gets its file list. The cell's Check as it was found."""
+    def prepare(self, cell_hash: str, label: str, log, then: str = "computing it again") -> Check:
+        """Before a run uses this (its own) store: a damaged cell is set aside, saying so (and
+        THEN, what happens next) on one line; a legacy one gets its file list. The cell's Check
+        as it was found."""
         found = self.check(cell_hash)
         if found.state == "damaged":
             moved = self.set_aside(cell_hash)
-            log(f"damaged cell {label} ({cell_hash}): {found.reason}; moved to {moved}, computing it again")
+            log(f"damaged cell {label} ({cell_hash}): {found.reason}; moved to {moved}, {then}")
         elif found.state == "legacy":
             self.record_manifest(cell_hash)
         return found
