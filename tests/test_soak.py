@@ -54,3 +54,15 @@ def test_the_comparison_ignores_timings_and_nothing_else(tmp_path):
     diffs, _ = compare(a, b)
     assert diffs == ["only in the killed run: .tmp-0123-abc/evals.csv", "differs: agents/seed0.npz",
                      "differs: metrics.csv"]
+
+
+def test_the_bench_command_takes_its_kinds_and_refuses_others(capsys):
+    import pytest
+
+    from jaxlander.bench.cli import main
+    from jaxlander.bench.soak import build_parser
+
+    assert build_parser().parse_args([]).kinds == [] and build_parser().parse_args(["dqn"]).kinds == ["dqn"]
+    with pytest.raises(SystemExit) as info:
+        main(["soak", "bogus"])
+    assert info.value.code == 2 and "'bogus' is not one of sweep, sarsa, dqn" in capsys.readouterr().err

@@ -217,10 +217,16 @@ def soak(target: Target, workdir: Path, *, kills: int, seed: int, at_commit: flo
 
 # --- the command ----------------------------------------------------------------------------
 
+def _kind(text: str) -> str:
+    if text not in KINDS:
+        raise argparse.ArgumentTypeError(f"{text!r} is not one of {', '.join(KINDS)}")
+    return text
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="python -m jaxlander.bench soak", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("kinds", nargs="*", choices=KINDS, default=list(KINDS), metavar="KIND",
+    p.add_argument("kinds", nargs="*", type=_kind, default=[], metavar="KIND",
                    help="sweep, sarsa and/or dqn (default all three)")
     p.add_argument("--kills", type=int, default=30, help="kills of the sweep (default 30)")
     p.add_argument("--train-kills", type=int, default=10, help="kills of each training run (default 10)")
@@ -246,6 +252,7 @@ def summary_line(r: Soak, load: tuple[float, float]) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    args.kinds = args.kinds or list(KINDS)
     workdir = Path(args.workdir or tempfile.mkdtemp(prefix="jaxlander-soak-"))
     workdir.mkdir(parents=True, exist_ok=True)
     sweep_file = args.sweep
