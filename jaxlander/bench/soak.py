@@ -8,12 +8,12 @@ resume it each time, and compare what it finally wrote with an uninterrupted run
   dqn    `train dqn --checkpoint-every 1ep`, the same way
 
 Each kind runs once uninterrupted (its wall time T), then killed runs: SIGKILL (the whole
-process group) at a moment uniform in (0, T), or, for a share --at-commit of the kills, the
-moment the process begins its second commit (a cell's temporary folder, a checkpoint's
-temporary file appears; the first one is let through so that every run gets further). A
-kill "landed during a commit" when it left such a temporary behind. A killed run that
-finishes is compared with the uninterrupted one, and a new one starts until --kills kills
-have landed. Compared (bench/compare.py): every file, hidden ones too (a leftover is a
+process group) at a moment uniform in (0, T), T following the latest run that ended unkilled
+(the machine's load changes); or, for a share --at-commit of the kills, the moment the process
+begins its second commit (a cell's temporary folder, a checkpoint's temporary file appears;
+the first is let through so that every run gets further). A kill "landed during a commit"
+when it left such a temporary behind. A killed run that finishes is compared with the
+uninterrupted one, and a new one starts until --kills kills have landed. Compared (bench/compare.py): every file, hidden ones too (a leftover is a
 difference), with what differs between any two runs (timings, when, where) left out; .npz
 arrays bit for bit. The runs' own lines count the cells or checkpoints they found damaged
 (there should be none: a kill never damages). Prints one line per kind; --out writes
@@ -102,7 +102,8 @@ class Soak:
     found_damaged: int = 0  # lines of the runs saying a cell or checkpoint was damaged
     starts: int = 0
     runs_compared: int = 0  # killed runs resumed to the end and compared
-    files_compared: int = 0
+    files_compared: int = 0  # in those
+    never_killed: int = 0  # runs that finished before their kill moment (compared too)
     differences: list[str] = field(default_factory=list)
     clean_wall_s: float = 0.0
     wall_s: float = 0.0
@@ -155,13 +156,14 @@ class _Soaker:
         self.report.clean_wall_s = time.monotonic() - start
         return self.report.clean_wall_s
 
-    def kill_once(self, out: Path, wait_s: float, at_commit: int | None) -> bool:
-        """Start (or resume) the run in OUT and kill it; False if it finished first."""
+    def kill_once(self, out: Path, wait_s: float, at_commit: int | None) -> tuple[bool, int, float]:
+        """Start (or resume) the run in OUT and kill it: (killed, exit code, seconds it ran)."""
         r = self.report
         r.starts += 1
+        start = time.monotonic()
         proc = _start(self.target, out, self.logs / f"{out.name}.log")
-        if _watch(proc, self.target, out, time.monotonic() + wait_s, at_commit) == "exited":
-            return self.finished(out, proc.returncode)
+        if _watch(proc, self.target, out, start + wait_s, at_commit) == "exited":
+            return False, proc.returncode, time.monotonic() - start
         _kill(proc)
         r.kills += 1
         r.aimed_at_commits += at_commit is not None
@@ -169,47 +171,58 @@ class _Soaker:
             r.during_commit += any(self.target.leftover(n) for n in os.listdir(self.target.commit_dir(out)))
         except FileNotFoundError:
             pass
-        return True
+        return True, -signal.SIGKILL, time.monotonic() - start
 
     def finish(self, out: Path) -> None:
         self.report.starts += 1
         proc = _start(self.target, out, self.logs / f"{out.name}.log")
-        self.finished(out, proc.wait())
+        self.finished(out, proc.wait(), killed=True)
 
-    def finished(self, out: Path, code: int) -> bool:
-        """Count the damage the runs in OUT reported and compare it; False (the run is done)."""
+    def finished(self, out: Path, code: int, killed: bool) -> None:
+        """Count the damage the runs in OUT reported and compare what they wrote."""
         r = self.report
         text = (self.logs / f"{out.name}.log").read_text(errors="replace")
         r.found_damaged += sum(text.count(mark) for mark in self.target.damaged_marks)
         if code != 0:
             r.differences.append(f"{out.name}: a run exited {code}: {text.strip().splitlines()[-1:]}")
-            return False
+            return
         diffs, n = compare(self.clean, out)
+        r.differences += [f"{out.name}: {d}" for d in diffs]
+        if not killed:
+            r.never_killed += 1
+            return
         r.runs_compared += 1
         r.files_compared += n
-        r.differences += [f"{out.name}: {d}" for d in diffs]
         self.log(f"soak {r.kind}: {out.name} resumed to the end ({r.kills} kills so far): "
                  f"{len(diffs)} differences in {n} files")
-        return False
 
 
 def soak(target: Target, workdir: Path, *, kills: int, seed: int, at_commit: float, log=print) -> Soak:
     """Run TARGET once uninterrupted, then kill and resume runs until KILLS kills have landed;
-    each killed run is resumed to the end and compared with the uninterrupted one."""
+    each killed run is resumed to the end and compared with the uninterrupted one. A random kill
+    falls in (0, T), T the length of the latest run that finished unkilled from the start (the
+    machine's load changes)."""
     rng = np.random.default_rng([seed, KINDS.index(target.name) if target.name in KINDS else len(KINDS)])
     s = _Soaker(target, workdir, log)
     t0 = time.monotonic()
-    clean_s = s.run_clean()
-    run, live = 0, False  # live: the run in folder `run` was killed and is not finished yet
+    horizon = s.run_clean()
+    run, kills_here = 0, 0  # kills_here: kills of the run in folder `run`, not finished yet
     while s.report.kills < kills and not s.report.differences:
         if s.report.starts > 20 * kills + 20:
             s.report.differences.append(f"gave up after {s.report.starts} starts")
             break
         aim = bool(rng.random() < at_commit)
-        wait_s = 3 * clean_s if aim else float(rng.uniform(0, clean_s))
-        live = s.kill_once(workdir / f"{target.name}-killed-{run}", wait_s, 2 if aim else None)
-        run += not live
-    if live and not s.report.differences:
+        wait_s = 3 * horizon if aim else float(rng.uniform(0, horizon))
+        out = workdir / f"{target.name}-killed-{run}"
+        killed, code, ran_s = s.kill_once(out, wait_s, 2 if aim else None)
+        if killed:
+            kills_here += 1
+            continue
+        if kills_here == 0:
+            horizon = ran_s
+        s.finished(out, code, killed=kills_here > 0)
+        run, kills_here = run + 1, 0
+    if kills_here and not s.report.differences:
         s.finish(workdir / f"{target.name}-killed-{run}")
     s.report.wall_s = time.monotonic() - t0
     return s.report
@@ -245,7 +258,8 @@ def summary_line(r: Soak, load: tuple[float, float]) -> str:
     return (f"soak {r.kind}: {r.kills} kills ({r.aimed_at_commits} aimed at a commit), {r.during_commit} "
             f"landed during a commit; {r.found_damaged} damaged cells or checkpoints found after them; "
             f"{r.runs_compared} killed runs resumed to the end, {r.files_compared} files compared with the "
-            f"uninterrupted run's: {len(r.differences)} differences; {r.starts} starts in {r.wall_s:.0f} s "
+            f"uninterrupted run's (and {r.never_killed} runs that ended before their kill): "
+            f"{len(r.differences)} differences; {r.starts} starts in {r.wall_s:.0f} s "
             f"(uninterrupted {r.clean_wall_s:.1f} s); load average {load[0]:.1f} -> {load[1]:.1f} on "
             f"{os.cpu_count()} CPUs")
 

@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import shutil
 import sys
-import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -149,7 +148,8 @@ def run_jobs(jobs: dict[str, Job], *, executor: str = "local", workers: int = 2,
     bar = _bar(len(todo), progress)
     runner = make_executor(executor, workers, address)
     # Running cells report their progress through files only where we share their disk.
-    reports = Path(tempfile.mkdtemp(prefix="jaxlander-progress-")) if executor == "local" else None
+    # (in the first store, not /tmp: a killed sweep's is removed by the next run's clean_temporaries)
+    reports = jobs[todo[0]].stores[0].progress_folder() if executor == "local" else None
     running: dict = {}
     interrupted = False
     last_status = time.perf_counter()

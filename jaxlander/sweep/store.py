@@ -9,8 +9,8 @@ A commit writes the cell's files into a hidden temporary folder beside it, each 
 then renames the folder into place: `cells/<hash>/` appears whole or not at all, and a kill at
 any moment loses only the cell being committed. A write that fails (a full disk, a read-only
 folder) leaves the store as it was and raises WriteError naming the cell. Leftover temporary
-folders are cleaned on the next run; a --rerun's old cell caught between its two renames is put
-back first.
+folders (and a killed sweep's progress reports, cells/.progress-XXXX/) are cleaned on the next
+run; a --rerun's old cell caught between its two renames is put back first.
 
 A cell that does not verify is never reused: `prepare` moves it aside to
 cells/.damaged/<hash>-<UTC time>/ (never deleted) and the sweep computes it again.
@@ -40,6 +40,7 @@ MANIFEST_KEY = "files"  # cell.json: {relative path: {"bytes": size, "sha256": h
 DAMAGED_DIR = ".damaged"
 TMP_PREFIX = ".tmp-"  # a commit in progress (or killed): cells/.tmp-<hash>-XXXX/
 OLD_PREFIX = ".tmp-old-"  # a --rerun's previous cell, between its two renames
+PROGRESS_PREFIX = ".progress-"  # a running sweep's progress reports (run.ProgressFile)
 
 
 def file_entry(data: bytes) -> dict:
@@ -215,9 +216,17 @@ class CellStore:
             cell_hash = old.name[len(OLD_PREFIX):].rsplit("-", 1)[0]
             if (old / "cell").is_dir() and not self.path(cell_hash).exists():
                 os.replace(old / "cell", self.path(cell_hash))
-        for p in self.root.glob(f"{TMP_PREFIX}*"):
+        for p in [*self.root.glob(f"{TMP_PREFIX}*"), *self.root.glob(f"{PROGRESS_PREFIX}*")]:
             shutil.rmtree(p, ignore_errors=True)
         self._checks.clear()
+
+    def progress_folder(self) -> Path:
+        """A new hidden folder for the running cells' progress reports (the caller removes it)."""
+        try:
+            self.root.mkdir(parents=True, exist_ok=True)
+            return Path(tempfile.mkdtemp(dir=self.root, prefix=PROGRESS_PREFIX))
+        except OSError as exc:
+            raise WriteError(self.root, exc) from exc
 
     def commit(self, cell_hash: str, files: dict[str, bytes]) -> Path:
         """Write all files of a cell with their list in cell.json, then rename the folder into
