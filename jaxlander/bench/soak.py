@@ -160,6 +160,7 @@ class _Soaker:
         """Start (or resume) the run in OUT and kill it: (killed, exit code, seconds it ran)."""
         r = self.report
         r.starts += 1
+        before = self.leftovers(out)  # an earlier kill's, if this start is killed before it cleans them
         start = time.monotonic()
         proc = _start(self.target, out, self.logs / f"{out.name}.log")
         if _watch(proc, self.target, out, start + wait_s, at_commit) == "exited":
@@ -167,11 +168,14 @@ class _Soaker:
         _kill(proc)
         r.kills += 1
         r.aimed_at_commits += at_commit is not None
-        try:
-            r.during_commit += any(self.target.leftover(n) for n in os.listdir(self.target.commit_dir(out)))
-        except FileNotFoundError:
-            pass
+        r.during_commit += bool(self.leftovers(out) - before)
         return True, -signal.SIGKILL, time.monotonic() - start
+
+    def leftovers(self, out: Path) -> set[str]:
+        try:
+            return {n for n in os.listdir(self.target.commit_dir(out)) if self.target.leftover(n)}
+        except FileNotFoundError:
+            return set()
 
     def finish(self, out: Path) -> None:
         self.report.starts += 1
