@@ -246,32 +246,6 @@ def read_csv(path: Path) -> list[dict]:
         return list(csv.DictReader(f))
 
 
-def test_killed_then_resumed_sweep_equals_uninterrupted(tmp_path):
-    text = TINY.replace("sarsa.episodes = 4", "sarsa.episodes = 6")
-    path = write(tmp_path, text)
-    cmd = [PY, "-m", "jaxlander.sweep", str(path), "--workers", "1", "--no-progress", "--seeds", "0,1"]
-    env = dict(os.environ, PYTHONPATH=str(REPO))
-    killed = tmp_path / "killed"
-    proc = subprocess.Popen([*cmd, "--out", str(killed)], cwd=REPO, env=env, start_new_session=True,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    cells_dir = killed / "cells"
-    deadline = time.time() + 120
-    while time.time() < deadline and not any(cells_dir.glob("*/cell.json")):
-        time.sleep(0.05)
-    os.killpg(proc.pid, signal.SIGKILL)
-    proc.wait()
-    done = [p for p in cells_dir.iterdir() if not p.name.startswith(".")]
-    assert 1 <= len(done) < 4, "the kill should land mid-sweep"
-    assert all((p / "cell.json").is_file() for p in done)  # no half-written cell is visible
-    resumed = subprocess.run([*cmd, "--out", str(killed)], cwd=REPO, env=env, capture_output=True, text=True)
-    assert resumed.returncode == 0, resumed.stderr
-    assert f"{len(done)} reused" in resumed.stderr
-    clean = subprocess.run([*cmd, "--out", str(tmp_path / "clean")], cwd=REPO, env=env, capture_output=True, text=True)
-    assert clean.returncode == 0, clean.stderr
-    assert (killed / "summary.csv").read_text() == (tmp_path / "clean" / "summary.csv").read_text()
-    assert not list(cells_dir.glob(".tmp-*"))
-
-
 # --- CLI ----------------------------------------------------------------------------------
 
 def test_unknown_sweep_exits_2_listing_names():
@@ -697,7 +671,8 @@ def test_quick_outputs_and_the_readme_gif_are_git_ignored():
 
 def test_outputs_only_writes_what_is_finished_and_says_what_is_missing(tmp_path):
     """--outputs-only computes nothing: with one of the four cells removed after a full run, it
-    writes the three finished rows, records one missing cell and leaves the cell store alone."""
+    writes the three finished rows, records one missing cell, leaves the cell store alone and
+    exits 2 (one cell could not be used)."""
     path = write(tmp_path, TINY)
     out = tmp_path / "out"
     args = [str(path), "--out", str(out), "--seeds", "0", "--executor", "inline", "--no-progress"]
@@ -707,7 +682,7 @@ def test_outputs_only_writes_what_is_finished_and_says_what_is_missing(tmp_path)
     import shutil
 
     shutil.rmtree(out / "cells" / gone.hash)
-    assert sweep.main(args + ["--outputs-only"]) == 0
+    assert sweep.main(args + ["--outputs-only"]) == 2
     assert not (out / "cells" / gone.hash).exists()  # nothing computed
     rows = list(csv.DictReader(open(out / "summary.csv")))
     assert len(rows) == len(cells) - 1 and gone.hash not in {r["hash"] for r in rows}

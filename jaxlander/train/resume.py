@@ -18,6 +18,14 @@ between two steps, with nothing half-done), atomically (jaxlander.train.checkpoi
 A non-finite Q-value or loss raises NonFiniteError naming the step, the seed and the last good
 checkpoint (a non-finite state is never saved).
 
+The last two are kept: checkpoint.npz and checkpoint.prev.npz (the one it replaced). A fresh run
+records the settings it was started with in run.json. Resuming takes the newest good checkpoint
+(run_checkpoints.py: whole, this algorithm's, run.json's settings, fits the trainer's state); a
+newer one that fails is named on one line and moved aside (checkpoint.damaged-<UTC time>.npz,
+never deleted). If none is good, CheckpointError says why for each, and nothing in the folder
+has been changed. A checkpoint or metrics row that cannot be written (a full disk) raises
+io.WriteError naming the file, and leaves both checkpoints as they were.
+
 metrics.csv (one row per finished training episode, flushed at each check point) is truncated
 back to its length at the checkpoint on resume, then appended, so it never holds rows twice.
 With `tensorboard=DIR` every row also goes to TensorBoard (train/tensorboard.py).
@@ -27,16 +35,18 @@ from __future__ import annotations
 
 import re
 import signal
+import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from jaxlander.train.checkpoint import CheckpointError, load_checkpoint, read_meta, save_checkpoint
+from jaxlander.io import WriteError, atomic_copy, atomic_write_text, json_text, temporary_files
+from jaxlander.train.checkpoint import CheckpointError, save_checkpoint
 from jaxlander.train.metrics_log import MetricsLog
+from jaxlander.train.run_checkpoints import CHECKPOINT_NAME, PREVIOUS_NAME, RUN_NAME, newest_good, set_aside
 
-CHECKPOINT_NAME = "checkpoint.npz"
 METRICS_NAME = "metrics.csv"
 METRICS_COLUMNS = ("seed", "episode", "env_steps", "return", "length", "truncated", "epsilon",
                    "td_loss", "q_mean", "steps_per_s", "wall_s")
@@ -156,55 +166,93 @@ class _Interrupt:
             self._old = None
 
 
-def read_run_meta(checkpoint, algorithm: str) -> dict:
-    """A run checkpoint's metadata (NumPy only, nothing written); CheckpointError if another
-    algorithm wrote it."""
-    meta = read_meta(checkpoint)
-    if meta.get("algorithm") != algorithm:
-        raise CheckpointError(f"{checkpoint} is a {meta.get('algorithm')!r} checkpoint, not {algorithm!r}")
-    return meta
-
-
 class RunDir:
-    """A training run's folder: its checkpoint, metrics.csv, cadence and Ctrl-C handling.
+    """A training run's folder: its checkpoints, metrics.csv, cadence and Ctrl-C handling.
 
-    `resume=True` loads DIR/checkpoint.npz (see `load`) and appends to metrics.csv.
-    `tensorboard`: a folder for the same rows as TensorBoard scalars (needs tensorboardX)."""
+    `settings`: the CLI's settings, recorded in run.json by a fresh run and in every checkpoint.
+    `resume=True`: `restore` loads the newest good checkpoint (see the module's docstring) and
+    metrics.csv is appended to from there. `tensorboard`: a folder for the same rows as
+    TensorBoard scalars (needs tensorboardX). `log`: where a fallback is reported (stderr)."""
 
     def __init__(self, path, every: CheckpointEvery, *, algorithm: str, resume: bool = False,
-                 tensorboard=None):
+                 tensorboard=None, settings: dict | None = None, log=None):
         self.path = Path(path)
         self.every = every
         self.algorithm = algorithm
         self.checkpoint = self.path / CHECKPOINT_NAME
+        self.previous = self.path / PREVIOUS_NAME
         self.metrics_path = self.path / METRICS_NAME
-        self.last_good: Path | None = self.checkpoint if resume and self.checkpoint.exists() else None
         self.resume = resume
-        self.meta = read_run_meta(self.checkpoint, algorithm) if resume else None
-        if resume:  # drop rows logged after the checkpoint (they will be logged again)
-            size = int(self.meta.get("metrics_bytes", 0))
-            if self.metrics_path.exists() and self.metrics_path.stat().st_size > size:
-                with open(self.metrics_path, "r+b") as f:
-                    f.truncate(size)
-        self.tensorboard = None
-        if tensorboard is not None:
+        self.settings = settings
+        self.extra_meta: dict = {"cli": settings} if settings is not None else {}  # in every checkpoint
+        self.log = log or (lambda msg: print(msg, file=sys.stderr, flush=True))
+        self.meta: dict | None = None  # the checkpoint resumed from, once restored
+        self.last_good: Path | None = None
+        self.tensorboard_dir, self.tensorboard, self.metrics = tensorboard, None, None
+        self.logged = 0  # episodes in metrics.csv
+        self.saved_episodes = 0
+        if not resume:
+            if settings is not None:
+                self._write(self.path / RUN_NAME, lambda p: atomic_write_text(
+                    p, json_text({"algorithm": algorithm, "cli": settings})))
+            self._open_logs(None)
+        self.saved_at = time.monotonic()
+        self.interrupt = _Interrupt().install()
+
+    def restore(self, run_meta: dict, template_fn):
+        """(tree, meta) of the newest good checkpoint (run_checkpoints.newest_good: `run_meta`
+        must equal its own entries, `template_fn(meta)` builds a template of the saved tree).
+        CheckpointError, naming each checkpoint and why it failed, if none is: nothing changed."""
+        path, tree, meta, rejected = newest_good(self.path, algorithm=self.algorithm, settings=self.settings,
+                                                 run_meta=run_meta, template_fn=template_fn)
+        if rejected:  # checkpoint.npz failed and the previous one is good
+            aside = self._write(self.checkpoint, set_aside)
+            self.log(f"checkpoint not usable: {rejected[0]}; moved it to {aside.name} and resumed from "
+                     f"the one before it, {path.name}")
+        if path != self.checkpoint:  # checkpoint.npz is the newest good one again
+            self._write(self.checkpoint, lambda p: atomic_copy(path, p))
+        self._adopt(meta)
+        return tree, meta
+
+    def _adopt(self, meta: dict) -> None:
+        """Continue from this checkpoint: metrics.csv cut back to its length, logs reopened."""
+        self.meta, self.last_good = meta, self.checkpoint
+        size = int(meta.get("metrics_bytes", 0))
+        if self.metrics_path.exists() and self.metrics_path.stat().st_size > size:
+            with open(self.metrics_path, "r+b") as f:
+                f.truncate(size)
+        self._open_logs(meta)
+        self.logged = int(meta.get("metrics_episodes", 0))
+        self.saved_at, self.saved_episodes = time.monotonic(), int(meta.get("episodes_total", 0))
+
+    def _open_logs(self, meta: dict | None) -> None:
+        for tmp in temporary_files(self.path, recursive=True):  # what killed writes left
+            tmp.unlink(missing_ok=True)
+        if self.tensorboard_dir is not None:
             from jaxlander.train.tensorboard import TensorBoardLog
 
             purge = None
-            if resume:  # the steps after the checkpoint are logged again
-                steps = self.meta["rollout"]["group_steps"]
-                purge = {int(s): int(n) + 1 for s, n in zip(self.meta["seeds"], steps)}
-            self.tensorboard = TensorBoardLog(tensorboard, purge_steps=purge)
-        self.metrics = MetricsLog(self.metrics_path, METRICS_COLUMNS, append=resume)
-        self.logged = int(self.meta.get("metrics_episodes", 0)) if resume else 0  # episodes in metrics.csv
-        self.saved_at = time.monotonic()
-        self.saved_episodes = int(self.meta.get("episodes_total", 0)) if resume else 0
-        self.extra_meta: dict = {}  # stored in every checkpoint (the CLI's settings)
-        self.interrupt = _Interrupt().install()
+            if meta is not None:  # the steps after the checkpoint are logged again
+                steps = meta["rollout"]["group_steps"]
+                purge = {int(s): int(n) + 1 for s, n in zip(meta["seeds"], steps)}
+            self.tensorboard = TensorBoardLog(self.tensorboard_dir, purge_steps=purge)
+        self.metrics = self._write(self.metrics_path, lambda p: MetricsLog(p, METRICS_COLUMNS, append=meta is not None))
 
-    def load(self, template_fn):
-        """(tree, meta): `template_fn(meta)` builds a template of the saved tree's structure."""
-        return load_checkpoint(self.checkpoint, template_fn(self.meta))
+    def _write(self, path: Path, write):
+        """write(path), an OSError from it as WriteError naming PATH and what is kept."""
+        try:
+            return write(path)
+        except WriteError as exc:
+            raise exc.with_hint(self._kept()) from None
+        except OSError as exc:
+            raise WriteError(path, exc, self._kept()) from None
+
+    def _kept(self) -> str:
+        if self.last_good is None:
+            return ("no checkpoint of this run was written yet; run the same command again once the "
+                    "folder can be written")
+        return (f"the last good checkpoint, {self.last_good}, is unchanged; once the folder can be written: "
+                f"{resume_hint(self.algorithm, self.path)}")
 
     def due(self, episodes_total: int) -> bool:
         if self.interrupt.requested:
@@ -215,10 +263,11 @@ class RunDir:
         return e.episodes is not None and episodes_total - self.saved_episodes >= e.episodes
 
     def save(self, tree, meta: dict, *, episodes_total: int) -> Path:
+        """Write checkpoint.npz, the one it replaces kept as checkpoint.prev.npz."""
         size = self.metrics_path.stat().st_size if self.metrics_path.exists() else 0
         meta = {**meta, **self.extra_meta, "algorithm": self.algorithm, "episodes_total": int(episodes_total),
                 "metrics_bytes": size, "metrics_episodes": self.logged}
-        save_checkpoint(self.checkpoint, tree, meta)
+        self._write(self.checkpoint, lambda p: save_checkpoint(p, tree, meta, previous=self.previous))
         self.last_good = self.checkpoint
         self.saved_at, self.saved_episodes = time.monotonic(), int(episodes_total)
         return self.checkpoint
@@ -239,7 +288,10 @@ class RunDir:
             for k in ("epsilon", "td_loss", "q_mean"):
                 v = step_of_run.get(k)
                 row[k] = "" if v is None else f"{float(v[g]):.6g}"
-            self.metrics.write(**row)
+            try:
+                self.metrics.write(**row)
+            except OSError as exc:  # a full disk
+                raise WriteError(self.metrics_path, exc, self._kept()) from None
             if self.tensorboard is not None:
                 self.tensorboard.write(row)
             counts[g] = counts.get(g, 0) + 1
@@ -255,9 +307,15 @@ class RunDir:
 
     def close(self) -> None:
         self.interrupt.restore()
-        self.metrics.close()
+        if self.metrics is not None:
+            self.metrics.close()
         if self.tensorboard is not None:
             self.tensorboard.close()
+
+    def remove_checkpoints(self) -> None:
+        """Once the run's outputs are written: its checkpoints and run.json are not needed."""
+        for path in (self.previous, self.checkpoint, self.path / RUN_NAME):
+            path.unlink(missing_ok=True)
 
 
 def resume_hint(algorithm: str, out: str) -> str:
