@@ -44,3 +44,17 @@ def test_the_section_lists_every_attempt_and_nothing_without_rows():
     assert "**generalist 256**" in text and "| large | 120.0 [100.0, 140.0] | retrained in the condition: 150.0" in text
     assert "| medium | not run | 171.0 [160.0, 180.0] |" in text
     assert section([row("clean", "vanilla", 1, 0, 2)]) == []
+
+
+def test_the_generalist_figure_draws_the_attempt_the_report_picks():
+    import csv
+    from pathlib import Path
+
+    from jaxlander.sweep.config import load_sweep
+
+    root = Path(__file__).resolve().parents[1]
+    with (root / "results" / "robust" / "summary.csv").open(newline="") as f:
+        rows = list(csv.DictReader(f))
+    figure = next(f for f in load_sweep(root / "sweeps" / "robust.toml").figures if f["name"] == "fig-generalist")
+    drawn = [v for v in figure["where"]["variant"] if v.startswith("generalist")]
+    assert drawn == [chosen(rows)]

@@ -236,7 +236,7 @@ def scores_figure(path, bars: list[Bar], *, title: str, xs: list[str], hues: lis
     hue_labels = hue_labels or {}
     words = {h: hue_labels.get(h) or (f"{hue_title}: {h}" if hue_title is not None else None) for h in hues}
     plt = _pyplot()
-    fig, ax = plt.subplots(figsize=(max(6, 1.1 * len(xs) * max(1, len(hues)) ** 0.5 + 2), 4.2))
+    fig, ax = plt.subplots(figsize=(min(20, max(6, 1.1 * len(xs) * max(1, len(hues)) ** 0.5 + 2)), 4.2))
     width = 0.8 / len(hues)
 
     def position(x, hue=None):

@@ -158,7 +158,8 @@ def section(rows: list[dict], folder: Path | None = None) -> list[str]:
     lines += [f"| {t} | {'yes' if ok else '**no**'} | {fig} |" for t, ok, fig in targets(rows, generalist)]
     names = attempts(rows)
     if folder is not None:
-        lines += ["", "The attempts' training (one cell each, every seed at once, on one core):", "",
+        lines += ["", "The attempts' training (one cell each, every seed at once in one process; wall times "
+                  "on this project's 2-core machine while 3-5 other jobs shared it, so pessimistic):", "",
                   *training_rows(folder, rows)]
     lines += ["", "Every attempt (greedy mean over seeds per condition):", "",
               "| condition | " + " | ".join(names) + " |", "|---|" + "---|" * len(names)]
