@@ -18,11 +18,16 @@ from __future__ import annotations
 import importlib
 
 _API = {
-    "make_env": "jaxlander.env.make", "make_vec_env": "jaxlander.env.make",
-    "EnvOptions": "jaxlander.env.options", "ConditionMixture": "jaxlander.env.mixture",
-    "FORCE_REGIMES": "jaxlander.env.forces", "ForceSpec": "jaxlander.env.forces",
-    "load_agent": "jaxlander.agents.saved", "save_agent_object": "jaxlander.agents.saved",
-    "evaluate": "jaxlander.train.evaluate", "EvalResult": "jaxlander.train.evaluate",
+    "make_env": "jaxlander.env.make",
+    "make_vec_env": "jaxlander.env.make",
+    "EnvOptions": "jaxlander.env.options",
+    "ConditionMixture": "jaxlander.env.mixture",
+    "FORCE_REGIMES": "jaxlander.env.forces",
+    "ForceSpec": "jaxlander.env.forces",
+    "load_agent": "jaxlander.agents.saved",
+    "save_agent_object": "jaxlander.agents.saved",
+    "evaluate": "jaxlander.train.evaluate",
+    "EvalResult": "jaxlander.train.evaluate",
 }
 __all__ = sorted(_API)
 

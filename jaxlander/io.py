@@ -38,7 +38,9 @@ class WriteError(OSError):
 
     def __str__(self) -> str:
         code = f" [Errno {self.errno} {errno.errorcode.get(self.errno, '?')}]" if self.errno else ""
-        return f"cannot write {self.path}: {self.strerror}{code}" + (f"; {self.hint}" if self.hint else "")
+        return f"cannot write {self.path}: {self.strerror}{code}" + (
+            f"; {self.hint}" if self.hint else ""
+        )
 
     def with_hint(self, hint: str) -> WriteError:
         return WriteError(self.path, self.cause, hint)
@@ -50,8 +52,13 @@ _TEMPORARY = re.compile(r"\..+\.[a-z0-9_]{8}\.tmp")  # mkstemp(prefix=".NAME.", 
 def temporary_files(folder, name: str | None = None, *, recursive: bool = False) -> list[Path]:
     """The temporary files killed atomic writes left in FOLDER (of FOLDER/NAME only, if given)."""
     found = Path(folder).rglob(".*.tmp") if recursive else Path(folder).glob(".*.tmp")
-    return sorted(p for p in found if _TEMPORARY.fullmatch(p.name) and p.is_file()
-                  and (name is None or p.name.startswith(f".{name}.")))
+    return sorted(
+        p
+        for p in found
+        if _TEMPORARY.fullmatch(p.name)
+        and p.is_file()
+        and (name is None or p.name.startswith(f".{name}."))
+    )
 
 
 def fsync_dir(path) -> None:
@@ -68,7 +75,9 @@ def fsync_dir(path) -> None:
         os.close(fd)
 
 
-def atomic_write_bytes(path: str | os.PathLike, data: bytes, *, previous: str | os.PathLike | None = None) -> Path:
+def atomic_write_bytes(
+    path: str | os.PathLike, data: bytes, *, previous: str | os.PathLike | None = None
+) -> Path:
     """Write DATA to PATH atomically. With PREVIOUS, the file PATH held (if any) becomes PREVIOUS
     once DATA is safely written: at every moment PATH is whole, and PREVIOUS is whole or absent."""
     path = Path(path)
@@ -140,7 +149,10 @@ def json_safe(obj):
 
 def json_text(obj, *, indent: int | None = 2) -> str:
     """Strict JSON text of `obj` (null for undefined numbers); other objects as str()."""
-    return json.dumps(json_safe(obj), indent=indent, sort_keys=True, default=str, allow_nan=False) + "\n"
+    return (
+        json.dumps(json_safe(obj), indent=indent, sort_keys=True, default=str, allow_nan=False)
+        + "\n"
+    )
 
 
 def atomic_write_json(path: str | os.PathLike, obj) -> Path:

@@ -31,10 +31,16 @@ def git_revision() -> str:
     included: an uncommitted module changes results too); 'unknown' outside git."""
     here = os.path.dirname(os.path.abspath(__file__))
     try:
-        rev = subprocess.run(["git", "rev-parse", "HEAD"], cwd=here, capture_output=True,
-                             text=True, check=True).stdout.strip()
-        dirty = subprocess.run(["git", "status", "--porcelain", "--", here], cwd=here,
-                               capture_output=True, text=True, check=True).stdout.strip()
+        rev = subprocess.run(
+            ["git", "rev-parse", "HEAD"], cwd=here, capture_output=True, text=True, check=True
+        ).stdout.strip()
+        dirty = subprocess.run(
+            ["git", "status", "--porcelain", "--", here],
+            cwd=here,
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout.strip()
     except (OSError, subprocess.CalledProcessError):
         return "unknown"
     return rev + ("+dirty" if dirty else "")
@@ -52,8 +58,21 @@ def package_versions() -> dict[str, str]:
 
 # The vector extensions XLA's CPU code generator may use: a matrix product can round differently
 # with and without them, so a DQN's floats (and its score) are the same only on the same kind.
-VECTOR_EXTENSIONS = ("sse4_2", "avx", "avx2", "fma", "avx512f", "avx512bw", "avx512vl", "avx512_vnni",
-                     "avx512_bf16", "amx_tile", "asimd", "sve", "sve2")
+VECTOR_EXTENSIONS = (
+    "sse4_2",
+    "avx",
+    "avx2",
+    "fma",
+    "avx512f",
+    "avx512bw",
+    "avx512vl",
+    "avx512_vnni",
+    "avx512_bf16",
+    "amx_tile",
+    "asimd",
+    "sve",
+    "sve2",
+)
 
 
 def cpu_description(cpuinfo: str | None = None) -> dict[str, object]:
@@ -68,7 +87,12 @@ def cpu_description(cpuinfo: str | None = None) -> dict[str, object]:
         key, sep, value = line.partition(":")
         if sep:
             fields.setdefault(key.strip().lower(), value.strip())
-    model = fields.get("model name") or fields.get("cpu model") or platform.processor() or platform.machine()
+    model = (
+        fields.get("model name")
+        or fields.get("cpu model")
+        or platform.processor()
+        or platform.machine()
+    )
     flags = set((fields.get("flags") or fields.get("features") or "").split())
     return {"cpu_model": model, "vector_extensions": [f for f in VECTOR_EXTENSIONS if f in flags]}
 
@@ -96,7 +120,10 @@ def repository_root() -> Path | None:
 def _relative(path: Path, base: Path | None) -> str | None:
     if base is None:
         return None
-    for p, b in ((Path(os.path.abspath(path)), Path(os.path.abspath(base))), (path.resolve(), base.resolve())):
+    for p, b in (
+        (Path(os.path.abspath(path)), Path(os.path.abspath(base))),
+        (path.resolve(), base.resolve()),
+    ):
         try:
             return p.relative_to(b).as_posix() or "."
         except ValueError:
@@ -123,7 +150,9 @@ def relative_paths(value):
         return {k: relative_paths(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
         return [relative_paths(v) for v in value]
-    if isinstance(value, os.PathLike) or (isinstance(value, str) and os.path.isabs(value) and "\n" not in value):
+    if isinstance(value, os.PathLike) or (
+        isinstance(value, str) and os.path.isabs(value) and "\n" not in value
+    ):
         return recorded_path(value)
     return value
 
@@ -170,7 +199,9 @@ def command_line(argv: list[str] | None = None, main_module=None) -> str:
         head = [python, "-m", spec.name.removesuffix(".__main__")]
     elif first and _module_of(first):
         head = [python, "-m", _module_of(first)]
-    elif first and not first.endswith(".py") and os.path.isfile(first) and os.access(first, os.X_OK):
+    elif (
+        first and not first.endswith(".py") and os.path.isfile(first) and os.access(first, os.X_OK)
+    ):
         head = [os.path.basename(first)]  # a console script: its name is the command
     else:
         head = [python, *(shlex.quote(_recorded_argument(a)) for a in argv[:1])]

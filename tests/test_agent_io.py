@@ -3,8 +3,8 @@ import zipfile
 import numpy as np
 import pytest
 
-from jaxlander.agents.saved import AgentFileError, load_agent, save_agent, save_agent_object
 from jaxlander.agents.baselines import RandomAgent
+from jaxlander.agents.saved import AgentFileError, load_agent, save_agent, save_agent_object
 
 
 def test_random_agent_round_trip(tmp_path):
@@ -51,4 +51,6 @@ def test_unknown_kind_and_version_mismatch(tmp_path):
 
 def test_object_arrays_cannot_be_saved(tmp_path):
     with pytest.raises(TypeError, match="dtype object"):
-        save_agent(tmp_path / "o.npz", "random", {"bad": np.array([None], dtype=object)}, {"seed": 0})
+        save_agent(
+            tmp_path / "o.npz", "random", {"bad": np.array([None], dtype=object)}, {"seed": 0}
+        )

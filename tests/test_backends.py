@@ -23,7 +23,10 @@ UNCERTAINTIES = [
     {"noise": 0.05, "failure": 0.2, "force": "large"},
 ]
 # A condition drawn per episode (tests/test_mixture.py compares lean with gymnasium under it)
-MIXTURE = [{"weight": 2, "force": "large"}, {"noise": [0.0, 0.1], "failure": [0.0, 0.3], "force": ["none", "medium"]}]
+MIXTURE = [
+    {"weight": 2, "force": "large"},
+    {"noise": [0.0, 0.1], "failure": [0.0, 0.3], "force": ["none", "medium"]},
+]
 
 
 def _assert_same_trajectory(opts, *, n, steps, heuristic, seeds, backend="lean"):
@@ -46,7 +49,9 @@ def _assert_same_trajectory(opts, *, n, steps, heuristic, seeds, backend="lean")
         if "executed_action" in out_r[4]:
             m = out_r[4]["_executed_action"]
             np.testing.assert_array_equal(m, out_f[4]["_executed_action"])
-            np.testing.assert_array_equal(out_r[4]["executed_action"][m], out_f[4]["executed_action"][m])
+            np.testing.assert_array_equal(
+                out_r[4]["executed_action"][m], out_f[4]["executed_action"][m]
+            )
         episodes += int((out_r[2] | out_r[3]).sum())
         truncations += int(out_r[3].sum())
         landings += int((out_r[2] & (out_r[1] == 100.0)).sum())
@@ -58,14 +63,20 @@ def _assert_same_trajectory(opts, *, n, steps, heuristic, seeds, backend="lean")
 
 @pytest.mark.parametrize("opts", UNCERTAINTIES, ids=lambda o: ",".join(o) or "clean")
 def test_lean_equals_gymnasium_random_actions(opts):
-    episodes, _, _ = _assert_same_trajectory(opts, n=6, steps=400, heuristic=False, seeds=list(range(40, 46)))
+    episodes, _, _ = _assert_same_trajectory(
+        opts, n=6, steps=400, heuristic=False, seeds=list(range(40, 46))
+    )
     assert episodes >= 12  # random episodes are short: many resets were compared too
 
 
-@pytest.mark.parametrize("opts", [UNCERTAINTIES[i] for i in (0, 1, 3, 5, 6)], ids=lambda o: ",".join(o) or "clean")
+@pytest.mark.parametrize(
+    "opts", [UNCERTAINTIES[i] for i in (0, 1, 3, 5, 6)], ids=lambda o: ",".join(o) or "clean"
+)
 def test_lean_equals_gymnasium_heuristic(opts):
     # 1010 steps: every episode ends (landed at rest, crashed, or at the time limit) and restarts
-    episodes, _, landings = _assert_same_trajectory(opts, n=3, steps=1010, heuristic=True, seeds=[3, 17, 2024])
+    episodes, _, landings = _assert_same_trajectory(
+        opts, n=3, steps=1010, heuristic=True, seeds=[3, 17, 2024]
+    )
     assert episodes >= 3
     if not opts:
         assert landings >= 2  # the +100 "at rest" branch was compared
@@ -75,24 +86,32 @@ def test_lean_equals_gymnasium_heuristic(opts):
 def test_lean_equals_gymnasium_few_envs(n):
     # up to streams.SMALL envs lean takes its Python-float paths; check them too
     opts = {"noise": 0.05, "failure": 0.2, "force": "medium"}
-    episodes, _, _ = _assert_same_trajectory(opts, n=n, steps=500, heuristic=False, seeds=list(range(7, 7 + n)))
+    episodes, _, _ = _assert_same_trajectory(
+        opts, n=n, steps=500, heuristic=False, seeds=list(range(7, 7 + n))
+    )
     assert episodes >= 2 * n
     _assert_same_trajectory({}, n=n, steps=400, heuristic=True, seeds=list(range(50, 50 + n)))
 
 
 def test_lean_time_limit_truncates_like_gymnasium():
     # under weak gravity gymnasium's heuristic hovers seed 5's lander to the 1000-step limit
-    _, truncations, _ = _assert_same_trajectory({"gravity": -1.0}, n=2, steps=1010, heuristic=True, seeds=[5, 6])
+    _, truncations, _ = _assert_same_trajectory(
+        {"gravity": -1.0}, n=2, steps=1010, heuristic=True, seeds=[5, 6]
+    )
     assert truncations == 1
 
 
-@pytest.mark.parametrize("one, two, opts", [
-    ("lean", "lean_mp", {"noise": 0.05, "failure": 0.2, "force": "medium"}),
-    ("gymnasium", "gymnasium_mp", {"noise": 0.05, "failure": 0.2, "force": "medium"}),
-    ("gymnasium", "gymnasium_mp", {"enable_wind": True, "wind_power": 15.0}),
-    ("lean", "lean_mp", {"mixture": MIXTURE}),
-    ("gymnasium", "gymnasium_mp", {"mixture": MIXTURE}),
-], ids=["lean_mp", "gymnasium_mp", "gymnasium_mp-wind", "lean_mp-mixture", "gymnasium_mp-mixture"])
+@pytest.mark.parametrize(
+    "one, two, opts",
+    [
+        ("lean", "lean_mp", {"noise": 0.05, "failure": 0.2, "force": "medium"}),
+        ("gymnasium", "gymnasium_mp", {"noise": 0.05, "failure": 0.2, "force": "medium"}),
+        ("gymnasium", "gymnasium_mp", {"enable_wind": True, "wind_power": 15.0}),
+        ("lean", "lean_mp", {"mixture": MIXTURE}),
+        ("gymnasium", "gymnasium_mp", {"mixture": MIXTURE}),
+    ],
+    ids=["lean_mp", "gymnasium_mp", "gymnasium_mp-wind", "lean_mp-mixture", "gymnasium_mp-mixture"],
+)
 def test_two_process_backend_equals_its_one_process_twin_including_info(one, two, opts):
     from jaxlander.env.backends.parallel import applied_forces
 
@@ -116,8 +135,9 @@ def test_two_process_backend_equals_its_one_process_twin_including_info(one, two
 
 
 def test_lean_mp_matches_gymnasium():
-    _assert_same_trajectory({"force": "regular_01"}, n=3, steps=150, heuristic=False, seeds=[1, 2, 3],
-                            backend="lean_mp")
+    _assert_same_trajectory(
+        {"force": "regular_01"}, n=3, steps=150, heuristic=False, seeds=[1, 2, 3], backend="lean_mp"
+    )
 
 
 def test_next_step_autoreset_semantics():
@@ -182,7 +202,9 @@ def test_auto_selection_rules():
     clean = EnvOptions.build()
     assert AUTO_ORDER[0] == "lean"
     assert choose_backend("auto", 8, clean) == "lean"
-    assert choose_backend("auto", 8, EnvOptions.build(noise=0.1, failure=0.1, force="large")) == "lean"
+    assert (
+        choose_backend("auto", 8, EnvOptions.build(noise=0.1, failure=0.1, force="large")) == "lean"
+    )
     assert choose_backend("auto", 2, clean) == "lean"
     assert choose_backend("auto", 1, clean) == "lean"
     assert choose_backend("lean", 1, clean) == "lean"
@@ -250,20 +272,58 @@ def test_bench_argument_errors(capsys):
 def test_bench_env_tiny_run(capsys):
     from jaxlander.bench.cli import main
 
-    assert main(["env", "--envs", "2", "--duration", "0.02", "--rounds", "1",
-                 "--backends", "gymnasium,lean", "--uncertainties", "clean,force"]) == 0
+    assert (
+        main(
+            [
+                "env",
+                "--envs",
+                "2",
+                "--duration",
+                "0.02",
+                "--rounds",
+                "1",
+                "--backends",
+                "gymnasium,lean",
+                "--uncertainties",
+                "clean,force",
+            ]
+        )
+        == 0
+    )
     out = capsys.readouterr().out
     assert "steps/s" in out and "x ref" in out
     rows = [line.split() for line in out.splitlines() if line.split()[:1] == ["2"]]
-    assert {(r[1], r[2]) for r in rows} == {("reference", "clean"), ("gymnasium", "clean"), ("gymnasium", "force"),
-                                             ("lean", "clean"), ("lean", "force")}
+    assert {(r[1], r[2]) for r in rows} == {
+        ("reference", "clean"),
+        ("gymnasium", "clean"),
+        ("gymnasium", "force"),
+        ("lean", "clean"),
+        ("lean", "force"),
+    }
 
 
 def test_bench_e2e_sarsa_same_tables_on_bit_identical_backends(tmp_path, capsys):
     from jaxlander.bench.cli import main
 
-    assert main(["e2e", "sarsa", "--backends", "gymnasium,lean", "--episodes", "6", "--scheme", "3x3y",
-                 "--eval-episodes", "3", "--out", str(tmp_path)]) == 0
+    assert (
+        main(
+            [
+                "e2e",
+                "sarsa",
+                "--backends",
+                "gymnasium,lean",
+                "--episodes",
+                "6",
+                "--scheme",
+                "3x3y",
+                "--eval-episodes",
+                "3",
+                "--out",
+                str(tmp_path),
+            ]
+        )
+        == 0
+    )
     report = json.loads((tmp_path / "bench.json").read_text())
     assert [r["backend"] for r in report["rows"]] == ["gymnasium", "lean"]
     assert all(r["same_q_as_baseline"] for r in report["rows"])
@@ -277,8 +337,27 @@ def test_bench_e2e_sarsa_runs_each_xla_pool_setting_in_a_process_of_its_own(tmp_
 
     from jaxlander.bench.cli import main
 
-    assert main(["e2e", "sarsa", "--backends", "lean", "--xla-pool", "all,one", "--episodes", "4",
-                 "--scheme", "3x3y", "--eval-episodes", "2", "--out", str(tmp_path)]) == 0
+    assert (
+        main(
+            [
+                "e2e",
+                "sarsa",
+                "--backends",
+                "lean",
+                "--xla-pool",
+                "all,one",
+                "--episodes",
+                "4",
+                "--scheme",
+                "3x3y",
+                "--eval-episodes",
+                "2",
+                "--out",
+                str(tmp_path),
+            ]
+        )
+        == 0
+    )
     rows = json.loads((tmp_path / "bench.json").read_text())["rows"]
     assert [r["xla_pool"] for r in rows] == ["all", "one"]
     assert [r["xla_pool_threads"] for r in rows] == [len(os.sched_getaffinity(0)), 1]
@@ -300,4 +379,7 @@ def test_bench_e2e_rejects_unknown_xla_pool(capsys):
     with pytest.raises(SystemExit) as exc:
         main(["e2e", "sarsa", "--xla-pool", "one,two"])
     assert exc.value.code == 2
-    assert "xla pools must be distinct names from ['one', 'all'], got 'one,two'" in capsys.readouterr().err
+    assert (
+        "xla pools must be distinct names from ['one', 'all'], got 'one,two'"
+        in capsys.readouterr().err
+    )

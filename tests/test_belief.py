@@ -5,8 +5,17 @@ import math
 import numpy as np
 import pytest
 
-from jaxlander.agents.belief import (AUTHORS_OFFSETS, authors_weights, belief_weights, hypothesis_states,
-                              integrated_weights, make_qmdp, qmdp_values, x_edges, x_radix)
+from jaxlander.agents.belief import (
+    AUTHORS_OFFSETS,
+    authors_weights,
+    belief_weights,
+    hypothesis_states,
+    integrated_weights,
+    make_qmdp,
+    qmdp_values,
+    x_edges,
+    x_radix,
+)
 from jaxlander.agents.discretize import SCHEMES
 
 SCHEME = SCHEMES["5x4y"]
@@ -37,7 +46,9 @@ def test_x_edges_follow_the_truncation_rule():
     assert x_radix(SCHEME) == 4 * 5**4 * 2 * 2
 
 
-@pytest.mark.parametrize("mean,sd", [(0.0, 0.05), (0.07, 0.05), (-0.12, 0.1), (0.3, 0.02), (0.049, 0.01)])
+@pytest.mark.parametrize(
+    "mean,sd", [(0.0, 0.05), (0.07, 0.05), (-0.12, 0.1), (0.3, 0.02), (0.049, 0.01)]
+)
 def test_integrated_weights_sum_to_one_and_match_references(mean, sd):
     edges = x_edges(SCHEME)
     b = np.asarray(integrated_weights(np.array([mean]), sd, edges))[0]

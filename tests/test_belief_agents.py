@@ -4,15 +4,22 @@ import jax
 import numpy as np
 import pytest
 
-from jaxlander.agents.saved import load_agent, save_agent_object
-from jaxlander.agents.belief_agents import (DQNFilterAgent, SarsaFilterAgent, SarsaPOMDPAgent,
-                                     filter_agent, filter_policy, pomdp_agent, pomdp_policy)
+from jaxlander.agents.belief_agents import (
+    DQNFilterAgent,
+    SarsaFilterAgent,
+    SarsaPOMDPAgent,
+    filter_agent,
+    filter_policy,
+    pomdp_agent,
+    pomdp_policy,
+)
 from jaxlander.agents.discretize import SCHEMES
 from jaxlander.agents.dqn_agent import DQNAgent
-from jaxlander.train.evaluate import evaluate
 from jaxlander.agents.filter import KalmanFilter
 from jaxlander.agents.qnetwork import QNetwork, init_params
 from jaxlander.agents.sarsa_agent import SarsaAgent
+from jaxlander.agents.saved import load_agent, save_agent_object
+from jaxlander.train.evaluate import evaluate
 
 SCHEME = SCHEMES["5x4y"]
 
@@ -27,7 +34,9 @@ def sarsa():
 @pytest.fixture(scope="module")
 def dqn():
     hidden = (16, 16)
-    return DQNAgent(init_params(QNetwork(hidden=hidden), jax.random.key(0)), hidden, {"trained": "test"})
+    return DQNAgent(
+        init_params(QNetwork(hidden=hidden), jax.random.key(0)), hidden, {"trained": "test"}
+    )
 
 
 def _obs(n, seed=1):
@@ -93,13 +102,16 @@ def test_pomdp_agent_differs_from_greedy_near_bin_edges(sarsa):
     assert (acts != sarsa.act(obs)).mean() > 0.1  # the belief changes decisions
 
 
-@pytest.mark.parametrize("make", [
-    lambda s, d: SarsaPOMDPAgent(s.q, SCHEME, 0.05, info=s.info),
-    lambda s, d: SarsaPOMDPAgent(s.q, SCHEME, 0.1, method="authors"),
-    lambda s, d: SarsaFilterAgent(s.q, SCHEME, 0.05, process_var=3e-7, info=s.info),
-    lambda s, d: SarsaFilterAgent(s.q, SCHEME, 0.1, sd_floor=0.1),
-    lambda s, d: DQNFilterAgent(d, 0.1, process_var=2e-8),
-])
+@pytest.mark.parametrize(
+    "make",
+    [
+        lambda s, d: SarsaPOMDPAgent(s.q, SCHEME, 0.05, info=s.info),
+        lambda s, d: SarsaPOMDPAgent(s.q, SCHEME, 0.1, method="authors"),
+        lambda s, d: SarsaFilterAgent(s.q, SCHEME, 0.05, process_var=3e-7, info=s.info),
+        lambda s, d: SarsaFilterAgent(s.q, SCHEME, 0.1, sd_floor=0.1),
+        lambda s, d: DQNFilterAgent(d, 0.1, process_var=2e-8),
+    ],
+)
 def test_save_load_round_trip(tmp_path, sarsa, dqn, make):
     agent = make(sarsa, dqn)
     path = save_agent_object(tmp_path / "a.npz", agent)

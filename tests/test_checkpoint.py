@@ -17,8 +17,11 @@ class State(NamedTuple):
 
 
 def _state(seed=0, n=6):
-    return State(q=jnp.arange(n * 4, dtype=jnp.float32).reshape(n, 4) * seed,
-                 key=jax.random.key(seed), step=jnp.int32(17))
+    return State(
+        q=jnp.arange(n * 4, dtype=jnp.float32).reshape(n, 4) * seed,
+        key=jax.random.key(seed),
+        step=jnp.int32(17),
+    )
 
 
 def test_round_trip_restores_values_and_prng_keys(tmp_path):
@@ -29,7 +32,9 @@ def test_round_trip_restores_values_and_prng_keys(tmp_path):
     np.testing.assert_array_equal(restored.q, state.q)
     assert restored.step == 17
     # the restored key continues the same random stream
-    np.testing.assert_array_equal(jax.random.uniform(restored.key, (3,)), jax.random.uniform(state.key, (3,)))
+    np.testing.assert_array_equal(
+        jax.random.uniform(restored.key, (3,)), jax.random.uniform(state.key, (3,))
+    )
 
 
 def test_mismatched_structure_or_shape_is_refused(tmp_path):
@@ -53,10 +58,17 @@ def test_read_meta_reads_the_header_without_jax(tmp_path):
     import sys
 
     path = save_checkpoint(tmp_path / "c.npz", _state(1, n=6), {"cli": {"episodes": 7}})
-    code = ("import sys; from jaxlander.train.checkpoint import read_meta; "
-            f"print(read_meta({str(path)!r})['cli']['episodes'], 'jax' in sys.modules)")
-    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120,
-                          cwd=Path(__file__).resolve().parents[1])
+    code = (
+        "import sys; from jaxlander.train.checkpoint import read_meta; "
+        f"print(read_meta({str(path)!r})['cli']['episodes'], 'jax' in sys.modules)"
+    )
+    proc = subprocess.run(
+        [sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        cwd=Path(__file__).resolve().parents[1],
+    )
     assert proc.stdout.split() == ["7", "False"], proc.stderr
 
 

@@ -29,9 +29,16 @@ def files(tmp_path_factory):
     good = save_agent_object(d / "agent.npz", SarsaAgent(q, scheme))
     assert good.stat().st_size > 5000
     (d / "bad.npz").write_bytes(good.read_bytes()[:500])
-    (d / "passwd").write_text("root:x:0:0:root:/root:/bin/bash\ndaemon:x:1:1::/usr/sbin:/usr/sbin/nologin\n")
-    return {"agent": str(good), "bad": str(d / "bad.npz"), "passwd": str(d / "passwd"),
-            "missing": str(d / "nope.npz"), "dir": str(d)}
+    (d / "passwd").write_text(
+        "root:x:0:0:root:/root:/bin/bash\ndaemon:x:1:1::/usr/sbin:/usr/sbin/nologin\n"
+    )
+    return {
+        "agent": str(good),
+        "bad": str(d / "bad.npz"),
+        "passwd": str(d / "passwd"),
+        "missing": str(d / "nope.npz"),
+        "dir": str(d),
+    }
 
 
 def run_cli(argv, capsys) -> tuple[int, str]:
@@ -54,45 +61,138 @@ def assert_one_line_error(code, err, *needles):
 
 # (argv with {agent}/{bad}/... placeholders, the words the line must hold: the bad value and what is allowed)
 MISTAKES = {
-    "evaluate a missing file": (["evaluate", "{missing}"], ["nope.npz", "no such agent file", "an agent file is a .npz"]),
-    "evaluate a text file": (["evaluate", "{passwd}"], ["passwd", "not a .npz (zip) archive", "an agent file is a .npz"]),
-    "evaluate a truncated .npz": (["evaluate", "{bad}"], ["bad.npz", "truncated", "an agent file is a .npz"]),
+    "evaluate a missing file": (
+        ["evaluate", "{missing}"],
+        ["nope.npz", "no such agent file", "an agent file is a .npz"],
+    ),
+    "evaluate a text file": (
+        ["evaluate", "{passwd}"],
+        ["passwd", "not a .npz (zip) archive", "an agent file is a .npz"],
+    ),
+    "evaluate a truncated .npz": (
+        ["evaluate", "{bad}"],
+        ["bad.npz", "truncated", "an agent file is a .npz"],
+    ),
     "evaluate a folder": (["evaluate", "{dir}"], ["a folder, not an agent file"]),
-    "evaluate --episodes 0": (["evaluate", "{agent}", "--episodes", "0"], ["--episodes", "'0'", "an int >= 1"]),
+    "evaluate --episodes 0": (
+        ["evaluate", "{agent}", "--episodes", "0"],
+        ["--episodes", "'0'", "an int >= 1"],
+    ),
     "evaluate --noise -1": (["evaluate", "{agent}", "--noise", "-1"], ["--noise", "'-1'", ">= 0"]),
-    "evaluate --failure 1.5": (["evaluate", "{agent}", "--failure", "1.5"], ["--failure", "'1.5'", "in [0, 1]"]),
-    "evaluate --force nonsense": (["evaluate", "{agent}", "--force", "nonsense"], ["'nonsense'", "regular_00", "large"]),
-    "evaluate --seed -1": (["evaluate", "{agent}", "--seed", "-1"], ["--seed", "'-1'", "from 0 to 999999"]),
-    "evaluate --wind nan": (["evaluate", "{agent}", "--wind", "nan"], ["--wind", "'nan'", "finite"]),
+    "evaluate --failure 1.5": (
+        ["evaluate", "{agent}", "--failure", "1.5"],
+        ["--failure", "'1.5'", "in [0, 1]"],
+    ),
+    "evaluate --force nonsense": (
+        ["evaluate", "{agent}", "--force", "nonsense"],
+        ["'nonsense'", "regular_00", "large"],
+    ),
+    "evaluate --seed -1": (
+        ["evaluate", "{agent}", "--seed", "-1"],
+        ["--seed", "'-1'", "from 0 to 999999"],
+    ),
+    "evaluate --wind nan": (
+        ["evaluate", "{agent}", "--wind", "nan"],
+        ["--wind", "'nan'", "finite"],
+    ),
     "evaluate a backend that cannot run the options": (
-        ["evaluate", "{agent}", "--backend", "lean", "--wind", "5"], ["backend='lean'", "wind", "backend='gymnasium'"]),
-    "render --fps 0": (["render", "{agent}", "--out", "{out}/x.gif", "--fps", "0"], ["--fps", "'0'", "from 1 to 100"]),
-    "render --frame-skip 0": (["render", "{agent}", "--out", "{out}/x.gif", "--frame-skip", "0"], ["--frame-skip", "'0'"]),
-    "render --episodes 0": (["render", "{agent}", "--out", "{out}/x.gif", "--episodes", "0"], ["--episodes", "'0'"]),
-    "render a text file": (["render", "{passwd}", "--out", "{out}/x.gif"], ["passwd", "not a .npz"]),
-    "render --noise -1": (["render", "{agent}", "--out", "{out}/x.gif", "--noise", "-1"], ["--noise", "'-1'"]),
-    "render into a folder": (["render", "{agent}", "--out", "{dir}"], ["is a folder", "give a file name"]),
-    "robustness with one bad agent": (["robustness", "--agents", "{agent}", "{bad}", "--out", "{out}"], ["bad.npz", "truncated"]),
-    "robustness with a missing agent": (["robustness", "--agents", "{missing}", "--out", "{out}"], ["no such agent file"]),
-    "robustness --episodes 0": (["robustness", "--agents", "{agent}", "--out", "{out}", "--episodes", "0"], ["'0'", "an int >= 1"]),
-    "robustness --conditions hail": (["robustness", "--agents", "{agent}", "--out", "{out}", "--conditions", "clean,hail"],
-                                     ["hail", "known: clean"]),
-    "robustness with repeated names": (["robustness", "--agents", "{agent}", "{agent}", "--out", "{out}"], ["distinct names"]),
-    "robustness --out a file": (["robustness", "--agents", "{agent}", "--out", "{passwd}"], ["is a file", "give a folder"]),
-    "train sarsa --episodes -5": (["train", "sarsa", "--episodes", "-5", "--out", "{out}"], ["--episodes", "'-5'", "an int >= 1"]),
-    "train sarsa --noise -1": (["train", "sarsa", "--noise", "-1", "--out", "{out}"], ["--noise", "'-1'"]),
-    "train sarsa --force nonsense": (["train", "sarsa", "--force", "nonsense", "--out", "{out}"], ["'nonsense'", "medium"]),
-    "train sarsa --alpha 0": (["train", "sarsa", "--alpha", "0", "--out", "{out}"], ["--alpha", "'0'", "in (0, 1]"]),
-    "train sarsa --scheme 9x9y": (["train", "sarsa", "--scheme", "9x9y", "--out", "{out}"], ["'9x9y'", "5x4y"]),
-    "train sarsa --bench-steps -1": (["train", "sarsa", "--bench-steps", "-1", "--out", "{out}"], ["'-1'", "an int >= 0"]),
+        ["evaluate", "{agent}", "--backend", "lean", "--wind", "5"],
+        ["backend='lean'", "wind", "backend='gymnasium'"],
+    ),
+    "render --fps 0": (
+        ["render", "{agent}", "--out", "{out}/x.gif", "--fps", "0"],
+        ["--fps", "'0'", "from 1 to 100"],
+    ),
+    "render --frame-skip 0": (
+        ["render", "{agent}", "--out", "{out}/x.gif", "--frame-skip", "0"],
+        ["--frame-skip", "'0'"],
+    ),
+    "render --episodes 0": (
+        ["render", "{agent}", "--out", "{out}/x.gif", "--episodes", "0"],
+        ["--episodes", "'0'"],
+    ),
+    "render a text file": (
+        ["render", "{passwd}", "--out", "{out}/x.gif"],
+        ["passwd", "not a .npz"],
+    ),
+    "render --noise -1": (
+        ["render", "{agent}", "--out", "{out}/x.gif", "--noise", "-1"],
+        ["--noise", "'-1'"],
+    ),
+    "render into a folder": (
+        ["render", "{agent}", "--out", "{dir}"],
+        ["is a folder", "give a file name"],
+    ),
+    "robustness with one bad agent": (
+        ["robustness", "--agents", "{agent}", "{bad}", "--out", "{out}"],
+        ["bad.npz", "truncated"],
+    ),
+    "robustness with a missing agent": (
+        ["robustness", "--agents", "{missing}", "--out", "{out}"],
+        ["no such agent file"],
+    ),
+    "robustness --episodes 0": (
+        ["robustness", "--agents", "{agent}", "--out", "{out}", "--episodes", "0"],
+        ["'0'", "an int >= 1"],
+    ),
+    "robustness --conditions hail": (
+        ["robustness", "--agents", "{agent}", "--out", "{out}", "--conditions", "clean,hail"],
+        ["hail", "known: clean"],
+    ),
+    "robustness with repeated names": (
+        ["robustness", "--agents", "{agent}", "{agent}", "--out", "{out}"],
+        ["distinct names"],
+    ),
+    "robustness --out a file": (
+        ["robustness", "--agents", "{agent}", "--out", "{passwd}"],
+        ["is a file", "give a folder"],
+    ),
+    "train sarsa --episodes -5": (
+        ["train", "sarsa", "--episodes", "-5", "--out", "{out}"],
+        ["--episodes", "'-5'", "an int >= 1"],
+    ),
+    "train sarsa --noise -1": (
+        ["train", "sarsa", "--noise", "-1", "--out", "{out}"],
+        ["--noise", "'-1'"],
+    ),
+    "train sarsa --force nonsense": (
+        ["train", "sarsa", "--force", "nonsense", "--out", "{out}"],
+        ["'nonsense'", "medium"],
+    ),
+    "train sarsa --alpha 0": (
+        ["train", "sarsa", "--alpha", "0", "--out", "{out}"],
+        ["--alpha", "'0'", "in (0, 1]"],
+    ),
+    "train sarsa --scheme 9x9y": (
+        ["train", "sarsa", "--scheme", "9x9y", "--out", "{out}"],
+        ["'9x9y'", "5x4y"],
+    ),
+    "train sarsa --bench-steps -1": (
+        ["train", "sarsa", "--bench-steps", "-1", "--out", "{out}"],
+        ["'-1'", "an int >= 0"],
+    ),
     "train sarsa, a backend that cannot run the sub-envs": (
-        ["train", "sarsa", "--backend", "lean_mp", "--envs-per-seed", "1", "--out", "{out}"], ["lean_mp", "num_envs=1"]),
+        ["train", "sarsa", "--backend", "lean_mp", "--envs-per-seed", "1", "--out", "{out}"],
+        ["lean_mp", "num_envs=1"],
+    ),
     "train sarsa without --out": (["train", "sarsa"], ["--out DIR is required"]),
     "train sarsa --out a file": (["train", "sarsa", "--out", "{passwd}"], ["is a file"]),
-    "train sarsa --resume a folder without a checkpoint": (["train", "sarsa", "--resume", "{dir}"], ["no checkpoint.npz"]),
-    "train dqn --total-steps 0": (["train", "dqn", "--total-steps", "0", "--out", "{out}"], ["--total-steps", "'0'"]),
-    "train dqn --envs-per-seed 5000": (["train", "dqn", "--envs-per-seed", "5000", "--out", "{out}"], ["'5000'", "from 1 to 1000"]),
-    "train dqn --preset slow": (["train", "dqn", "--preset", "slow", "--out", "{out}"], ["'slow'", "paper-code"]),
+    "train sarsa --resume a folder without a checkpoint": (
+        ["train", "sarsa", "--resume", "{dir}"],
+        ["no checkpoint.npz"],
+    ),
+    "train dqn --total-steps 0": (
+        ["train", "dqn", "--total-steps", "0", "--out", "{out}"],
+        ["--total-steps", "'0'"],
+    ),
+    "train dqn --envs-per-seed 5000": (
+        ["train", "dqn", "--envs-per-seed", "5000", "--out", "{out}"],
+        ["'5000'", "from 1 to 1000"],
+    ),
+    "train dqn --preset slow": (
+        ["train", "dqn", "--preset", "slow", "--out", "{out}"],
+        ["'slow'", "paper-code"],
+    ),
     "report --root missing": (["report", "--root", "{out}"], ["no such folder"]),
 }
 
@@ -117,7 +217,9 @@ def test_a_text_file_is_not_advised_to_be_unpickled(files, capsys):
 
 def test_argparse_mistakes_name_the_command_and_point_to_its_help(capsys):
     code, err = run_cli(["render", "x.npz", "--out", "x.gif", "--fps", "0"], capsys)
-    assert_one_line_error(code, err, "python -m jaxlander render: error:", "(see python -m jaxlander render --help)")
+    assert_one_line_error(
+        code, err, "python -m jaxlander render: error:", "(see python -m jaxlander render --help)"
+    )
     code, err = run_cli(["evaluate"], capsys)  # a required argument left out
     assert_one_line_error(code, err, "required", "AGENT.npz")
 
@@ -173,22 +275,39 @@ def test_help_and_argument_errors_import_no_jax():
     """`--help` of every command, an unknown flag for each, and parsing real command lines, in a
     fresh process: no JAX (nor Flax, matplotlib, Ray, gymnasium) gets imported."""
     assert len(COMMANDS) >= 8  # the top level, train, train sarsa, train dqn, evaluate, render, ...
-    proc = subprocess.run([sys.executable, "-c", STARTUP_CHECK, json.dumps([list(c) for c in COMMANDS])],
-                          cwd=ROOT, capture_output=True, text=True, timeout=120)
+    proc = subprocess.run(
+        [sys.executable, "-c", STARTUP_CHECK, json.dumps([list(c) for c in COMMANDS])],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert proc.returncode == 0, proc.stderr
     assert json.loads(proc.stdout) == []
 
 
 def test_python_m_jaxlander_help_runs():
-    proc = subprocess.run([sys.executable, "-m", "jaxlander", "--help"], cwd=ROOT, capture_output=True,
-                          text=True, timeout=120)
+    proc = subprocess.run(
+        [sys.executable, "-m", "jaxlander", "--help"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert proc.returncode == 0
     for command in ("train", "evaluate", "render", "robustness", "report"):
         assert command in proc.stdout
 
 
-DEVELOPER_WORDS = ("sub-subcommand", "add_parser", "set_defaults", "registers", "module exposes",
-                   "jaxlander.cli", "(set before jax starts)")
+DEVELOPER_WORDS = (
+    "sub-subcommand",
+    "add_parser",
+    "set_defaults",
+    "registers",
+    "module exposes",
+    "jaxlander.cli",
+    "(set before jax starts)",
+)
 
 
 @pytest.mark.parametrize("path", COMMANDS, ids=lambda p: " ".join(p) or "top")
@@ -204,15 +323,24 @@ def test_help_is_written_for_the_person_running_the_command(path):
         assert action.help, f"{path} {action.option_strings or action.dest} has no help"
         takes_value = action.nargs != 0
         if action.option_strings and takes_value and not action.required:
-            assert "default" in action.help or "required" in action.help, \
+            assert "default" in action.help or "required" in action.help, (
                 f"{path} {action.option_strings} does not say its default"
+            )
 
 
 @pytest.mark.parametrize("path", [("train", "sarsa"), ("train", "dqn")], ids=" ".join)
 def test_train_help_says_what_it_writes(path):
     text = dict(commands(build_parser()))[path].format_help()
-    for name in ("agents/", "evaluation.json", "returns.csv", "curve.png", "provenance.json", "metrics.csv",
-                 "checkpoint.npz", "--resume"):
+    for name in (
+        "agents/",
+        "evaluation.json",
+        "returns.csv",
+        "curve.png",
+        "provenance.json",
+        "metrics.csv",
+        "checkpoint.npz",
+        "--resume",
+    ):
         assert name in text, name
 
 
@@ -234,7 +362,12 @@ def test_the_parsers_lists_match_what_they_name():
     d = args._settings_defaults
     config = SarsaConfig()
     assert (d["scheme"], d["episodes"], d["alpha"], d["gamma"], d["epsilon_schedule"]) == (
-        config.scheme, config.episodes, config.alpha, config.gamma, config.epsilon_schedule)
+        config.scheme,
+        config.episodes,
+        config.alpha,
+        config.gamma,
+        config.epsilon_schedule,
+    )
 
 
 def test_a_real_run_records_the_command_typed_and_benchmarks_nothing_by_default(tmp_path):
@@ -243,13 +376,39 @@ def test_a_real_run_records_the_command_typed_and_benchmarks_nothing_by_default(
     measurement) is off unless asked."""
     import os
 
-    assert build_parser().parse_args(["train", "sarsa", "--out", "x"])._settings_defaults["bench_steps"] == 0
+    assert (
+        build_parser()
+        .parse_args(["train", "sarsa", "--out", "x"])
+        ._settings_defaults["bench_steps"]
+        == 0
+    )
     out = tmp_path / "run"
-    argv = ["-m", "jaxlander", "train", "sarsa", "--scheme", "1x1y", "--episodes", "2", "--seeds", "0",
-            "--envs-per-seed", "1", "--eval-episodes", "1", "--no-progress", "--out", str(out)]
-    proc = subprocess.run([sys.executable, *argv], cwd=ROOT, capture_output=True, text=True, timeout=300)
+    argv = [
+        "-m",
+        "jaxlander",
+        "train",
+        "sarsa",
+        "--scheme",
+        "1x1y",
+        "--episodes",
+        "2",
+        "--seeds",
+        "0",
+        "--envs-per-seed",
+        "1",
+        "--eval-episodes",
+        "1",
+        "--no-progress",
+        "--out",
+        str(out),
+    ]
+    proc = subprocess.run(
+        [sys.executable, *argv], cwd=ROOT, capture_output=True, text=True, timeout=300
+    )
     assert proc.returncode == 0, proc.stderr
     prov = json.loads((out / "provenance.json").read_text())
     # --out lies outside the repository: recorded by its name only, no machine folder
-    assert prov["command"] == " ".join([os.path.basename(sys.executable), *argv[:-1], "'<outside>/run'"])
+    assert prov["command"] == " ".join(
+        [os.path.basename(sys.executable), *argv[:-1], "'<outside>/run'"]
+    )
     assert "bench_steps" not in prov and "bare_env_steps_per_s" not in prov

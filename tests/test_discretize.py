@@ -13,7 +13,10 @@ def clip(v, lo, hi):
 def ref_5x4y(o):
     """NOTES.md, written out by hand: x clip(int(x/0.05),-2,2); y clip(int(y/0.1),-1,2); the four
     velocities/angles clip(int(v/0.1),-2,2); legs 0/1. x most significant."""
-    digits = [(clip(int(float(o[0]) / 0.05), -2, 2) + 2, 5), (clip(int(float(o[1]) / 0.1), -1, 2) + 1, 4)]
+    digits = [
+        (clip(int(float(o[0]) / 0.05), -2, 2) + 2, 5),
+        (clip(int(float(o[1]) / 0.1), -1, 2) + 1, 4),
+    ]
     digits += [(clip(int(float(v) / 0.1), -2, 2) + 2, 5) for v in o[2:6]]
     digits += [(int(o[6]), 2), (int(o[7]), 2)]
     idx = 0
@@ -41,7 +44,9 @@ def observations(n=4000, seed=0):
     k = np.arange(-12, 13, dtype=np.float32)
     mult = (k[:, None] * steps[None, :]).ravel()
     mult = np.concatenate([mult, mult - 0.15, mult - 0.1, [0.0, -0.0]]).astype(np.float32)
-    mult = np.concatenate([mult, np.nextafter(mult, np.float32(np.inf)), np.nextafter(mult, np.float32(-np.inf))])
+    mult = np.concatenate(
+        [mult, np.nextafter(mult, np.float32(np.inf)), np.nextafter(mult, np.float32(-np.inf))]
+    )
     edge = np.tile(obs[:1], (mult.size, 1))
     rows = []
     for col in range(6):
@@ -57,7 +62,9 @@ def test_scheme_matches_hand_written_reference(name, ref):
     got = np.asarray(SCHEMES[name](obs))
     want = np.array([ref(o) for o in obs])
     bad = np.flatnonzero(got != want)
-    assert bad.size == 0, f"{name}: {bad.size} mismatches, e.g. obs {obs[bad[0]]} got {got[bad[0]]} want {want[bad[0]]}"
+    assert bad.size == 0, (
+        f"{name}: {bad.size} mismatches, e.g. obs {obs[bad[0]]} got {got[bad[0]]} want {want[bad[0]]}"
+    )
 
 
 @pytest.mark.parametrize("name", sorted(SCHEMES))
@@ -72,9 +79,22 @@ def test_every_scheme_matches_its_python_formula(name):
 
 def test_sizes_and_bin_zero_twice_as_wide():
     assert {n: s.n_states for n, s in SCHEMES.items()} == {
-        "5x4y": 50_000, "7x5y": 87_500, "3x3y": 22_500, "1x1y": 2_500, "naive": 4_000_000}
+        "5x4y": 50_000,
+        "7x5y": 87_500,
+        "3x3y": 22_500,
+        "1x1y": 2_500,
+        "naive": 4_000_000,
+    }
     x = SCHEMES["5x4y"].bins[0]
-    assert [x.py_bin(v) for v in (-0.0499, 0.0, 0.0499, 0.05, -0.05, 1.0, -1.0)] == [0, 0, 0, 1, -1, 2, -2]
+    assert [x.py_bin(v) for v in (-0.0499, 0.0, 0.0499, 0.05, -0.05, 1.0, -1.0)] == [
+        0,
+        0,
+        0,
+        1,
+        -1,
+        2,
+        -2,
+    ]
     one = SCHEMES["1x1y"]
     obs = observations(200)
     moved = obs.copy()
@@ -93,14 +113,17 @@ def test_scheme_from_dict():
     assert get_scheme({"name": "x", "base": "3x3y"}).shape == SCHEMES["3x3y"].shape
 
 
-@pytest.mark.parametrize("spec,match", [
-    ({"name": "a", "z": {"step": 1.0}}, "unknown variable 'z'"),
-    ({"name": "a", "x": {"width": 1.0}}, "variable 'x' must be a table"),
-    ({"name": "a", "base": "9x9y"}, "unknown base scheme '9x9y'"),
-    ({"x": {"step": 1.0}}, "needs a 'name'"),
-    ({"name": "a", "x": {"step": 0.0}}, "Bins.step must be a finite number > 0"),
-    ({"name": "a", "x": {"low": 3, "high": 1}}, "Bins.low must be <= Bins.high"),
-])
+@pytest.mark.parametrize(
+    "spec,match",
+    [
+        ({"name": "a", "z": {"step": 1.0}}, "unknown variable 'z'"),
+        ({"name": "a", "x": {"width": 1.0}}, "variable 'x' must be a table"),
+        ({"name": "a", "base": "9x9y"}, "unknown base scheme '9x9y'"),
+        ({"x": {"step": 1.0}}, "needs a 'name'"),
+        ({"name": "a", "x": {"step": 0.0}}, "Bins.step must be a finite number > 0"),
+        ({"name": "a", "x": {"low": 3, "high": 1}}, "Bins.low must be <= Bins.high"),
+    ],
+)
 def test_bad_scheme_specs(spec, match):
     with pytest.raises(ValueError, match=match):
         scheme_from_dict(spec)

@@ -5,16 +5,16 @@ import json
 import re
 from dataclasses import replace
 
-import jax
 import chex
+import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
 
 from jaxlander.agents import replay
-from jaxlander.agents.saved import AgentFileError, load_agent, save_agent_object
 from jaxlander.agents.dqn import LearnerSpec, make_learner
 from jaxlander.agents.dqn_agent import DQNAgent
+from jaxlander.agents.saved import AgentFileError, load_agent, save_agent_object
 from jaxlander.train.dqn import DQNConfig, epsilon, preset, train_dqn
 
 SMALL = dict(hidden=(16, 16), buffer_size=256)
@@ -27,11 +27,13 @@ def filled(learner, transitions: replay.Batch, key=0):
 
 def random_batch(n=32, seed=0):
     rng = np.random.default_rng(seed)
-    return replay.Batch(obs=rng.normal(size=(n, 8)).astype(np.float32),
-                        action=rng.integers(0, 4, n).astype(np.int32),
-                        reward=rng.normal(size=n).astype(np.float32),
-                        next_obs=rng.normal(size=(n, 8)).astype(np.float32),
-                        terminated=rng.random(n) < 0.3)
+    return replay.Batch(
+        obs=rng.normal(size=(n, 8)).astype(np.float32),
+        action=rng.integers(0, 4, n).astype(np.int32),
+        reward=rng.normal(size=n).astype(np.float32),
+        next_obs=rng.normal(size=(n, 8)).astype(np.float32),
+        terminated=rng.random(n) < 0.3,
+    )
 
 
 def test_scan_of_k_updates_equals_k_sequential_steps():
@@ -51,24 +53,29 @@ def test_scan_of_k_updates_equals_k_sequential_steps():
         np.testing.assert_allclose(np.asarray(a), np.asarray(b), rtol=1e-5, atol=1e-6)
     assert int(scanned.grad_steps) == 3
     # target copied at step 2 only: equals the online params of step 2, not of step 3
-    assert not np.allclose(jax.tree.leaves(scanned.target_params)[0], jax.tree.leaves(scanned.params)[0])
-
+    assert not np.allclose(
+        jax.tree.leaves(scanned.target_params)[0], jax.tree.leaves(scanned.params)[0]
+    )
 
 
 def test_paper_shaped_population_update_writes_the_ring_in_place_and_matches_the_learner():
     """One seed, one row stored and one gradient step per call (the paper preset's shape): the
     jitted, vmapped, donating update must not copy the ring (XLA did, every call, so its cost
     grew with capacity) and gives what the plain learner gives, ring and parameters."""
-    from jaxlander.bench.replay import ring_copies
     from jaxlander.agents.dqn import make_population
+    from jaxlander.bench.replay import ring_copies
 
-    spec = LearnerSpec(hidden=(16, 16), buffer_size=5, batch_size=8, target_update=0, double=False, loss="mse")
+    spec = LearnerSpec(
+        hidden=(16, 16), buffer_size=5, batch_size=8, target_update=0, double=False, loss="mse"
+    )
     learner, pop = make_learner(spec), make_population(spec)
     ref = learner.init(jax.random.key(0))
     state = jax.tree.map(lambda x: x[None], ref)  # a population of one, the same seed
     ref_update = jax.jit(learner.update)
     valid = np.ones((1, 1), bool)
-    compiled = pop.update.lower(state, jax.tree.map(lambda x: x[None, :1], random_batch()), valid).compile()
+    compiled = pop.update.lower(
+        state, jax.tree.map(lambda x: x[None, :1], random_batch()), valid
+    ).compile()
     assert ring_copies(compiled.as_text(), 1, 5) == 0
     for step in range(12):  # wraps around the 5-row ring twice
         batch = random_batch(1, seed=step)
@@ -78,7 +85,9 @@ def test_paper_shaped_population_update_writes_the_ring_in_place_and_matches_the
             np.testing.assert_array_equal(np.asarray(a)[0], np.asarray(b))
         for a, b in zip(jax.tree.leaves(state.params), jax.tree.leaves(ref.params)):
             np.testing.assert_allclose(np.asarray(a)[0], np.asarray(b), rtol=1e-6, atol=1e-7)
-        np.testing.assert_allclose(np.asarray(metrics.td_loss)[0], np.asarray(ref_metrics.td_loss), rtol=1e-6)
+        np.testing.assert_allclose(
+            np.asarray(metrics.td_loss)[0], np.asarray(ref_metrics.td_loss), rtol=1e-6
+        )
     assert int(state.replay.size[0]) == 5 and int(state.grad_steps[0]) == 12
 
 
@@ -115,19 +124,25 @@ def test_td_target_matches_numpy_reference(double, target_update):
 
 
 def train_probe(transitions, gamma, steps=400, loss="mse"):
-    spec = LearnerSpec(lr=1e-2, gamma=gamma, grad_steps=steps, batch_size=32, target_update=20,
-                       loss=loss, **SMALL)
+    spec = LearnerSpec(
+        lr=1e-2, gamma=gamma, grad_steps=steps, batch_size=32, target_update=20, loss=loss, **SMALL
+    )
     learner = make_learner(spec)
-    state, _ = jax.jit(learner.update)(filled(learner, transitions), transitions,
-                                       jnp.zeros(transitions.action.shape[0], bool))
+    state, _ = jax.jit(learner.update)(
+        filled(learner, transitions), transitions, jnp.zeros(transitions.action.shape[0], bool)
+    )
     return lambda obs: numpy_q(state.params, np.asarray(obs, np.float32))
 
 
 def probe(obs, next_obs, reward, terminated):
     n = len(reward)
-    return replay.Batch(obs=np.asarray(obs, np.float32), action=np.arange(n, dtype=np.int32) % 4,
-                        reward=np.asarray(reward, np.float32),
-                        next_obs=np.asarray(next_obs, np.float32), terminated=np.asarray(terminated))
+    return replay.Batch(
+        obs=np.asarray(obs, np.float32),
+        action=np.arange(n, dtype=np.int32) % 4,
+        reward=np.asarray(reward, np.float32),
+        next_obs=np.asarray(next_obs, np.float32),
+        terminated=np.asarray(terminated),
+    )
 
 
 def test_probe_one_step_reward_gives_q_one():
@@ -141,8 +156,12 @@ def test_probe_two_step_discounting(loss):
     s0, s1, end = np.zeros(8), np.ones(8), np.full(8, 2.0)
     obs = np.stack([s0] * 4 + [s1] * 4)
     nxt = np.stack([s1] * 4 + [end] * 4)
-    q = train_probe(probe(obs, nxt, [0] * 4 + [1] * 4, [False] * 4 + [True] * 4), gamma=0.5,
-                    steps=800, loss=loss)
+    q = train_probe(
+        probe(obs, nxt, [0] * 4 + [1] * 4, [False] * 4 + [True] * 4),
+        gamma=0.5,
+        steps=800,
+        loss=loss,
+    )
     np.testing.assert_allclose(q(s1[None]), 1.0, atol=0.05)
     np.testing.assert_allclose(q(s0[None]), 0.5, atol=0.05)
 
@@ -172,9 +191,19 @@ def test_config_errors_name_the_field():
         DQNConfig(hidden=())
 
 
-TINY = DQNConfig(hidden=(16, 16), batch_size=16, grad_steps=2, envs_per_seed=2, train_every=4,
-                 learning_starts=64, buffer_size=512, total_steps=300, eval_episodes=0,
-                 epsilon_steps=200, target_update=5)
+TINY = DQNConfig(
+    hidden=(16, 16),
+    batch_size=16,
+    grad_steps=2,
+    envs_per_seed=2,
+    train_every=4,
+    learning_starts=64,
+    buffer_size=512,
+    total_steps=300,
+    eval_episodes=0,
+    epsilon_steps=200,
+    target_update=5,
+)
 
 
 def test_training_is_deterministic_and_population_slices_match():
@@ -194,8 +223,15 @@ def test_training_is_deterministic_and_population_slices_match():
 
 
 def test_overlap_and_eval_paths_run():
-    c = replace(TINY, overlap=True, eval_episodes=2, eval_threshold=-1e9, eval_gap=100,
-                stop_on_solve=False, total_steps=200)
+    c = replace(
+        TINY,
+        overlap=True,
+        eval_episodes=2,
+        eval_threshold=-1e9,
+        eval_gap=100,
+        stop_on_solve=False,
+        total_steps=200,
+    )
     r = train_dqn(c, [0], {}, progress=False)
     evals = r.runs[0].evaluations
     assert len(evals) >= 2 and {"mean", "env_steps", "wall_s"} <= set(evals[0])
@@ -209,8 +245,14 @@ def _bar_frames(err: str) -> list[str]:
 def test_progress_bar_shows_evaluations_and_ends_at_the_budget(capsys):
     """The loop checks its budget every 512 env steps here, so it steps past total_steps; the
     bar never counts past the total, shows each evaluation with its CI, and says why it ended."""
-    c = replace(TINY, eval_episodes=2, eval_threshold=-1e9, eval_gap=100, stop_on_solve=False,
-                total_steps=600)
+    c = replace(
+        TINY,
+        eval_episodes=2,
+        eval_threshold=-1e9,
+        eval_gap=100,
+        stop_on_solve=False,
+        total_steps=600,
+    )
     r = train_dqn(c, [0], {}, progress=True)
     err = capsys.readouterr().err
     assert r.env_steps > 600
@@ -220,8 +262,11 @@ def test_progress_bar_shows_evaluations_and_ends_at_the_budget(capsys):
     last = frames[-1]
     assert "600/600" in last and "stopped: budget of 600 env steps per seed reached" in last
     assert "<" not in last  # no ETA once stopped
-    lines = re.findall(r"seed 0: greedy evaluation at \d+ env steps: -?\d+\.\d "
-                       r"\[-?\d+\.\d, -?\d+\.\d\] \(95% CI, 2 episodes\)", err)
+    lines = re.findall(
+        r"seed 0: greedy evaluation at \d+ env steps: -?\d+\.\d "
+        r"\[-?\d+\.\d, -?\d+\.\d\] \(95% CI, 2 episodes\)",
+        err,
+    )
     assert len(lines) == len(r.runs[0].evaluations) >= 2  # during training and at its end
 
 
@@ -256,6 +301,7 @@ def test_saved_agent_round_trip_and_corrupt_file(tmp_path):
     arrays = agent.arrays()
     arrays.pop("params/Dense_2/bias")
     from jaxlander.agents.saved import save_agent
+
     save_agent(tmp_path / "missing.npz", "dqn", arrays, agent.meta())
     with pytest.raises(AgentFileError, match="inconsistent"):
         load_agent(tmp_path / "missing.npz")
@@ -265,11 +311,35 @@ def test_cli_tiny_run_writes_files(tmp_path):
     from jaxlander.cli.main import main
 
     out = tmp_path / "run"
-    rc = main(["train", "dqn", "--hidden", "16", "--seeds", "0,1", "--total-steps", "200",
-               "--envs-per-seed", "2", "--eval-episodes", "2", "--no-progress", "--out", str(out)])
+    rc = main(
+        [
+            "train",
+            "dqn",
+            "--hidden",
+            "16",
+            "--seeds",
+            "0,1",
+            "--total-steps",
+            "200",
+            "--envs-per-seed",
+            "2",
+            "--eval-episodes",
+            "2",
+            "--no-progress",
+            "--out",
+            str(out),
+        ]
+    )
     assert rc == 0
-    for name in ("returns.csv", "evaluation.json", "config.json", "provenance.json", "curve.png",
-                 "agents/dqn-16-16-seed0.npz", "agents/dqn-16-16-seed1.npz"):
+    for name in (
+        "returns.csv",
+        "evaluation.json",
+        "config.json",
+        "provenance.json",
+        "curve.png",
+        "agents/dqn-16-16-seed0.npz",
+        "agents/dqn-16-16-seed1.npz",
+    ):
         assert (out / name).is_file(), name
     header = (out / "returns.csv").read_text().splitlines()[0]
     assert header == "seed,episode,return,length,truncated,env_steps"
@@ -278,7 +348,10 @@ def test_cli_tiny_run_writes_files(tmp_path):
     agent = load_agent(out / "agents/dqn-16-16-seed1.npz")
     assert agent.act(np.zeros((3, 8), np.float32)).shape == (3,)
     per_seed = json.loads((out / "evaluation.json").read_text())["per_seed"]
-    assert {s: e["eval_seed"] for s, e in per_seed.items()} == {"0": 0, "1": 1}  # each on its own seed
+    assert {s: e["eval_seed"] for s, e in per_seed.items()} == {
+        "0": 0,
+        "1": 1,
+    }  # each on its own seed
 
 
 def test_cli_rejects_bad_hidden(capsys):

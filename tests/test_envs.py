@@ -23,7 +23,9 @@ def _rollout(env, actions, seed):
     return out
 
 
-@pytest.mark.parametrize("options", COMBOS, ids=lambda o: ",".join(f"{k}={v}" for k, v in o.items()))
+@pytest.mark.parametrize(
+    "options", COMBOS, ids=lambda o: ",".join(f"{k}={v}" for k, v in o.items())
+)
 def test_check_env_passes_for_every_combination(options):
     env = jl.make_env(**options)
     check_env(env, skip_render_check=True)
@@ -53,7 +55,11 @@ def test_zero_strength_wrappers_are_identity_too():
     for a, b in zip(plain, ours):
         np.testing.assert_array_equal(a, b)
     # a zero force is applied without waking the body; physics stays identical
-    forced = _rollout(RandomForce(gym.make("LunarLander-v3"), ForceSpec(mean=(0.0, 0.0), sd=(0.0, 0.0))), actions, seed=5)
+    forced = _rollout(
+        RandomForce(gym.make("LunarLander-v3"), ForceSpec(mean=(0.0, 0.0), sd=(0.0, 0.0))),
+        actions,
+        seed=5,
+    )
     for a, b in zip(plain, forced):
         np.testing.assert_array_equal(a, b)
 
@@ -123,10 +129,14 @@ def test_force_regimes_change_velocity_by_the_expected_mean_per_step(regime):
     mass = _lander_mass(clean)
     dvs = []
     for _ in range(25):  # free flight: same seed and actions, so the difference is the force
-        v_before = np.subtract(forced.unwrapped.lander.linearVelocity, clean.unwrapped.lander.linearVelocity)
+        v_before = np.subtract(
+            forced.unwrapped.lander.linearVelocity, clean.unwrapped.lander.linearVelocity
+        )
         forced.step(0)
         clean.step(0)
-        v_after = np.subtract(forced.unwrapped.lander.linearVelocity, clean.unwrapped.lander.linearVelocity)
+        v_after = np.subtract(
+            forced.unwrapped.lander.linearVelocity, clean.unwrapped.lander.linearVelocity
+        )
         dvs.append(v_after - v_before)
     dvs = np.array(dvs)
     expected_mean = np.array(spec.mean_newtons) / mass / 50.0
@@ -140,7 +150,14 @@ def test_force_units_are_engine_powers_per_axis():
     spec = jl.FORCE_REGIMES["large"]
     assert spec.mean_newtons == pytest.approx((2 * engine_power()[0], 2 * engine_power()[1]))
     assert spec.sd_newtons == pytest.approx((5 * 0.6, 5 * 13.0))
-    assert set(jl.FORCE_REGIMES) == {"regular_00", "regular_01", "regular_10", "regular_11", "medium", "large"}
+    assert set(jl.FORCE_REGIMES) == {
+        "regular_00",
+        "regular_01",
+        "regular_10",
+        "regular_11",
+        "medium",
+        "large",
+    }
 
 
 @pytest.mark.parametrize("options", [COMBOS[-1], {"noise": 0.1}], ids=["combined", "noise"])
@@ -165,17 +182,20 @@ def test_vector_env_is_next_step_autoreset_and_seeded_per_sub_env():
     assert env.single_observation_space.contains(obs[0])
 
 
-@pytest.mark.parametrize("kwargs, names", [
-    (dict(noise=-0.1), ["noise", "-0.1", ">= 0"]),
-    (dict(noise="big"), ["noise", "'big'"]),
-    (dict(noise=(0.1, 0.2)), ["noise", "8"]),
-    (dict(failure=1.5), ["failure", "1.5", "[0, 1]"]),
-    (dict(failure=-0.01), ["failure", "-0.01"]),
-    (dict(failure="0.2"), ["failure", "'0.2'"]),
-    (dict(force="hurricane"), ["force", "'hurricane'", "regular_00", "large"]),
-    (dict(force=((0, -1), (0, 1))), ["force.sd", ">= 0"]),
-    (dict(force=42), ["force", "42"]),
-])
+@pytest.mark.parametrize(
+    "kwargs, names",
+    [
+        (dict(noise=-0.1), ["noise", "-0.1", ">= 0"]),
+        (dict(noise="big"), ["noise", "'big'"]),
+        (dict(noise=(0.1, 0.2)), ["noise", "8"]),
+        (dict(failure=1.5), ["failure", "1.5", "[0, 1]"]),
+        (dict(failure=-0.01), ["failure", "-0.01"]),
+        (dict(failure="0.2"), ["failure", "'0.2'"]),
+        (dict(force="hurricane"), ["force", "'hurricane'", "regular_00", "large"]),
+        (dict(force=((0, -1), (0, 1))), ["force.sd", ">= 0"]),
+        (dict(force=42), ["force", "42"]),
+    ],
+)
 def test_bad_values_raise_value_error_naming_parameter_value_and_allowed(kwargs, names):
     with pytest.raises(ValueError) as info:
         jl.make_env(**kwargs)

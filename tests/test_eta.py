@@ -21,7 +21,9 @@ DATA = Path(__file__).resolve().parent / "data"
 def run_order(cells: dict[str, EtaCell]) -> list[str]:
     """schedule.run_order on EtaCells: evaluations of agents already there first, then the
     longest first."""
-    return sorted(cells, key=lambda h: (cells[h].source is None or cells[h].source in cells, -cells[h].cost))
+    return sorted(
+        cells, key=lambda h: (cells[h].source is None or cells[h].source in cells, -cells[h].cost)
+    )
 
 
 def simulate(cells: dict[str, EtaCell], took: dict[str, float], workers: int):
@@ -86,7 +88,9 @@ def committed_paper_sweep():
     with (DATA / "paper-cell-times.csv").open(newline="") as f:
         for row in csv.DictReader(f):
             config = {k: int(row[k]) for k in ("episodes", "total_steps") if row[k]}
-            cost = cell_cost(row["kind"], row["algorithm"], config, int(row["eval_episodes"]), int(row["seeds"]))
+            cost = cell_cost(
+                row["kind"], row["algorithm"], config, int(row["eval_episodes"]), int(row["seeds"])
+            )
             group = eta_group(row["kind"], row["algorithm"], config)
             cells[row["hash"]] = EtaCell(cost, group, row["source"] or None)
             took[row["hash"]] = float(row["wall_time_s"])
@@ -101,19 +105,34 @@ def paper_budget_cells(revision: str | None = None, sweep: str | None = None):
     cells, took, reports = {}, {}, {}
     with (DATA / "paper-budget-cells.csv").open(newline="") as f:
         for row in csv.DictReader(f):
-            if (revision and not row["git_revision"].startswith(revision)) or (sweep and row["sweep"] != sweep):
+            if (revision and not row["git_revision"].startswith(revision)) or (
+                sweep and row["sweep"] != sweep
+            ):
                 continue
             config, env = json.loads(row["config"]), json.loads(row["env"])
-            args = (row["kind"], row["algorithm"], config, int(row["eval_episodes"]), int(row["seeds"]))
+            args = (
+                row["kind"],
+                row["algorithm"],
+                config,
+                int(row["eval_episodes"]),
+                int(row["seeds"]),
+            )
             train, evaluation = cost_parts(*args, env=env)
-            cells[row["hash"]] = EtaCell(train + evaluation, eta_group(*args[:3]), row["source"] or None,
-                                         curve=progress_curve(*args[:3]), train_share=train / (train + evaluation))
+            cells[row["hash"]] = EtaCell(
+                train + evaluation,
+                eta_group(*args[:3]),
+                row["source"] or None,
+                curve=progress_curve(*args[:3]),
+                train_share=train / (train + evaluation),
+            )
             took[row["hash"]] = float(row["wall_time_s"])
             if row["step_shares"]:
                 shares = [0.0, *map(float, row["step_shares"].split(";"))]
                 budget = np.linspace(0.0, 1.0, len(shares))
                 train_s = float(row["train_wall_time_s"])
-                reports[row["hash"]] = lambda t, s=shares, b=budget, w=train_s: float(np.interp(t / w, s, b))
+                reports[row["hash"]] = lambda t, s=shares, b=budget, w=train_s: float(
+                    np.interp(t / w, s, b)
+                )
     return cells, took, reports
 
 
@@ -123,12 +142,21 @@ def paper_like(rng, spread=0.2):
     cost to seconds at its own rate (within 30% of each other, as measured), and each cell
     is off its group's rate by a random factor (lognormal, sd `spread`: the committed cells'
     spread is 0.2 to 0.35)."""
-    rate = {"train sarsa": 65e-6, "train dqn": 63e-6, "train random": 50e-6,
-            "evaluate sarsa": 75e-6, "evaluate dqn": 48e-6}
-    cells = {f"s{i}": EtaCell(cell_cost("train", "sarsa", {"episodes": 10_000}, 100, 3), "train sarsa")
-             for i in range(16)}
-    cells |= {f"d{i}": EtaCell(cell_cost("train", "dqn", {"total_steps": 250_000}, 100, 3), "train dqn")
-              for i in range(13)}
+    rate = {
+        "train sarsa": 65e-6,
+        "train dqn": 63e-6,
+        "train random": 50e-6,
+        "evaluate sarsa": 75e-6,
+        "evaluate dqn": 48e-6,
+    }
+    cells = {
+        f"s{i}": EtaCell(cell_cost("train", "sarsa", {"episodes": 10_000}, 100, 3), "train sarsa")
+        for i in range(16)
+    }
+    cells |= {
+        f"d{i}": EtaCell(cell_cost("train", "dqn", {"total_steps": 250_000}, 100, 3), "train dqn")
+        for i in range(13)
+    }
     cells["r"] = EtaCell(cell_cost("train", "random", {"episodes": 10_000}, 100, 3), "train random")
     evaluate = cell_cost("evaluate", "sarsa", {}, 100, 3)
     cells |= {f"es{i}": EtaCell(evaluate, "evaluate sarsa", source=f"s{i % 3}") for i in range(24)}
@@ -138,7 +166,9 @@ def paper_like(rng, spread=0.2):
 
 
 @pytest.mark.parametrize("workers", [1, 2])
-def test_eta_of_the_committed_paper_sweep_is_within_25_percent_after_10_percent_of_the_work(workers):
+def test_eta_of_the_committed_paper_sweep_is_within_25_percent_after_10_percent_of_the_work(
+    workers,
+):
     errors = eta_errors(*committed_paper_sweep(), workers)
     assert errors.size > 100
     assert errors.max() <= 0.25, f"worst {errors.max():.2f}"
@@ -146,11 +176,17 @@ def test_eta_of_the_committed_paper_sweep_is_within_25_percent_after_10_percent_
 
 
 @pytest.mark.parametrize("workers", [1, 2])
-def test_eta_of_synthetic_paper_sized_sweeps_is_within_25_percent_after_10_percent_of_the_work(workers):
+def test_eta_of_synthetic_paper_sized_sweeps_is_within_25_percent_after_10_percent_of_the_work(
+    workers,
+):
     """Over 20 random sweeps: typically within 10%, past 25% at most one check in ten (what
     the cells' own spread allows: the first 10% of the work is two or three cells)."""
-    errors = np.concatenate([eta_errors(*paper_like(np.random.default_rng(seed)), workers, ticks=60)
-                             for seed in range(20)])
+    errors = np.concatenate(
+        [
+            eta_errors(*paper_like(np.random.default_rng(seed)), workers, ticks=60)
+            for seed in range(20)
+        ]
+    )
     assert np.median(errors) <= 0.10
     assert np.quantile(errors, 0.9) <= 0.25, f"90th percentile {np.quantile(errors, 0.9):.2f}"
 
@@ -173,8 +209,11 @@ def test_running_cells_reports_keep_the_live_forces_runs_eta_honest(workers):
 
 
 def test_a_report_of_a_cell_slower_than_its_cost_says_moves_the_eta_before_it_ends():
-    cells = {"a": EtaCell(100.0, "train sarsa", curve="linear"), "b": EtaCell(100.0, "train sarsa", curve="linear"),
-             "e": EtaCell(10.0, "evaluate sarsa")}
+    cells = {
+        "a": EtaCell(100.0, "train sarsa", curve="linear"),
+        "b": EtaCell(100.0, "train sarsa", curve="linear"),
+        "e": EtaCell(10.0, "evaluate sarsa"),
+    }
     eta = Eta(cells, ["e", "a", "b"], 1)
     for h in ("e", "a", "b"):
         eta.submitted(h, 0.0)
@@ -191,7 +230,9 @@ def test_time_share_follows_the_sarsa_curve_and_a_fixed_budget_is_linear():
 
     assert time_share("linear", 0.3) == pytest.approx(0.3)
     assert time_share("sarsa", 0.1) == pytest.approx(SARSA_TIME_AT_EPISODES[1])
-    assert time_share("sarsa", 0.125) == pytest.approx((SARSA_TIME_AT_EPISODES[1] + SARSA_TIME_AT_EPISODES[2]) / 2)
+    assert time_share("sarsa", 0.125) == pytest.approx(
+        (SARSA_TIME_AT_EPISODES[1] + SARSA_TIME_AT_EPISODES[2]) / 2
+    )
     assert time_share("sarsa", 0.0) == 0.0 and time_share("sarsa", 1.5) == 1.0
 
 
@@ -243,9 +284,13 @@ def test_a_running_cell_past_its_expected_time_raises_the_rate():
 
 
 def test_each_group_calibrates_its_own_rate_shrunk_toward_the_overall_one():
-    cells = {"s1": EtaCell(10.0, "train sarsa"), "s2": EtaCell(10.0, "train sarsa"),
-             "d1": EtaCell(10.0, "train dqn"), "d2": EtaCell(10.0, "train dqn"),
-             "e1": EtaCell(10.0, "evaluate dqn", source="d2")}
+    cells = {
+        "s1": EtaCell(10.0, "train sarsa"),
+        "s2": EtaCell(10.0, "train sarsa"),
+        "d1": EtaCell(10.0, "train dqn"),
+        "d2": EtaCell(10.0, "train dqn"),
+        "e1": EtaCell(10.0, "evaluate dqn", source="d2"),
+    }
     eta = Eta(cells, list(cells), 1)
     assert eta.remaining(0.0) is None and eta.work_done(0.0) is None  # nothing calibrated yet
     for h, now, took in (("s1", 10.0, 10.0), ("d1", 40.0, 30.0)):

@@ -85,11 +85,16 @@ def test_bad_episode_count():
 
 def test_one_final_evaluation_rule_each_agent_on_its_own_training_seed():
     """train sarsa, train dqn, the sweeps and the uncertainty study all evaluate through it."""
-    agents = {0: HeuristicAgent(), 2: HeuristicAgent()}  # one deterministic policy: the episodes alone differ
+    agents = {
+        0: HeuristicAgent(),
+        2: HeuristicAgent(),
+    }  # one deterministic policy: the episodes alone differ
     results = evaluate_population(agents, episodes=3, num_envs=3)
     assert [(s, r.seed) for s, r in results.items()] == [(0, 0), (2, 2)]
     for seed, result in results.items():
-        np.testing.assert_array_equal(result.returns, evaluate(agents[seed], episodes=3, seed=seed, num_envs=3).returns)
+        np.testing.assert_array_equal(
+            result.returns, evaluate(agents[seed], episodes=3, seed=seed, num_envs=3).returns
+        )
     assert not np.array_equal(results[0].returns, results[2].returns)  # seed 2 meets other episodes
     assert final_eval_seed(0) == 0  # seed 0 is evaluated as it always was
     with pytest.raises(ValueError, match="training seed"):
@@ -101,5 +106,7 @@ def test_dqn_seeds_stay_below_the_evaluations_during_training():
     from jaxlander.train.dqn import train_dqn
     from jaxlander.train.dqn_config import DQNConfig
 
-    with pytest.raises(ValueError, match=f"DQN seeds must be in \\[0, {DURING_TRAINING_EVAL_SEED}\\)"):
+    with pytest.raises(
+        ValueError, match=f"DQN seeds must be in \\[0, {DURING_TRAINING_EVAL_SEED}\\)"
+    ):
         train_dqn(DQNConfig(), [0, DURING_TRAINING_EVAL_SEED], {}, progress=False)

@@ -4,29 +4,67 @@ import json
 
 import pytest
 
-from jaxlander.env.heuristic import HeuristicAgent
-from jaxlander.cli.main import main
-from jaxlander.analysis.uncertainty.study import (best_process_var, clean_tracks, measure_process_var, run_study,
-                                   variant)
 from jaxlander.analysis.uncertainty.figures import write_figures
+from jaxlander.analysis.uncertainty.study import (
+    best_process_var,
+    clean_tracks,
+    measure_process_var,
+    run_study,
+    variant,
+)
+from jaxlander.cli.main import main
+from jaxlander.env.heuristic import HeuristicAgent
 
 
 @pytest.fixture(scope="module")
 def train_dir(tmp_path_factory):
     root = tmp_path_factory.mktemp("train")
     for name, flags in (("clean", []), ("noise0.05", ["--noise", "0.05"])):
-        assert main(["train", "sarsa", "--episodes", "3", "--seeds", "0,1", "--eval-episodes", "2",
-                     "--bench-steps", "0", "--no-progress", "--out", str(root / f"sarsa-{name}"), *flags]) == 0
+        assert (
+            main(
+                [
+                    "train",
+                    "sarsa",
+                    "--episodes",
+                    "3",
+                    "--seeds",
+                    "0,1",
+                    "--eval-episodes",
+                    "2",
+                    "--bench-steps",
+                    "0",
+                    "--no-progress",
+                    "--out",
+                    str(root / f"sarsa-{name}"),
+                    *flags,
+                ]
+            )
+            == 0
+        )
     return root
 
 
 def test_study_fills_cells_resumes_and_draws(tmp_path, train_dir):
-    study = {"sarsa": [("clean", "vanilla"), ("noise_0.05", "vanilla"), ("noise_0.05", "retrained"),
-                       ("noise_0.05", "pomdp"), ("noise_0.05", "filter"), ("failure_0.2", "retrained")],
-             "dqn": [("clean", "vanilla")]}
+    study = {
+        "sarsa": [
+            ("clean", "vanilla"),
+            ("noise_0.05", "vanilla"),
+            ("noise_0.05", "retrained"),
+            ("noise_0.05", "pomdp"),
+            ("noise_0.05", "filter"),
+            ("failure_0.2", "retrained"),
+        ],
+        "dqn": [("clean", "vanilla")],
+    }
     logs = []
-    cache = run_study(tmp_path / "study.json", ("sarsa", "dqn"), episodes=2, train_dir=train_dir,
-                      study=study, log=logs.append)
+    cache = run_study(
+        tmp_path / "study.json",
+        ("sarsa", "dqn"),
+        episodes=2,
+        train_dir=train_dir,
+        study=study,
+        log=logs.append,
+    )
     assert set(cache) == {f"sarsa|{v}|{c}" for c, v in study["sarsa"][:5]}  # no failure run, no DQN
     assert any("sarsa|retrained|failure_0.2: agents not there yet" in m for m in logs)
     cell = cache["sarsa|pomdp|noise_0.05"]
@@ -35,8 +73,14 @@ def test_study_fills_cells_resumes_and_draws(tmp_path, train_dir):
     retrained = json.loads((train_dir / "sarsa-noise0.05" / "evaluation.json").read_text())
     assert cache["sarsa|retrained|noise_0.05"]["seed_means"] == retrained["seed_means"]
     # a second run keeps the cells (nothing re-evaluated)
-    again = run_study(tmp_path / "study.json", ("sarsa",), episodes=2, train_dir=train_dir,
-                      study=study, log=logs.append)
+    again = run_study(
+        tmp_path / "study.json",
+        ("sarsa",),
+        episodes=2,
+        train_dir=train_dir,
+        study=study,
+        log=logs.append,
+    )
     assert again == json.loads((tmp_path / "study.json").read_text())
     made = write_figures(tmp_path, cache, train_dir)
     assert {m.name for m in made} >= {"noise.png", "training_sarsa.png"}

@@ -3,8 +3,13 @@
 import numpy as np
 import pytest
 
-from jaxlander.agents.filter import (KalmanFilter, kalman_init, kalman_reset, kalman_step,
-                              steady_state_var)
+from jaxlander.agents.filter import (
+    KalmanFilter,
+    kalman_init,
+    kalman_reset,
+    kalman_step,
+    steady_state_var,
+)
 
 
 def _track(num_envs, steps, sd, q, seed=0):
@@ -40,7 +45,9 @@ def test_error_variance_matches_the_steady_state_and_beats_the_measurement():
 
 
 def test_first_observation_starts_the_belief():
-    state = kalman_step(kalman_init(3), np.array([0.1, -0.2, 0.3]), np.array([5.0, 0, 0]), 0.05, 1e-7)
+    state = kalman_step(
+        kalman_init(3), np.array([0.1, -0.2, 0.3]), np.array([5.0, 0, 0]), 0.05, 1e-7
+    )
     np.testing.assert_array_equal(state.mean, [0.1, -0.2, 0.3])
     np.testing.assert_allclose(state.var, 0.05**2)
     assert state.started.all()

@@ -4,16 +4,27 @@ from jaxlander.sweep.generalist import attempts, chosen, section, targets, versu
 
 
 def row(condition, variant, mean, low, high):
-    return {"condition": condition, "variant": variant, "mean": str(mean), "ci_low": str(low), "ci_high": str(high),
-            "hash": f"{condition}-{variant}"}
+    return {
+        "condition": condition,
+        "variant": variant,
+        "mean": str(mean),
+        "ci_low": str(low),
+        "ci_high": str(high),
+        "hash": f"{condition}-{variant}",
+    }
 
 
 ROWS = [
-    row("clean", "generalist 128", 230, 220, 240), row("clean", "generalist 256", 240, 230, 250),
-    row("clean", "vanilla", 235, 225, 245), row("clean", "retrained", 235, 225, 245),
-    row("large", "generalist 128", 100, 80, 120), row("large", "generalist 256", 120, 100, 140),
-    row("large", "vanilla", 80, 60, 100), row("large", "retrained", 150, 130, 170),
-    row("medium", "generalist 256", 171, 160, 180), row("medium", "vanilla", 175, 165, 185),
+    row("clean", "generalist 128", 230, 220, 240),
+    row("clean", "generalist 256", 240, 230, 250),
+    row("clean", "vanilla", 235, 225, 245),
+    row("clean", "retrained", 235, 225, 245),
+    row("large", "generalist 128", 100, 80, 120),
+    row("large", "generalist 256", 120, 100, 140),
+    row("large", "vanilla", 80, 60, 100),
+    row("large", "retrained", 150, 130, 170),
+    row("medium", "generalist 256", 171, 160, 180),
+    row("medium", "vanilla", 175, 165, 185),
     row("wind 15 (never trained on)", "generalist 256", 150, 120, 180),
     row("wind 15 (never trained on)", "vanilla", 115, 90, 140),
 ]
@@ -25,23 +36,41 @@ def test_the_generalist_is_the_attempt_with_the_best_mean_inside_its_training_mi
 
 
 def test_each_condition_names_its_best_specialist_and_the_verdict():
-    got = {v.condition: (v.specialist, round(v.margin, 1), v.verdict) for v in versus(ROWS, "generalist 256")}
-    assert got == {"clean": ("vanilla", 5.0, "wins"), "large": ("retrained", -30.0, "loses"),
-                   "medium": ("vanilla", -4.0, "inside the specialist's CI"),
-                   "wind 15 (never trained on)": ("vanilla", 35.0, "wins")}
+    got = {
+        v.condition: (v.specialist, round(v.margin, 1), v.verdict)
+        for v in versus(ROWS, "generalist 256")
+    }
+    assert got == {
+        "clean": ("vanilla", 5.0, "wins"),
+        "large": ("retrained", -30.0, "loses"),
+        "medium": ("vanilla", -4.0, "inside the specialist's CI"),
+        "wind 15 (never trained on)": ("vanilla", 35.0, "wins"),
+    }
 
 
 def test_the_targets_are_judged_on_the_measured_means():
     met = {t: (ok, fig) for t, ok, fig in targets(ROWS, "generalist 256")}
     assert met[">= 200 under clean"] == (True, "240.0")
-    assert met[">= 170 under medium"] == (True, "171.0") and met[">= 110 under large"] == (True, "120.0")
-    assert met["at least the best specialist's mean, or inside its 95% CI, in every condition"] == (False, "lost in large (-30.0)")
-    assert met["above the agent trained clean under wind 15 (never trained on)"] == (True, "150.0 against 115.0")
+    assert met[">= 170 under medium"] == (True, "171.0") and met[">= 110 under large"] == (
+        True,
+        "120.0",
+    )
+    assert met["at least the best specialist's mean, or inside its 95% CI, in every condition"] == (
+        False,
+        "lost in large (-30.0)",
+    )
+    assert met["above the agent trained clean under wind 15 (never trained on)"] == (
+        True,
+        "150.0 against 115.0",
+    )
 
 
 def test_the_section_lists_every_attempt_and_nothing_without_rows():
     text = "\n".join(section(ROWS))
-    assert "**generalist 256**" in text and "| large | 120.0 [100.0, 140.0] | retrained in the condition: 150.0" in text
+    assert (
+        "**generalist 256**" in text
+        and "| large | 120.0 [100.0, 140.0] | retrained in the condition: 150.0" in text
+    )
     assert "| medium | not run | 171.0 [160.0, 180.0] |" in text
     assert section([row("clean", "vanilla", 1, 0, 2)]) == []
 
@@ -55,6 +84,10 @@ def test_the_generalist_figure_draws_the_attempt_the_report_picks():
     root = Path(__file__).resolve().parents[1]
     with (root / "results" / "robust" / "summary.csv").open(newline="") as f:
         rows = list(csv.DictReader(f))
-    figure = next(f for f in load_sweep(root / "sweeps" / "robust.toml").figures if f["name"] == "fig-generalist")
+    figure = next(
+        f
+        for f in load_sweep(root / "sweeps" / "robust.toml").figures
+        if f["name"] == "fig-generalist"
+    )
     drawn = [v for v in figure["where"]["variant"] if v.startswith("generalist")]
     assert drawn == [chosen(rows)]

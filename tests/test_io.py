@@ -15,6 +15,7 @@ from jaxlander.io import WriteError, atomic_write_bytes, atomic_write_json, json
 
 def strict_loads(text: str):
     """json.loads that rejects NaN, Infinity and -Infinity, as JSON.parse does."""
+
     def refuse(name):
         raise ValueError(f"not JSON: {name}")
 
@@ -27,15 +28,30 @@ def test_the_strict_parser_rejects_what_python_writes_by_default():
 
 
 def test_undefined_numbers_are_written_as_null(tmp_path):
-    record = {"ci_low": math.nan, "ci_high": float("inf"), "low": -math.inf, "mean": 1.5,
-              "seed_means": [np.float32("nan"), np.float64(2.0), np.float32(0.5)],
-              "nested": {"values": (math.nan, 3), "array": np.array([1.0, np.nan])},
-              "n": np.int64(3), "flag": np.bool_(True), "label": "sarsa"}
+    record = {
+        "ci_low": math.nan,
+        "ci_high": float("inf"),
+        "low": -math.inf,
+        "mean": 1.5,
+        "seed_means": [np.float32("nan"), np.float64(2.0), np.float32(0.5)],
+        "nested": {"values": (math.nan, 3), "array": np.array([1.0, np.nan])},
+        "n": np.int64(3),
+        "flag": np.bool_(True),
+        "label": "sarsa",
+    }
     path = atomic_write_json(tmp_path / "evaluation.json", record)
     back = strict_loads(path.read_text())
-    assert back == {"ci_low": None, "ci_high": None, "low": None, "mean": 1.5,
-                    "seed_means": [None, 2.0, 0.5], "nested": {"values": [None, 3], "array": [1.0, None]},
-                    "n": 3, "flag": True, "label": "sarsa"}
+    assert back == {
+        "ci_low": None,
+        "ci_high": None,
+        "low": None,
+        "mean": 1.5,
+        "seed_means": [None, 2.0, 0.5],
+        "nested": {"values": [None, 3], "array": [1.0, None]},
+        "n": 3,
+        "flag": True,
+        "label": "sarsa",
+    }
     assert strict_loads(json_text(record)) == back
     assert not list(tmp_path.glob("*.tmp"))
 
@@ -66,7 +82,9 @@ def test_a_failed_write_leaves_the_old_file_and_says_which_file_and_why(tmp_path
         atomic_write_bytes(path, b"new", previous=tmp_path / "cell.prev.json")
     assert str(info.value) == f"cannot write {path}: No space left on device [Errno 28 ENOSPC]"
     assert isinstance(info.value, OSError) and info.value.errno == errno.ENOSPC
-    assert path.read_bytes() == b"old" and sorted(p.name for p in tmp_path.iterdir()) == ["cell.json"]
+    assert path.read_bytes() == b"old" and sorted(p.name for p in tmp_path.iterdir()) == [
+        "cell.json"
+    ]
 
 
 def test_previous_keeps_the_file_a_write_replaces(tmp_path):

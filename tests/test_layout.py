@@ -9,8 +9,17 @@ import pytest
 PACKAGE = Path(__file__).resolve().parents[1] / "jaxlander"
 SHARED = {"lander", "io", "provenance", "stats"}  # top-level modules everyone may import
 # Layer of each top-level part: a module may import its own layer or lower ones only.
-LAYERS = {"shared": 0, "env": 1, "agents": 1, "train": 2, "analysis": 3, "sweep": 4, "bench": 4,
-          "cli": 5, "api": 6}
+LAYERS = {
+    "shared": 0,
+    "env": 1,
+    "agents": 1,
+    "train": 2,
+    "analysis": 3,
+    "sweep": 4,
+    "bench": 4,
+    "cli": 5,
+    "api": 6,
+}
 # Parts of one layer that must not import each other.
 SEPARATE = [{"env", "agents"}, {"sweep", "bench"}]
 
@@ -41,8 +50,10 @@ def imports_of(module: str) -> set[str]:
         if isinstance(node, ast.Import):
             names = [a.name for a in node.names]
         elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
-            names = [f"{node.module}.{a.name}" if f"{node.module}.{a.name}" in MODULES else node.module
-                     for a in node.names]
+            names = [
+                f"{node.module}.{a.name}" if f"{node.module}.{a.name}" in MODULES else node.module
+                for a in node.names
+            ]
         else:
             continue
         found.update(n for n in names if n.split(".")[0] == "jaxlander" and n != module)
@@ -66,7 +77,7 @@ def find_cycle(graph: dict[str, set[str]]) -> list[str] | None:
         stack.append(node)
         for nxt in sorted(graph.get(node, ())):
             if state.get(nxt) == 1:
-                return stack[stack.index(nxt):] + [nxt]
+                return stack[stack.index(nxt) :] + [nxt]
             if nxt not in state and (cycle := visit(nxt)):
                 return cycle
         stack.pop()

@@ -15,24 +15,31 @@ from jaxlander.env.mixture import DRAWS_PER_EPISODE, ConditionMixture, MixtureCo
 from jaxlander.env.options import EnvOptions
 from jaxlander.env.rollout import VecRollout
 
-MIX = [{"weight": 2, "force": "large"},
-       {"noise": [0.0, 0.1], "failure": [0.0, 0.3], "force": ["none", "medium", "regular_11"]},
-       {"noise": 0.05, "failure": 0.2}]
-INLINE = ('[{weight = 2, force = "large"}, {noise = [0.0, 0.1], failure = [0.0, 0.3], '
-          'force = ["none", "medium", "regular_11"]}, {noise = 0.05, failure = 0.2}]')
+MIX = [
+    {"weight": 2, "force": "large"},
+    {"noise": [0.0, 0.1], "failure": [0.0, 0.3], "force": ["none", "medium", "regular_11"]},
+    {"noise": 0.05, "failure": 0.2},
+]
+INLINE = (
+    '[{weight = 2, force = "large"}, {noise = [0.0, 0.1], failure = [0.0, 0.3], '
+    'force = ["none", "medium", "regular_11"]}, {noise = 0.05, failure = 0.2}]'
+)
 CONDITION_KEYS = ("condition_noise", "condition_failure", "condition_force")
 
 
 # --- the spec ------------------------------------------------------------------------------
 
+
 def test_one_spelling_in_python_inline_toml_and_files(tmp_path):
     m = ConditionMixture.build(MIX)
     assert ConditionMixture.parse(INLINE) == m
     (tmp_path / "list.toml").write_text(f"mixture = {INLINE}\n")
-    (tmp_path / "tables.toml").write_text('[[mixture]]\nweight = 2\nforce = "large"\n\n[[mixture]]\n'
-                                          'noise = [0.0, 0.1]\nfailure = [0.0, 0.3]\n'
-                                          'force = ["none", "medium", "regular_11"]\n\n'
-                                          '[[mixture]]\nnoise = 0.05\nfailure = 0.2\n')
+    (tmp_path / "tables.toml").write_text(
+        '[[mixture]]\nweight = 2\nforce = "large"\n\n[[mixture]]\n'
+        "noise = [0.0, 0.1]\nfailure = [0.0, 0.3]\n"
+        'force = ["none", "medium", "regular_11"]\n\n'
+        "[[mixture]]\nnoise = 0.05\nfailure = 0.2\n"
+    )
     assert ConditionMixture.parse(str(tmp_path / "list.toml")) == m
     assert ConditionMixture.parse(str(tmp_path / "tables.toml")) == m
     assert ConditionMixture.build(m.to_list()) == m  # the canonical list reads back
@@ -45,17 +52,23 @@ def test_one_spelling_in_python_inline_toml_and_files(tmp_path):
     assert jl.ConditionMixture is ConditionMixture
 
 
-@pytest.mark.parametrize("spec, needles", [
-    ('[{force = "huge"}]', ["mixture[0].force", "'huge'", "regular_00", "large", "none"]),
-    ('[{noise = 0.1}, {noise = [0.2, 0.1]}]', ["mixture[1].noise", "[0.2, 0.1]", "low <= high"]),
-    ('[{failure = 1.5}]', ["mixture[0].failure", "1.5", "<= 1"]),
-    ('[{weight = 0}]', ["mixture[0].weight", "0", "> 0"]),
-    ('[{nosie = 0.1}]', ["'nosie'", "weight, noise, failure, force"]),
-    ("[]", ["non-empty list of tables"]),
-    ("noise=0.1", ["'noise=0.1'", "inline TOML list of tables"]),
-    ("[{noise = }]", ["'[{noise = }]'", "not an inline TOML list of tables"]),
-    ("missing.toml", ["cannot read mixture file 'missing.toml'"]),
-])
+@pytest.mark.parametrize(
+    "spec, needles",
+    [
+        ('[{force = "huge"}]', ["mixture[0].force", "'huge'", "regular_00", "large", "none"]),
+        (
+            "[{noise = 0.1}, {noise = [0.2, 0.1]}]",
+            ["mixture[1].noise", "[0.2, 0.1]", "low <= high"],
+        ),
+        ("[{failure = 1.5}]", ["mixture[0].failure", "1.5", "<= 1"]),
+        ("[{weight = 0}]", ["mixture[0].weight", "0", "> 0"]),
+        ("[{nosie = 0.1}]", ["'nosie'", "weight, noise, failure, force"]),
+        ("[]", ["non-empty list of tables"]),
+        ("noise=0.1", ["'noise=0.1'", "inline TOML list of tables"]),
+        ("[{noise = }]", ["'[{noise = }]'", "not an inline TOML list of tables"]),
+        ("missing.toml", ["cannot read mixture file 'missing.toml'"]),
+    ],
+)
 def test_bad_specs_name_the_value_and_what_is_allowed(spec, needles):
     with pytest.raises(ValueError) as err:
         ConditionMixture.parse(spec)
@@ -64,12 +77,13 @@ def test_bad_specs_name_the_value_and_what_is_allowed(spec, needles):
 
 
 def test_a_mixture_replaces_the_fixed_options():
-    with pytest.raises(ValueError, match=r"not also as fixed options \(got noise=0.1, force='medium'\)"):
+    with pytest.raises(
+        ValueError, match=r"not also as fixed options \(got noise=0.1, force='medium'\)"
+    ):
         EnvOptions.build(noise=0.1, force="medium", mixture=MIX)
     options = EnvOptions.build(mixture=MIX, gravity=-8.0)  # gymnasium kwargs still combine
     assert options.describe()["mixture"] == ConditionMixture.build(MIX).to_list()
     assert "mixture" not in EnvOptions.build(noise=0.1).describe()  # old outputs unchanged
-
 
 
 def test_envpool_refuses_a_mixture(monkeypatch):
@@ -84,6 +98,7 @@ def test_envpool_refuses_a_mixture(monkeypatch):
 
 # --- the draws -----------------------------------------------------------------------------
 
+
 def test_draws_follow_the_weights_ranges_and_choices():
     m = ConditionMixture.build(MIX)
     rng = np.random.default_rng(0)
@@ -92,11 +107,15 @@ def test_draws_follow_the_weights_ranges_and_choices():
     fixed = [d for d in draws if d.noise == 0.05 and d.failure == 0.2]
     ranged = [d for d in draws if d.force != "large" and d not in fixed]
     assert abs(large - 0.5) < 0.02 and abs(len(fixed) / len(draws) - 0.25) < 0.02
-    assert all(d.force == "none" for d in fixed) and len(ranged) + len(fixed) + large * len(draws) == len(draws)
+    assert all(d.force == "none" for d in fixed) and len(ranged) + len(fixed) + large * len(
+        draws
+    ) == len(draws)
     noise, failure = np.array([d.noise for d in ranged]), np.array([d.failure for d in ranged])
     assert 0 <= noise.min() and noise.max() <= 0.1 and abs(noise.mean() - 0.05) < 0.002
     assert 0 <= failure.min() and failure.max() <= 0.3 and abs(failure.mean() - 0.15) < 0.005
-    counts = {f: sum(d.force == f for d in ranged) / len(ranged) for f in ("none", "medium", "regular_11")}
+    counts = {
+        f: sum(d.force == f for d in ranged) / len(ranged) for f in ("none", "medium", "regular_11")
+    }
     assert all(abs(c - 1 / 3) < 0.02 for c in counts.values()), counts
 
 
@@ -110,12 +129,15 @@ def test_every_draw_takes_the_same_four_uniforms():
 
 # --- the env -------------------------------------------------------------------------------
 
+
 def _trajectory(env, seeds, steps, seed=0):
     """Every output of `steps` random-action steps (and the conditions in info, if any)."""
     obs, info = env.reset(seed=seeds)
     rng = np.random.default_rng(seed)
     out = [obs]
-    conditions = [tuple(info[k].tolist() for k in CONDITION_KEYS)] if "condition_force" in info else []
+    conditions = (
+        [tuple(info[k].tolist() for k in CONDITION_KEYS)] if "condition_force" in info else []
+    )
     for _ in range(steps):
         o, r, te, tr, info = env.step(rng.integers(0, 4, size=env.num_envs))
         out += [o, r, te, tr]
@@ -132,14 +154,22 @@ def _assert_same(a, b):
         np.testing.assert_array_equal(x, y)
 
 
-@pytest.mark.parametrize("fixed", [{}, {"noise": 0.05, "failure": 0.2, "force": "regular_11"}, {"force": "large"}],
-                         ids=["clean", "combined", "large"])
+@pytest.mark.parametrize(
+    "fixed",
+    [{}, {"noise": 0.05, "failure": 0.2, "force": "regular_11"}, {"force": "large"}],
+    ids=["clean", "combined", "large"],
+)
 @pytest.mark.parametrize("backend", ["gymnasium", "lean"])
 def test_a_mixture_on_one_condition_is_bit_identical_to_that_fixed_condition(fixed, backend):
     """The mixture's draws come from a stream of their own: they shift neither the physics'
     stream nor the perturbations' streams."""
-    one = [{"noise": fixed.get("noise", 0.0), "failure": fixed.get("failure", 0.0),
-            "force": fixed.get("force", "none")}]
+    one = [
+        {
+            "noise": fixed.get("noise", 0.0),
+            "failure": fixed.get("failure", 0.0),
+            "force": fixed.get("force", "none"),
+        }
+    ]
     seeds = [5, 6, 7]
     want, _ = _trajectory(jl.make_vec_env(3, backend=backend, **fixed), seeds, 300)
     got, conditions = _trajectory(jl.make_vec_env(3, backend=backend, mixture=one), seeds, 300)
@@ -160,8 +190,9 @@ def test_a_mixture_is_deterministic_under_a_seed_and_the_seed_matters(backend):
 def test_the_first_reset_and_the_physics_stream_ignore_the_draws():
     """Without noise the first reset observation is the plain env's, whatever condition was drawn."""
     plain, _ = jl.make_vec_env(4, backend="gymnasium").reset(seed=[10, 11, 12, 13])
-    obs, info = jl.make_vec_env(4, backend="gymnasium", mixture=[{"force": ["none", "large"], "failure": 0.3}]
-                                ).reset(seed=[10, 11, 12, 13])
+    obs, info = jl.make_vec_env(
+        4, backend="gymnasium", mixture=[{"force": ["none", "large"], "failure": 0.3}]
+    ).reset(seed=[10, 11, 12, 13])
     np.testing.assert_array_equal(plain, obs)
     assert set(info["condition_force"].tolist()) <= {"none", "large"}
 
@@ -199,6 +230,7 @@ def test_single_env_under_a_mixture_draws_per_episode():
 
 # --- the rollout and returns.csv -----------------------------------------------------------
 
+
 def _rollout(mixture, steps=500, seeds=(0, 1)):
     env = jl.make_vec_env(2 * len(seeds), mixture=mixture)
     from jaxlander.env.seeding import population_env_seeds
@@ -219,13 +251,20 @@ def test_the_rollout_keeps_each_episode_s_condition():
     rollout, ends = _rollout(MIX)
     ep = rollout.episodes()
     assert ep.ret.size == len(ends) > 10
-    assert list(zip(ep.env.tolist(), zip(ep.noise.tolist(), ep.failure.tolist(), ep.force.tolist()))) == ends
+    assert (
+        list(zip(ep.env.tolist(), zip(ep.noise.tolist(), ep.failure.tolist(), ep.force.tolist())))
+        == ends
+    )
     g1 = rollout.episodes(1)
     assert g1.force.size == g1.ret.size and set(g1.env.tolist()) <= {2, 3}
     replay, _ = _rollout(MIX)  # resume's replay of the same actions rebuilds the same conditions
     np.testing.assert_array_equal(replay.episodes().force, ep.force)
     plain = _rollout(None)[0].episodes()
-    assert np.isnan(plain.noise).all() and (plain.force == "").all() and plain.force.size == plain.ret.size
+    assert (
+        np.isnan(plain.noise).all()
+        and (plain.force == "").all()
+        and plain.force.size == plain.ret.size
+    )
 
 
 def _result(mixture):
@@ -233,9 +272,18 @@ def _result(mixture):
     from jaxlander.train.result import SeedRun, TrainResult
 
     rollout, _ = _rollout(mixture)
-    runs = tuple(SeedRun(seed=s, agent=RandomAgent(s), episodes=rollout.episodes(g)) for g, s in enumerate((0, 1)))
-    return TrainResult(algorithm="random", config={}, env_options=EnvOptions.build(mixture=mixture).describe(),
-                       runs=runs, wall_time_s=1.0, env_steps=int(rollout.group_steps.sum()))
+    runs = tuple(
+        SeedRun(seed=s, agent=RandomAgent(s), episodes=rollout.episodes(g))
+        for g, s in enumerate((0, 1))
+    )
+    return TrainResult(
+        algorithm="random",
+        config={},
+        env_options=EnvOptions.build(mixture=mixture).describe(),
+        runs=runs,
+        wall_time_s=1.0,
+        env_steps=int(rollout.group_steps.sum()),
+    )
 
 
 def test_returns_csv_has_the_condition_columns_under_a_mixture_only(tmp_path):
@@ -270,11 +318,18 @@ def test_train_dqn_over_a_mixture_records_the_conditions():
 
 # --- the command line and sweep files ------------------------------------------------------
 
-@pytest.mark.parametrize("argv, needles", [
-    (["--mixture", '[{force = "huge"}]'], ["--mixture", "'huge'", "regular_00", "large"]),
-    (["--mixture", "nope.toml"], ["--mixture", "cannot read mixture file 'nope.toml'"]),
-    (["--mixture", '[{noise = 0.1}]', "--failure", "0.2"], ["not also as fixed options", "failure=0.2"]),
-])
+
+@pytest.mark.parametrize(
+    "argv, needles",
+    [
+        (["--mixture", '[{force = "huge"}]'], ["--mixture", "'huge'", "regular_00", "large"]),
+        (["--mixture", "nope.toml"], ["--mixture", "cannot read mixture file 'nope.toml'"]),
+        (
+            ["--mixture", "[{noise = 0.1}]", "--failure", "0.2"],
+            ["not also as fixed options", "failure=0.2"],
+        ),
+    ],
+)
 def test_cli_mistakes_are_one_line_exit_2(argv, needles, tmp_path, capsys):
     from jaxlander.cli.main import main
 

@@ -4,12 +4,12 @@ import json
 import numpy as np
 
 import jaxlander as jl
-from jaxlander.agents.saved import load_agent
 from jaxlander.agents.baselines import RandomAgent
-from jaxlander.train.evaluate import evaluate
+from jaxlander.agents.saved import load_agent
 from jaxlander.analysis.outputs import write_training_outputs
 from jaxlander.env.rollout import VecRollout
 from jaxlander.env.seeding import population_env_seeds
+from jaxlander.train.evaluate import evaluate
 from jaxlander.train.result import SeedRun, TrainResult
 
 
@@ -19,18 +19,41 @@ def _random_population_result(seeds=(0, 1), steps=250):
     agent = RandomAgent(0)
     for _ in range(steps):
         rollout.step(agent.act(rollout.obs))
-    runs = tuple(SeedRun(seed=s, agent=RandomAgent(s), episodes=rollout.episodes(g),
-                         evaluations=({"env_steps": 100, "mean": -150.0},))
-                 for g, s in enumerate(seeds))
-    return TrainResult(algorithm="random", config={"steps": steps}, env_options={}, runs=runs,
-                       wall_time_s=1.0, env_steps=int(rollout.group_steps.sum()))
+    runs = tuple(
+        SeedRun(
+            seed=s,
+            agent=RandomAgent(s),
+            episodes=rollout.episodes(g),
+            evaluations=({"env_steps": 100, "mean": -150.0},),
+        )
+        for g, s in enumerate(seeds)
+    )
+    return TrainResult(
+        algorithm="random",
+        config={"steps": steps},
+        env_options={},
+        runs=runs,
+        wall_time_s=1.0,
+        env_steps=int(rollout.group_steps.sum()),
+    )
 
 
 def test_training_outputs_are_written_and_consistent(tmp_path):
     result = _random_population_result()
-    evals = {s: evaluate(run.agent, episodes=4, seed=9) for s, run in zip(result.seeds, result.runs)}
-    summary = write_training_outputs(tmp_path, result, final_evals=evals, curve="rolling", name="random")
-    for name in ("returns.csv", "evaluations.csv", "evaluation.json", "config.json", "provenance.json", "curve.png"):
+    evals = {
+        s: evaluate(run.agent, episodes=4, seed=9) for s, run in zip(result.seeds, result.runs)
+    }
+    summary = write_training_outputs(
+        tmp_path, result, final_evals=evals, curve="rolling", name="random"
+    )
+    for name in (
+        "returns.csv",
+        "evaluations.csv",
+        "evaluation.json",
+        "config.json",
+        "provenance.json",
+        "curve.png",
+    ):
         assert (tmp_path / name).is_file(), name
     rows = list(csv.DictReader(open(tmp_path / "returns.csv")))
     assert {r["seed"] for r in rows} == {"0", "1"}
@@ -56,6 +79,7 @@ def test_trainers_record_the_backend_that_ran(tmp_path):
 
 def test_one_seed_evaluation_json_is_strict_json_with_null_for_its_undefined_ci(tmp_path):
     """One seed has no CI over seeds (and one episode none over episodes): null, not NaN."""
+
     def refuse(name):
         raise ValueError(f"not JSON: {name}")
 

@@ -18,17 +18,34 @@ from jaxlander.train.sarsa import SarsaConfig, train_sarsa
 
 def test_sarsa_reports_the_share_of_its_episodes_as_it_trains():
     shares = []
-    train_sarsa(SarsaConfig(scheme="1x1y", episodes=12), [0], {}, progress=False, envs_per_seed=1,
-                backend="lean", on_progress=shares.append)
+    train_sarsa(
+        SarsaConfig(scheme="1x1y", episodes=12),
+        [0],
+        {},
+        progress=False,
+        envs_per_seed=1,
+        backend="lean",
+        on_progress=shares.append,
+    )
     assert len(shares) >= 2  # every 256 vector steps: 12 episodes of a learning table last longer
     assert shares == sorted(shares) and 0.0 <= shares[0] and shares[-1] < 1.0
 
 
 def test_dqn_reports_the_share_of_its_env_step_budget():
     shares = []
-    config = DQNConfig(hidden=(16, 16), batch_size=16, grad_steps=1, envs_per_seed=2, train_every=1,
-                       learning_starts=64, buffer_size=512, total_steps=400, eval_episodes=0,
-                       epsilon_steps=200, target_update=5)
+    config = DQNConfig(
+        hidden=(16, 16),
+        batch_size=16,
+        grad_steps=1,
+        envs_per_seed=2,
+        train_every=1,
+        learning_starts=64,
+        buffer_size=512,
+        total_steps=400,
+        eval_episodes=0,
+        epsilon_steps=200,
+        target_update=5,
+    )
     train_dqn(config, [0], {}, progress=False, on_progress=shares.append)
     # a check point every 64 chunks of 2 env steps per seed (about 128 of 400), the last at the budget
     assert len(shares) == 4 and shares == sorted(shares)
@@ -53,7 +70,10 @@ def test_the_driver_passes_reports_to_the_eta_and_says_what_is_running(tmp_path)
 
     from jaxlander.sweep.schedule import _read_reports, _status_line
 
-    cells = {"a": EtaCell(100.0, "train sarsa", curve="linear"), "b": EtaCell(100.0, "train sarsa", curve="linear")}
+    cells = {
+        "a": EtaCell(100.0, "train sarsa", curve="linear"),
+        "b": EtaCell(100.0, "train sarsa", curve="linear"),
+    }
     eta = Eta(cells, ["a", "b"], 1)
     eta.submitted("a", time.perf_counter() - 10.0)
     eta.submitted("b", time.perf_counter())
@@ -61,7 +81,9 @@ def test_the_driver_passes_reports_to_the_eta_and_says_what_is_running(tmp_path)
     os.utime(tmp_path / "a.json")
     shares = _read_reports(eta, tmp_path, ["a", "b"])  # b has written nothing yet
     assert shares == {"a": 0.25}
-    assert eta.remaining(time.perf_counter()) == pytest.approx(30.0 + 40.0, abs=1.0)  # a: 30 s left, b: 40 s
+    assert eta.remaining(time.perf_counter()) == pytest.approx(
+        30.0 + 40.0, abs=1.0
+    )  # a: 30 s left, b: 40 s
     jobs = {h: SimpleNamespace(cell=SimpleNamespace(label=f"cell {h}")) for h in cells}
     line = _status_line(jobs, shares, eta)
     assert line.startswith("running: cell a (25% of its training); ETA 1m1")

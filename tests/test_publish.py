@@ -18,10 +18,21 @@ MIXTURE = [{"weight": 1.0, "noise": [0.0, 0.1], "failure": [0.0, 0.2], "force": 
 def _cell(tmp_path, kind="train"):
     cell = tmp_path / "cells" / "abc123"
     (cell / "agents").mkdir(parents=True)
-    agent = DQNAgent(init_params(QNetwork(hidden=(16, 16)), jax.random.key(0)), (16, 16), {"seed": 1})
+    agent = DQNAgent(
+        init_params(QNetwork(hidden=(16, 16)), jax.random.key(0)), (16, 16), {"seed": 1}
+    )
     save_agent_object(cell / "agents" / "seed1.npz", agent)
-    record = {"kind": kind, "hash": "abc123", "label": "generalist", "algorithm": "dqn", "seeds": [0, 1],
-              "settings": {"env": {"mixture": MIXTURE}, "config": {"total_steps": 1000, "hidden": [16, 16]}}}
+    record = {
+        "kind": kind,
+        "hash": "abc123",
+        "label": "generalist",
+        "algorithm": "dqn",
+        "seeds": [0, 1],
+        "settings": {
+            "env": {"mixture": MIXTURE},
+            "config": {"total_steps": 1000, "hidden": [16, 16]},
+        },
+    }
     (cell / "cell.json").write_text(json.dumps(record))
     return cell, agent
 
@@ -42,11 +53,28 @@ def test_the_published_agent_acts_as_the_cells_and_its_header_says_what_it_train
 
 def test_a_cell_that_cannot_be_published_is_one_line_and_exit_2(tmp_path):
     cell, _ = _cell(tmp_path)
-    for bad, why in [([str(cell), "--seed", "7"], "no seed 7"), ([str(tmp_path), "--seed", "0"], "not a finished sweep cell"),
-                     ([str(cell), "--seed", "0"], "seed0.npz: missing")]:
-        done = subprocess.run([sys.executable, "-m", "jaxlander.sweep.publish", *bad, "--out", str(tmp_path / "x.npz")],
-                              capture_output=True, text=True)
-        assert done.returncode == 2 and why in done.stderr and len(done.stderr.strip().splitlines()) == 1, done.stderr
+    for bad, why in [
+        ([str(cell), "--seed", "7"], "no seed 7"),
+        ([str(tmp_path), "--seed", "0"], "not a finished sweep cell"),
+        ([str(cell), "--seed", "0"], "seed0.npz: missing"),
+    ]:
+        done = subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "jaxlander.sweep.publish",
+                *bad,
+                "--out",
+                str(tmp_path / "x.npz"),
+            ],
+            capture_output=True,
+            text=True,
+        )
+        assert (
+            done.returncode == 2
+            and why in done.stderr
+            and len(done.stderr.strip().splitlines()) == 1
+        ), done.stderr
     eval_cell, _ = _cell(tmp_path / "e", kind="evaluate")
     try:
         publish(eval_cell, 1, tmp_path / "y.npz")

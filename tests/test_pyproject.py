@@ -40,7 +40,9 @@ def test_every_dependency_of_the_project_is_pinned_exactly():
     for extra in ("test", "ray", "tensorboard"):
         wanted += data["project"]["optional-dependencies"][extra]
     pins = _pins()
-    names = {re.sub(r"[-_.]+", "-", re.split(r"[<>=!~\[; ]", d, maxsplit=1)[0]).lower() for d in wanted}
+    names = {
+        re.sub(r"[-_.]+", "-", re.split(r"[<>=!~\[; ]", d, maxsplit=1)[0]).lower() for d in wanted
+    }
     assert names - set(pins) == set(), "dependencies without a pin in constraints.txt"
 
 
@@ -53,6 +55,7 @@ def test_the_committed_results_were_produced_by_the_pinned_versions():
         packages = json.loads(path.read_text(encoding="utf-8")).get("packages") or {}
         for name, version in packages.items():
             assert pins.get(name.lower()) == version, (
-                f"{path.relative_to(ROOT)} records {name} {version}, constraints.txt pins {pins.get(name.lower())}")
+                f"{path.relative_to(ROOT)} records {name} {version}, constraints.txt pins {pins.get(name.lower())}"
+            )
             recorded += 1
     assert recorded > 0  # the committed results do record their versions

@@ -21,13 +21,18 @@ def test_the_readme_commands_install_through_the_constraints_file(marker):
 
 
 PAGES = ["README.md", "results/REPORT.md"] + sorted(
-    str(p.relative_to(ROOT)) for p in (ROOT / "results").glob("*/README.md"))
+    str(p.relative_to(ROOT)) for p in (ROOT / "results").glob("*/README.md")
+)
 
 
 def _targets(text: str) -> list[str]:
     """Markdown links and images, and HTML <img src>: the local ones, without #anchors."""
-    found = re.findall(r'\]\(([^)\s]+)(?:\s+"[^"]*")?\)', text) + re.findall(r'<img[^>]*\ssrc="([^"]+)"', text)
-    return [t.split("#", 1)[0] for t in found if not re.match(r"[a-z]+:", t) and not t.startswith("#")]
+    found = re.findall(r'\]\(([^)\s]+)(?:\s+"[^"]*")?\)', text) + re.findall(
+        r'<img[^>]*\ssrc="([^"]+)"', text
+    )
+    return [
+        t.split("#", 1)[0] for t in found if not re.match(r"[a-z]+:", t) and not t.startswith("#")
+    ]
 
 
 def test_the_link_finder_sees_links_and_images():
@@ -38,7 +43,9 @@ def test_the_link_finder_sees_links_and_images():
 @pytest.mark.parametrize("page", PAGES)
 def test_every_relative_link_and_image_resolves(page):
     path = ROOT / page
-    missing = [t for t in _targets(path.read_text(encoding="utf-8")) if not (path.parent / t).exists()]
+    missing = [
+        t for t in _targets(path.read_text(encoding="utf-8")) if not (path.parent / t).exists()
+    ]
     assert missing == [], f"{page} links to missing files"
 
 

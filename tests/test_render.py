@@ -2,12 +2,12 @@ import imageio.v2 as imageio
 import numpy as np
 import pytest
 
-from jaxlander.agents.saved import save_agent_object
 from jaxlander.agents.baselines import RandomAgent
-from jaxlander.env.heuristic import HeuristicAgent
-from jaxlander.cli.main import main
-from jaxlander.train.evaluate import evaluate
+from jaxlander.agents.saved import save_agent_object
 from jaxlander.analysis.render import render_gif
+from jaxlander.cli.main import main
+from jaxlander.env.heuristic import HeuristicAgent
+from jaxlander.train.evaluate import evaluate
 
 
 def test_gif_shows_the_same_episode_the_evaluation_scores(tmp_path):

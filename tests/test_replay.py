@@ -12,9 +12,13 @@ from jaxlander.env.rollout import VecRollout
 
 def rows(values, n_obs=8):
     v = np.asarray(values, np.float32)
-    return replay.Batch(obs=np.repeat(v[:, None], n_obs, 1), action=v.astype(np.int32) % 4,
-                        reward=v, next_obs=np.repeat(v[:, None] + 0.5, n_obs, 1),
-                        terminated=(v.astype(int) % 2 == 1))
+    return replay.Batch(
+        obs=np.repeat(v[:, None], n_obs, 1),
+        action=v.astype(np.int32) % 4,
+        reward=v,
+        next_obs=np.repeat(v[:, None] + 0.5, n_obs, 1),
+        terminated=(v.astype(int) % 2 == 1),
+    )
 
 
 def test_add_packs_only_valid_rows_in_order():
@@ -22,7 +26,9 @@ def test_add_packs_only_valid_rows_in_order():
     state = replay.add(state, rows([0, 1, 2, 3, 4, 5]), jnp.array([1, 0, 1, 0, 1, 1], bool))
     assert int(state.size) == 4 and int(state.ptr) == 4
     np.testing.assert_array_equal(np.asarray(state.data.reward[:4]), [0, 2, 4, 5])
-    np.testing.assert_array_equal(np.asarray(state.data.terminated[:4]), [False, False, False, True])
+    np.testing.assert_array_equal(
+        np.asarray(state.data.terminated[:4]), [False, False, False, True]
+    )
     np.testing.assert_array_equal(np.asarray(state.data.next_obs[:4, 3]), [0.5, 2.5, 4.5, 5.5])
     assert not np.asarray(state.data.reward[4:]).any()
 
@@ -77,9 +83,13 @@ def test_autoreset_steps_never_stored_truncation_bootstraps():
     for _ in range(120):
         actions = rng.integers(0, 4, 2)
         step = rollout.step(actions)
-        batch = replay.Batch(obs=obs[:, None], action=actions[:, None].astype(np.int32),
-                             reward=step.reward[:, None], next_obs=step.obs[:, None],
-                             terminated=step.terminated[:, None])
+        batch = replay.Batch(
+            obs=obs[:, None],
+            action=actions[:, None].astype(np.int32),
+            reward=step.reward[:, None],
+            next_obs=step.obs[:, None],
+            terminated=step.terminated[:, None],
+        )
         state = jax.vmap(replay.add)(state, batch, ~step.reset_step[:, None])
         for i in np.flatnonzero(~step.reset_step):
             expected[i].append((obs[i], step.obs[i], step.terminated[i], step.truncated[i]))
@@ -120,8 +130,12 @@ def test_jitted_vmapped_donated_add_and_sample_match_a_plain_ring(seeds, chunk):
     ref = [jax.tree.map(np.array, replay.init(cap).data) for _ in range(seeds)]
     ptr, size = [0] * seeds, [0] * seeds
     for step in range(12):
-        batch = jax.tree.map(lambda *x: np.stack(x), *(rows(rng.integers(0, 1000, chunk)) for _ in range(seeds)))
-        valid = rng.random((seeds, chunk)) < (0.7 if step else 1.0)  # step 0, chunk 9: overflows the ring
+        batch = jax.tree.map(
+            lambda *x: np.stack(x), *(rows(rng.integers(0, 1000, chunk)) for _ in range(seeds))
+        )
+        valid = rng.random((seeds, chunk)) < (
+            0.7 if step else 1.0
+        )  # step 0, chunk 9: overflows the ring
         state = add(state, batch, valid)
         keys = jax.random.split(jax.random.key(step), seeds)
         got = sample(state, keys)
@@ -142,12 +156,27 @@ def test_bench_replay_arguments():
 
     args = build_parser().parse_args([])
     assert args.capacities == (100_000, 1_000_000) and args.seeds == 1
-    assert settings(args) == {"preset": "paper", "hidden": [128, 128], "batch_size": 64, "grad_steps": 1,
-                              "chunk": 1, "seeds": 1, "repeats": 200, "rounds": 3}
-    fast = settings(build_parser().parse_args(["--preset", "fast", "--batch-size", "32", "--seeds", "3"]))
+    assert settings(args) == {
+        "preset": "paper",
+        "hidden": [128, 128],
+        "batch_size": 64,
+        "grad_steps": 1,
+        "chunk": 1,
+        "seeds": 1,
+        "repeats": 200,
+        "rounds": 3,
+    }
+    fast = settings(
+        build_parser().parse_args(["--preset", "fast", "--batch-size", "32", "--seeds", "3"])
+    )
     assert (fast["batch_size"], fast["grad_steps"], fast["chunk"], fast["seeds"]) == (32, 4, 16, 3)
-    for argv in (["--capacities", "0"], ["--capacities", "10,a"], ["--seeds", "0"], ["--rounds", "0"],
-                 ["--hidden", "0"]):
+    for argv in (
+        ["--capacities", "0"],
+        ["--capacities", "10,a"],
+        ["--seeds", "0"],
+        ["--rounds", "0"],
+        ["--hidden", "0"],
+    ):
         with pytest.raises(SystemExit) as exit_info:
             main(["replay", *argv])
         assert exit_info.value.code == 2
@@ -156,11 +185,25 @@ def test_bench_replay_arguments():
 def test_bench_replay_table_has_a_row_per_capacity():
     from jaxlander.bench.replay import table
 
-    lines = table([{"capacity": 100_000, "update_us": 900.0, "store_us": 400.0, "ring_copies": 0},
-                   {"capacity": 1_000_000, "update_us": 990.0, "store_us": 410.0, "ring_copies": 0}]).splitlines()
-    assert lines[0].split() == ["capacity", "us/update", "us/store", "x", "update", "ring", "copies"]
-    assert [line.split() for line in lines[1:]] == [["100000", "900.0", "400.0", "1.00", "0"],
-                                                    ["1000000", "990.0", "410.0", "1.10", "0"]]
+    lines = table(
+        [
+            {"capacity": 100_000, "update_us": 900.0, "store_us": 400.0, "ring_copies": 0},
+            {"capacity": 1_000_000, "update_us": 990.0, "store_us": 410.0, "ring_copies": 0},
+        ]
+    ).splitlines()
+    assert lines[0].split() == [
+        "capacity",
+        "us/update",
+        "us/store",
+        "x",
+        "update",
+        "ring",
+        "copies",
+    ]
+    assert [line.split() for line in lines[1:]] == [
+        ["100000", "900.0", "400.0", "1.00", "0"],
+        ["1000000", "990.0", "410.0", "1.10", "0"],
+    ]
 
 
 def test_bench_replay_tiny_run_writes_json(tmp_path, capsys):
@@ -168,11 +211,34 @@ def test_bench_replay_tiny_run_writes_json(tmp_path, capsys):
 
     from jaxlander.bench.cli import main
 
-    assert main(["replay", "--capacities", "300", "--hidden", "8", "--seeds", "2", "--repeats", "2",
-                 "--rounds", "1", "--out", str(tmp_path)]) == 0
+    assert (
+        main(
+            [
+                "replay",
+                "--capacities",
+                "300",
+                "--hidden",
+                "8",
+                "--seeds",
+                "2",
+                "--repeats",
+                "2",
+                "--rounds",
+                "1",
+                "--out",
+                str(tmp_path),
+            ]
+        )
+        == 0
+    )
     assert capsys.readouterr().out.splitlines()[2].split()[0] == "300"
     report = json.loads((tmp_path / "bench.json").read_text())
     (row,) = report["rows"]
-    assert row["capacity"] == 300 and row["update_us"] > 0 and row["store_us"] > 0 and row["ring_copies"] == 0
+    assert (
+        row["capacity"] == 300
+        and row["update_us"] > 0
+        and row["store_us"] > 0
+        and row["ring_copies"] == 0
+    )
     assert report["settings"]["seeds"] == 2 and report["settings"]["hidden"] == [8, 8]
     assert "git_revision" in report["provenance"]

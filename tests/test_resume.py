@@ -14,13 +14,28 @@ import numpy as np
 import pytest
 
 from jaxlander.cli.main import main
+from jaxlander.env.rollout import VecRollout
 from jaxlander.train.dqn import DQNConfig, train_dqn
 from jaxlander.train.resume import CheckpointEvery, NonFiniteError, RunDir, TrainingInterrupted
-from jaxlander.env.rollout import VecRollout
 
 ROOT = Path(__file__).resolve().parents[1]
-SARSA = ["train", "sarsa", "--scheme", "3x3y", "--episodes", "150", "--seeds", "0,1", "--envs-per-seed", "2",
-         "--eval-episodes", "1", "--bench-steps", "0", "--no-progress"]
+SARSA = [
+    "train",
+    "sarsa",
+    "--scheme",
+    "3x3y",
+    "--episodes",
+    "150",
+    "--seeds",
+    "0,1",
+    "--envs-per-seed",
+    "2",
+    "--eval-episodes",
+    "1",
+    "--bench-steps",
+    "0",
+    "--no-progress",
+]
 
 
 def test_checkpoint_every_parse():
@@ -60,8 +75,15 @@ def reference(tmp_path_factory):
 
 
 def _start_and_signal(out: Path, sig):
-    proc = subprocess.Popen([sys.executable, "-m", "jaxlander"] + SARSA + ["--out", str(out), "--checkpoint-every", "20ep"],
-                            cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "jaxlander"]
+        + SARSA
+        + ["--out", str(out), "--checkpoint-every", "20ep"],
+        cwd=ROOT,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     deadline = time.time() + 60
     while not (out / "checkpoint.npz").exists():
         assert proc.poll() is None and time.time() < deadline, proc.communicate()
@@ -97,10 +119,22 @@ def test_resume_refuses_conflicting_flags_and_fresh_run_over_checkpoint(tmp_path
     assert "sarsa" in capsys.readouterr().err
 
 
-TINY = DQNConfig(hidden=(16, 16), batch_size=16, grad_steps=2, envs_per_seed=2, train_every=2,
-                 learning_starts=64, buffer_size=512, total_steps=1200, eval_episodes=1,
-                 eval_threshold=-1e9, eval_gap=300, stop_on_solve=False, epsilon_steps=400,
-                 target_update=5)
+TINY = DQNConfig(
+    hidden=(16, 16),
+    batch_size=16,
+    grad_steps=2,
+    envs_per_seed=2,
+    train_every=2,
+    learning_starts=64,
+    buffer_size=512,
+    total_steps=1200,
+    eval_episodes=1,
+    eval_threshold=-1e9,
+    eval_gap=300,
+    stop_on_solve=False,
+    epsilon_steps=400,
+    target_update=5,
+)
 
 
 def _dqn_outcome(r):
@@ -162,15 +196,30 @@ def test_sarsa_nonfinite_guard_names_step_seed_and_checkpoint(tmp_path, monkeypa
 def test_dqn_nonfinite_guard(tmp_path, monkeypatch):
     _poison_rewards(monkeypatch, 100)
     rd = RunDir(tmp_path, CheckpointEvery.parse("off"), algorithm="dqn")
-    with pytest.raises(NonFiniteError, match=r"non-finite .* seed\(s\) \[0\] at env step .*none yet"):
+    with pytest.raises(
+        NonFiniteError, match=r"non-finite .* seed\(s\) \[0\] at env step .*none yet"
+    ):
         train_dqn(replace(TINY, eval_episodes=0), [0], {}, progress=False, run_dir=rd)
     rd.close()
 
 
 # --- damaged checkpoints, a full disk (issue 24) --------------------------------------------
 
-SMALL = ["train", "sarsa", "--scheme", "3x3y", "--episodes", "40", "--seeds", "0,1", "--envs-per-seed", "2",
-         "--eval-episodes", "1", "--no-progress"]
+SMALL = [
+    "train",
+    "sarsa",
+    "--scheme",
+    "3x3y",
+    "--episodes",
+    "40",
+    "--seeds",
+    "0,1",
+    "--envs-per-seed",
+    "2",
+    "--eval-episodes",
+    "1",
+    "--no-progress",
+]
 
 
 class _Crash(Exception):
@@ -235,12 +284,18 @@ def test_the_last_two_checkpoints_are_kept_and_run_json_holds_the_settings(crash
     assert old["vec_steps"] < new["vec_steps"] and old["cli"] == new["cli"]
     run = json.loads((crashed / "run.json").read_text())
     assert run == {"algorithm": "sarsa", "cli": new["cli"]} and run["cli"]["episodes"] == 40
-    assert sorted(p.name for p in crashed.iterdir()) == ["checkpoint.npz", "checkpoint.prev.npz", "metrics.csv",
-                                                         "run.json"]
+    assert sorted(p.name for p in crashed.iterdir()) == [
+        "checkpoint.npz",
+        "checkpoint.prev.npz",
+        "metrics.csv",
+        "run.json",
+    ]
 
 
 @pytest.mark.parametrize("damage", ["truncated", "mismatched", "another run's"])
-def test_a_damaged_checkpoint_falls_back_to_the_previous_one(small_reference, crashed, tmp_path, capsys, damage):
+def test_a_damaged_checkpoint_falls_back_to_the_previous_one(
+    small_reference, crashed, tmp_path, capsys, damage
+):
     out = _copy_run(crashed, tmp_path)
     newest = out / "checkpoint.npz"
     if damage == "truncated":
@@ -253,7 +308,11 @@ def test_a_damaged_checkpoint_falls_back_to_the_previous_one(small_reference, cr
     assert main(["train", "sarsa", "--resume", str(out), "--no-progress"]) == 0
     err = capsys.readouterr().err
     [line] = [ln for ln in err.splitlines() if "checkpoint" in ln]
-    why = {"truncated": "not a readable", "mismatched": "structure differs", "another run's": "--episodes 99"}
+    why = {
+        "truncated": "not a readable",
+        "mismatched": "structure differs",
+        "another run's": "--episodes 99",
+    }
     assert line.startswith("checkpoint not usable: ") and why[damage] in line
     assert line.endswith("resumed from the one before it, checkpoint.prev.npz")
     [aside] = out.glob("checkpoint.damaged-*.npz")
@@ -261,7 +320,9 @@ def test_a_damaged_checkpoint_falls_back_to_the_previous_one(small_reference, cr
     _same_run(small_reference, out, min_rows=60)
 
 
-def test_no_good_checkpoint_is_one_line_exit_2_and_the_files_are_left_as_they_are(crashed, tmp_path, capsys):
+def test_no_good_checkpoint_is_one_line_exit_2_and_the_files_are_left_as_they_are(
+    crashed, tmp_path, capsys
+):
     out = _copy_run(crashed, tmp_path)
     (out / "checkpoint.npz").write_bytes(b"junk")
     _rewrite(out / "checkpoint.prev.npz", meta=lambda m: m.update(seeds=[5, 6]))
@@ -269,15 +330,18 @@ def test_no_good_checkpoint_is_one_line_exit_2_and_the_files_are_left_as_they_ar
     assert main(["train", "sarsa", "--resume", str(out), "--no-progress"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "Traceback" not in err
-    assert err.startswith("python -m jaxlander train sarsa: error: no usable checkpoint (the files are left as "
-                          "they are): ")
+    assert err.startswith(
+        "python -m jaxlander train sarsa: error: no usable checkpoint (the files are left as "
+        "they are): "
+    )
     assert "checkpoint.npz: not a readable" in err
     assert "checkpoint.prev.npz: seeds is [5, 6], this run has [0, 1]" in err
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before
 
 
-def test_a_full_disk_while_checkpointing_is_one_line_exit_2_and_the_run_resumes(small_reference, tmp_path, monkeypatch,
-                                                                                 capsys):
+def test_a_full_disk_while_checkpointing_is_one_line_exit_2_and_the_run_resumes(
+    small_reference, tmp_path, monkeypatch, capsys
+):
     import errno
 
     from jaxlander.train import checkpoint
@@ -296,12 +360,18 @@ def test_a_full_disk_while_checkpointing_is_one_line_exit_2_and_the_run_resumes(
     assert main(SMALL + ["--out", str(out), "--checkpoint-every", "1ep"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "Traceback" not in err
-    assert err.startswith(f"python -m jaxlander train sarsa: error: cannot write {out / 'checkpoint.npz'}: "
-                          f"No space left on device [Errno 28 ENOSPC]; the last good checkpoint, ")
-    assert err.rstrip().endswith(f"is unchanged; once the folder can be written: resume with: "
-                                 f"python -m jaxlander train sarsa --resume {out}")
+    assert err.startswith(
+        f"python -m jaxlander train sarsa: error: cannot write {out / 'checkpoint.npz'}: "
+        f"No space left on device [Errno 28 ENOSPC]; the last good checkpoint, "
+    )
+    assert err.rstrip().endswith(
+        f"is unchanged; once the folder can be written: resume with: "
+        f"python -m jaxlander train sarsa --resume {out}"
+    )
     second = read_meta(out / "checkpoint.npz")["vec_steps"]
-    assert read_meta(out / "checkpoint.prev.npz")["vec_steps"] < second and not list(out.glob(".*.tmp"))
+    assert read_meta(out / "checkpoint.prev.npz")["vec_steps"] < second and not list(
+        out.glob(".*.tmp")
+    )
     monkeypatch.undo()  # space freed
     assert main(["train", "sarsa", "--resume", str(out), "--no-progress"]) == 0
     _same_run(small_reference, out, min_rows=60)

@@ -24,8 +24,10 @@ def read_csv(path) -> list[dict]:
 def agents(tmp_path):
     scheme = SCHEMES["5x4y"]
     a = save_agent_object(tmp_path / "random.npz", RandomAgent(seed=3))
-    b = save_agent_object(tmp_path / "noop-filter.npz",  # a zero table: always no-op, falls fast
-                          SarsaFilterAgent(np.zeros((scheme.n_states, 4), np.float32), scheme, 0.05))
+    b = save_agent_object(
+        tmp_path / "noop-filter.npz",  # a zero table: always no-op, falls fast
+        SarsaFilterAgent(np.zeros((scheme.n_states, 4), np.float32), scheme, 0.05),
+    )
     return [a, b]
 
 
@@ -39,20 +41,43 @@ def test_conditions_cover_the_issue():
 
 
 def test_cli_writes_csv_heatmap_and_provenance(tmp_path, agents, capsys, monkeypatch):
-    monkeypatch.chdir(tmp_path)  # the agents are recorded relative to it, so --resume finds their rows
+    monkeypatch.chdir(
+        tmp_path
+    )  # the agents are recorded relative to it, so --resume finds their rows
     out = tmp_path / "rob"
-    rc = main(["robustness", "--agents", *map(str, agents), "--out", str(out),
-               "--conditions", "wind_15,clean", "--episodes", "2", "--num-envs", "2"])
+    rc = main(
+        [
+            "robustness",
+            "--agents",
+            *map(str, agents),
+            "--out",
+            str(out),
+            "--conditions",
+            "wind_15,clean",
+            "--episodes",
+            "2",
+            "--num-envs",
+            "2",
+        ]
+    )
     assert rc == 0
     rows = read_csv(out / "robustness.csv")
     assert tuple(rows[0]) == COLUMNS
     assert [(r["agent"], r["condition"]) for r in rows] == [
-        ("random", "clean"), ("random", "wind_15"), ("noop-filter", "clean"), ("noop-filter", "wind_15")]
+        ("random", "clean"),
+        ("random", "wind_15"),
+        ("noop-filter", "clean"),
+        ("noop-filter", "wind_15"),
+    ]
     assert {r["kind"] for r in rows} == {"random", "sarsa-filter"}
     assert {r["path"] for r in rows} == {"random.npz", "noop-filter.npz"}
     for r in rows:  # a file is one agent on evaluation seed --seed: its CI is over episodes
-        assert int(r["episodes"]) == 2 and (r["ci_over"], r["seeds"], r["eval_seeds"], r["source"]) == (
-            "episodes", "0", "0", "file")
+        assert int(r["episodes"]) == 2 and (
+            r["ci_over"],
+            r["seeds"],
+            r["eval_seeds"],
+            r["source"],
+        ) == ("episodes", "0", "0", "file")
         assert float(r["ci_low"]) <= float(r["mean"]) <= float(r["ci_high"])
     assert (out / "robustness.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     prov = json.loads((out / "provenance.json").read_text())
@@ -61,8 +86,25 @@ def test_cli_writes_csv_heatmap_and_provenance(tmp_path, agents, capsys, monkeyp
     assert "4 entries" in capsys.readouterr().out
     # resume: the existing cells are kept as they are, only the new condition is evaluated
     before = (out / "robustness.csv").read_text().splitlines()
-    assert main(["robustness", "--agents", *map(str, agents), "--out", str(out), "--resume",
-                 "--conditions", "wind_15,clean,failure_0.2", "--episodes", "2", "--num-envs", "2"]) == 0
+    assert (
+        main(
+            [
+                "robustness",
+                "--agents",
+                *map(str, agents),
+                "--out",
+                str(out),
+                "--resume",
+                "--conditions",
+                "wind_15,clean,failure_0.2",
+                "--episodes",
+                "2",
+                "--num-envs",
+                "2",
+            ]
+        )
+        == 0
+    )
     after = (out / "robustness.csv").read_text().splitlines()
     assert len(after) == 7 and set(before) <= set(after)
     assert json.loads((out / "provenance.json").read_text())["reused_entries"] == 4
@@ -76,14 +118,25 @@ def test_an_agent_outside_the_repository_and_working_directory_is_never_reused(t
     first = robustness_rows(file_sources(agents[:1]), clean, episodes=2, num_envs=2, log=None)
     assert first[0]["path"] == "<outside>/random.npz"
     other = save_agent_object(tmp_path / "elsewhere" / "random.npz", RandomAgent(seed=4))
-    again = robustness_rows(file_sources([other]), clean, episodes=2, num_envs=2, log=None, done=first)
+    again = robustness_rows(
+        file_sources([other]), clean, episodes=2, num_envs=2, log=None, done=first
+    )
     assert again[0]["path"] == "<outside>/random.npz" and again[0]["mean"] != first[0]["mean"]
 
 
 def test_cli_rejects_an_unknown_condition(tmp_path, agents, capsys):
     with pytest.raises(SystemExit) as exc:
-        main(["robustness", "--agents", str(agents[0]), "--out", str(tmp_path / "x"),
-              "--conditions", "hail"])
+        main(
+            [
+                "robustness",
+                "--agents",
+                str(agents[0]),
+                "--out",
+                str(tmp_path / "x"),
+                "--conditions",
+                "hail",
+            ]
+        )
     assert exc.value.code == 2
     assert "unknown condition(s) hail; known: clean" in capsys.readouterr().err
     assert not (tmp_path / "x").exists()
@@ -92,37 +145,60 @@ def test_cli_rejects_an_unknown_condition(tmp_path, agents, capsys):
 def test_repeated_file_names_are_labelled_by_their_run_folder():
     from jaxlander.analysis.robustness import agent_labels
 
-    paths = ["t/sarsa-clean/agents/s-seed0.npz", "t/sarsa-noise/agents/s-seed0.npz", "results/agents/x.npz"]
+    paths = [
+        "t/sarsa-clean/agents/s-seed0.npz",
+        "t/sarsa-noise/agents/s-seed0.npz",
+        "results/agents/x.npz",
+    ]
     assert agent_labels(paths) == ["sarsa-clean/s-seed0", "sarsa-noise/s-seed0", "x"]
     with pytest.raises(ValueError, match="distinct"):
         agent_labels(["a/x.npz", "b/x.npz"])
 
 
 def test_matrix_keeps_order_and_marks_missing_cells():
-    rows = [{"agent": "b", "condition": "clean", "mean": 1.0},
-            {"agent": "a", "condition": "noise_0.1", "mean": 2.0}]
+    rows = [
+        {"agent": "b", "condition": "clean", "mean": 1.0},
+        {"agent": "a", "condition": "noise_0.1", "mean": 2.0},
+    ]
     agents, conds, m = matrix(rows)
     assert agents == ["b", "a"] and conds == ["clean", "noise_0.1"]
     assert m[0, 0] == 1.0 and m[1, 1] == 2.0 and np.isnan(m[0, 1]) and np.isnan(m[1, 0])
 
 
-def make_cell(folder, *, seeds=(0, 1), kind="train", agents=True, summary_label="random, the sweep's label"):
+def make_cell(
+    folder, *, seeds=(0, 1), kind="train", agents=True, summary_label="random, the sweep's label"
+):
     """A finished train cell of random agents (seed K's agent drawn from generator K), in
     results/tiny/cells/HASH with the sweep's summary.csv naming it."""
     cell_hash = folder.name
-    record = {"hash": cell_hash, "kind": kind, "algorithm": "random", "label": "random (cell.json)",
-              "seeds": list(seeds), "env_steps": 0,
-              "settings": {"kind": kind, "algorithm": "random", "config": {}, "source": "feedfacefeedface",
-                           "env": {"noise": 0.0, "failure": 0.2, "force": "none", "wind": 0.0}}}
+    record = {
+        "hash": cell_hash,
+        "kind": kind,
+        "algorithm": "random",
+        "label": "random (cell.json)",
+        "seeds": list(seeds),
+        "env_steps": 0,
+        "settings": {
+            "kind": kind,
+            "algorithm": "random",
+            "config": {},
+            "source": "feedfacefeedface",
+            "env": {"noise": 0.0, "failure": 0.2, "force": "none", "wind": 0.0},
+        },
+    }
     folder.mkdir(parents=True)
     (folder / "cell.json").write_text(json.dumps(record))
     for seed in seeds if agents else ():
         save_agent_object(folder / "agents" / f"seed{seed}.npz", RandomAgent(seed=seed))
-    (folder.parent.parent / "summary.csv").write_text(f"label,hash\n\"{summary_label}\",{cell_hash}\n")
+    (folder.parent.parent / "summary.csv").write_text(
+        f'label,hash\n"{summary_label}",{cell_hash}\n'
+    )
     return folder
 
 
-def test_a_cell_is_one_row_each_seed_on_its_own_eval_seed_mean_and_ci_over_seeds(tmp_path, agents, monkeypatch):
+def test_a_cell_is_one_row_each_seed_on_its_own_eval_seed_mean_and_ci_over_seeds(
+    tmp_path, agents, monkeypatch
+):
     from jaxlander.agents.saved import load_agent
     from jaxlander.stats import mean_ci
     from jaxlander.train.evaluate import evaluate
@@ -130,28 +206,81 @@ def test_a_cell_is_one_row_each_seed_on_its_own_eval_seed_mean_and_ci_over_seeds
     monkeypatch.chdir(tmp_path)
     cell = make_cell(tmp_path / "results" / "tiny" / "cells" / "abc123")
     out = tmp_path / "rob"
-    assert main(["robustness", "--cells", "results/tiny/cells/abc123", "--agents", str(agents[0]), "--out",
-                 str(out), "--conditions", "clean", "--episodes", "2", "--num-envs", "2"]) == 0
+    assert (
+        main(
+            [
+                "robustness",
+                "--cells",
+                "results/tiny/cells/abc123",
+                "--agents",
+                str(agents[0]),
+                "--out",
+                str(out),
+                "--conditions",
+                "clean",
+                "--episodes",
+                "2",
+                "--num-envs",
+                "2",
+            ]
+        )
+        == 0
+    )
     row, file_row = read_csv(out / "robustness.csv")
     assert row["agent"] == "random, the sweep's label; trained failure 0.2; untrained [tiny/abc123]"
-    assert (row["source"], row["sweep"], row["cell"], row["cell_label"], row["trained_in"], row["budget"]) == (
-        "cell", "tiny", "abc123", "random, the sweep's label", "failure 0.2", "untrained")
+    assert (
+        row["source"],
+        row["sweep"],
+        row["cell"],
+        row["cell_label"],
+        row["trained_in"],
+        row["budget"],
+    ) == ("cell", "tiny", "abc123", "random, the sweep's label", "failure 0.2", "untrained")
     assert (row["seeds"], row["eval_seeds"], row["ci_over"], row["path"]) == (
-        "0;1", "0;1", "seeds", "results/tiny/cells/abc123")
+        "0;1",
+        "0;1",
+        "seeds",
+        "results/tiny/cells/abc123",
+    )
     # seed K's agent on evaluation seed K (the one rule); the entry: mean and CI over the seed means
-    own = [evaluate(load_agent(cell / "agents" / f"seed{k}.npz"), episodes=2, seed=k, num_envs=2).score.mean
-           for k in (0, 1)]
+    own = [
+        evaluate(
+            load_agent(cell / "agents" / f"seed{k}.npz"), episodes=2, seed=k, num_envs=2
+        ).score.mean
+        for k in (0, 1)
+    ]
     assert [float(m) for m in row["seed_means"].split(";")] == pytest.approx(own, abs=1e-4)
     across = mean_ci(own)
     assert (float(row["mean"]), float(row["ci_low"]), float(row["ci_high"])) == pytest.approx(
-        (across.mean, across.low, across.high), abs=1e-3)
+        (across.mean, across.low, across.high), abs=1e-3
+    )
     assert file_row["agent"] == "random" and file_row["ci_over"] == "episodes"
     prov = json.loads((out / "provenance.json").read_text())
-    assert prov["sources"][0]["agents"] == {"0": "results/tiny/cells/abc123/agents/seed0.npz",
-                                            "1": "results/tiny/cells/abc123/agents/seed1.npz"}
+    assert prov["sources"][0]["agents"] == {
+        "0": "results/tiny/cells/abc123/agents/seed0.npz",
+        "1": "results/tiny/cells/abc123/agents/seed1.npz",
+    }
     # --seeds 1: that seed's agent alone, its CI over its episodes
-    assert main(["robustness", "--cells", str(cell), "--seeds", "1", "--out", str(out), "--conditions", "clean",
-                 "--episodes", "2", "--num-envs", "2"]) == 0
+    assert (
+        main(
+            [
+                "robustness",
+                "--cells",
+                str(cell),
+                "--seeds",
+                "1",
+                "--out",
+                str(out),
+                "--conditions",
+                "clean",
+                "--episodes",
+                "2",
+                "--num-envs",
+                "2",
+            ]
+        )
+        == 0
+    )
     (one,) = read_csv(out / "robustness.csv")
     assert (one["seeds"], one["eval_seeds"], one["ci_over"]) == ("1", "1", "episodes")
     assert float(one["mean"]) == pytest.approx(own[1], abs=1e-4)
@@ -165,31 +294,58 @@ def test_a_cell_without_the_sweeps_summary_keeps_its_own_label(tmp_path):
     assert cell_source(cell).about["cell_label"] == "random (cell.json)"
 
 
-@pytest.mark.parametrize("case, needle", [
-    ("missing", "no such folder"), ("not-a-cell", "is not a sweep cell: it has no cell.json"),
-    ("evaluate", "is an evaluate cell: it holds no agents; they are in its source cell feedfacefeedface"),
-    ("no-agents", "the cell has no agents/seed0.npz, agents/seed1.npz"), ("bad-seed", "has seeds [0, 1], not [5]"),
-    ("twice", "given more than once"), ("nothing", "nothing to score: give --cells")])
-def test_bad_cells_are_refused_in_one_line_before_anything_is_written(tmp_path, capsys, case, needle):
+@pytest.mark.parametrize(
+    "case, needle",
+    [
+        ("missing", "no such folder"),
+        ("not-a-cell", "is not a sweep cell: it has no cell.json"),
+        (
+            "evaluate",
+            "is an evaluate cell: it holds no agents; they are in its source cell feedfacefeedface",
+        ),
+        ("no-agents", "the cell has no agents/seed0.npz, agents/seed1.npz"),
+        ("bad-seed", "has seeds [0, 1], not [5]"),
+        ("twice", "given more than once"),
+        ("nothing", "nothing to score: give --cells"),
+    ],
+)
+def test_bad_cells_are_refused_in_one_line_before_anything_is_written(
+    tmp_path, capsys, case, needle
+):
     cell = tmp_path / "results" / "tiny" / "cells" / "abc123"
     if case == "not-a-cell":
         cell.mkdir(parents=True)
     elif case != "missing":
-        make_cell(cell, kind="evaluate" if case == "evaluate" else "train", agents=case != "no-agents")
-    given = {"twice": ["--cells", str(cell), str(cell)], "nothing": [],
-             "bad-seed": ["--cells", str(cell), "--seeds", "5"]}
+        make_cell(
+            cell, kind="evaluate" if case == "evaluate" else "train", agents=case != "no-agents"
+        )
+    given = {
+        "twice": ["--cells", str(cell), str(cell)],
+        "nothing": [],
+        "bad-seed": ["--cells", str(cell), "--seeds", "5"],
+    }
     out = tmp_path / "rob"
     assert main(["robustness", *given.get(case, ["--cells", str(cell)]), "--out", str(out)]) == 2
     err = capsys.readouterr().err
-    assert err.startswith("python -m jaxlander robustness: error: ") and needle in err and err.count("\n") == 1
+    assert (
+        err.startswith("python -m jaxlander robustness: error: ")
+        and needle in err
+        and err.count("\n") == 1
+    )
     assert not out.exists()
 
 
 def test_budget_words_name_sarsa_episodes_and_dqn_env_steps_per_seed():
     from jaxlander.sweep.cell_agents import budget
 
-    sarsa = {"algorithm": "sarsa", "settings": {"config": {"episodes": 10000}, "train_options": {"envs_per_seed": 16}}}
-    dqn = {"algorithm": "dqn", "settings": {"config": {"total_steps": 250000, "stop_on_solve": True}}}
+    sarsa = {
+        "algorithm": "sarsa",
+        "settings": {"config": {"episodes": 10000}, "train_options": {"envs_per_seed": 16}},
+    }
+    dqn = {
+        "algorithm": "dqn",
+        "settings": {"config": {"total_steps": 250000, "stop_on_solve": True}},
+    }
     assert budget(sarsa) == "10,000 episodes/seed (16 envs)"
     assert budget(dqn) == "250,000 env steps/seed, stops on solving"
 
@@ -201,8 +357,19 @@ def test_a_killed_matrix_resumes_from_the_entries_it_wrote(tmp_path, monkeypatch
 
     monkeypatch.chdir(tmp_path)
     make_cell(tmp_path / "results" / "tiny" / "cells" / "abc123")
-    args = ["robustness", "--cells", "results/tiny/cells/abc123", "--out", "rob", "--conditions",
-            "clean,failure_0.2", "--episodes", "2", "--num-envs", "2"]
+    args = [
+        "robustness",
+        "--cells",
+        "results/tiny/cells/abc123",
+        "--out",
+        "rob",
+        "--conditions",
+        "clean,failure_0.2",
+        "--episodes",
+        "2",
+        "--num-envs",
+        "2",
+    ]
     real, calls = robustness.evaluate_row, []
 
     def dies_second(*a, **k):
@@ -226,6 +393,8 @@ def test_a_matrix_of_the_earlier_layout_is_not_reused(tmp_path):
     from jaxlander.analysis.robustness import read_rows
 
     old = tmp_path / "robustness.csv"
-    old.write_text("agent,kind,condition,mean,ci_low,ci_high,episodes,share_ge_200,mean_length,eval_seed,wall_s,path\n"
-                   "x,dqn,clean,1.0,0.0,2.0,100,0.0,100.0,0,1.0,x.npz\n")
+    old.write_text(
+        "agent,kind,condition,mean,ci_low,ci_high,episodes,share_ge_200,mean_length,eval_seed,wall_s,path\n"
+        "x,dqn,clean,1.0,0.0,2.0,100,0.0,100.0,0,1.0,x.npz\n"
+    )
     assert read_rows(old) == []

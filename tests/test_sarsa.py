@@ -4,16 +4,23 @@ saved agents, CLI."""
 import csv
 import json
 
-import jax.numpy as jnp
 import chex
+import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from jaxlander.agents.saved import AgentFileError, load_agent, save_agent_object
 from jaxlander.agents.discretize import SCHEMES, scheme_from_dict
-from jaxlander.agents.sarsa import (SarsaParams, epsilon, first_input, init_state,
-                             make_population_step, pack, sarsa_update)
+from jaxlander.agents.sarsa import (
+    SarsaParams,
+    epsilon,
+    first_input,
+    init_state,
+    make_population_step,
+    pack,
+    sarsa_update,
+)
 from jaxlander.agents.sarsa_agent import SarsaAgent
+from jaxlander.agents.saved import AgentFileError, load_agent, save_agent_object
 from jaxlander.train.sarsa import SarsaConfig, train_sarsa
 
 
@@ -38,9 +45,15 @@ def test_batched_update_equals_numpy_loop_with_duplicates():
     rng = np.random.default_rng(0)
     S, E, n = 3, 16, 5  # few states: many envs of a seed hit the same cell
     q = rng.normal(size=(S, n, 4)).astype(np.float32)
-    args = dict(prev_s=rng.integers(0, n, (S, E)), prev_a=rng.integers(0, 4, (S, E)),
-                reward=rng.normal(size=(S, E)).astype(np.float32), terminated=rng.random((S, E)) < 0.3,
-                valid=rng.random((S, E)) < 0.8, s=rng.integers(0, n, (S, E)), a=rng.integers(0, 4, (S, E)))
+    args = dict(
+        prev_s=rng.integers(0, n, (S, E)),
+        prev_a=rng.integers(0, 4, (S, E)),
+        reward=rng.normal(size=(S, E)).astype(np.float32),
+        terminated=rng.random((S, E)) < 0.3,
+        valid=rng.random((S, E)) < 0.8,
+        s=rng.integers(0, n, (S, E)),
+        a=rng.integers(0, 4, (S, E)),
+    )
     got = sarsa_update(jnp.asarray(q), *(jnp.asarray(v) for v in args.values()), 0.3, 0.95)
     want = numpy_update(q, *args.values(), 0.3, 0.95)
     np.testing.assert_allclose(np.asarray(got), want, rtol=1e-5, atol=1e-5)
@@ -50,9 +63,15 @@ def test_terminal_truncated_and_masked():
     q = jnp.zeros((1, 3, 4)).at[0, 2, 1].set(10.0)
     one = lambda v, dt=jnp.int32: jnp.asarray([[v]], dt)  # noqa: E731
     common = dict(prev_s=one(0), prev_a=one(3), reward=one(1.0, jnp.float32), s=one(2), a=one(1))
-    term = sarsa_update(q, **common, terminated=one(True, bool), valid=one(True, bool), alpha=0.5, gamma=0.9)
-    trunc = sarsa_update(q, **common, terminated=one(False, bool), valid=one(True, bool), alpha=0.5, gamma=0.9)
-    masked = sarsa_update(q, **common, terminated=one(False, bool), valid=one(False, bool), alpha=0.5, gamma=0.9)
+    term = sarsa_update(
+        q, **common, terminated=one(True, bool), valid=one(True, bool), alpha=0.5, gamma=0.9
+    )
+    trunc = sarsa_update(
+        q, **common, terminated=one(False, bool), valid=one(True, bool), alpha=0.5, gamma=0.9
+    )
+    masked = sarsa_update(
+        q, **common, terminated=one(False, bool), valid=one(False, bool), alpha=0.5, gamma=0.9
+    )
     assert float(term[0, 0, 3]) == pytest.approx(0.5 * 1.0)  # no bootstrap
     assert float(trunc[0, 0, 3]) == pytest.approx(0.5 * (1.0 + 0.9 * 10.0))  # bootstraps
     np.testing.assert_array_equal(np.asarray(masked), np.asarray(q))  # reset step: untouched
@@ -60,15 +79,24 @@ def test_terminal_truncated_and_masked():
 
 def test_epsilon_schedules():
     eps = lambda sched, n: float(epsilon(sched, jnp.asarray(n)))  # noqa: E731
-    assert [eps("paper", n) for n in (0, 99, 100, 499, 500, 2499, 2500, 7499, 7500, 10**6)] == pytest.approx(
-        [0.5, 0.5, 0.2, 0.2, 0.1, 0.1, 0.01, 0.01, 0.0, 0.0])
-    assert [eps("code", n) for n in (199, 200, 2000, 5000, 7500)] == pytest.approx([0.5, 0.1, 0.05, 0.01, 0.0])
+    assert [
+        eps("paper", n) for n in (0, 99, 100, 499, 500, 2499, 2500, 7499, 7500, 10**6)
+    ] == pytest.approx([0.5, 0.5, 0.2, 0.2, 0.1, 0.1, 0.01, 0.01, 0.0, 0.0])
+    assert [eps("code", n) for n in (199, 200, 2000, 5000, 7500)] == pytest.approx(
+        [0.5, 0.1, 0.05, 0.01, 0.0]
+    )
     with pytest.raises(ValueError, match="epsilon_schedule must be one of"):
         SarsaParams(scheme=SCHEMES["5x4y"], episodes=1, epsilon_schedule="linear")
 
 
-TWO_STATES = {"name": "two", "base": "1x1y", "x": {"step": 1.0, "low": 0, "high": 1},
-              "rest": {"low": 0, "high": 0}, "left_leg": {"high": 0}, "right_leg": {"high": 0}}
+TWO_STATES = {
+    "name": "two",
+    "base": "1x1y",
+    "x": {"step": 1.0, "low": 0, "high": 1},
+    "rest": {"low": 0, "high": 0},
+    "left_leg": {"high": 0},
+    "right_leg": {"high": 0},
+}
 
 
 def drive_chain(episodes, length, num_envs=1, gamma=0.9):
@@ -106,7 +134,9 @@ def test_probe_with_several_envs_sharing_a_table():
 
 
 def tiny(seeds, episodes=4, **kw):
-    return train_sarsa(SarsaConfig(episodes=episodes), seeds, kw.pop("env", {}), progress=False, **kw)
+    return train_sarsa(
+        SarsaConfig(episodes=episodes), seeds, kw.pop("env", {}), progress=False, **kw
+    )
 
 
 def tables(result):
@@ -125,10 +155,13 @@ def test_population_slice_equals_single_seed(envs_per_seed):
     pop = tiny([0, 1, 2], episodes=5, envs_per_seed=envs_per_seed)
     alone = tiny([1], episodes=5, envs_per_seed=envs_per_seed)
     chex.assert_trees_all_equal(tables(pop)[1], tables(alone)[0])  # bit-identical
+
     def seen_by_the_seed(ep):  # group and env number the member's place in the population
         return (ep.ret, ep.length, ep.truncated, ep.end_step)
 
-    chex.assert_trees_all_equal(seen_by_the_seed(pop.runs[1].episodes), seen_by_the_seed(alone.runs[0].episodes))
+    chex.assert_trees_all_equal(
+        seen_by_the_seed(pop.runs[1].episodes), seen_by_the_seed(alone.runs[0].episodes)
+    )
     assert [r.episodes.ret.size for r in pop.runs] == [5, 5, 5]
     assert pop.env_steps == sum(int(r.episodes.length.sum()) for r in pop.runs) or envs_per_seed > 1
 
@@ -138,7 +171,9 @@ def test_speed_figures_are_consistent():
     assert x["sub_env_steps"] == x["vector_env_steps"] * 4
     assert 0 < x["env_step_s"] and 0 < x["env_share"] < 1  # the learner's share is the rest
     assert x["bench_steps"] == 50 and x["bare_env_steps_per_s"] > 0
-    assert x["train_vs_bare"] == pytest.approx(x["train_env_steps_per_s"] / x["bare_env_steps_per_s"])
+    assert x["train_vs_bare"] == pytest.approx(
+        x["train_env_steps_per_s"] / x["bare_env_steps_per_s"]
+    )
 
 
 def test_learns_from_intended_action_under_engine_failure():
@@ -156,7 +191,9 @@ def test_agent_round_trip_and_corrupt_file(tmp_path):
     obs = np.random.default_rng(1).normal(0, 0.2, (64, 8)).astype(np.float32)
     np.testing.assert_array_equal(loaded.act(obs), agent.act(obs))
     assert loaded.act(obs).shape == (64,) and loaded.scheme == scheme and loaded.info["seed"] == 7
-    assert SarsaAgent(np.zeros((scheme.n_states, 4)), scheme).act(obs).tolist() == [0] * 64  # ties -> 0
+    assert (
+        SarsaAgent(np.zeros((scheme.n_states, 4)), scheme).act(obs).tolist() == [0] * 64
+    )  # ties -> 0
     bad = tmp_path / "bad.npz"
     bad.write_bytes(path.read_bytes()[:200])
     with pytest.raises(AgentFileError, match="bad.npz"):
@@ -178,16 +215,46 @@ def test_cli_tiny(tmp_path, capsys):
     from jaxlander.cli.main import main
 
     out = tmp_path / "run"
-    assert main(["train", "sarsa", "--scheme", "3x3y", "--episodes", "3", "--seeds", "0,1",
-                 "--eval-episodes", "2", "--bench-steps", "10", "--no-progress", "--out", str(out)]) == 0
-    for name in ("returns.csv", "curve.png", "evaluation.json", "config.json", "provenance.json",
-                 "agents/sarsa-3x3y-seed0.npz", "agents/sarsa-3x3y-seed1.npz"):
+    assert (
+        main(
+            [
+                "train",
+                "sarsa",
+                "--scheme",
+                "3x3y",
+                "--episodes",
+                "3",
+                "--seeds",
+                "0,1",
+                "--eval-episodes",
+                "2",
+                "--bench-steps",
+                "10",
+                "--no-progress",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
+    for name in (
+        "returns.csv",
+        "curve.png",
+        "evaluation.json",
+        "config.json",
+        "provenance.json",
+        "agents/sarsa-3x3y-seed0.npz",
+        "agents/sarsa-3x3y-seed1.npz",
+    ):
         assert (out / name).is_file(), name
     rows = list(csv.DictReader((out / "returns.csv").open()))
     assert len(rows) == 6 and set(rows[0]) >= {"seed", "episode", "return", "length"}
     ev = json.loads((out / "evaluation.json").read_text())
     assert set(ev["per_seed"]) == {"0", "1"} and ev["per_seed"]["0"]["episodes"] == 2
-    assert {s: e["eval_seed"] for s, e in ev["per_seed"].items()} == {"0": 0, "1": 1}  # each on its own seed
+    assert {s: e["eval_seed"] for s, e in ev["per_seed"].items()} == {
+        "0": 0,
+        "1": 1,
+    }  # each on its own seed
     prov = json.loads((out / "provenance.json").read_text())
     assert prov["seeds"] == [0, 1] and "train_vs_bare" in prov
     assert load_agent(out / "agents/sarsa-3x3y-seed1.npz").scheme.name == "3x3y"
@@ -200,13 +267,36 @@ def test_cli_backend_flag_is_recorded_and_does_not_change_results(tmp_path):
     runs = {}
     for backend in ("gymnasium", "lean"):
         out = tmp_path / backend
-        assert main(["train", "sarsa", "--scheme", "3x3y", "--episodes", "4", "--seeds", "0",
-                     "--eval-episodes", "2", "--bench-steps", "0", "--no-progress",
-                     "--backend", backend, "--out", str(out)]) == 0
+        assert (
+            main(
+                [
+                    "train",
+                    "sarsa",
+                    "--scheme",
+                    "3x3y",
+                    "--episodes",
+                    "4",
+                    "--seeds",
+                    "0",
+                    "--eval-episodes",
+                    "2",
+                    "--bench-steps",
+                    "0",
+                    "--no-progress",
+                    "--backend",
+                    backend,
+                    "--out",
+                    str(out),
+                ]
+            )
+            == 0
+        )
         prov = json.loads((out / "provenance.json").read_text())
         assert prov["backend"] == backend
-        runs[backend] = ((out / "returns.csv").read_text(),
-                         load_agent(out / "agents/sarsa-3x3y-seed0.npz").q)
+        runs[backend] = (
+            (out / "returns.csv").read_text(),
+            load_agent(out / "agents/sarsa-3x3y-seed0.npz").q,
+        )
     assert runs["gymnasium"][0] == runs["lean"][0]  # lean is bit-identical to gymnasium
     np.testing.assert_array_equal(runs["gymnasium"][1], runs["lean"][1])
 
@@ -224,7 +314,9 @@ def test_cli_rejects_unknown_backend(capsys):
 def test_backend_that_cannot_run_the_options_is_refused():
     cfg = SarsaConfig(scheme="3x3y", episodes=1)
     with pytest.raises(ValueError, match="envpool|wind"):
-        train_sarsa(cfg, [0], {"enable_wind": True, "wind_power": 5.0}, progress=False, backend="lean")
+        train_sarsa(
+            cfg, [0], {"enable_wind": True, "wind_power": 5.0}, progress=False, backend="lean"
+        )
 
 
 def test_block_stats_pick_best_last_and_recent_blocks():
@@ -233,4 +325,9 @@ def test_block_stats_pick_best_last_and_recent_blocks():
     rets = np.concatenate([np.full(100, v) for v in [0.0] * 5 + [50.0] + [10.0] * 14]) + 0.0
     rets = np.concatenate([rets, np.full(37, 999.0)])  # an incomplete last block is ignored
     st = block_stats(rets)
-    assert st == {"best_block": 50.0, "best_block_index": 5, "last_block": 10.0, "last_10_blocks": 10.0}
+    assert st == {
+        "best_block": 50.0,
+        "best_block_index": 5,
+        "last_block": 10.0,
+        "last_10_blocks": 10.0,
+    }

@@ -17,16 +17,21 @@ def _job(kind: str, cost: float, source: str | None = None) -> Job:
 
 
 def test_ready_evaluations_go_first_then_the_longest_cells():
-    jobs = {"short": _job("train", 10.0), "long": _job("train", 100.0),
-            "eval-ready": _job("evaluate", 1.0, source="done"),
-            "eval-waiting": _job("evaluate", 2.0, source="long")}
+    jobs = {
+        "short": _job("train", 10.0),
+        "long": _job("train", 100.0),
+        "eval-ready": _job("evaluate", 1.0, source="done"),
+        "eval-waiting": _job("evaluate", 2.0, source="long"),
+    }
     order = run_order(list(jobs), jobs, finished={"done"})
     assert order == ["eval-ready", "long", "short", "eval-waiting"]
 
 
 def test_fast_preset_keeps_its_calibrated_step_cost_and_the_paper_preset_costs_more():
     fast, paper = preset("fast").to_dict(), preset("paper").to_dict()
-    assert abs(dqn_step_units(fast) - 2.7) < 1e-9  # tests/data/paper-cell-times.csv is in these units
+    assert (
+        abs(dqn_step_units(fast) - 2.7) < 1e-9
+    )  # tests/data/paper-cell-times.csv is in these units
     # one update call per env step, its dispatch cost not shared by 8 envs: about 7x the cost
     assert 5 < dqn_step_units(paper) / dqn_step_units(fast) < 10
 

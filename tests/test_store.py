@@ -10,13 +10,13 @@ import shutil
 from pathlib import Path
 
 import pytest
+from tiny_sweeps import TINY_GRID, write
 
 from jaxlander.io import WriteError
 from jaxlander.sweep import cli as sweep
 from jaxlander.sweep import store as store_module
 from jaxlander.sweep.config import load_sweep
 from jaxlander.sweep.store import DAMAGED_DIR, MANIFEST_KEY, CellStore, manifest
-from tiny_sweeps import TINY_GRID, write
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -32,7 +32,17 @@ def clean(tmp_path_factory):
 
 
 def _args(path, out, *more):
-    return [str(path), "--out", str(out), "--seeds", "0", "--executor", "inline", "--no-progress", *more]
+    return [
+        str(path),
+        "--out",
+        str(out),
+        "--seeds",
+        "0",
+        "--executor",
+        "inline",
+        "--no-progress",
+        *more,
+    ]
 
 
 def _copy(clean, tmp_path) -> tuple[Path, Path, CellStore, list]:
@@ -52,8 +62,11 @@ def _damage(store: CellStore, cells) -> dict[str, str]:
     data = bytearray(agent.read_bytes())
     data[100:102] = b"XX" if data[100:102] != b"XX" else b"YY"
     agent.write_bytes(bytes(data))
-    return {a: "cell.json does not parse", b: "agents/seed0.npz is missing",
-            c: "agents/seed0.npz does not match its sha256"}
+    return {
+        a: "cell.json does not parse",
+        b: "agents/seed0.npz is missing",
+        c: "agents/seed0.npz does not match its sha256",
+    }
 
 
 def test_a_committed_cell_lists_its_files_with_sizes_and_sha256(clean):
@@ -61,14 +74,19 @@ def test_a_committed_cell_lists_its_files_with_sizes_and_sha256(clean):
     store = CellStore(out / "cells")
     for cell in load_sweep(path).cells((0,)):
         record = store.record(cell.hash)
-        files = {str(p.relative_to(store.path(cell.hash)).as_posix()): p.read_bytes()
-                 for p in store.path(cell.hash).rglob("*") if p.is_file() and p.name != "cell.json"}
+        files = {
+            str(p.relative_to(store.path(cell.hash)).as_posix()): p.read_bytes()
+            for p in store.path(cell.hash).rglob("*")
+            if p.is_file() and p.name != "cell.json"
+        }
         assert record[MANIFEST_KEY] == manifest(files)
         assert set(files) == {"evals.csv", "returns.csv", "agents/seed0.npz"}
         assert store.check(cell.hash).state == "finished"
 
 
-def test_damaged_cells_are_named_on_one_line_moved_aside_and_computed_again(clean, tmp_path, capsys):
+def test_damaged_cells_are_named_on_one_line_moved_aside_and_computed_again(
+    clean, tmp_path, capsys
+):
     path, out, store, cells = _copy(clean, tmp_path)
     how = _damage(store, cells)
     assert {h: store.check(h).state for h in how} == dict.fromkeys(how, "damaged")
@@ -106,7 +124,9 @@ def test_a_legacy_cell_without_a_file_list_is_checked_by_kind_and_gains_one(clea
     for h in (old, broken):
         record = store.record(h)
         del record[MANIFEST_KEY]
-        (store.path(h) / "cell.json").write_text(json.dumps(record, indent=2, sort_keys=True) + "\n")
+        (store.path(h) / "cell.json").write_text(
+            json.dumps(record, indent=2, sort_keys=True) + "\n"
+        )
     (store.path(broken) / "returns.csv").unlink()
     assert store.check(old).state == "legacy" and store.done(old)
     assert store.check(broken).reason == "returns.csv is missing"
@@ -136,7 +156,9 @@ def _snapshot(root: Path) -> dict:
 
 
 @pytest.mark.parametrize("after", [0, 2])
-def test_a_full_disk_during_a_commit_leaves_the_store_as_it_was(clean, tmp_path, monkeypatch, after):
+def test_a_full_disk_during_a_commit_leaves_the_store_as_it_was(
+    clean, tmp_path, monkeypatch, after
+):
     _, _, store, cells = _copy(clean, tmp_path)
     before = _snapshot(store.root)
     files = store.files(cells[0].hash)
@@ -144,11 +166,15 @@ def test_a_full_disk_during_a_commit_leaves_the_store_as_it_was(clean, tmp_path,
     for h in (cells[0].hash, "0123456789abcdef"):  # over a finished cell (--rerun), and a new one
         with pytest.raises(WriteError) as info:
             store.commit(h, files)
-        assert str(store.path(h)) in str(info.value) and "No space left on device [Errno 28 ENOSPC]" in str(info.value)
+        assert str(store.path(h)) in str(
+            info.value
+        ) and "No space left on device [Errno 28 ENOSPC]" in str(info.value)
     assert _snapshot(store.root) == before and not list(store.root.glob(".tmp-*"))
 
 
-def test_a_full_disk_is_one_line_exit_2_and_the_next_run_resumes(clean, tmp_path, monkeypatch, capsys):
+def test_a_full_disk_is_one_line_exit_2_and_the_next_run_resumes(
+    clean, tmp_path, monkeypatch, capsys
+):
     path, out, store, cells = _copy(clean, tmp_path)
     for c in cells[1:]:
         shutil.rmtree(store.path(c.hash))
@@ -157,7 +183,9 @@ def test_a_full_disk_is_one_line_exit_2_and_the_next_run_resumes(clean, tmp_path
     err = capsys.readouterr().err.strip().splitlines()
     assert "Traceback" not in "\n".join(err)
     assert err[-1].startswith("error: cannot write ") and "No space left on device" in err[-1]
-    assert sum(CellStore(store.root).done(c.hash) for c in cells) == 1 and not list(store.root.glob(".tmp-*"))
+    assert sum(CellStore(store.root).done(c.hash) for c in cells) == 1 and not list(
+        store.root.glob(".tmp-*")
+    )
     monkeypatch.undo()  # space freed
     assert sweep.main(_args(path, out)) == 0
     assert (out / "summary.csv").read_text() == (clean[1] / "summary.csv").read_text()
@@ -177,7 +205,9 @@ def test_a_read_only_output_folder_is_one_line_exit_2(tmp_path, monkeypatch, cap
     out = tmp_path / "out"
     assert sweep.main(_args(write(tmp_path, 'description = "t"\n' + TINY_GRID), out)) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert err == [f"error: cannot write {out / '.sweep.lock'}: Read-only file system [Errno 30 EROFS]"]
+    assert err == [
+        f"error: cannot write {out / '.sweep.lock'}: Read-only file system [Errno 30 EROFS]"
+    ]
 
 
 def test_a_rerun_killed_between_its_two_renames_gets_its_old_cell_back(clean, tmp_path):
@@ -200,8 +230,9 @@ def test_every_committed_cell_verifies_against_its_file_list():
         for cell in root.iterdir():
             if not cell.name.startswith("."):
                 checked[str(cell.relative_to(REPO))] = store.check(cell.name).state
-    assert len(checked) >= 80 and set(checked.values()) == {"finished"}, \
-        {k: v for k, v in checked.items() if v != "finished"}
+    assert len(checked) >= 80 and set(checked.values()) == {"finished"}, {
+        k: v for k, v in checked.items() if v != "finished"
+    }
 
 
 def test_a_damaged_cell_in_another_sweeps_store_is_passed_over_not_moved(clean, tmp_path):
@@ -211,10 +242,17 @@ def test_a_damaged_cell_in_another_sweeps_store_is_passed_over_not_moved(clean, 
     _damage(cache, cells[:3])
     lines = []
     mine = CellStore(tmp_path / "mine" / "cells")
-    stats = run_jobs(collect_jobs([(mine, cells)]), executor="inline", cache=[cache], progress=False,
-                     log=lines.append)
+    stats = run_jobs(
+        collect_jobs([(mine, cells)]),
+        executor="inline",
+        cache=[cache],
+        progress=False,
+        log=lines.append,
+    )
     assert (stats.computed, stats.reused) == (3, 1)
     passed = [ln for ln in lines if ln.startswith("not reusing cell")]
     assert len(passed) == 3 and all("damaged: " in ln and str(cache.root) in ln for ln in passed)
-    assert all(cache.path(c.hash).is_dir() for c in cells) and not (cache.root / DAMAGED_DIR).exists()
+    assert (
+        all(cache.path(c.hash).is_dir() for c in cells) and not (cache.root / DAMAGED_DIR).exists()
+    )
     assert all(mine.check(c.hash).state == "finished" for c in cells)

@@ -18,29 +18,33 @@ import tomllib
 from pathlib import Path
 
 import pytest
+from tiny_sweeps import TINY_GRID, write
 
 from jaxlander.provenance import recorded_path
 from jaxlander.sweep import cli as sweep
 from jaxlander.sweep.catalog import FILE_SWEEPS
 from jaxlander.sweep.cells import resolve_cell
-from jaxlander.sweep.schema import SettingsError
 from jaxlander.sweep.config import SweepConfigError, load_sweep
 from jaxlander.sweep.executors import LocalExecutor, worker_core
 from jaxlander.sweep.schedule import collect_jobs, run_jobs
+from jaxlander.sweep.schema import SettingsError
 from jaxlander.sweep.store import CellStore
-from tiny_sweeps import TINY_GRID, write
 
 REPO = Path(__file__).resolve().parent.parent
 PY = sys.executable
 
 # Real but tiny: Sarsa 4 episodes per seed, the random agent, 4 greedy evaluation episodes.
-TINY = 'description = "tiny"\n' + TINY_GRID + """
+TINY = (
+    'description = "tiny"\n'
+    + TINY_GRID
+    + """
 [[figures]]
 name = "scores"
 type = "scores"
 x = "agent"
 hue = "env.failure"
 """
+)
 
 # An evaluate cell (vanilla: trained clean, evaluated under failure) next to its train cells.
 TINY_EVAL = """
@@ -69,32 +73,76 @@ def bad(tmp_path, text, *needles):
 
 # --- validation ---------------------------------------------------------------------------
 
+
 def test_unknown_key_names_file_key_and_allowed(tmp_path):
-    bad(tmp_path, '[base]\nalgorithm = "sarsa"\nsarsa.alphaa = 0.3\n', "sarsa.alphaa", "alpha", "episodes")
+    bad(
+        tmp_path,
+        '[base]\nalgorithm = "sarsa"\nsarsa.alphaa = 0.3\n',
+        "sarsa.alphaa",
+        "alpha",
+        "episodes",
+    )
     bad(tmp_path, 'colour = 1\n[base]\nalgorithm = "random"\n', "colour", "base, grid")
     bad(tmp_path, '[base]\nalgorithm = "random"\nenvv.noise = 0.1\n', "envv", "env, trained_in")
-    bad(tmp_path, '[base]\nalgorithm = "random"\nenv.nois = 0.1\n', "env.nois", "noise", "failure", "force")
+    bad(
+        tmp_path,
+        '[base]\nalgorithm = "random"\nenv.nois = 0.1\n',
+        "env.nois",
+        "noise",
+        "failure",
+        "force",
+    )
     bad(tmp_path, '[base]\nalgorithm = "random"\nseeds = 3\n', "seeds", "kind, algorithm, label")
 
 
 def test_wrong_types_and_bad_values_rejected(tmp_path):
-    bad(tmp_path, '[base]\nalgorithm = "sarsa"\nsarsa.episodes = "many"\n', "sarsa.episodes", "integer")
+    bad(
+        tmp_path,
+        '[base]\nalgorithm = "sarsa"\nsarsa.episodes = "many"\n',
+        "sarsa.episodes",
+        "integer",
+    )
     bad(tmp_path, '[base]\nalgorithm = "sarsa"\nsarsa.alpha = 2.0\n', "alpha", "(0, 1]")
     bad(tmp_path, '[base]\nalgorithm = "sarsa"\nsarsa.scheme = "9x9y"\n', "9x9y", "5x4y")
-    bad(tmp_path, '[base]\nalgorithm = "random"\nenv.force = "gale"\n', "gale", "regular_00", "large")
+    bad(
+        tmp_path,
+        '[base]\nalgorithm = "random"\nenv.force = "gale"\n',
+        "gale",
+        "regular_00",
+        "large",
+    )
     bad(tmp_path, '[base]\nalgorithm = "random"\nenv.failure = 1.5\n', "failure", "[0, 1]")
     bad(tmp_path, '[base]\nalgorithm = "genetic"\n', "genetic", "sarsa", "dqn", "random")
     bad(tmp_path, '[base]\nalgorithm = "dqn"\ndqn.hidden = [64, "x"]\n', "dqn.hidden[1]", "integer")
     bad(tmp_path, '[base]\nalgorithm = "dqn"\ndqn.preset = "slow"\n', "dqn.preset", "fast", "paper")
-    bad(tmp_path, '[base]\nalgorithm = "sarsa"\nagent.policy = "psychic"\n', "policy", "greedy", "pomdp")
-    bad(tmp_path, '[base]\nalgorithm = "random"\n[grid]\n"env.noise" = [0.1, { a = 1 }]\n', "env.noise", "mixes")
-    bad(tmp_path, '[base]\nalgorithm = "random"\n[grid]\n"env.noise" = [0.1]\n[quick.grid]\nx = [1]\n',
-        "[quick.grid] x", "env.noise")
+    bad(
+        tmp_path,
+        '[base]\nalgorithm = "sarsa"\nagent.policy = "psychic"\n',
+        "policy",
+        "greedy",
+        "pomdp",
+    )
+    bad(
+        tmp_path,
+        '[base]\nalgorithm = "random"\n[grid]\n"env.noise" = [0.1, { a = 1 }]\n',
+        "env.noise",
+        "mixes",
+    )
+    bad(
+        tmp_path,
+        '[base]\nalgorithm = "random"\n[grid]\n"env.noise" = [0.1]\n[quick.grid]\nx = [1]\n',
+        "[quick.grid] x",
+        "env.noise",
+    )
     bad(tmp_path, '[base\nalgorithm = "random"\n', "not valid TOML")
 
 
 def test_bad_file_stops_before_anything_trains(tmp_path, capsys):
-    path = write(tmp_path, TINY.replace('"env.failure" = [0.0, 0.2]', '"env.failure" = [0.0, 2.0]'), "bad.toml")
+    path = write(
+        tmp_path,
+        TINY.replace('"env.failure" = [0.0, 0.2]', '"env.failure" = [0.0, 2.0]'),
+        "bad.toml",
+    )
     out = tmp_path / "out"
     assert sweep.main([str(path), "--out", str(out), "--executor", "inline", "--no-progress"]) == 2
     err = capsys.readouterr().err
@@ -113,6 +161,7 @@ def test_every_shipped_sweep_file_validates():
 def test_vanilla_sources_are_the_clean_cells_of_discretization_and_hidden():
     """One clean Sarsa 5x4y and one clean DQN 128 serve every sweep (computed once in `paper`)."""
     for quick in (False, True):
+
         def cells(name):
             return load_sweep(REPO / "sweeps" / f"{name}.toml").cells((0, 1, 2), quick=quick)
 
@@ -127,32 +176,47 @@ def test_vanilla_sources_are_the_clean_cells_of_discretization_and_hidden():
 
 # --- grids and hashing --------------------------------------------------------------------
 
+
 def test_grid_product_dotted_keys_labels_and_exclude(tmp_path):
     spec = load_sweep(write(tmp_path, TINY))
     cells = spec.cells((0, 1))
     assert len(cells) == 4
     assert [c.point for c in cells] == [
-        {"agent": a, "env.failure": f} for a in ("sarsa", "random") for f in ("0.0", "0.2")]
-    assert cells[1].settings["env"]["failure"] == 0.2 and cells[1].settings["config"]["episodes"] == 4
+        {"agent": a, "env.failure": f} for a in ("sarsa", "random") for f in ("0.0", "0.2")
+    ]
+    assert (
+        cells[1].settings["env"]["failure"] == 0.2 and cells[1].settings["config"]["episodes"] == 4
+    )
     assert cells[0].settings["config"]["scheme"] == "1x1y"  # the inline table's dotted key
-    excluded = TINY.replace('description = "tiny"',
-                            'description = "tiny"\nexclude = [{ algorithm = "random", env.failure = 0.2 }]')
+    excluded = TINY.replace(
+        'description = "tiny"',
+        'description = "tiny"\nexclude = [{ algorithm = "random", env.failure = 0.2 }]',
+    )
     assert len(load_sweep(write(tmp_path, excluded, "ex.toml")).cells((0,))) == 3
 
 
 def test_nested_and_quoted_dotted_keys_are_the_same_setting():
     a = resolve_cell({"algorithm": "random", "random.episodes": 7, "env.noise": 0.05}, (0, 1))
-    b = resolve_cell({"algorithm": "random", "random.episodes": 7, "env.noise": 0.05, "label": "other"}, (0, 1))
-    c = resolve_cell({"algorithm": "random", "random.episodes": 7, "env.noise": 0.05, "env.failure": 0.0}, (0, 1))
+    b = resolve_cell(
+        {"algorithm": "random", "random.episodes": 7, "env.noise": 0.05, "label": "other"}, (0, 1)
+    )
+    c = resolve_cell(
+        {"algorithm": "random", "random.episodes": 7, "env.noise": 0.05, "env.failure": 0.0}, (0, 1)
+    )
     assert a.hash == b.hash == c.hash  # labels and explicit defaults do not change the cell
 
 
 def test_cell_hash_is_stable_and_covers_seeds_and_settings():
     cell = resolve_cell({"algorithm": "random", "random.episodes": 7}, (0, 1))
-    assert cell.hash == "598a4f597cb15d7e"  # changing this orphans every stored result: bump HASH_VERSION
+    assert (
+        cell.hash == "598a4f597cb15d7e"
+    )  # changing this orphans every stored result: bump HASH_VERSION
     assert resolve_cell({"algorithm": "random", "random.episodes": 7}, (0, 2)).hash != cell.hash
     assert resolve_cell({"algorithm": "random", "random.episodes": 8}, (0, 1)).hash != cell.hash
-    ev = resolve_cell({"algorithm": "random", "random.episodes": 7, "kind": "evaluate", "env.failure": 0.2}, (0, 1))
+    ev = resolve_cell(
+        {"algorithm": "random", "random.episodes": 7, "kind": "evaluate", "env.failure": 0.2},
+        (0, 1),
+    )
     assert ev.source.hash == cell.hash and ev.hash != cell.hash
 
 
@@ -169,6 +233,7 @@ def test_backend_is_a_trainer_option_hashed_only_when_it_changes_numbers():
 
 # --- store, resume, executors -------------------------------------------------------------
 
+
 def run_spec(text, tmp_path, name="tiny.toml", seeds=(0, 1), **kw):
     spec = load_sweep(write(tmp_path, text, name))
     cells = spec.cells(seeds)
@@ -178,7 +243,10 @@ def run_spec(text, tmp_path, name="tiny.toml", seeds=(0, 1), **kw):
 
 
 def scores(store, cells):
-    return {c.hash: (store.record(c.hash)["seed_means"], store.record(c.hash)["per_seed"]) for c in cells}
+    return {
+        c.hash: (store.record(c.hash)["seed_means"], store.record(c.hash)["per_seed"])
+        for c in cells
+    }
 
 
 def test_resume_skips_finished_cells_and_rerun_recomputes(tmp_path):
@@ -205,10 +273,28 @@ def test_local_pool_and_ray_give_identical_results(tmp_path):
     multithreaded process (Ray's Popen with a preexec_fn), the cause of JAX's os.fork warning."""
     pytest.importorskip("ray")
     cells, local, _ = run_spec(TINY_EVAL, tmp_path / "b", executor="local", workers=2)
-    r = subprocess.run([PY, "-m", "jaxlander.sweep", str(write(tmp_path, TINY_EVAL)), "--executor", "ray",
-                        "--workers", "2", "--seeds", "0,1", "--out", str(tmp_path / "c"), "--no-progress"],
-                       cwd=REPO, env=dict(os.environ, PYTHONPATH=str(REPO)), capture_output=True, text=True,
-                       timeout=600)
+    r = subprocess.run(
+        [
+            PY,
+            "-m",
+            "jaxlander.sweep",
+            str(write(tmp_path, TINY_EVAL)),
+            "--executor",
+            "ray",
+            "--workers",
+            "2",
+            "--seeds",
+            "0,1",
+            "--out",
+            str(tmp_path / "c"),
+            "--no-progress",
+        ],
+        cwd=REPO,
+        env=dict(os.environ, PYTHONPATH=str(REPO)),
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert r.returncode == 0, r.stderr
     assert "os.fork()" not in r.stderr
     remote = CellStore(tmp_path / "c" / "cells")
@@ -224,12 +310,16 @@ def _affinity_after(seconds: float) -> tuple[int, list[int]]:
 
 def test_worker_core_policy():
     assert [worker_core(i, 2, [0, 1]) for i in range(2)] == [0, 1]
-    assert worker_core(0, 1, [3, 5]) is None  # one worker: two one-worker sweeps must not share a core
+    assert (
+        worker_core(0, 1, [3, 5]) is None
+    )  # one worker: two one-worker sweeps must not share a core
     assert worker_core(0, 3, [0, 1]) is None  # more workers than cores: leave them to the OS
 
 
-@pytest.mark.skipif(not hasattr(os, "sched_getaffinity") or len(os.sched_getaffinity(0)) < 2,
-                    reason="needs Linux affinity and 2 cores")
+@pytest.mark.skipif(
+    not hasattr(os, "sched_getaffinity") or len(os.sched_getaffinity(0)) < 2,
+    reason="needs Linux affinity and 2 cores",
+)
 def test_local_pool_pins_each_worker_to_a_core_of_its_own(monkeypatch):
     monkeypatch.delenv("JAXLANDER_PIN", raising=False)
     ex = LocalExecutor(2)
@@ -248,9 +338,15 @@ def read_csv(path: Path) -> list[dict]:
 
 # --- CLI ----------------------------------------------------------------------------------
 
+
 def test_unknown_sweep_exits_2_listing_names():
-    r = subprocess.run([PY, "-m", "jaxlander.sweep", "nosuch"], cwd=REPO, capture_output=True, text=True,
-                       env=dict(os.environ, PYTHONPATH=str(REPO)))
+    r = subprocess.run(
+        [PY, "-m", "jaxlander.sweep", "nosuch"],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        env=dict(os.environ, PYTHONPATH=str(REPO)),
+    )
     assert r.returncode == 2
     for name in sweep.SWEEP_NAMES:
         assert name in r.stderr
@@ -267,12 +363,37 @@ def test_help_lists_the_sweeps(capsys):
 
 def test_cli_writes_summary_figures_and_provenance(tmp_path):
     out = tmp_path / "out"
-    assert sweep.main([str(write(tmp_path, TINY)), "--out", str(out), "--executor", "inline",
-                       "--seeds", "0,1", "--no-progress"]) == 0
+    assert (
+        sweep.main(
+            [
+                str(write(tmp_path, TINY)),
+                "--out",
+                str(out),
+                "--executor",
+                "inline",
+                "--seeds",
+                "0,1",
+                "--no-progress",
+            ]
+        )
+        == 0
+    )
     rows = read_csv(out / "summary.csv")
     assert len(rows) == 4
-    for col in ("label", "hash", "kind", "algorithm", "agent", "env.failure", "seeds", "mean", "ci_low",
-                "ci_high", "score_seed0", "score_seed1"):
+    for col in (
+        "label",
+        "hash",
+        "kind",
+        "algorithm",
+        "agent",
+        "env.failure",
+        "seeds",
+        "mean",
+        "ci_low",
+        "ci_high",
+        "score_seed0",
+        "score_seed1",
+    ):
         assert col in rows[0], col
     for row in rows:
         per_seed = [float(row["score_seed0"]), float(row["score_seed1"])]
@@ -291,12 +412,30 @@ def test_quick_shipped_sweep_smoke(tmp_path, name):
     by name from a directory outside the repository."""
     out = tmp_path / name
     env, _ = installed_or_source(tmp_path)  # from another directory, as after pip install
-    r = subprocess.run([PY, "-m", "jaxlander.sweep", name, "--quick", "--seeds", "0,1", "--out", str(out),
-                        "--no-progress"], cwd=tmp_path, capture_output=True, text=True, env=env, timeout=300)
+    r = subprocess.run(
+        [
+            PY,
+            "-m",
+            "jaxlander.sweep",
+            name,
+            "--quick",
+            "--seeds",
+            "0,1",
+            "--out",
+            str(out),
+            "--no-progress",
+        ],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=300,
+    )
     assert r.returncode == 0, r.stderr
     rows = read_csv(out / "summary.csv")
     assert {(row["agent"], row["variant"]) for row in rows} == {
-        (a, v) for a in ("sarsa", "dqn") for v in ("vanilla", "retrained")} | {("sarsa gamma 0.99 (variant)", "vanilla")}
+        (a, v) for a in ("sarsa", "dqn") for v in ("vanilla", "retrained")
+    } | {("sarsa gamma 0.99 (variant)", "vanilla")}
     assert all(row["env.failure"] == "0.2" and row["mean"] for row in rows)
     assert (out / "fig-failure.png").is_file() and (out / "provenance.json").is_file()
 
@@ -316,13 +455,23 @@ def test_cells_finished_before_the_package_moved_are_reused_after_it(tmp_path):
 
 # --- shipped with the package (issue 14, item 4) ------------------------------------------
 
+
 def installed_or_source(cwd: Path) -> tuple[dict, Path]:
     """(env, package root) for a `python -m jaxlander.sweep` run from `cwd`: the installed
     package when this interpreter has a regular (non-editable) install of it, as CI does;
     otherwise this checkout, on PYTHONPATH (an editable install may point at another one)."""
     env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
-    probe = subprocess.run([PY, "-c", "import jaxlander, pathlib; print(pathlib.Path(jaxlander.__file__).resolve().parents[1])"],
-                           cwd=cwd, env=env, capture_output=True, text=True)
+    probe = subprocess.run(
+        [
+            PY,
+            "-c",
+            "import jaxlander, pathlib; print(pathlib.Path(jaxlander.__file__).resolve().parents[1])",
+        ],
+        cwd=cwd,
+        env=env,
+        capture_output=True,
+        text=True,
+    )
     root = Path(probe.stdout.strip()) if probe.returncode == 0 else None
     if root is not None and not (root / "pyproject.toml").is_file():
         return env, root
@@ -339,14 +488,22 @@ def test_shipped_sweeps_are_found_by_name_from_another_directory(tmp_path):
             assert load_sweep(sweep_path(name)).cells((0,), quick=True), name
         print(jaxlander.__file__, SWEEPS_DIR)
     """)
-    r = subprocess.run([PY, "-c", code], cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300)
+    r = subprocess.run(
+        [PY, "-c", code], cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300
+    )
     assert r.returncode == 0, r.stderr
     module, sweeps_dir = r.stdout.split()
     assert Path(module).is_relative_to(root)
     expected = REPO / "sweeps" if root == REPO else root / "jaxlander" / "sweeps"
     assert Path(sweeps_dir) == expected
-    r = subprocess.run([PY, "-m", "jaxlander.sweep", "discretization", "--help"], cwd=tmp_path, env=env,
-                       capture_output=True, text=True, timeout=120)
+    r = subprocess.run(
+        [PY, "-m", "jaxlander.sweep", "discretization", "--help"],
+        cwd=tmp_path,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert r.returncode == 0, r.stderr
     assert "5x4y" in r.stdout and "results/discretization/" in r.stdout
 
@@ -354,14 +511,19 @@ def test_shipped_sweeps_are_found_by_name_from_another_directory(tmp_path):
 def test_pyproject_ships_every_subpackage_and_the_sweep_files():
     """The sweep files' one source is sweeps/; the wheel gets them as jaxlander/sweeps/."""
     tool = tomllib.loads((REPO / "pyproject.toml").read_text())["tool"]["setuptools"]
-    on_disk = {".".join(p.parent.relative_to(REPO).parts) for p in (REPO / "jaxlander").rglob("__init__.py")}
+    on_disk = {
+        ".".join(p.parent.relative_to(REPO).parts)
+        for p in (REPO / "jaxlander").rglob("__init__.py")
+    }
     data = {"jaxlander.sweeps": REPO / "sweeps"}
     data |= {f"jaxlander.sweeps.{d.name}": d for d in (REPO / "sweeps").iterdir() if d.is_dir()}
     assert set(tool["packages"]) == on_disk | set(data)
     assert tool["package-dir"] == {"jaxlander.sweeps": "sweeps"}
     for package, folder in data.items():
         globs = tool["package-data"][package]
-        assert {p.name for g in globs for p in folder.glob(g)} == {p.name for p in folder.glob("*.toml")}
+        assert {p.name for g in globs for p in folder.glob(g)} == {
+            p.name for p in folder.glob("*.toml")
+        }
 
 
 def test_a_sweep_file_path_is_accepted_and_bad_names_and_paths_are_told_apart(tmp_path, capsys):
@@ -372,16 +534,27 @@ def test_a_sweep_file_path_is_accepted_and_bad_names_and_paths_are_told_apart(tm
         return capsys.readouterr().err
 
     err = error("nosuch")
-    assert "unknown sweep 'nosuch'" in err and "path of a .toml sweep file" in err and "no file" not in err
+    assert (
+        "unknown sweep 'nosuch'" in err
+        and "path of a .toml sweep file" in err
+        and "no file" not in err
+    )
     err = error(str(tmp_path / "mine.toml"))
-    assert f"sweep file {tmp_path / 'mine.toml'} does not exist" in err and "unknown sweep" not in err
+    assert (
+        f"sweep file {tmp_path / 'mine.toml'} does not exist" in err and "unknown sweep" not in err
+    )
     assert error(str(tmp_path)).count("is not a file") == 1
     bad_toml = write(tmp_path, "[base\n", "broken.toml")
     assert sweep.main([str(bad_toml), "--executor", "inline", "--no-progress"]) == 2
     assert f"{bad_toml}: not valid TOML" in capsys.readouterr().err
     out = tmp_path / "out"  # a file of one's own, by path (relative or absolute)
     mine = write(tmp_path, TINY_EVAL, "mine.toml")
-    assert sweep.main([str(mine), "--out", str(out), "--executor", "inline", "--no-progress", "--seeds", "0"]) == 0
+    assert (
+        sweep.main(
+            [str(mine), "--out", str(out), "--executor", "inline", "--no-progress", "--seeds", "0"]
+        )
+        == 0
+    )
     assert len(read_csv(out / "summary.csv")) == 2
 
 
@@ -392,29 +565,47 @@ def test_sweep_name_help_shows_its_grid_budgets_and_output_folder(capsys):
     assert sweep.main(["forces", "--help"]) == 0
     out = capsys.readouterr().out
     full, quick = len(spec.cells((0,))), len(spec.cells((0,), quick=True))
-    for needle in (f"forces: {sweep.SWEEP_HELP['forces']}", " ".join(spec.description.split()[:8]),
-                   f"grid: {full} cells (with --quick: {quick})",
-                   "env.force: " + ", ".join(spec.axes[0].labels),
-                   "with --quick: " + ", ".join(spec.quick_axes[0].labels),
-                   "except the cells matching: sarsa.gamma = 0.99, kind = \"train\"",
-                   "budgets and settings of every cell ([base]):", "with --quick (smoke-test budgets, [quick]):",
-                   *(f"  {k} = {_value(v)}\n" for k, v in {**spec.base, **spec.quick}.items()),
-                   *(f"{f['name']}.png" for f in spec.figures),
-                   "output: results/forces/ (with --quick: results/quick/forces/; --out DIR"):
+    for needle in (
+        f"forces: {sweep.SWEEP_HELP['forces']}",
+        " ".join(spec.description.split()[:8]),
+        f"grid: {full} cells (with --quick: {quick})",
+        "env.force: " + ", ".join(spec.axes[0].labels),
+        "with --quick: " + ", ".join(spec.quick_axes[0].labels),
+        'except the cells matching: sarsa.gamma = 0.99, kind = "train"',
+        "budgets and settings of every cell ([base]):",
+        "with --quick (smoke-test budgets, [quick]):",
+        *(f"  {k} = {_value(v)}\n" for k, v in {**spec.base, **spec.quick}.items()),
+        *(f"{f['name']}.png" for f in spec.figures),
+        "output: results/forces/ (with --quick: results/quick/forces/; --out DIR",
+    ):
         assert needle in out, needle
     for axis in spec.axes:
         assert all(label in out for label in axis.labels)
     assert "--executor" not in out  # not the general help again
     assert sweep.main(["--seeds", "0,1", "discretization", "-h"]) == 0
-    assert "5x4y gamma 0.99 (variant)  sarsa.scheme = \"5x4y\", sarsa.gamma = 0.99" in capsys.readouterr().out
+    assert (
+        '5x4y gamma 0.99 (variant)  sarsa.scheme = "5x4y", sarsa.gamma = 0.99'
+        in capsys.readouterr().out
+    )
     assert sweep.main(["paper", "--help"]) == 0
     out = capsys.readouterr().out
-    names = ("discretization", "hidden", "forces", "noise", "failure", "combined", "sarsa-ablation", "dqn-ablation", "robust")
+    names = (
+        "discretization",
+        "hidden",
+        "forces",
+        "noise",
+        "failure",
+        "combined",
+        "sarsa-ablation",
+        "dqn-ablation",
+        "robust",
+    )
     assert all(name in out for name in names)
     assert "REPORT.md" in out
 
 
 # --- results on disk: provenance, reuse, locks, workers (items 7-10) ----------------------
+
 
 def strict_json(path: Path):
     def refuse(name):
@@ -424,8 +615,19 @@ def strict_json(path: Path):
 
 
 def run_cli(tmp_path, out, *extra, seeds="0"):
-    return sweep.main([str(write(tmp_path, TINY_EVAL)), "--out", str(out), "--executor", "inline",
-                       "--no-progress", "--seeds", seeds, *extra])
+    return sweep.main(
+        [
+            str(write(tmp_path, TINY_EVAL)),
+            "--out",
+            str(out),
+            "--executor",
+            "inline",
+            "--no-progress",
+            "--seeds",
+            seeds,
+            *extra,
+        ]
+    )
 
 
 def test_a_run_that_computes_nothing_leaves_the_provenance_as_it_was(tmp_path):
@@ -444,7 +646,10 @@ def test_a_rerun_keeps_the_earlier_runs_provenance(tmp_path):
     assert first["cells_computed"] == 2 and len(first["runs"]) == 1
     for h, origin in first["cell_origins"].items():
         assert (origin["origin"], origin["run"]) == ("computed", 0)
-        assert origin["provenance"]["git_revision"] == first["git_revision"] and origin["wall_time_s"] > 0
+        assert (
+            origin["provenance"]["git_revision"] == first["git_revision"]
+            and origin["wall_time_s"] > 0
+        )
     assert run_cli(tmp_path, out, "--rerun") == 0  # computes both cells again
     prov = strict_json(out / "provenance.json")
     assert prov["runs"][0] == first["runs"][0]  # the first run, with its command and timings
@@ -465,9 +670,16 @@ def test_a_provenance_file_from_before_run_histories_is_kept_as_the_first_run(tm
     out = tmp_path / "out"
     assert run_cli(tmp_path, out) == 0
     grid = list(strict_json(out / "provenance.json")["cell_origins"])
-    legacy = {"command": "python jaxlander/sweep.py paper --rerun", "git_revision": "f6ee5e9", "cells": 2,
-              "cells_computed": 57, "cells_reused": 0, "wall_time_s": 1764.9, "seeds": [0],
-              "cell_wall_time_s": {h: 91.0 for h in grid}}
+    legacy = {
+        "command": "python jaxlander/sweep.py paper --rerun",
+        "git_revision": "f6ee5e9",
+        "cells": 2,
+        "cells_computed": 57,
+        "cells_reused": 0,
+        "wall_time_s": 1764.9,
+        "seeds": [0],
+        "cell_wall_time_s": {h: 91.0 for h in grid},
+    }
     (out / "provenance.json").write_text(json.dumps(legacy))
     assert run_cli(tmp_path, out) == 0
     prov = strict_json(out / "provenance.json")
@@ -478,15 +690,27 @@ def test_a_provenance_file_from_before_run_histories_is_kept_as_the_first_run(tm
 def test_the_report_names_the_runs_that_computed_the_cells_not_a_rerun():
     from jaxlander.sweep.outputs import provenance_digest
 
-    prov = {"command": "rerun", "git_revision": "b", "wall_time_s": 2.0,
-            "runs": [{"command": "first", "git_revision": "a", "wall_time_s": 100.0, "cells_computed": 3},
-                     {"command": "rerun", "git_revision": "b", "wall_time_s": 2.0, "cells_computed": 0}],
-            "cell_origins": {"h": {"provenance": {"git_revision": "a"}}}}
+    prov = {
+        "command": "rerun",
+        "git_revision": "b",
+        "wall_time_s": 2.0,
+        "runs": [
+            {"command": "first", "git_revision": "a", "wall_time_s": 100.0, "cells_computed": 3},
+            {"command": "rerun", "git_revision": "b", "wall_time_s": 2.0, "cells_computed": 0},
+        ],
+        "cell_origins": {"h": {"provenance": {"git_revision": "a"}}},
+    }
     digest = provenance_digest(prov)
-    assert (digest["command"], digest["git_revision"], digest["wall_time_s"]) == ("first", "a", 100.0)
+    assert (digest["command"], digest["git_revision"], digest["wall_time_s"]) == (
+        "first",
+        "a",
+        100.0,
+    )
 
 
-def test_cells_are_reused_only_from_the_projects_sweep_folders_and_the_log_says_from_where(tmp_path, capsys):
+def test_cells_are_reused_only_from_the_projects_sweep_folders_and_the_log_says_from_where(
+    tmp_path, capsys
+):
     assert run_cli(tmp_path, tmp_path / "b") == 0  # a folder of one's own beside --out
     capsys.readouterr()
     assert run_cli(tmp_path, tmp_path / "a") == 0
@@ -496,7 +720,10 @@ def test_cells_are_reused_only_from_the_projects_sweep_folders_and_the_log_says_
     assert run_cli(tmp_path, tmp_path / "c") == 0
     err = capsys.readouterr().err
     source = tmp_path / "failure" / "cells"
-    assert "= 3 cells: 0 to compute, 3 reused" in err and f"reusing finished cells from {source}" in err
+    assert (
+        "= 3 cells: 0 to compute, 3 reused" in err
+        and f"reusing finished cells from {source}" in err
+    )
     assert err.count(f") from {source}") == 3
     origins = strict_json(tmp_path / "c" / "provenance.json")["cell_origins"].values()
     # provenance.json names the store as a result does (relative to the repository, else <outside>/NAME)
@@ -515,10 +742,26 @@ def test_project_stores_are_the_shipped_sweeps_folders_only(tmp_path):
 def sweep_process(tmp_path, out, *extra) -> subprocess.Popen:
     """A real sweep (2 pool workers, slow enough to be caught running)."""
     path = write(tmp_path, TINY.replace("sarsa.episodes = 4", "sarsa.episodes = 8"), "slow.toml")
-    return subprocess.Popen([PY, "-m", "jaxlander.sweep", str(path), "--workers", "2", "--no-progress",
-                             "--seeds", "0,1", "--out", str(out), *extra], cwd=REPO,
-                            env=dict(os.environ, PYTHONPATH=str(REPO)),
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    return subprocess.Popen(
+        [
+            PY,
+            "-m",
+            "jaxlander.sweep",
+            str(path),
+            "--workers",
+            "2",
+            "--no-progress",
+            "--seeds",
+            "0,1",
+            "--out",
+            str(out),
+            *extra,
+        ],
+        cwd=REPO,
+        env=dict(os.environ, PYTHONPATH=str(REPO)),
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
 
 
 def wait_for(condition, timeout=180.0, what="condition"):
@@ -530,7 +773,9 @@ def wait_for(condition, timeout=180.0, what="condition"):
     raise AssertionError(f"timed out waiting for {what}")
 
 
-def test_a_second_sweep_on_a_busy_folder_exits_2_naming_the_first_and_takes_over_its_lock_once_killed(tmp_path, capsys):
+def test_a_second_sweep_on_a_busy_folder_exits_2_naming_the_first_and_takes_over_its_lock_once_killed(
+    tmp_path, capsys
+):
     out = tmp_path / "out"
     first = sweep_process(tmp_path, out)
     lock = out / ".sweep.lock"
@@ -546,7 +791,10 @@ def test_a_second_sweep_on_a_busy_folder_exits_2_naming_the_first_and_takes_over
     assert lock.is_file()
     assert run_cli(tmp_path, out) == 0
     err = capsys.readouterr().err
-    assert f"taking over the stale lock {lock} left by a sweep that is no longer running (pid {first.pid}" in err
+    assert (
+        f"taking over the stale lock {lock} left by a sweep that is no longer running (pid {first.pid}"
+        in err
+    )
     assert not lock.exists()  # released
 
 
@@ -585,7 +833,9 @@ def test_pool_workers_exit_within_seconds_when_their_sweep_is_killed(tmp_path):
         assert len(workers) == 2
         os.kill(proc.pid, signal.SIGKILL)  # the driver only: nothing can stop its pool for it
         proc.wait()
-        wait_for(lambda: not any(_alive(w) for w in workers), timeout=10.0, what="the workers to exit")
+        wait_for(
+            lambda: not any(_alive(w) for w in workers), timeout=10.0, what="the workers to exit"
+        )
     finally:
         proc.kill()
         proc.wait()
@@ -599,7 +849,9 @@ def test_a_worker_without_pdeathsig_exits_by_its_watchdog_when_its_parent_dies(t
     """The fallback where PR_SET_PDEATHSIG is not there (or not armed): a thread polling the
     parent's pid."""
     ready = tmp_path / "ready"
-    script = write(tmp_path, textwrap.dedent(f"""
+    script = write(
+        tmp_path,
+        textwrap.dedent(f"""
         import multiprocessing, os, sys, time
         from jaxlander.sweep.executors import die_with_parent
 
@@ -613,9 +865,15 @@ def test_a_worker_without_pdeathsig_exits_by_its_watchdog_when_its_parent_dies(t
             p.start()
             print(p.pid, flush=True)
             time.sleep(120)
-    """), "parent.py")
-    parent = subprocess.Popen([PY, str(script)], stdout=subprocess.PIPE, text=True,
-                              env=dict(os.environ, PYTHONPATH=str(REPO)))
+    """),
+        "parent.py",
+    )
+    parent = subprocess.Popen(
+        [PY, str(script)],
+        stdout=subprocess.PIPE,
+        text=True,
+        env=dict(os.environ, PYTHONPATH=str(REPO)),
+    )
     child = int(parent.stdout.readline())
     try:
         wait_for(ready.is_file, timeout=60.0, what="the child's watchdog")
@@ -631,17 +889,28 @@ def test_a_worker_without_pdeathsig_exits_by_its_watchdog_when_its_parent_dies(t
 
 # --- counts and the repository (items 12, 14) ---------------------------------------------
 
-def test_one_count_grid_plus_sources_equals_computed_plus_reused_with_episodes_apart(tmp_path, capsys):
+
+def test_one_count_grid_plus_sources_equals_computed_plus_reused_with_episodes_apart(
+    tmp_path, capsys
+):
     out = tmp_path / "out"
     assert run_cli(tmp_path, out, seeds="0,1") == 0
     err = capsys.readouterr().err
-    assert ("2 cells in the grid + 1 source cell whose trained agents the grid evaluates = 3 cells: "
-            "3 to compute, 0 reused") in err
+    assert (
+        "2 cells in the grid + 1 source cell whose trained agents the grid evaluates = 3 cells: "
+        "3 to compute, 0 reused"
+    ) in err
     assert "tiny: 2 grid cells ->" in err and "3 cells: 3 computed, 0 reused" in err
     done = [line for line in err.splitlines() if line.startswith("done ")]
     assert len(done) == 3
     assert sum("trained 3 episodes per seed, evaluated 3 per seed" in line for line in done) == 2
-    assert sum("no training (evaluates trained agents), evaluated 3 episodes per seed" in line for line in done) == 1
+    assert (
+        sum(
+            "no training (evaluates trained agents), evaluated 3 episodes per seed" in line
+            for line in done
+        )
+        == 1
+    )
     assert [line.rsplit("[", 1)[1].split(" cells")[0] for line in done] == ["1/3", "2/3", "3/3"]
     assert run_cli(tmp_path, out, seeds="0,1") == 0
     err = capsys.readouterr().err
@@ -652,18 +921,32 @@ def test_one_count_grid_plus_sources_equals_computed_plus_reused_with_episodes_a
 def test_episode_counts_say_training_and_evaluation_apart():
     from jaxlander.sweep.schedule import episodes_text
 
-    dqn = {"kind": "train", "seeds": [0, 1, 2], "train_episodes": 3100, "train_episodes_per_seed": [1000, 1000, 1100],
-           "eval_episodes": 300}
+    dqn = {
+        "kind": "train",
+        "seeds": [0, 1, 2],
+        "train_episodes": 3100,
+        "train_episodes_per_seed": [1000, 1000, 1100],
+        "eval_episodes": 300,
+    }
     assert episodes_text(dqn) == "trained 1000-1100 episodes per seed, evaluated 100 per seed"
-    old = {"kind": "train", "seeds": [0, 1, 2], "train_episodes": 60, "eval_episodes": 30}  # before per-seed counts
+    old = {
+        "kind": "train",
+        "seeds": [0, 1, 2],
+        "train_episodes": 60,
+        "eval_episodes": 30,
+    }  # before per-seed counts
     assert episodes_text(old) == "trained 20 episodes per seed, evaluated 10 per seed"
 
 
 def test_quick_outputs_and_the_readme_gif_are_git_ignored():
     if not (REPO / ".git").exists():
         pytest.skip("not a git checkout")
-    r = subprocess.run(["git", "check-ignore", "-v", "results/quick/forces/summary.csv", "landing.gif"],
-                       cwd=REPO, capture_output=True, text=True)
+    r = subprocess.run(
+        ["git", "check-ignore", "-v", "results/quick/forces/summary.csv", "landing.gif"],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+    )
     assert r.returncode == 0 and len(r.stdout.splitlines()) == 2, r.stdout + r.stderr
     tracked = subprocess.run(["git", "check-ignore", "-q", "results/forces/summary.csv"], cwd=REPO)
     assert tracked.returncode == 1  # real results stay committed

@@ -1,9 +1,9 @@
 """A sweep file's exclude: by settings or by an axis's labels, and never silently a no-op."""
 
 import pytest
+from tiny_sweeps import TINY_GRID, write
 
 from jaxlander.sweep.config import SweepConfigError, load_sweep
-from tiny_sweeps import TINY_GRID, write
 
 
 def labels(path):
@@ -11,8 +11,14 @@ def labels(path):
 
 
 def test_an_exclude_may_name_an_axis_by_its_labels_or_a_setting(tmp_path):
-    by_axis = write(tmp_path, 'exclude = [{ agent = "random", "env.failure" = 0.2 }]\n' + TINY_GRID, "axis.toml")
-    by_setting = write(tmp_path, 'exclude = [{ algorithm = "random", "env.failure" = 0.2 }]\n' + TINY_GRID, "set.toml")
+    by_axis = write(
+        tmp_path, 'exclude = [{ agent = "random", "env.failure" = 0.2 }]\n' + TINY_GRID, "axis.toml"
+    )
+    by_setting = write(
+        tmp_path,
+        'exclude = [{ algorithm = "random", "env.failure" = 0.2 }]\n' + TINY_GRID,
+        "set.toml",
+    )
     assert labels(by_axis) == labels(by_setting) == ["random / 0.0", "sarsa / 0.0", "sarsa / 0.2"]
 
 
@@ -21,4 +27,9 @@ def test_an_exclude_that_matches_no_cell_is_refused_naming_it(tmp_path):
     with pytest.raises(SweepConfigError) as info:
         load_sweep(path).cells((0,))
     msg = str(info.value)
-    assert str(path) in msg and "exclude[0]" in msg and "randomm" in msg and "axis names (agent, env.failure)" in msg
+    assert (
+        str(path) in msg
+        and "exclude[0]" in msg
+        and "randomm" in msg
+        and "axis names (agent, env.failure)" in msg
+    )

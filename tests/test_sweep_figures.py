@@ -6,16 +6,18 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from tiny_sweeps import TINY_GRID, write
 
 import jaxlander.analysis.plots as plots
 from jaxlander.sweep import cli as sweep
 from jaxlander.sweep.config import SweepConfigError, load_sweep
 from jaxlander.sweep.figures import QUICK_TITLE, check_figures, check_paper_names, figure_cells
-from tiny_sweeps import TINY_GRID, write
 
 REPO = Path(__file__).resolve().parent.parent
 
-TINY = TINY_GRID + """
+TINY = (
+    TINY_GRID
+    + """
 [[figures]]
 name = "scores"
 title = "tiny scores"
@@ -43,6 +45,7 @@ label = "paper (abstract): 170+"
 y = 170
 group = "sarsa / 0.0"
 """
+)
 
 
 @pytest.fixture
@@ -67,10 +70,19 @@ def test_papers_values_are_drawn_on_the_sweeps_figures_and_quick_titles_say_so(t
     args = [str(path), "--out", str(out), "--executor", "inline", "--seeds", "0,1", "--no-progress"]
     assert sweep.main(args) == 0
     ax = figures["scores"].axes[0]
-    assert ax.get_title() == "tiny scores" and QUICK_TITLE not in figures["tiny-curves"].axes[0].get_title()
+    assert (
+        ax.get_title() == "tiny scores"
+        and QUICK_TITLE not in figures["tiny-curves"].axes[0].get_title()
+    )
     texts = legend_texts(ax)
-    assert {"paper (authors' table)", "paper: 100+", "solved (200)", "each seed",
-            "env.failure: 0", "env.failure: 0.2"} <= set(texts)
+    assert {
+        "paper (authors' table)",
+        "paper: 100+",
+        "solved (200)",
+        "each seed",
+        "env.failure: 0",
+        "env.failure: 0.2",
+    } <= set(texts)
     marks = next(c for c in ax.collections if c.get_label() == "paper (authors' table)")
     assert sorted(marks.get_offsets()[:, 1].tolist()) == [-170, 150]
     line = next(l for l in ax.lines if l.get_label() == "paper: 100+")
@@ -95,28 +107,48 @@ def bad(tmp_path, figure_text: str, *needles):
 
 def test_bad_paper_entries_are_refused_with_the_entry_named(tmp_path):
     head = '[[figures]]\nname = "s"\ntype = "scores"\nx = "agent"\n[[figures.paper]]\n'
-    bad(tmp_path, head + 'y = 100\n', "figures[0].paper[0]", "label")
+    bad(tmp_path, head + "y = 100\n", "figures[0].paper[0]", "label")
     bad(tmp_path, head + 'label = "p"\n', "exactly one of y", "values")
     bad(tmp_path, head + 'label = "p"\ny = 1\nvalues = { sarsa = 2 }\n', "exactly one of y")
     bad(tmp_path, head + 'label = "p"\ny = "high"\n', "paper[0].y must be a number")
     bad(tmp_path, head + 'label = "p"\nvalues = { sarsa = "high" }\n', "values must map", "sarsa")
-    bad(tmp_path, head + 'label = "p"\ny = 1\ncolour = "red"\n', "unknown key 'colour'", "label, y, values")
+    bad(
+        tmp_path,
+        head + 'label = "p"\ny = 1\ncolour = "red"\n',
+        "unknown key 'colour'",
+        "label, y, values",
+    )
     bad(tmp_path, head + 'label = "p"\ny = 1\ngroup = "sarsa"\n', "group is for curves figures")
     curves = '[[figures]]\nname = "c"\ntype = "curves"\n[[figures.paper]]\n'
     bad(tmp_path, curves + 'label = "p"\nvalues = { sarsa = 2 }\n', "reference lines (y, group)")
 
 
 def test_paper_names_must_be_in_the_figure_except_under_quick(tmp_path):
-    text = TINY.replace("values = { sarsa = 150, random = -170 }", "values = { sarsa = 150, naive = 1 }")
+    text = TINY.replace(
+        "values = { sarsa = 150, random = -170 }", "values = { sarsa = 150, naive = 1 }"
+    )
     spec = load_sweep(write(tmp_path, text))
-    with pytest.raises(SweepConfigError, match=r"paper\[0\]\.values names \['naive'\].*\['sarsa', 'random'\]"):
+    with pytest.raises(
+        SweepConfigError, match=r"paper\[0\]\.values names \['naive'\].*\['sarsa', 'random'\]"
+    ):
         check_paper_names(spec, spec.cells((0,)))
     spec = load_sweep(write(tmp_path, TINY.replace('group = "sarsa / 0.0"', 'group = "dqn"')))
     with pytest.raises(SweepConfigError, match=r"paper\[0\]\.group names \['dqn'\]"):
         check_paper_names(spec, spec.cells((0,)))
     out = tmp_path / "out"  # the CLI refuses it before anything trains
-    assert sweep.main([str(write(tmp_path, text, "cli.toml")), "--out", str(out), "--executor", "inline",
-                       "--no-progress"]) == 2
+    assert (
+        sweep.main(
+            [
+                str(write(tmp_path, text, "cli.toml")),
+                "--out",
+                str(out),
+                "--executor",
+                "inline",
+                "--no-progress",
+            ]
+        )
+        == 2
+    )
     assert not out.exists()
 
 
@@ -131,7 +163,9 @@ def test_every_shipped_figure_of_a_paper_figure_draws_the_papers_values(name):
     check_figures(spec, spec.cells((0,), quick=True), quick=True)
     for fig in spec.figures:
         if "(paper Fig" in fig.get("title", ""):
-            assert fig.get("paper"), f"{name}: {fig['name']} reproduces a paper figure without its values"
+            assert fig.get("paper"), (
+                f"{name}: {fig['name']} reproduces a paper figure without its values"
+            )
         for entry in fig.get("paper", []):
             assert entry["label"].startswith("paper"), entry
 
@@ -139,8 +173,14 @@ def test_every_shipped_figure_of_a_paper_figure_draws_the_papers_values(name):
 def test_the_authors_force_table_and_rolling_means_are_in_the_sweep_files():
     forces = {f["name"]: f for f in load_sweep(REPO / "sweeps" / "forces.toml").figures}
     (table,) = forces["fig-force-sarsa"]["paper"]
-    assert table["values"] == {"regular_00": 159, "regular_01": 162, "regular_10": 170,
-                               "regular_11": 171, "medium": 85, "large": 24}
+    assert table["values"] == {
+        "regular_00": 159,
+        "regular_01": 162,
+        "regular_10": 170,
+        "regular_11": 171,
+        "medium": 85,
+        "large": 24,
+    }
     # on the faithful table's vanilla bars, not the gamma 0.99 variant's
     assert table["hue"] == "sarsa / vanilla" and "authors' table" in table["label"]
     hidden = {f["name"]: f for f in load_sweep(REPO / "sweeps" / "hidden.toml").figures}
@@ -160,28 +200,39 @@ def test_quick_figures_of_a_shipped_sweep_keep_only_the_categories_they_have(tmp
     spec = load_sweep(REPO / "sweeps" / "forces.toml")
     fig = next(f for f in spec.figures if f["name"] == "fig-force-sarsa")
     chosen = figure_cells(fig, spec.cells((0,), quick=True))
-    records = {c.hash: {"mean": 0.0, "ci_low": None, "ci_high": None, "seed_means": [0.0]} for c in chosen}
+    records = {
+        c.hash: {"mean": 0.0, "ci_low": None, "ci_high": None, "seed_means": [0.0]} for c in chosen
+    }
     scores_figure(tmp_path / "f.png", fig, chosen, records, title="t", refs=references(fig))
     ax = figures["f"].axes[0]
     marks = next(c for c in ax.collections if c.get_label().startswith("paper (authors' table)"))
     assert sorted(np.asarray(marks.get_offsets())[:, 1].tolist()) == [24, 159]
     # three bars per regime, the faithful vanilla ones first; the authors' stars sit on those
     assert len(ax.patches) == 6
-    faithful = sorted(b.get_x() + b.get_width() / 2 for b in ax.patches if b.get_facecolor() == ax.patches[0].get_facecolor())
+    faithful = sorted(
+        b.get_x() + b.get_width() / 2
+        for b in ax.patches
+        if b.get_facecolor() == ax.patches[0].get_facecolor()
+    )
     assert sorted(np.asarray(marks.get_offsets())[:, 0].tolist()) == pytest.approx(faithful)
     texts = legend_texts(ax)
-    assert texts[:3] == ["faithful table (gamma 0.95), trained clean",
-                         "faithful table (gamma 0.95), retrained under the force",
-                         "gamma 0.99 table (labelled variant), trained clean"]
+    assert texts[:3] == [
+        "faithful table (gamma 0.95), trained clean",
+        "faithful table (gamma 0.95), retrained under the force",
+        "gamma 0.99 table (labelled variant), trained clean",
+    ]
     assert not any(t.startswith("agent / variant:") for t in texts)
 
 
-SPOT = TINY_GRID + """
+SPOT = (
+    TINY_GRID
+    + """
 [[figures]]
 name = "two-on-one"
 type = "scores"
 x = "env.failure"
 """
+)
 
 
 def test_two_cells_on_one_spot_are_refused_with_the_figure_and_cells_named(tmp_path):
@@ -190,10 +241,18 @@ def test_two_cells_on_one_spot_are_refused_with_the_figure_and_cells_named(tmp_p
         with pytest.raises(SweepConfigError) as info:
             check_figures(spec, spec.cells((0,), quick=quick), quick=quick)
         message = str(info.value)
-        assert "figures[0] (two-on-one) draws 2 cells on one spot (x '0'): 'sarsa / 0.0', 'random / 0.0'" in message
+        assert (
+            "figures[0] (two-on-one) draws 2 cells on one spot (x '0'): 'sarsa / 0.0', 'random / 0.0'"
+            in message
+        )
         assert "one mark must be one result" in message
     out = tmp_path / "out"  # the CLI refuses it before anything trains, under --quick too
-    assert sweep.main([str(path), "--out", str(out), "--executor", "inline", "--quick", "--no-progress"]) == 2
+    assert (
+        sweep.main(
+            [str(path), "--out", str(out), "--executor", "inline", "--quick", "--no-progress"]
+        )
+        == 2
+    )
     assert not out.exists()
     # a hue of one key or of several (joined " / ") tells them apart: side by side, one bar each
     for hue in ('"agent"', '["agent", "env.failure"]'):
@@ -202,28 +261,46 @@ def test_two_cells_on_one_spot_are_refused_with_the_figure_and_cells_named(tmp_p
 
 
 def test_two_train_cells_on_one_curve_are_refused(tmp_path):
-    text = TINY_GRID.replace("[base]\n", '[base]\nlabel = "same"\n') + """
+    text = (
+        TINY_GRID.replace("[base]\n", '[base]\nlabel = "same"\n')
+        + """
 [[figures]]
 name = "one-curve"
 type = "curves"
 where = { algorithm = "sarsa" }
 """
+    )
     spec = load_sweep(write(tmp_path, text))
-    with pytest.raises(SweepConfigError, match=r"\(one-curve\) draws 2 cells on one spot \(curve 'same'\)"):
+    with pytest.raises(
+        SweepConfigError, match=r"\(one-curve\) draws 2 cells on one spot \(curve 'same'\)"
+    ):
         check_figures(spec, spec.cells((0,)))
 
 
 def test_figure_shape_keys_are_checked_when_the_file_is_read(tmp_path):
     curves = '[[figures]]\nname = "c"\ntype = "curves"\n'
-    bad(tmp_path, curves + 'panel = "agent"\n', "figures[0] (c): panel of a curves figure", "set seeds = true")
-    bad(tmp_path, curves + 'seeds = true\nx = "agent"\n', "x of a curves figure must be one of ['episode', 'env_steps']")
+    bad(
+        tmp_path,
+        curves + 'panel = "agent"\n',
+        "figures[0] (c): panel of a curves figure",
+        "set seeds = true",
+    )
+    bad(
+        tmp_path,
+        curves + 'seeds = true\nx = "agent"\n',
+        "x of a curves figure must be one of ['episode', 'env_steps']",
+    )
     scores = '[[figures]]\nname = "s"\ntype = "scores"\nx = "agent"\n'
     bad(tmp_path, scores + "seeds = true\n", "seeds is for curves figures only")
     bad(tmp_path, scores + "ylim = [300, -400]\n", "ylim must be [low, high] with low < high")
     bad(tmp_path, scores + "hue = []\n", "hue must be a key or a non-empty array of keys")
     bad(tmp_path, scores + "hue = 3\n", "hue must be str or list, got 3")
-    spec = load_sweep(write(tmp_path, TINY.split("[[figures]]")[0] + scores + 'labels = { sarsaa = "Sarsa" }\n'))
-    with pytest.raises(SweepConfigError, match=r"labels names \['sarsaa'\], not an x category, hue or panel"):
+    spec = load_sweep(
+        write(tmp_path, TINY.split("[[figures]]")[0] + scores + 'labels = { sarsaa = "Sarsa" }\n')
+    )
+    with pytest.raises(
+        SweepConfigError, match=r"labels names \['sarsaa'\], not an x category, hue or panel"
+    ):
         check_paper_names(spec, spec.cells((0,)))
 
 
@@ -232,10 +309,18 @@ def test_labels_word_the_x_categories_of_a_scores_figure(tmp_path, figures):
     import matplotlib
 
     matplotlib.use("Agg")
-    bars = [plots.Bar(x="sarsa", hue="", mean=1.0, low=0.0, high=2.0, seed_means=(1.0,)),
-            plots.Bar(x="dqn", hue="", mean=2.0, low=1.0, high=3.0, seed_means=(2.0,))]
-    plots.scores_figure(tmp_path / "s.png", bars, title="t", xs=["sarsa", "dqn"], hues=[""],
-                        x_labels={"sarsa": "faithful table (gamma 0.95)"})
+    bars = [
+        plots.Bar(x="sarsa", hue="", mean=1.0, low=0.0, high=2.0, seed_means=(1.0,)),
+        plots.Bar(x="dqn", hue="", mean=2.0, low=1.0, high=3.0, seed_means=(2.0,)),
+    ]
+    plots.scores_figure(
+        tmp_path / "s.png",
+        bars,
+        title="t",
+        xs=["sarsa", "dqn"],
+        hues=[""],
+        x_labels={"sarsa": "faithful table (gamma 0.95)"},
+    )
     ax = figures["s"].axes[0]
     assert [t.get_text() for t in ax.get_xticklabels()] == ["faithful table (gamma 0.95)", "dqn"]
 
@@ -246,5 +331,10 @@ def test_shipped_hidden_size_figures_split_the_presets(tmp_path):
     hidden = {f["name"]: f for f in load_sweep(REPO / "sweeps" / "hidden.toml").figures}
     assert hidden["scores"]["hue"] == "preset" and hidden["scores"]["ylim"]
     curves = hidden["fig-dqn-hidden"]
-    assert (curves["panel"], curves["hue"], curves["x"], curves["seeds"]) == ("preset", "dqn.hidden", "env_steps", True)
+    assert (curves["panel"], curves["hue"], curves["x"], curves["seeds"]) == (
+        "preset",
+        "dqn.hidden",
+        "env_steps",
+        True,
+    )
     assert all(e["group"].endswith(" / paper") for e in curves["paper"])

@@ -27,11 +27,15 @@ def probe(pool: str | None):
     env.pop("JAXLANDER_XLA_POOL", None)
     if pool is not None:
         env["JAXLANDER_XLA_POOL"] = pool
-    return subprocess.run([sys.executable, "-c", PROBE], env=env, capture_output=True, text=True, timeout=120)
+    return subprocess.run(
+        [sys.executable, "-c", PROBE], env=env, capture_output=True, text=True, timeout=120
+    )
 
 
-needs_linux = pytest.mark.skipif(not os.path.isdir("/proc/self/task") or not hasattr(os, "sched_setaffinity"),
-                                 reason="reads threads from /proc and sets CPU affinity")
+needs_linux = pytest.mark.skipif(
+    not os.path.isdir("/proc/self/task") or not hasattr(os, "sched_setaffinity"),
+    reason="reads threads from /proc and sets CPU affinity",
+)
 
 
 @needs_linux
@@ -64,8 +68,12 @@ def test_bad_setting_names_the_allowed_ones():
 @needs_linux
 def test_without_a_cpu_backend_it_changes_nothing():
     env = dict(os.environ, PYTHONPATH=ROOT, JAX_PLATFORMS="tpu")
-    code = ("from jaxlander.train.xla_threads import one_pool_thread; import os; "
-            "before = os.sched_getaffinity(0); print(one_pool_thread(), os.sched_getaffinity(0) == before)")
-    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=120)
+    code = (
+        "from jaxlander.train.xla_threads import one_pool_thread; import os; "
+        "before = os.sched_getaffinity(0); print(one_pool_thread(), os.sched_getaffinity(0) == before)"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=120
+    )
     assert out.returncode == 0, out.stderr
     assert out.stdout.split() == ["False", "True"]

@@ -57,8 +57,9 @@ def integrated_weights(mean, sd, edges) -> jax.Array:
     sd = jnp.broadcast_to(jnp.asarray(sd, jnp.float32), mean.shape[:-1])[..., None]
     edges = jnp.asarray(edges, jnp.float32)
     safe = jnp.where(sd > 0, sd, 1.0)
-    cdf = jnp.where(sd > 0, ndtr((edges - mean) / safe),
-                    (mean < edges).astype(jnp.float32))  # sd 0: a step, x >= e_k is in bin k
+    cdf = jnp.where(
+        sd > 0, ndtr((edges - mean) / safe), (mean < edges).astype(jnp.float32)
+    )  # sd 0: a step, x >= e_k is in bin k
     ones = jnp.ones(cdf.shape[:-1] + (1,), jnp.float32)
     cdf = jnp.concatenate([0.0 * ones, cdf, ones], axis=-1)  # (B, n+1), outer bins open-ended
     return jnp.clip(jnp.diff(cdf, axis=-1), 0.0, 1.0)

@@ -51,8 +51,14 @@ class _TableAgent:
 class SarsaPOMDPAgent(_TableAgent):
     kind = "sarsa-pomdp"
 
-    def __init__(self, q, scheme: Scheme, noise_sd: float, method: str = "integrated",
-                 info: dict | None = None):
+    def __init__(
+        self,
+        q,
+        scheme: Scheme,
+        noise_sd: float,
+        method: str = "integrated",
+        info: dict | None = None,
+    ):
         check_params(noise_sd, 0.0)
         super().__init__(q, scheme, info)
         self.noise_sd = float(noise_sd)
@@ -66,19 +72,32 @@ class SarsaPOMDPAgent(_TableAgent):
         return {"q": self.q}
 
     def meta(self) -> dict:
-        return {"scheme": self.scheme.describe(), "noise_sd": self.noise_sd, "belief": self.method,
-                "info": self.info}
+        return {
+            "scheme": self.scheme.describe(),
+            "noise_sd": self.noise_sd,
+            "belief": self.method,
+            "info": self.info,
+        }
 
 
 class SarsaFilterAgent(_TableAgent):
     kind = "sarsa-filter"
 
-    def __init__(self, q, scheme: Scheme, noise_sd: float, process_var: float = DEFAULT_PROCESS_VAR,
-                 info: dict | None = None, sd_floor: float = 0.0):
+    def __init__(
+        self,
+        q,
+        scheme: Scheme,
+        noise_sd: float,
+        process_var: float = DEFAULT_PROCESS_VAR,
+        info: dict | None = None,
+        sd_floor: float = 0.0,
+    ):
         super().__init__(q, scheme, info)
         self.filter = KalmanFilter(noise_sd, process_var)
         check_params(sd_floor, 0.0)
-        self.sd_floor = float(sd_floor)  # belief sd at least this (a diagnostic: Kalman mean, POMDP blur)
+        self.sd_floor = float(
+            sd_floor
+        )  # belief sd at least this (a diagnostic: Kalman mean, POMDP blur)
 
     def reset(self, mask=None) -> None:
         self.filter.reset(mask)
@@ -87,14 +106,21 @@ class SarsaFilterAgent(_TableAgent):
         obs = np.asarray(obs, np.float32)
         post = self.filter.update(obs)
         sd = np.maximum(np.sqrt(post.var), self.sd_floor).astype(np.float32)
-        return np.asarray(_qmdp(self.scheme, "integrated")(self._q, obs, post.mean.astype(np.float32), sd))
+        return np.asarray(
+            _qmdp(self.scheme, "integrated")(self._q, obs, post.mean.astype(np.float32), sd)
+        )
 
     def arrays(self) -> dict[str, np.ndarray]:
         return {"q": self.q}
 
     def meta(self) -> dict:
-        return {"scheme": self.scheme.describe(), "noise_sd": self.filter.noise_sd,
-                "process_var": self.filter.process_var, "sd_floor": self.sd_floor, "info": self.info}
+        return {
+            "scheme": self.scheme.describe(),
+            "noise_sd": self.filter.noise_sd,
+            "process_var": self.filter.process_var,
+            "sd_floor": self.sd_floor,
+            "info": self.info,
+        }
 
 
 class DQNFilterAgent:
@@ -119,29 +145,46 @@ class DQNFilterAgent:
         return self.dqn.arrays()
 
     def meta(self) -> dict:
-        return {"noise_sd": self.filter.noise_sd, "process_var": self.filter.process_var,
-                "dqn": self.dqn.meta()}
+        return {
+            "noise_sd": self.filter.noise_sd,
+            "process_var": self.filter.process_var,
+            "dqn": self.dqn.meta(),
+        }
 
 
 def sarsa_pomdp_from_saved(arrays: dict, meta: dict) -> SarsaPOMDPAgent:
-    return SarsaPOMDPAgent(arrays["q"], scheme_from_description(meta["scheme"]), _noise_sd(meta),
-                           method=str(meta.get("belief", "integrated")), info=meta.get("info"))
+    return SarsaPOMDPAgent(
+        arrays["q"],
+        scheme_from_description(meta["scheme"]),
+        _noise_sd(meta),
+        method=str(meta.get("belief", "integrated")),
+        info=meta.get("info"),
+    )
 
 
 def sarsa_filter_from_saved(arrays: dict, meta: dict) -> SarsaFilterAgent:
-    return SarsaFilterAgent(arrays["q"], scheme_from_description(meta["scheme"]), _noise_sd(meta),
-                            float(meta["process_var"]), info=meta.get("info"),
-                            sd_floor=float(meta.get("sd_floor", 0.0)))
+    return SarsaFilterAgent(
+        arrays["q"],
+        scheme_from_description(meta["scheme"]),
+        _noise_sd(meta),
+        float(meta["process_var"]),
+        info=meta.get("info"),
+        sd_floor=float(meta.get("sd_floor", 0.0)),
+    )
 
 
 def dqn_filter_from_saved(arrays: dict, meta: dict) -> DQNFilterAgent:
-    return DQNFilterAgent(dqn_from_saved(arrays, meta["dqn"]), _noise_sd(meta), float(meta["process_var"]))
+    return DQNFilterAgent(
+        dqn_from_saved(arrays, meta["dqn"]), _noise_sd(meta), float(meta["process_var"])
+    )
 
 
 def _require(agent, cls, what: str):
     if not isinstance(agent, cls):
-        raise ValueError(f"the {what} policy needs a {cls.__name__} (kind {cls.kind!r}), "
-                         f"got {type(agent).__name__} (kind {getattr(agent, 'kind', None)!r})")
+        raise ValueError(
+            f"the {what} policy needs a {cls.__name__} (kind {cls.kind!r}), "
+            f"got {type(agent).__name__} (kind {getattr(agent, 'kind', None)!r})"
+        )
     return agent
 
 
@@ -156,8 +199,10 @@ def filter_agent(agent, noise_sd: float, process_var: float = DEFAULT_PROCESS_VA
         return SarsaFilterAgent(agent.q, agent.scheme, noise_sd, process_var, info=agent.info)
     if isinstance(agent, DQNAgent):
         return DQNFilterAgent(agent, noise_sd, process_var)
-    raise ValueError(f"the filter policy needs a SarsaAgent or a DQNAgent, got {type(agent).__name__} "
-                     f"(kind {getattr(agent, 'kind', None)!r})")
+    raise ValueError(
+        f"the filter policy needs a SarsaAgent or a DQNAgent, got {type(agent).__name__} "
+        f"(kind {getattr(agent, 'kind', None)!r})"
+    )
 
 
 def pomdp_policy(agent, env_settings) -> SarsaPOMDPAgent:

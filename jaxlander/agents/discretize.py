@@ -94,8 +94,10 @@ class Scheme:
 
     def __post_init__(self):
         if len(self.bins) != len(VARIABLES) or not all(isinstance(b, Bins) for b in self.bins):
-            raise ValueError(f"Scheme {self.name!r} needs {len(VARIABLES)} Bins ({', '.join(VARIABLES)}), "
-                             f"got {self.bins!r}")
+            raise ValueError(
+                f"Scheme {self.name!r} needs {len(VARIABLES)} Bins ({', '.join(VARIABLES)}), "
+                f"got {self.bins!r}"
+            )
 
     @property
     def n_states(self) -> int:
@@ -130,8 +132,14 @@ class Scheme:
         return idx
 
     def describe(self) -> dict:
-        return {"name": self.name, "n_states": self.n_states,
-                "bins": {v: {f.name: getattr(b, f.name) for f in fields(b)} for v, b in zip(VARIABLES, self.bins)}}
+        return {
+            "name": self.name,
+            "n_states": self.n_states,
+            "bins": {
+                v: {f.name: getattr(b, f.name) for f in fields(b)}
+                for v, b in zip(VARIABLES, self.bins)
+            },
+        }
 
 
 def axby(name: str, *, x: Bins, y: Bins, rest: Bins = _signed(0.1, 2)) -> Scheme:
@@ -140,12 +148,18 @@ def axby(name: str, *, x: Bins, y: Bins, rest: Bins = _signed(0.1, 2)) -> Scheme
     return Scheme(name=name, bins=(x, y, rest, rest, rest, rest, LEG, LEG))
 
 
-def naive(name: str = "naive", *, position: Bins = Bins(step=0.3, offset=0.15, low=-4, high=5),
-          velocity: Bins = Bins(step=0.2, offset=0.1, low=-4, high=5)) -> Scheme:
+def naive(
+    name: str = "naive",
+    *,
+    position: Bins = Bins(step=0.3, offset=0.15, low=-4, high=5),
+    velocity: Bins = Bins(step=0.2, offset=0.1, low=-4, high=5),
+) -> Scheme:
     """The paper's naive "10 equal steps" baseline. The authors did not clip; a table needs a
     finite range, so the bins are clipped to the 10 equal steps covering [-1.35, 1.65) for x, y
     and [-0.9, 1.1) for the rest, where nearly every visited state lies. 10^6 * 4 states."""
-    return Scheme(name=name, bins=(position, position, velocity, velocity, velocity, velocity, LEG, LEG))
+    return Scheme(
+        name=name, bins=(position, position, velocity, velocity, velocity, velocity, LEG, LEG)
+    )
 
 
 SCHEMES: dict[str, Scheme] = {
@@ -180,9 +194,13 @@ def scheme_from_dict(spec: dict, name: str | None = None) -> Scheme:
     allowed = {f.name for f in fields(Bins)}
     for var, fields_ in spec.items():
         if var not in bins:
-            raise ValueError(f"unknown variable {var!r} in scheme {name!r}; known: {', '.join(VARIABLES)}, rest")
+            raise ValueError(
+                f"unknown variable {var!r} in scheme {name!r}; known: {', '.join(VARIABLES)}, rest"
+            )
         if not isinstance(fields_, dict) or not set(fields_) <= allowed:
-            raise ValueError(f"scheme {name!r} variable {var!r} must be a table of {sorted(allowed)}, got {fields_!r}")
+            raise ValueError(
+                f"scheme {name!r} variable {var!r} must be a table of {sorted(allowed)}, got {fields_!r}"
+            )
         bins[var] = replace(bins[var], **fields_)
     return Scheme(name=name, bins=tuple(bins[v] for v in VARIABLES))
 

@@ -18,8 +18,8 @@ import jax.numpy as jnp
 import optax
 
 from jaxlander.agents import replay
-from jaxlander.lander import N_ACTIONS, OBS_DIM
 from jaxlander.agents.qnetwork import QNetwork, check_hidden, init_params
+from jaxlander.lander import N_ACTIONS, OBS_DIM
 
 LOSSES = ("huber", "mse")
 
@@ -48,7 +48,9 @@ class LearnerSpec:
             if not isinstance(v, int) or v < 1:
                 raise ValueError(f"{name} must be an int >= 1, got {v!r}")
         if not isinstance(self.target_update, int) or self.target_update < 0:
-            raise ValueError(f"target_update must be an int >= 0 (0 = no target network), got {self.target_update!r}")
+            raise ValueError(
+                f"target_update must be an int >= 0 (0 = no target network), got {self.target_update!r}"
+            )
         if not 0.0 <= self.gamma <= 1.0:
             raise ValueError(f"gamma must be in [0, 1], got {self.gamma!r}")
         if not self.lr > 0:
@@ -80,7 +82,11 @@ class Learner(NamedTuple):
 
 def make_optimizer(spec: LearnerSpec) -> optax.GradientTransformation:
     adam = optax.adam(spec.lr)
-    return optax.chain(optax.clip_by_global_norm(spec.max_grad_norm), adam) if spec.max_grad_norm > 0 else adam
+    return (
+        optax.chain(optax.clip_by_global_norm(spec.max_grad_norm), adam)
+        if spec.max_grad_norm > 0
+        else adam
+    )
 
 
 def make_learner(spec: LearnerSpec) -> Learner:
@@ -90,9 +96,14 @@ def make_learner(spec: LearnerSpec) -> Learner:
     def init(key: jax.Array) -> DQNState:
         key, sub = jax.random.split(key)
         params = init_params(net, sub)
-        return DQNState(params=params, target_params=params, opt_state=opt.init(params),
-                        replay=replay.init(spec.buffer_size), key=key,
-                        grad_steps=jnp.zeros((), jnp.int32))
+        return DQNState(
+            params=params,
+            target_params=params,
+            opt_state=opt.init(params),
+            replay=replay.init(spec.buffer_size),
+            key=key,
+            grad_steps=jnp.zeros((), jnp.int32),
+        )
 
     def act(params, obs, key, epsilon):
         q = net.apply(params, obs)  # (E, actions)
@@ -122,7 +133,8 @@ def make_learner(spec: LearnerSpec) -> Learner:
     def sgd_step(state: DQNState, key, buffer: replay.ReplayState) -> tuple[DQNState, Metrics]:
         batch = replay.sample(buffer, key, spec.batch_size)
         (loss, q_mean), grads = jax.value_and_grad(loss_fn, has_aux=True)(
-            state.params, state.target_params, batch)
+            state.params, state.target_params, batch
+        )
         updates, opt_state = opt.update(grads, state.opt_state, state.params)
         params = optax.apply_updates(state.params, updates)
         steps = state.grad_steps + 1
@@ -131,8 +143,9 @@ def make_learner(spec: LearnerSpec) -> Learner:
             target = jax.tree.map(lambda t, p: jnp.where(copy, p, t), state.target_params, params)
         else:
             target = state.target_params
-        return state._replace(params=params, target_params=target, opt_state=opt_state,
-                              grad_steps=steps), Metrics(loss, q_mean)
+        return state._replace(
+            params=params, target_params=target, opt_state=opt_state, grad_steps=steps
+        ), Metrics(loss, q_mean)
 
     def grad_step(state: DQNState, key) -> tuple[DQNState, Metrics]:
         return sgd_step(state, key, state.replay)
@@ -150,12 +163,16 @@ def make_learner(spec: LearnerSpec) -> Learner:
         key, sub = jax.random.split(state.key)
         state = state._replace(key=key)
         buffer = state.replay  # read-only inside the scan: kept out of the loop carry
-        carry, metrics = jax.lax.scan(lambda c, k: sgd_step(c, k, buffer),
-                                      state._replace(replay=None), jax.random.split(sub, spec.grad_steps))
+        carry, metrics = jax.lax.scan(
+            lambda c, k: sgd_step(c, k, buffer),
+            state._replace(replay=None),
+            jax.random.split(sub, spec.grad_steps),
+        )
         return carry._replace(replay=buffer), Metrics(*(m.mean() for m in metrics))
 
-    return Learner(init=init, act=act, update=update, store=store, td_target=td_target,
-                   grad_step=grad_step)
+    return Learner(
+        init=init, act=act, update=update, store=store, td_target=td_target, grad_step=grad_step
+    )
 
 
 class Population(NamedTuple):

@@ -49,13 +49,16 @@ class KalmanState(NamedTuple):
 def check_params(noise_sd: float, process_var: float) -> None:
     if not (isinstance(noise_sd, (int, float)) and math.isfinite(noise_sd) and noise_sd >= 0):
         raise ValueError(f"noise_sd must be a finite number >= 0, got {noise_sd!r}")
-    if not (isinstance(process_var, (int, float)) and math.isfinite(process_var) and process_var >= 0):
+    if not (
+        isinstance(process_var, (int, float)) and math.isfinite(process_var) and process_var >= 0
+    ):
         raise ValueError(f"process_var must be a finite number >= 0, got {process_var!r}")
 
 
 def kalman_init(num_envs: int) -> KalmanState:
-    return KalmanState(mean=np.zeros(num_envs), var=np.zeros(num_envs),
-                       started=np.zeros(num_envs, dtype=bool))
+    return KalmanState(
+        mean=np.zeros(num_envs), var=np.zeros(num_envs), started=np.zeros(num_envs, dtype=bool)
+    )
 
 
 def kalman_reset(state: KalmanState, mask=None) -> KalmanState:
@@ -80,8 +83,11 @@ def kalman_step(state: KalmanState, z, vx, noise_sd: float, process_var: float) 
     mean = prior_mean + gain * (z - prior_mean)
     var = (1.0 - gain) * prior_var
     fresh = ~state.started
-    return KalmanState(mean=np.where(fresh, z, mean), var=np.where(fresh, r, var),
-                       started=np.ones_like(state.started))
+    return KalmanState(
+        mean=np.where(fresh, z, mean),
+        var=np.where(fresh, r, var),
+        started=np.ones_like(state.started),
+    )
 
 
 def steady_state_var(noise_sd: float, process_var: float) -> float:

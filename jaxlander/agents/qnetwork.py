@@ -40,7 +40,9 @@ def check_hidden(hidden) -> tuple[int, ...]:
     except (TypeError, ValueError):
         sizes = ()
     if not sizes or any(h < 1 for h in sizes) or len(sizes) != len(tuple(hidden)):
-        raise ValueError(f"hidden must be a non-empty sequence of ints >= 1 (e.g. (128, 128)), got {hidden!r}")
+        raise ValueError(
+            f"hidden must be a non-empty sequence of ints >= 1 (e.g. (128, 128)), got {hidden!r}"
+        )
     return sizes
 
 
@@ -63,16 +65,21 @@ def unflatten_params(flat: dict[str, np.ndarray], hidden) -> dict:
     template = jax.eval_shape(lambda key: init_params(net, key), jax.random.key(0))
     expected = flatten_params_shapes(template)
     if set(flat) != set(expected):
-        raise ValueError(f"parameter names {sorted(flat)} do not match the network's {sorted(expected)}")
+        raise ValueError(
+            f"parameter names {sorted(flat)} do not match the network's {sorted(expected)}"
+        )
     for name, shape in expected.items():
         if tuple(flat[name].shape) != shape:
             raise ValueError(f"parameter {name} has shape {flat[name].shape}, expected {shape}")
     leaves_with_path = jax.tree_util.tree_flatten_with_path(template)
     names = ["/".join(str(getattr(p, "key", p)) for p in path) for path, _ in leaves_with_path[0]]
-    return jax.tree_util.tree_unflatten(leaves_with_path[1],
-                                        [jnp.asarray(flat[n], jnp.float32) for n in names])
+    return jax.tree_util.tree_unflatten(
+        leaves_with_path[1], [jnp.asarray(flat[n], jnp.float32) for n in names]
+    )
 
 
 def flatten_params_shapes(params) -> dict[str, tuple[int, ...]]:
-    return {"/".join(str(getattr(p, "key", p)) for p in path): tuple(leaf.shape)
-            for path, leaf in jax.tree_util.tree_flatten_with_path(params)[0]}
+    return {
+        "/".join(str(getattr(p, "key", p)) for p in path): tuple(leaf.shape)
+        for path, leaf in jax.tree_util.tree_flatten_with_path(params)[0]
+    }

@@ -62,8 +62,9 @@ def add(state: ReplayState, batch: Batch, valid: jax.Array) -> ReplayState:
     keep = (valid > 0) & (rank >= n_valid - cap)
     pos = jnp.where(keep, (state.ptr + rank) % cap, cap)  # cap is out of bounds: dropped
     data = jax.tree.map(lambda buf, x: _scatter_rows(buf, pos, x), state.data, batch)
-    return ReplayState(data=data, ptr=(state.ptr + n_valid) % cap,
-                       size=jnp.minimum(state.size + n_valid, cap))
+    return ReplayState(
+        data=data, ptr=(state.ptr + n_valid) % cap, size=jnp.minimum(state.size + n_valid, cap)
+    )
 
 
 def _scatter_rows(buf: jax.Array, pos: jax.Array, x: jax.Array) -> jax.Array:

@@ -50,7 +50,9 @@ RANDOM_CHUNK = 256  # env steps of random bits drawn at once (threefry is slow p
 
 class SarsaState(NamedTuple):
     q: jax.Array  # (S, n_states, n_actions) float32
-    key: jax.Array  # (S, 2) uint32, raw threefry key data (a typed key costs ~20 us per call to pass)
+    key: (
+        jax.Array
+    )  # (S, 2) uint32, raw threefry key data (a typed key costs ~20 us per call to pass)
     bits: jax.Array  # (S, RANDOM_CHUNK, E) uint32, the exploration draws of the current chunk
     tick: jax.Array  # () int32, steps into the chunk (0: draw a new chunk first)
     prev_s: jax.Array  # (S, E) int32, state of each env's last action
@@ -71,8 +73,10 @@ class SarsaParams:
 
     def __post_init__(self):
         if self.epsilon_schedule not in EPSILON_SCHEDULES:
-            raise ValueError(f"epsilon_schedule must be one of {sorted(EPSILON_SCHEDULES)}, "
-                             f"got {self.epsilon_schedule!r}")
+            raise ValueError(
+                f"epsilon_schedule must be one of {sorted(EPSILON_SCHEDULES)}, "
+                f"got {self.epsilon_schedule!r}"
+            )
 
 
 def init_state(scheme: Scheme, seeds, envs_per_seed: int) -> SarsaState:
@@ -127,7 +131,8 @@ def next_bits(state: SarsaState):
     key, chunk = jax.lax.cond(
         state.tick == 0,
         lambda: jax.vmap(lambda k: draw_chunk(k, num_envs))(state.key),
-        lambda: (state.key, state.bits))
+        lambda: (state.key, state.bits),
+    )
     bits = jax.lax.dynamic_index_in_dim(chunk, state.tick, axis=1, keepdims=False)
     return key, chunk, bits, (state.tick + 1) % RANDOM_CHUNK
 
@@ -180,12 +185,29 @@ def make_population_step(params: SarsaParams):
         s = params.scheme(inp[..., :OBS_DIM].reshape(-1, OBS_DIM)).reshape(num_seeds, num_envs)
         key, chunk, bits, tick = next_bits(state)
         a = choose(state.q, bits, s, epsilon(params.epsilon_schedule, episodes))
-        q = sarsa_update(state.q, state.prev_s, state.prev_a, inp[..., _REWARD], terminated,
-                         valid, s, a, params.alpha, params.gamma)
-        keep = lambda new, old: jnp.where(active.reshape(active.shape + (1,) * (new.ndim - 1)), new, old)  # noqa: E731
+        q = sarsa_update(
+            state.q,
+            state.prev_s,
+            state.prev_a,
+            inp[..., _REWARD],
+            terminated,
+            valid,
+            s,
+            a,
+            params.alpha,
+            params.gamma,
+        )
+        keep = lambda new, old: jnp.where(
+            active.reshape(active.shape + (1,) * (new.ndim - 1)), new, old
+        )  # noqa: E731
         return SarsaState(
-            q=q, key=key, bits=chunk, tick=tick, prev_s=keep(s, state.prev_s),
-            prev_a=keep(a, state.prev_a), episodes=episodes,
+            q=q,
+            key=key,
+            bits=chunk,
+            tick=tick,
+            prev_s=keep(s, state.prev_s),
+            prev_a=keep(a, state.prev_a),
+            episodes=episodes,
             updates=state.updates + jnp.sum(valid, axis=1, dtype=jnp.int32),
         ), a
 

@@ -16,8 +16,10 @@ class SarsaAgent:
     def __init__(self, q: np.ndarray, scheme: Scheme, info: dict | None = None):
         q = np.asarray(q, dtype=np.float32)
         if q.shape != (scheme.n_states, N_ACTIONS):
-            raise ValueError(f"Q-table shape {q.shape} does not fit scheme {scheme.name!r}: "
-                             f"expected {(scheme.n_states, N_ACTIONS)}")
+            raise ValueError(
+                f"Q-table shape {q.shape} does not fit scheme {scheme.name!r}: "
+                f"expected {(scheme.n_states, N_ACTIONS)}"
+            )
         self.q = q
         self.scheme = scheme
         self.info = dict(info or {})
@@ -36,8 +38,7 @@ class SarsaAgent:
 
 
 def scheme_from_description(desc: dict) -> Scheme:
-    return Scheme(name=str(desc["name"]),
-                  bins=tuple(Bins(**desc["bins"][v]) for v in VARIABLES))
+    return Scheme(name=str(desc["name"]), bins=tuple(Bins(**desc["bins"][v]) for v in VARIABLES))
 
 
 def from_saved(arrays: dict, meta: dict) -> SarsaAgent:

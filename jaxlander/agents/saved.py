@@ -23,8 +23,10 @@ from jaxlander.io import atomic_savez
 FORMAT = "jaxlander-agent"
 VERSION = 1
 _META_KEY = "__meta__"
-WHAT_AN_AGENT_FILE_IS = ("an agent file is a .npz archive of arrays plus a JSON header, as "
-                         "`python -m jaxlander train` writes into OUT/agents/")
+WHAT_AN_AGENT_FILE_IS = (
+    "an agent file is a .npz archive of arrays plus a JSON header, as "
+    "`python -m jaxlander train` writes into OUT/agents/"
+)
 
 AGENT_KINDS: dict[str, str] = {
     "random": "jaxlander.agents.baselines:random_from_saved",
@@ -64,21 +66,29 @@ def read_agent_file(path) -> tuple[str, dict[str, np.ndarray], dict]:
     # A .npz is a zip archive. Checked first: np.load takes any other file for a pickle and
     # says so, and this loader never unpickles.
     if not zipfile.is_zipfile(path):
-        raise AgentFileError(f"{path}: not a jaxlander agent file: not a .npz (zip) archive, or a truncated one; "
-                             f"{WHAT_AN_AGENT_FILE_IS}")
+        raise AgentFileError(
+            f"{path}: not a jaxlander agent file: not a .npz (zip) archive, or a truncated one; "
+            f"{WHAT_AN_AGENT_FILE_IS}"
+        )
     try:
         with np.load(path, allow_pickle=False) as data:
             arrays = {k: data[k] for k in data.files}
     except (zipfile.BadZipFile, zlib.error, OSError, EOFError) as exc:
-        raise AgentFileError(f"{path}: not a jaxlander agent file: a damaged .npz archive ({exc}); "
-                             f"{WHAT_AN_AGENT_FILE_IS}") from exc
+        raise AgentFileError(
+            f"{path}: not a jaxlander agent file: a damaged .npz archive ({exc}); "
+            f"{WHAT_AN_AGENT_FILE_IS}"
+        ) from exc
     except ValueError as exc:  # numpy's refusal of an object array, or a malformed .npy member
-        raise AgentFileError(f"{path}: not a jaxlander agent file: it holds an array that is not plain "
-                             f"numbers (object arrays need pickle, which this loader never uses); "
-                             f"{WHAT_AN_AGENT_FILE_IS}") from exc
+        raise AgentFileError(
+            f"{path}: not a jaxlander agent file: it holds an array that is not plain "
+            f"numbers (object arrays need pickle, which this loader never uses); "
+            f"{WHAT_AN_AGENT_FILE_IS}"
+        ) from exc
     if _META_KEY not in arrays:
-        raise AgentFileError(f"{path}: .npz archive without a jaxlander header ({_META_KEY!r}), so not "
-                             f"an agent file; {WHAT_AN_AGENT_FILE_IS}")
+        raise AgentFileError(
+            f"{path}: .npz archive without a jaxlander header ({_META_KEY!r}), so not "
+            f"an agent file; {WHAT_AN_AGENT_FILE_IS}"
+        )
     try:
         header = json.loads(arrays.pop(_META_KEY).tobytes().decode("utf-8"))
     except (UnicodeDecodeError, json.JSONDecodeError) as exc:
@@ -86,7 +96,9 @@ def read_agent_file(path) -> tuple[str, dict[str, np.ndarray], dict]:
     if not isinstance(header, dict) or header.get("format") != FORMAT:
         raise AgentFileError(f"{path}: header format is not {FORMAT!r}")
     if header.get("version") != VERSION:
-        raise AgentFileError(f"{path}: agent format version {header.get('version')!r}; this jaxlander reads {VERSION}")
+        raise AgentFileError(
+            f"{path}: agent format version {header.get('version')!r}; this jaxlander reads {VERSION}"
+        )
     kind = header.get("kind")
     if kind not in AGENT_KINDS:
         raise AgentFileError(f"{path}: unknown agent kind {kind!r}; known: {sorted(AGENT_KINDS)}")
@@ -101,7 +113,9 @@ def load_agent(path):
     try:
         return loader(arrays, meta)
     except (KeyError, ValueError, TypeError) as exc:
-        raise AgentFileError(f"{path}: {kind} agent file is incomplete or inconsistent: {exc}") from exc
+        raise AgentFileError(
+            f"{path}: {kind} agent file is incomplete or inconsistent: {exc}"
+        ) from exc
 
 
 def save_agent_object(path, agent) -> Path:

@@ -38,16 +38,26 @@ def hidden_figure(run_dirs: list[Path], out: Path) -> dict:
         label = "DQN " + "-".join(str(h) for h in cfg["hidden"])
         groups[label] = list(read_returns(d).values())
         ev = json.loads((d / "evaluation.json").read_text())
-        sources[label] = {"dir": str(d), "seeds": len(groups[label]),
-                          "final_greedy_mean_over_seeds": ev["mean_over_seeds"],
-                          "ci": [ev["ci_low_over_seeds"], ev["ci_high_over_seeds"]],
-                          "seeds_solved": ev["seeds_solved"],
-                          "provenance": json.loads((d / "provenance.json").read_text())}
-    compare_curves_figure(out, groups, curve="rolling",
-                          title="DQN hidden sizes: rolling 100-episode mean (every episode), 95% CI over seeds")
-    record = provenance(figure=str(out), curve="rolling mean of the previous 100 training episodes, "
-                        "timeouts included; band = 95% t-interval over seeds, truncated to the shortest seed",
-                        groups=sources)
+        sources[label] = {
+            "dir": str(d),
+            "seeds": len(groups[label]),
+            "final_greedy_mean_over_seeds": ev["mean_over_seeds"],
+            "ci": [ev["ci_low_over_seeds"], ev["ci_high_over_seeds"]],
+            "seeds_solved": ev["seeds_solved"],
+            "provenance": json.loads((d / "provenance.json").read_text()),
+        }
+    compare_curves_figure(
+        out,
+        groups,
+        curve="rolling",
+        title="DQN hidden sizes: rolling 100-episode mean (every episode), 95% CI over seeds",
+    )
+    record = provenance(
+        figure=str(out),
+        curve="rolling mean of the previous 100 training episodes, "
+        "timeouts included; band = 95% t-interval over seeds, truncated to the shortest seed",
+        groups=sources,
+    )
     atomic_write_json(out.with_suffix(".json"), record)
     return record
 
@@ -66,14 +76,19 @@ def publish(run_dir: Path, name: str, agents_dir: Path) -> dict:
     dst = agents_dir / f"{name}.npz"
     atomic_write_bytes(dst, src.read_bytes())
     record = provenance(
-        agent=str(dst), source=str(src), seed=int(chosen),
+        agent=str(dst),
+        source=str(src),
+        seed=int(chosen),
         selection="best greedy evaluation during training (eval seeds 1000+, disjoint from the final evaluation's, "
-                  "the seed's own training seed)",
+        "the seed's own training seed)",
         training_eval_of_chosen=candidates[chosen],
         final_greedy_eval_of_chosen=ev["per_seed"][chosen],
-        all_seeds={s: {"best_training_eval": candidates[s], "final_greedy_eval": ev["per_seed"][s]}
-                   for s in sorted(candidates, key=int)},
-        mean_over_seeds=ev["mean_over_seeds"], ci_over_seeds=[ev["ci_low_over_seeds"], ev["ci_high_over_seeds"]],
+        all_seeds={
+            s: {"best_training_eval": candidates[s], "final_greedy_eval": ev["per_seed"][s]}
+            for s in sorted(candidates, key=int)
+        },
+        mean_over_seeds=ev["mean_over_seeds"],
+        ci_over_seeds=[ev["ci_low_over_seeds"], ev["ci_high_over_seeds"]],
         seeds_solved=ev["seeds_solved"],
         training_provenance=json.loads((run_dir / "provenance.json").read_text()),
         training_config=json.loads((run_dir / "config.json").read_text()),
@@ -83,7 +98,9 @@ def publish(run_dir: Path, name: str, agents_dir: Path) -> dict:
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(prog="python -m jaxlander.analysis.dqn_results", description=__doc__)
+    p = argparse.ArgumentParser(
+        prog="python -m jaxlander.analysis.dqn_results", description=__doc__
+    )
     sub = p.add_subparsers(dest="what", required=True)
     f = sub.add_parser("hidden-figure")
     f.add_argument("runs", nargs="+", type=Path)
@@ -95,10 +112,20 @@ def main(argv=None) -> int:
     args = p.parse_args(argv)
     if args.what == "hidden-figure":
         rec = hidden_figure(args.runs, args.out)
-        print(json.dumps({k: {kk: vv for kk, vv in v.items() if kk != "provenance"} for k, v in rec["groups"].items()}, indent=1))
+        print(
+            json.dumps(
+                {
+                    k: {kk: vv for kk, vv in v.items() if kk != "provenance"}
+                    for k, v in rec["groups"].items()
+                },
+                indent=1,
+            )
+        )
     else:
         rec = publish(args.run, args.name, args.agents_dir)
-        print(f"{rec['agent']}: seed {rec['seed']}, final greedy {rec['final_greedy_eval_of_chosen']['mean']:.1f}")
+        print(
+            f"{rec['agent']}: seed {rec['seed']}, final greedy {rec['final_greedy_eval_of_chosen']['mean']:.1f}"
+        )
     return 0
 
 

@@ -1,15 +1,15 @@
 """What `train` writes under its --out folder, every file atomically.
 
-  returns.csv        seed, episode, return, length, truncated, env_steps (every episode); trained
-                     under a condition mixture, also noise, failure, force: the condition the
-                     episode ran in (readers that name their columns read both kinds)
-  evaluations.csv    greedy evaluations during training, if the trainer made any
-  evaluation.json    final greedy evaluation per seed and the across-seed mean with 95% CI
-  curve.png          the paper's curve ("blocks": means of 100-episode blocks; "rolling":
-                     mean of the previous 100 episodes), mean over seeds with a 95% CI band,
-                     beside the greedy evaluations (during training, and the final one) with CIs
-  agents/NAME-seedK.npz   each seed's saved agent (load with jaxlander.load_agent)
-  config.json, provenance.json
+returns.csv        seed, episode, return, length, truncated, env_steps (every episode); trained
+                   under a condition mixture, also noise, failure, force: the condition the
+                   episode ran in (readers that name their columns read both kinds)
+evaluations.csv    greedy evaluations during training, if the trainer made any
+evaluation.json    final greedy evaluation per seed and the across-seed mean with 95% CI
+curve.png          the paper's curve ("blocks": means of 100-episode blocks; "rolling":
+                   mean of the previous 100 episodes), mean over seeds with a 95% CI band,
+                   beside the greedy evaluations (during training, and the final one) with CIs
+agents/NAME-seedK.npz   each seed's saved agent (load with jaxlander.load_agent)
+config.json, provenance.json
 """
 
 from __future__ import annotations
@@ -17,7 +17,6 @@ from __future__ import annotations
 import csv
 import io
 from pathlib import Path
-
 
 from jaxlander.agents.saved import save_agent_object
 from jaxlander.io import atomic_write_json, atomic_write_text
@@ -45,8 +44,14 @@ def returns_rows(result: TrainResult, conditions: bool = False):
     for run in result.runs:
         ep = run.episodes
         for i in range(ep.ret.size):
-            row = (run.seed, i, f"{ep.ret[i]:.4f}", int(ep.length[i]), int(ep.truncated[i]),
-                   int(ep.end_step[i]))
+            row = (
+                run.seed,
+                i,
+                f"{ep.ret[i]:.4f}",
+                int(ep.length[i]),
+                int(ep.truncated[i]),
+                int(ep.end_step[i]),
+            )
             if conditions:
                 row += (f"{ep.noise[i]:.6g}", f"{ep.failure[i]:.6g}", str(ep.force[i]))
             yield row
@@ -75,8 +80,9 @@ def evaluation_summary(final_evals: dict) -> dict:
     }
 
 
-def write_training_outputs(out_dir, result: TrainResult, *, final_evals: dict, curve: str,
-                           name: str) -> dict:
+def write_training_outputs(
+    out_dir, result: TrainResult, *, final_evals: dict, curve: str, name: str
+) -> dict:
     """Write everything about one training run; returns the evaluation summary."""
     if curve not in CURVES:
         raise ValueError(f"curve must be one of {CURVES}, got {curve!r}")
@@ -85,7 +91,9 @@ def write_training_outputs(out_dir, result: TrainResult, *, final_evals: dict, c
     evals = [dict(seed=run.seed, **e) for run in result.runs for e in run.evaluations]
     if evals:
         keys = sorted({k for e in evals for k in e})
-        atomic_write_text(out / "evaluations.csv", csv_text(keys, ([e.get(k, "") for k in keys] for e in evals)))
+        atomic_write_text(
+            out / "evaluations.csv", csv_text(keys, ([e.get(k, "") for k in keys] for e in evals))
+        )
     agent_files = {}
     for run in result.runs:
         path = save_agent_object(out / "agents" / f"{name}-seed{run.seed}.npz", run.agent)
@@ -93,17 +101,31 @@ def write_training_outputs(out_dir, result: TrainResult, *, final_evals: dict, c
     summary = evaluation_summary(final_evals)
     summary["agent_files"] = agent_files
     atomic_write_json(out / "evaluation.json", summary)
-    atomic_write_json(out / "config.json", {"algorithm": result.algorithm, "config": result.config,
-                                            "env_options": result.env_options})
-    atomic_write_json(out / "provenance.json", provenance(
-        seeds=list(result.seeds), wall_time_s=round(result.wall_time_s, 2),
-        env_steps=result.env_steps, backend=result.backend, **result.extra))
+    atomic_write_json(
+        out / "config.json",
+        {"algorithm": result.algorithm, "config": result.config, "env_options": result.env_options},
+    )
+    atomic_write_json(
+        out / "provenance.json",
+        provenance(
+            seeds=list(result.seeds),
+            wall_time_s=round(result.wall_time_s, 2),
+            env_steps=result.env_steps,
+            backend=result.backend,
+            **result.extra,
+        ),
+    )
     from jaxlander.analysis.plots import training_curve_figure
 
     during, finals = curve_evaluations(result, final_evals)
-    training_curve_figure(out / "curve.png", [run.episodes.ret for run in result.runs],
-                          curve=curve, title=f"{name}: {len(result.runs)} seed(s)",
-                          evaluations=during, finals=finals)
+    training_curve_figure(
+        out / "curve.png",
+        [run.episodes.ret for run in result.runs],
+        curve=curve,
+        title=f"{name}: {len(result.runs)} seed(s)",
+        evaluations=during,
+        finals=finals,
+    )
     return summary
 
 
@@ -111,8 +133,12 @@ def curve_evaluations(result: TrainResult, final_evals: dict) -> tuple[list[dict
     """The greedy evaluations to draw on curve.png, x = training episodes at the time: those
     made during training (evaluations.csv), and each seed's final evaluation, placed where its
     saved agent's parameters come from (DQN keeps its best-evaluated ones) or at the end."""
-    during = [{"x": e["train_episodes"], **e} for run in result.runs for e in run.evaluations
-              if "train_episodes" in e and "mean" in e]
+    during = [
+        {"x": e["train_episodes"], **e}
+        for run in result.runs
+        for e in run.evaluations
+        if "train_episodes" in e and "mean" in e
+    ]
     finals = []
     for run in result.runs:
         ev = final_evals.get(run.seed)

@@ -107,11 +107,21 @@ def _legend(ax, extra=(), first=()) -> None:
     handles, labels = ax.get_legend_handles_labels()
     handles, labels = handles + list(extra), labels + [h.get_label() for h in extra]
     first = list(first)
-    order = sorted(range(len(labels)), key=lambda i: first.index(labels[i]) if labels[i] in first else len(first))
+    order = sorted(
+        range(len(labels)),
+        key=lambda i: first.index(labels[i]) if labels[i] in first else len(first),
+    )
     handles, labels = [handles[i] for i in order], [labels[i] for i in order]
     if handles:
-        ax.legend(handles, labels, fontsize=8, loc="upper left", bbox_to_anchor=(1.02, 1.0),
-                  borderaxespad=0.0, frameon=False)
+        ax.legend(
+            handles,
+            labels,
+            fontsize=8,
+            loc="upper left",
+            bbox_to_anchor=(1.02, 1.0),
+            borderaxespad=0.0,
+            frameon=False,
+        )
 
 
 def _ylabel(curve: str, block: int) -> str:
@@ -134,20 +144,47 @@ def draw_references(ax, references, *, colors: dict | None = None, position=None
             at = [(position(x, ref.hue), v) for x, v in ref.values.items()]
             at = [(p, v) for p, v in at if p is not None]
             if at:
-                ax.scatter([p for p, _ in at], [v for _, v in at], marker=marker, s=110,
-                           color=color, edgecolor="black", lw=0.6, zorder=4, label=ref.label)
+                ax.scatter(
+                    [p for p, _ in at],
+                    [v for _, v in at],
+                    marker=marker,
+                    s=110,
+                    color=color,
+                    edgecolor="black",
+                    lw=0.6,
+                    zorder=4,
+                    label=ref.label,
+                )
 
 
 def _errorbars(ax, pts: Points) -> None:
     y = np.asarray(pts.y, float)
     lo = np.nan_to_num(y - np.asarray(pts.low, float), nan=0.0)
     hi = np.nan_to_num(np.asarray(pts.high, float) - y, nan=0.0)
-    ax.errorbar(pts.x, y, yerr=[lo, hi], fmt=pts.marker, color=pts.color, ms=5, capsize=3,
-                lw=1, zorder=3, label=pts.label)
+    ax.errorbar(
+        pts.x,
+        y,
+        yerr=[lo, hi],
+        fmt=pts.marker,
+        color=pts.color,
+        ms=5,
+        capsize=3,
+        lw=1,
+        zorder=3,
+        label=pts.label,
+    )
 
 
-def compare_curves_figure(path, groups: dict[str, list[np.ndarray]], *, curve: str, title: str,
-                          hline: float | None = SOLVED, references=(), points=()):
+def compare_curves_figure(
+    path,
+    groups: dict[str, list[np.ndarray]],
+    *,
+    curve: str,
+    title: str,
+    hline: float | None = SOLVED,
+    references=(),
+    points=(),
+):
     """One line per group (mean over its seeds) with a 95% CI band over seeds; `points`
     (greedy evaluations) and the paper's `references` on the same axes.
 
@@ -162,13 +199,15 @@ def compare_curves_figure(path, groups: dict[str, list[np.ndarray]], *, curve: s
     block = block_for(min(lengths)) if curve == "blocks" and lengths else BLOCK
     colors, banded = {}, False
     for label, per_seed in groups.items():
-        per_seed = [np.asarray(r) for r in per_seed if len(r) >= (block if curve == "blocks" else 1)]
+        per_seed = [
+            np.asarray(r) for r in per_seed if len(r) >= (block if curve == "blocks" else 1)
+        ]
         if not per_seed:
             continue
         x, mean, lo, hi = band(per_seed, curve, block)
         seeds = "seed" if len(per_seed) == 1 else "seeds"
         what = f": {_ylabel(curve, block)}" if points else ""  # the y label is then "return"
-        line, = ax.plot(x, mean, label=f"{label}{what} (n={len(per_seed)} {seeds})", lw=1.4)
+        (line,) = ax.plot(x, mean, label=f"{label}{what} (n={len(per_seed)} {seeds})", lw=1.4)
         colors[label] = line.get_color()
         if len(per_seed) > 1:
             ax.fill_between(x, lo, hi, color=line.get_color(), alpha=0.2, lw=0)
@@ -179,49 +218,93 @@ def compare_curves_figure(path, groups: dict[str, list[np.ndarray]], *, curve: s
         ax.axhline(hline, color="grey", ls=":", lw=1, label=f"solved ({hline:g})")
     draw_references(ax, references, colors=colors)
     if not colors and not points:
-        ax.text(0.5, 0.5, "no training episode finished: no curve to draw", ha="center",
-                va="center", transform=ax.transAxes)
+        ax.text(
+            0.5,
+            0.5,
+            "no training episode finished: no curve to draw",
+            ha="center",
+            va="center",
+            transform=ax.transAxes,
+        )
     note = ""
     if curve == "blocks" and block != BLOCK:
-        note = ("\n(each episode's return: fewer than 20 episodes)" if block == 1 else
-                f"\n(means of {block}-episode blocks: fewer than {BLOCK} episodes)")
+        note = (
+            "\n(each episode's return: fewer than 20 episodes)"
+            if block == 1
+            else f"\n(means of {block}-episode blocks: fewer than {BLOCK} episodes)"
+        )
     ax.set_xlabel("training episode")
     ax.set_ylabel("return" if points else _ylabel(curve, block))
     ax.set_title(title + note, fontsize=10)
     ax.grid(alpha=0.3)
-    _legend(ax, [Patch(color="grey", alpha=0.3, label="shaded: 95% CI over seeds")] if banded else ())
+    _legend(
+        ax, [Patch(color="grey", alpha=0.3, label="shaded: 95% CI over seeds")] if banded else ()
+    )
     atomic_write_figure(path, fig)
     plt.close(fig)
 
 
 def evaluation_points(records, *, label: str, marker: str = "o", color: str = "black") -> Points:
     """Points from records with x (training episodes), mean, ci_low, ci_high (None: no CI)."""
+
     def col(k):
         return np.array([np.nan if r.get(k) is None else float(r[k]) for r in records], float)
 
-    return Points(label=label, x=col("x"), y=col("mean"), low=col("ci_low"), high=col("ci_high"),
-                  marker=marker, color=color)
+    return Points(
+        label=label,
+        x=col("x"),
+        y=col("mean"),
+        low=col("ci_low"),
+        high=col("ci_high"),
+        marker=marker,
+        color=color,
+    )
 
 
-def training_curve_figure(path, per_seed: list[np.ndarray], *, curve: str, title: str,
-                          evaluations=(), finals=()):
+def training_curve_figure(
+    path, per_seed: list[np.ndarray], *, curve: str, title: str, evaluations=(), finals=()
+):
     """One run's training curve beside its greedy evaluations (records with x = training
     episodes at the evaluation, mean, ci_low, ci_high): those during training and the final
     evaluation of each seed's saved agent."""
     points = []
     if evaluations:
-        points.append(evaluation_points(evaluations, label="greedy evaluations during training "
-                                        "(95% CI)", marker="o", color="tab:green"))
+        points.append(
+            evaluation_points(
+                evaluations,
+                label="greedy evaluations during training (95% CI)",
+                marker="o",
+                color="tab:green",
+            )
+        )
     if finals:
-        points.append(evaluation_points(finals, label="final greedy evaluation of the saved "
-                                        "agent (95% CI)", marker="s", color="black"))
-    compare_curves_figure(path, {"training return": per_seed}, curve=curve, title=title,
-                          points=points)
+        points.append(
+            evaluation_points(
+                finals,
+                label="final greedy evaluation of the saved agent (95% CI)",
+                marker="s",
+                color="black",
+            )
+        )
+    compare_curves_figure(
+        path, {"training return": per_seed}, curve=curve, title=title, points=points
+    )
 
 
-def scores_figure(path, bars: list[Bar], *, title: str, xs: list[str], hues: list[str],
-                  hue_title: str | None = None, hue_labels: dict | None = None, x_labels: dict | None = None,
-                  references=(), ylabel: str | None = None, ylim=None):
+def scores_figure(
+    path,
+    bars: list[Bar],
+    *,
+    title: str,
+    xs: list[str],
+    hues: list[str],
+    hue_title: str | None = None,
+    hue_labels: dict | None = None,
+    x_labels: dict | None = None,
+    references=(),
+    ylabel: str | None = None,
+    ylim=None,
+):
     """Bars of mean greedy score with 95% CIs per x category (one colour per hue), each
     seed's score as a dot, the 200 line, and the paper's values as markers or lines.
 
@@ -232,11 +315,18 @@ def scores_figure(path, bars: list[Bar], *, title: str, xs: list[str], hues: lis
     spots = [(b.x, b.hue) for b in bars]
     twice = sorted({s for s in spots if spots.count(s) > 1})
     if twice:
-        raise ValueError(f"{title!r}: two or more bars on one (x, hue): {twice}; one bar must be one result")
+        raise ValueError(
+            f"{title!r}: two or more bars on one (x, hue): {twice}; one bar must be one result"
+        )
     hue_labels = hue_labels or {}
-    words = {h: hue_labels.get(h) or (f"{hue_title}: {h}" if hue_title is not None else None) for h in hues}
+    words = {
+        h: hue_labels.get(h) or (f"{hue_title}: {h}" if hue_title is not None else None)
+        for h in hues
+    }
     plt = _pyplot()
-    fig, ax = plt.subplots(figsize=(min(20, max(6, 1.1 * len(xs) * max(1, len(hues)) ** 0.5 + 2)), 4.2))
+    fig, ax = plt.subplots(
+        figsize=(min(20, max(6, 1.1 * len(xs) * max(1, len(hues)) ** 0.5 + 2)), 4.2)
+    )
     width = 0.8 / len(hues)
 
     def position(x, hue=None):
@@ -250,17 +340,32 @@ def scores_figure(path, bars: list[Bar], *, title: str, xs: list[str], hues: lis
         j = hues.index(b.hue)
         pos = position(b.x, b.hue)
         err = None if np.isnan(b.low) else [[b.mean - b.low], [b.high - b.mean]]
-        ax.bar(pos, b.mean, width * 0.9, yerr=err, capsize=3, color=f"C{j}",
-               label=words[b.hue] if b.hue not in labelled else None)
+        ax.bar(
+            pos,
+            b.mean,
+            width * 0.9,
+            yerr=err,
+            capsize=3,
+            color=f"C{j}",
+            label=words[b.hue] if b.hue not in labelled else None,
+        )
         labelled.add(b.hue)
         if b.seed_means:
-            ax.scatter([pos] * len(b.seed_means), b.seed_means, s=9, color="black", zorder=3,
-                       label="each seed" if "seeds" not in labelled else None)
+            ax.scatter(
+                [pos] * len(b.seed_means),
+                b.seed_means,
+                s=9,
+                color="black",
+                zorder=3,
+                label="each seed" if "seeds" not in labelled else None,
+            )
             labelled.add("seeds")
         if ylim is not None and _off_axis(ax, pos, b, ylim, first="off" not in labelled):
             labelled.add("off")
     ax.set_xticks(range(len(xs)))
-    ax.set_xticklabels([(x_labels or {}).get(x, x) for x in xs], rotation=20, ha="right", fontsize=8)
+    ax.set_xticklabels(
+        [(x_labels or {}).get(x, x) for x in xs], rotation=20, ha="right", fontsize=8
+    )
     ax.axhline(0, color="grey", lw=0.8)
     ax.axhline(SOLVED, color="grey", ls=":", lw=1, label=f"solved ({SOLVED:g})")
     draw_references(ax, references, position=position)
@@ -281,9 +386,17 @@ def _off_axis(ax, pos: float, b: Bar, ylim, *, first: bool) -> bool:
     lo, hi = ylim
     out = [m for m in b.seed_means if not lo <= m <= hi]
     for i, m in enumerate(out):
-        ax.scatter([pos], [lo if m < lo else hi], marker="v" if m < lo else "^", s=40, color="white",
-                   edgecolor="black", zorder=4, clip_on=False,
-                   label="a seed off the axis (its score written beside it)" if first and i == 0 else None)
+        ax.scatter(
+            [pos],
+            [lo if m < lo else hi],
+            marker="v" if m < lo else "^",
+            s=40,
+            color="white",
+            edgecolor="black",
+            zorder=4,
+            clip_on=False,
+            label="a seed off the axis (its score written beside it)" if first and i == 0 else None,
+        )
     parts = [f"mean {b.mean:.0f}"] if not lo <= b.mean <= hi else []
     has_ci = not np.isnan(b.low)
     if has_ci and (b.low < lo or b.high > hi):
@@ -292,7 +405,14 @@ def _off_axis(ax, pos: float, b: Bar, ylim, *, first: bool) -> bool:
         parts.append("seed" + "s" * (len(out) > 1) + " " + ", ".join(f"{m:.0f}" for m in out))
     if parts:
         below = b.mean < lo or any(m < lo for m in out) or (has_ci and b.low < lo)
-        ax.text(pos, lo + 0.06 * (hi - lo) if below else hi - 0.06 * (hi - lo), "\n".join(parts), fontsize=7,
-                ha="center", va="bottom" if below else "top", zorder=5,
-                bbox={"facecolor": "white", "edgecolor": "grey", "alpha": 0.9, "pad": 1.5})
+        ax.text(
+            pos,
+            lo + 0.06 * (hi - lo) if below else hi - 0.06 * (hi - lo),
+            "\n".join(parts),
+            fontsize=7,
+            ha="center",
+            va="bottom" if below else "top",
+            zorder=5,
+            bbox={"facecolor": "white", "edgecolor": "grey", "alpha": 0.9, "pad": 1.5},
+        )
     return bool(out)

@@ -8,8 +8,8 @@ from pathlib import Path
 import numpy as np
 
 from jaxlander.env.make import make_env
-from jaxlander.io import atomic_write_bytes
 from jaxlander.env.seeding import eval_env_seeds
+from jaxlander.io import atomic_write_bytes
 
 
 def _annotate(frame: np.ndarray, text: str) -> np.ndarray:
@@ -32,18 +32,30 @@ def episode_frames(agent, *, seed: int, episode: int, frame_skip: int = 2, **env
         frames, ret, t, done = [], 0.0, 0, False
         while not done:
             if t % frame_skip == 0:
-                frames.append(_annotate(env.render(), f"episode {episode}  step {t}  return {ret:7.1f}"))
+                frames.append(
+                    _annotate(env.render(), f"episode {episode}  step {t}  return {ret:7.1f}")
+                )
             action = int(np.asarray(agent.act(obs[None].astype(np.float32)))[0])
             obs, reward, terminated, truncated, _ = env.step(action)
             ret, t, done = ret + float(reward), t + 1, terminated or truncated
-        frames.append(_annotate(env.render(), f"episode {episode}  step {t}  return {ret:7.1f}  (end)"))
+        frames.append(
+            _annotate(env.render(), f"episode {episode}  step {t}  return {ret:7.1f}  (end)")
+        )
     finally:
         env.close()
     return frames, ret
 
 
-def render_gif(agent, out, *, episodes: int = 1, seed: int = 0, fps: int = 25, frame_skip: int = 2,
-               **env_options) -> list[float]:
+def render_gif(
+    agent,
+    out,
+    *,
+    episodes: int = 1,
+    seed: int = 0,
+    fps: int = 25,
+    frame_skip: int = 2,
+    **env_options,
+) -> list[float]:
     """Write a GIF of `episodes` greedy episodes on held-out seeds; returns their returns."""
     import imageio.v2 as imageio
 
@@ -51,7 +63,9 @@ def render_gif(agent, out, *, episodes: int = 1, seed: int = 0, fps: int = 25, f
         raise ValueError(f"episodes must be >= 1, got {episodes!r}")
     all_frames, returns = [], []
     for i, env_seed in enumerate(eval_env_seeds(seed, episodes)):
-        frames, ret = episode_frames(agent, seed=env_seed, episode=i, frame_skip=frame_skip, **env_options)
+        frames, ret = episode_frames(
+            agent, seed=env_seed, episode=i, frame_skip=frame_skip, **env_options
+        )
         all_frames.extend(frames + [frames[-1]] * fps)  # hold the last frame a second
         returns.append(ret)
     buffer = io.BytesIO()

@@ -33,9 +33,34 @@ CONDITIONS: dict[str, dict] = {
 }
 
 # Where a row came from: a saved agent file (`--agents`) or a sweep cell's agents (`--cells`).
-ABOUT = ("source", "sweep", "cell", "cell_label", "algorithm", "trained_in", "budget", "env_steps_per_seed")
-COLUMNS = ("agent", "kind", "condition", "mean", "ci_low", "ci_high", "ci_over", "seeds", "seed_means",
-           "episodes", "share_ge_200", "mean_length", "eval_seeds", *ABOUT, "wall_s", "path")
+ABOUT = (
+    "source",
+    "sweep",
+    "cell",
+    "cell_label",
+    "algorithm",
+    "trained_in",
+    "budget",
+    "env_steps_per_seed",
+)
+COLUMNS = (
+    "agent",
+    "kind",
+    "condition",
+    "mean",
+    "ci_low",
+    "ci_high",
+    "ci_over",
+    "seeds",
+    "seed_means",
+    "episodes",
+    "share_ge_200",
+    "mean_length",
+    "eval_seeds",
+    *ABOUT,
+    "wall_s",
+    "path",
+)
 NUMBERS = ("mean", "ci_low", "ci_high", "share_ge_200", "mean_length", "wall_s")
 
 
@@ -56,7 +81,9 @@ def select_conditions(names=None) -> dict[str, dict]:
         return dict(CONDITIONS)
     unknown = [n for n in names if n not in CONDITIONS]
     if unknown or not names:
-        raise ValueError(f"unknown condition(s) {unknown or names!r}; known: {', '.join(CONDITIONS)}")
+        raise ValueError(
+            f"unknown condition(s) {unknown or names!r}; known: {', '.join(CONDITIONS)}"
+        )
     return {n: CONDITIONS[n] for n in CONDITIONS if n in names}
 
 
@@ -67,21 +94,31 @@ def agent_label(path) -> str:
 def agent_labels(paths) -> list[str]:
     """File stems; where stems repeat, prefixed by the run folder (".../RUN/agents/NAME.npz")."""
     stems = [agent_label(p) for p in paths]
-    labels = [f"{Path(p).parent.parent.name}/{s}" if stems.count(s) > 1 and Path(p).parent.name == "agents"
-              else s for p, s in zip(paths, stems)]
+    labels = [
+        f"{Path(p).parent.parent.name}/{s}"
+        if stems.count(s) > 1 and Path(p).parent.name == "agents"
+        else s
+        for p, s in zip(paths, stems)
+    ]
     if len(set(labels)) != len(labels):
-        raise ValueError(f"agent files must have distinct names (they label the matrix), got {labels}")
+        raise ValueError(
+            f"agent files must have distinct names (they label the matrix), got {labels}"
+        )
     return labels
 
 
 def file_sources(paths, seed: int = 0) -> list[AgentSource]:
     """Saved agent files, one row each, labelled by file name; each plays evaluation seed `seed`
     (as `evaluate --seed` does), so its interval is over that seed's episodes."""
-    return [AgentSource(label, {seed: Path(p)}, Path(p), {"source": "file"})
-            for p, label in zip(paths, agent_labels(paths))]
+    return [
+        AgentSource(label, {seed: Path(p)}, Path(p), {"source": "file"})
+        for p, label in zip(paths, agent_labels(paths))
+    ]
 
 
-def evaluate_row(agents: dict[int, object], condition: dict, *, episodes: int, num_envs: int | None) -> dict:
+def evaluate_row(
+    agents: dict[int, object], condition: dict, *, episodes: int, num_envs: int | None
+) -> dict:
     """The evaluation protocol for one row and condition: each seed's agent on its own held-out
     evaluation seed (evaluate_population); the mean over seeds with a 95% CI over the seed
     means, or with one seed its mean with a 95% CI over its episodes (`ci_over` says which)."""
@@ -94,11 +131,19 @@ def evaluate_row(agents: dict[int, object], condition: dict, *, episodes: int, n
     score = evals[seeds[0]].score if len(seeds) == 1 else mean_ci(means)
     returns = np.concatenate([evals[s].returns for s in seeds])
     lengths = np.concatenate([evals[s].lengths for s in seeds])
-    return {"mean": score.mean, "ci_low": score.low, "ci_high": score.high,
-            "ci_over": "episodes" if len(seeds) == 1 else "seeds", "seeds": ";".join(map(str, seeds)),
-            "seed_means": ";".join(f"{m:.4f}" for m in means), "episodes": episodes,
-            "share_ge_200": float(np.mean(returns >= 200)), "mean_length": float(np.mean(lengths)),
-            "eval_seeds": ";".join(str(evals[s].seed) for s in seeds), "wall_s": round(time.perf_counter() - t0, 2)}
+    return {
+        "mean": score.mean,
+        "ci_low": score.low,
+        "ci_high": score.high,
+        "ci_over": "episodes" if len(seeds) == 1 else "seeds",
+        "seeds": ";".join(map(str, seeds)),
+        "seed_means": ";".join(f"{m:.4f}" for m in means),
+        "episodes": episodes,
+        "share_ge_200": float(np.mean(returns >= 200)),
+        "mean_length": float(np.mean(lengths)),
+        "eval_seeds": ";".join(str(evals[s].seed) for s in seeds),
+        "wall_s": round(time.perf_counter() - t0, 2),
+    }
 
 
 def read_rows(path) -> list[dict]:
@@ -127,8 +172,11 @@ def reusable(done, *, episodes: int) -> dict[tuple[str, str, str], dict]:
     share, is evaluated again)."""
     from jaxlander.provenance import OUTSIDE
 
-    return {(r["path"], r["condition"], r["seeds"]): r for r in done
-            if r["episodes"] == episodes and not r["path"].startswith(OUTSIDE)}
+    return {
+        (r["path"], r["condition"], r["seeds"]): r
+        for r in done
+        if r["episodes"] == episodes and not r["path"].startswith(OUTSIDE)
+    }
 
 
 def check_labels(sources: list[AgentSource]) -> None:
@@ -136,12 +184,22 @@ def check_labels(sources: list[AgentSource]) -> None:
     labels = [s.label for s in sources]
     twice = sorted({x for x in labels if labels.count(x) > 1})
     if twice:
-        raise ValueError(f"each row must have its own label; given more than once: {twice} "
-                         f"(the same cell or agent file named twice?)")
+        raise ValueError(
+            f"each row must have its own label; given more than once: {twice} "
+            f"(the same cell or agent file named twice?)"
+        )
 
 
-def robustness_rows(sources: list[AgentSource], conditions: dict[str, dict], *, episodes: int = 100,
-                    num_envs: int | None = None, log=print, done=(), on_entry=None) -> list[dict]:
+def robustness_rows(
+    sources: list[AgentSource],
+    conditions: dict[str, dict],
+    *,
+    episodes: int = 100,
+    num_envs: int | None = None,
+    log=print,
+    done=(),
+    on_entry=None,
+) -> list[dict]:
     """One row per (source, condition): the evaluation protocol's figures (evaluate_row). Rows
     in `done` with the same recorded path, condition, seeds and episodes are reused (see
     `reusable`), not re-evaluated; `on_entry(rows so far)` after each one evaluated. Paths are
@@ -151,7 +209,9 @@ def robustness_rows(sources: list[AgentSource], conditions: dict[str, dict], *, 
 
     check_labels(sources)
     reuse = reusable(done, episodes=episodes)
-    loaded = [{seed: load_agent(p) for seed, p in s.agents.items()} for s in sources]  # all checked first
+    loaded = [
+        {seed: load_agent(p) for seed, p in s.agents.items()} for s in sources
+    ]  # all checked first
     rows = []
     for src, agents in zip(sources, loaded):
         path, seeds = recorded_path(src.path), ";".join(map(str, sorted(agents)))
@@ -161,14 +221,22 @@ def robustness_rows(sources: list[AgentSource], conditions: dict[str, dict], *, 
             if (path, name, seeds) in reuse:
                 rows.append({**reuse[(path, name, seeds)], "agent": src.label, **about})
                 continue
-            row = {"agent": src.label, "kind": kind, "condition": name, **about, "path": path,
-                   **evaluate_row(agents, condition, episodes=episodes, num_envs=num_envs)}
+            row = {
+                "agent": src.label,
+                "kind": kind,
+                "condition": name,
+                **about,
+                "path": path,
+                **evaluate_row(agents, condition, episodes=episodes, num_envs=num_envs),
+            }
             rows.append(row)
             if on_entry:
                 on_entry(rows)
             if log:
-                log(f"{src.label[:60]:60s} {name:18s} {row['mean']:8.1f} [{row['ci_low']:.1f}, {row['ci_high']:.1f}] "
-                    f"over {row['ci_over']}")
+                log(
+                    f"{src.label[:60]:60s} {name:18s} {row['mean']:8.1f} [{row['ci_low']:.1f}, {row['ci_high']:.1f}] "
+                    f"over {row['ci_over']}"
+                )
     return rows
 
 
@@ -199,8 +267,10 @@ def heatmap_figure(path, rows: list[dict], title: str | None = None):
     agents, conds, m = matrix(rows)
     if title is None:
         episodes = sorted({int(r["episodes"]) for r in rows})
-        title = (f"greedy return: mean over a row's seeds, each seed's agent on its own held-out episodes "
-                 f"({'/'.join(map(str, episodes))} per seed);\na row of one agent: the mean of its episodes")
+        title = (
+            f"greedy return: mean over a row's seeds, each seed's agent on its own held-out episodes "
+            f"({'/'.join(map(str, episodes))} per seed);\na row of one agent: the mean of its episodes"
+        )
     fig, ax = plt.subplots(figsize=(1.0 + 0.85 * len(conds), 1.2 + 0.45 * len(agents)))
     im = ax.imshow(m, cmap="RdYlGn", vmin=-150, vmax=250, aspect="auto")
     for i in range(len(agents)):
@@ -226,8 +296,16 @@ def write_robustness(out_dir, rows: list[dict], conditions: dict[str, dict], **s
     return out
 
 
-def run_robustness(sources: list[AgentSource], out_dir, *, conditions=None, episodes: int = 100,
-                   num_envs: int | None = None, log=print, resume: bool = False) -> list[dict]:
+def run_robustness(
+    sources: list[AgentSource],
+    out_dir,
+    *,
+    conditions=None,
+    episodes: int = 100,
+    num_envs: int | None = None,
+    log=print,
+    resume: bool = False,
+) -> list[dict]:
     """The matrix, one row per source; with resume, entries already in out_dir/robustness.csv
     (same file or cell, condition, seeds and episodes) are kept instead of re-evaluated. The
     CSV is rewritten after each entry, so a killed run resumes where it stopped."""
@@ -240,15 +318,34 @@ def run_robustness(sources: list[AgentSource], out_dir, *, conditions=None, epis
 
     def so_far(rows):  # the entries so far, and those of `done` still to come
         have = {(r["path"], r["condition"], r["seeds"]) for r in rows}
-        atomic_write_text(csv_path, rows_csv(rows + [d for d in done if (d["path"], d["condition"], d["seeds"])
-                                                      not in have]))
+        atomic_write_text(
+            csv_path,
+            rows_csv(
+                rows + [d for d in done if (d["path"], d["condition"], d["seeds"]) not in have]
+            ),
+        )
 
-    rows = robustness_rows(sources, conds, episodes=episodes, num_envs=num_envs, log=log, done=done,
-                           on_entry=so_far)
+    rows = robustness_rows(
+        sources, conds, episodes=episodes, num_envs=num_envs, log=log, done=done, on_entry=so_far
+    )
     kept = reusable(done, episodes=episodes)
-    rows_of = [{"label": s.label, "path": recorded_path(s.path), **s.about,
-                "agents": {str(k): recorded_path(p) for k, p in sorted(s.agents.items())}} for s in sources]
-    write_robustness(out_dir, rows, conds, sources=rows_of, episodes=episodes,
-                     reused_entries=sum(1 for r in rows if (r["path"], r["condition"], r["seeds"]) in kept),
-                     num_envs=num_envs, wall_time_s=round(time.perf_counter() - t0, 1))
+    rows_of = [
+        {
+            "label": s.label,
+            "path": recorded_path(s.path),
+            **s.about,
+            "agents": {str(k): recorded_path(p) for k, p in sorted(s.agents.items())},
+        }
+        for s in sources
+    ]
+    write_robustness(
+        out_dir,
+        rows,
+        conds,
+        sources=rows_of,
+        episodes=episodes,
+        reused_entries=sum(1 for r in rows if (r["path"], r["condition"], r["seeds"]) in kept),
+        num_envs=num_envs,
+        wall_time_s=round(time.perf_counter() - t0, 1),
+    )
     return rows

@@ -20,19 +20,21 @@ from pathlib import Path
 import numpy as np
 
 from jaxlander.agents.baselines import RandomAgent
-from jaxlander.env.make import make_vec_env
-from jaxlander.io import atomic_write_json, atomic_write_text
 from jaxlander.analysis.outputs import csv_text
-from jaxlander.provenance import provenance
+from jaxlander.env.make import make_vec_env
 from jaxlander.env.rollout import VecRollout
 from jaxlander.env.seeding import population_env_seeds
+from jaxlander.io import atomic_write_json, atomic_write_text
+from jaxlander.provenance import provenance
 
 ROOT = Path("results")
 SARSA = ROOT / "sarsa"
 ENVS_PER_SEED = 4
 
 
-def random_returns(seeds, episodes: int, envs_per_seed: int = ENVS_PER_SEED) -> dict[int, np.ndarray]:
+def random_returns(
+    seeds, episodes: int, envs_per_seed: int = ENVS_PER_SEED
+) -> dict[int, np.ndarray]:
     """Per-seed returns of the uniform random agent on the training env seeds."""
     env = make_vec_env(len(seeds) * envs_per_seed)
     try:
@@ -52,10 +54,16 @@ def run_random(seeds, episodes: int) -> None:
     rows = ((seed, i, f"{r:.4f}") for seed, rs in rets.items() for i, r in enumerate(rs))
     out = SARSA / "random"
     atomic_write_text(out / "returns.csv", csv_text(["seed", "episode", "return"], rows))
-    atomic_write_json(out / "provenance.json", provenance(
-        seeds=list(seeds), episodes=episodes, envs_per_seed=ENVS_PER_SEED,
-        wall_time_s=round(time.perf_counter() - t0, 2),
-        mean_return={str(s): float(r.mean()) for s, r in rets.items()}))
+    atomic_write_json(
+        out / "provenance.json",
+        provenance(
+            seeds=list(seeds),
+            episodes=episodes,
+            envs_per_seed=ENVS_PER_SEED,
+            wall_time_s=round(time.perf_counter() - t0, 2),
+            mean_return={str(s): float(r.mean()) for s, r in rets.items()},
+        ),
+    )
 
 
 def returns_by_seed(folder: Path) -> dict[int, np.ndarray]:
@@ -80,18 +88,32 @@ def figure(path: Path, names: list[str], title: str) -> None:
         if (folder / "returns.csv").is_file():
             groups[name] = read_returns(folder)
             prov = json.loads((folder / "provenance.json").read_text())
-            sources[name] = {k: prov.get(k) for k in ("command", "git_revision", "seeds", "wall_time_s", "date")}
+            sources[name] = {
+                k: prov.get(k) for k in ("command", "git_revision", "seeds", "wall_time_s", "date")
+            }
     compare_curves_figure(path, groups, curve="blocks", title=title)
-    atomic_write_json(path.with_suffix(".json"), provenance(
-        figure=path.name, curve="means of 100-episode blocks, mean over seeds, 95% t-interval band",
-        sources=sources, missing=[n for n in names if n not in groups]))
+    atomic_write_json(
+        path.with_suffix(".json"),
+        provenance(
+            figure=path.name,
+            curve="means of 100-episode blocks, mean over seeds, 95% t-interval band",
+            sources=sources,
+            missing=[n for n in names if n not in groups],
+        ),
+    )
 
 
 def run_figures() -> None:
-    figure(SARSA / "ours_vs_naive_vs_random.png", ["5x4y", "naive", "random"],
-           "Sarsa: 5x4y vs naive discretisation vs random")
-    figure(SARSA / "schemes.png", ["5x4y", "7x5y", "3x3y", "1x1y", "naive"],
-           "Sarsa: discretisation schemes")
+    figure(
+        SARSA / "ours_vs_naive_vs_random.png",
+        ["5x4y", "naive", "random"],
+        "Sarsa: 5x4y vs naive discretisation vs random",
+    )
+    figure(
+        SARSA / "schemes.png",
+        ["5x4y", "7x5y", "3x3y", "1x1y", "naive"],
+        "Sarsa: discretisation schemes",
+    )
 
 
 def block_stats(returns: np.ndarray, block: int = 100) -> dict[str, float]:
@@ -99,8 +121,12 @@ def block_stats(returns: np.ndarray, block: int = 100) -> dict[str, float]:
     figure a single-run paper reports), its last block, and the mean of the last 10 blocks."""
     n = returns.size // block
     blocks = returns[: n * block].reshape(n, block).mean(axis=1)
-    return {"best_block": float(blocks.max()), "best_block_index": int(blocks.argmax()),
-            "last_block": float(blocks[-1]), "last_10_blocks": float(blocks[-10:].mean())}
+    return {
+        "best_block": float(blocks.max()),
+        "best_block_index": int(blocks.argmax()),
+        "last_block": float(blocks[-1]),
+        "last_10_blocks": float(blocks[-10:].mean()),
+    }
 
 
 def run_curves(folders: list[Path], out: Path) -> list[dict]:
@@ -110,15 +136,32 @@ def run_curves(folders: list[Path], out: Path) -> list[dict]:
     for folder in folders:
         ev = json.loads((folder / "evaluation.json").read_text())
         for seed, rets in returns_by_seed(folder).items():
-            rows.append({"run": str(folder), "seed": seed, "episodes": rets.size, **block_stats(rets),
-                         "greedy_heldout": ev["per_seed"][str(seed)]["mean"]})
+            rows.append(
+                {
+                    "run": str(folder),
+                    "seed": seed,
+                    "episodes": rets.size,
+                    **block_stats(rets),
+                    "greedy_heldout": ev["per_seed"][str(seed)]["mean"],
+                }
+            )
     cols = list(rows[0]) if rows else ["run"]
-    atomic_write_text(out, csv_text(cols, ([r[c] if not isinstance(r[c], float) else f"{r[c]:.2f}"
-                                             for c in cols] for r in rows)))
-    atomic_write_json(out.with_suffix(".json"), provenance(
-        table=out.name, runs=[str(f) for f in folders],
-        columns="best/last 100-episode block mean of the training returns, mean of the last 10 "
-                "blocks, and the held-out greedy mean over 100 episodes"))
+    atomic_write_text(
+        out,
+        csv_text(
+            cols,
+            ([r[c] if not isinstance(r[c], float) else f"{r[c]:.2f}" for c in cols] for r in rows),
+        ),
+    )
+    atomic_write_json(
+        out.with_suffix(".json"),
+        provenance(
+            table=out.name,
+            runs=[str(f) for f in folders],
+            columns="best/last 100-episode block mean of the training returns, mean of the last 10 "
+            "blocks, and the held-out greedy mean over 100 episodes",
+        ),
+    )
     return rows
 
 
@@ -135,20 +178,32 @@ def run_agent(scheme: str = "5x4y", run: Path | None = None, name: str | None = 
     shutil.copyfile(folder / ev["agent_files"][best], tmp)
     tmp.replace(dest)
     train_prov = json.loads((folder / "provenance.json").read_text())
-    atomic_write_json(dest.with_suffix(".json"), provenance(
-        agent=dest.name, chosen_seed=int(best),
-        choice="the seed with the highest greedy mean over its 100 held-out evaluation episodes",
-        per_seed=ev["per_seed"], mean_over_seeds=ev["mean_over_seeds"],
-        ci_over_seeds=[ev["ci_low_over_seeds"], ev["ci_high_over_seeds"]],
-        source=str(folder / ev["agent_files"][best]),
-        training={k: train_prov.get(k) for k in ("command", "git_revision", "seeds", "wall_time_s", "date")}))
+    atomic_write_json(
+        dest.with_suffix(".json"),
+        provenance(
+            agent=dest.name,
+            chosen_seed=int(best),
+            choice="the seed with the highest greedy mean over its 100 held-out evaluation episodes",
+            per_seed=ev["per_seed"],
+            mean_over_seeds=ev["mean_over_seeds"],
+            ci_over_seeds=[ev["ci_low_over_seeds"], ev["ci_high_over_seeds"]],
+            source=str(folder / ev["agent_files"][best]),
+            training={
+                k: train_prov.get(k)
+                for k in ("command", "git_revision", "seeds", "wall_time_s", "date")
+            },
+        ),
+    )
 
 
 def main(argv=None) -> int:
     from jaxlander.train.arguments import parse_seeds
 
-    p = argparse.ArgumentParser(prog="python -m jaxlander.analysis.sarsa_results", description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = argparse.ArgumentParser(
+        prog="python -m jaxlander.analysis.sarsa_results",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     sub = p.add_subparsers(dest="what", required=True)
     r = sub.add_parser("random")
     r.add_argument("--episodes", type=int, default=10_000)
@@ -156,8 +211,12 @@ def main(argv=None) -> int:
     sub.add_parser("figures")
     a = sub.add_parser("agent")
     a.add_argument("--scheme", default="5x4y")
-    a.add_argument("--run", type=Path, default=None, help="run folder (default results/sarsa/SCHEME)")
-    a.add_argument("--name", default=None, help="agent file name without .npz (default sarsa-SCHEME)")
+    a.add_argument(
+        "--run", type=Path, default=None, help="run folder (default results/sarsa/SCHEME)"
+    )
+    a.add_argument(
+        "--name", default=None, help="agent file name without .npz (default sarsa-SCHEME)"
+    )
     c = sub.add_parser("curves", help="training-curve block statistics beside held-out scores")
     c.add_argument("folders", nargs="+", type=Path, help="run folders of `train sarsa`")
     c.add_argument("--out", type=Path, default=SARSA / "curve_stats.csv")
@@ -168,8 +227,10 @@ def main(argv=None) -> int:
         run_figures()
     elif args.what == "curves":
         for row in run_curves(args.folders, args.out):
-            print(f"{row['run']} seed {row['seed']}: best block {row['best_block']:.1f}, last 10 "
-                  f"blocks {row['last_10_blocks']:.1f}, held-out greedy {row['greedy_heldout']:.1f}")
+            print(
+                f"{row['run']} seed {row['seed']}: best block {row['best_block']:.1f}, last 10 "
+                f"blocks {row['last_10_blocks']:.1f}, held-out greedy {row['greedy_heldout']:.1f}"
+            )
     else:
         run_agent(args.scheme, args.run, args.name)
     return 0

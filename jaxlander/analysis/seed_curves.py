@@ -28,7 +28,9 @@ class SeedCurve:
     group: str  # the curve (cell) it belongs to: a Reference's `group` names it
     seed: int
     returns: np.ndarray  # (episodes,)
-    steps: np.ndarray | None = None  # (episodes,) env steps when each episode ended; None: x is the episode
+    steps: np.ndarray | None = (
+        None  # (episodes,) env steps when each episode ended; None: x is the episode
+    )
 
 
 def _xy(c: SeedCurve, curve: str) -> tuple[np.ndarray, np.ndarray]:
@@ -40,33 +42,55 @@ def _seed_label(c: SeedCurve, y: np.ndarray, ylim, x_unit: str, x_left: float | 
     """A seed's own legend entry when it diverged or leaves the axis; None for the others."""
     words = []
     if ends_below_start(c.returns, WINDOW):
-        words.append(f"diverged (first {WINDOW} episodes {c.returns[:WINDOW].mean():.0f}, "
-                     f"last {WINDOW} {c.returns[-WINDOW:].mean():.0f})")
+        words.append(
+            f"diverged (first {WINDOW} episodes {c.returns[:WINDOW].mean():.0f}, "
+            f"last {WINDOW} {c.returns[-WINDOW:].mean():.0f})"
+        )
     if x_left is not None:
         low = float(y.min()) < ylim[0]
-        at = f"{x_left / 1000:,.0f}k env steps" if x_unit == "env steps" else f"episode {x_left:,.0f}"
-        words.append(f"{'below' if low else 'above'} the axis from {at}, "
-                     f"{'down' if low else 'up'} to {(y.min() if low else y.max()):.0f}")
+        at = (
+            f"{x_left / 1000:,.0f}k env steps"
+            if x_unit == "env steps"
+            else f"episode {x_left:,.0f}"
+        )
+        words.append(
+            f"{'below' if low else 'above'} the axis from {at}, "
+            f"{'down' if low else 'up'} to {(y.min() if low else y.max()):.0f}"
+        )
     return f"{c.hue}, seed {c.seed}: " + "; ".join(words) if words else None
 
 
-def draw(path, curves: list[SeedCurve], *, title: str, curve: str = "rolling", ylim=None,
-         references=(), panel_titles: dict | None = None, x_label: str = "training episode",
-         hline: float | None = SOLVED) -> None:
+def draw(
+    path,
+    curves: list[SeedCurve],
+    *,
+    title: str,
+    curve: str = "rolling",
+    ylim=None,
+    references=(),
+    panel_titles: dict | None = None,
+    x_label: str = "training episode",
+    hline: float | None = SOLVED,
+) -> None:
     """One axes per panel (shared y), one thin line per seed, the paper's `references`."""
     plt = _pyplot()
     panels = list(dict.fromkeys(c.panel for c in curves))
     hues = list(dict.fromkeys(c.hue for c in curves))
     colors = {h: f"C{j}" for j, h in enumerate(hues)}
-    fig, axes = plt.subplots(1, len(panels), sharey=True, squeeze=False, figsize=(1.5 + 5 * len(panels), 4.4))
+    fig, axes = plt.subplots(
+        1, len(panels), sharey=True, squeeze=False, figsize=(1.5 + 5 * len(panels), 4.4)
+    )
     axes = dict(zip(panels, axes[0]))
     for c in curves:
         _draw_seed(axes[c.panel], c, curve, colors[c.hue], ylim)
     _draw_references(axes, references, {c.group: c for c in curves}, colors)
     for panel, ax in axes.items():
         _finish(ax, (panel_titles or {}).get(panel, panel), x_label, ylim, hline)
-    next(iter(axes.values())).set_ylabel(f"mean of previous {WINDOW} episodes" if curve == "rolling"
-                                         else "mean of 100-episode blocks")
+    next(iter(axes.values())).set_ylabel(
+        f"mean of previous {WINDOW} episodes"
+        if curve == "rolling"
+        else "mean of 100-episode blocks"
+    )
     if ylim is not None:
         title += f"\n(y axis clipped to [{ylim[0]:g}, {ylim[1]:g}]; a triangle marks where a seed leaves it)"
     fig.subplots_adjust(top=0.9 - 0.045 * (title.count("\n") + 1))
@@ -79,15 +103,32 @@ def draw(path, curves: list[SeedCurve], *, title: str, curve: str = "rolling", y
 def _draw_seed(ax, c: SeedCurve, curve: str, color: str, ylim) -> None:
     """A thin line; dash-dotted and named when it diverged, marked where it leaves `ylim`."""
     x, y = _xy(c, curve)
-    outside = np.flatnonzero((y < ylim[0]) | (y > ylim[1])) if ylim is not None else np.array([], int)
+    outside = (
+        np.flatnonzero((y < ylim[0]) | (y > ylim[1])) if ylim is not None else np.array([], int)
+    )
     x_left = float(x[outside[0]]) if outside.size else None
     own = _seed_label(c, y, ylim, "env steps" if c.steps is not None else "episodes", x_left)
-    ax.plot(x, y, color=color, lw=0.9, alpha=0.85, ls="-." if own and "diverged" in own else "-",
-            label=own or f"{c.hue} (each seed one line)")
+    ax.plot(
+        x,
+        y,
+        color=color,
+        lw=0.9,
+        alpha=0.85,
+        ls="-." if own and "diverged" in own else "-",
+        label=own or f"{c.hue} (each seed one line)",
+    )
     if x_left is not None:
         edge = ylim[0] if y[outside[0]] < ylim[0] else ylim[1]
-        ax.scatter([x_left], [edge], marker="v" if edge == ylim[0] else "^", s=45, color=color,
-                   edgecolor="black", zorder=4, clip_on=False)
+        ax.scatter(
+            [x_left],
+            [edge],
+            marker="v" if edge == ylim[0] else "^",
+            s=45,
+            color=color,
+            edgecolor="black",
+            zorder=4,
+            clip_on=False,
+        )
 
 
 def _draw_references(axes: dict, references, groups: dict, colors: dict) -> None:
@@ -99,8 +140,14 @@ def _draw_references(axes: dict, references, groups: dict, colors: dict) -> None
         of = groups.get(ref.group)
         for panel, ax in axes.items():
             if of is None or of.panel == panel:
-                ax.axhline(ref.y, color=colors[of.hue] if of else "black", ls="--", lw=1.3, label=ref.label,
-                           zorder=2.5)
+                ax.axhline(
+                    ref.y,
+                    color=colors[of.hue] if of else "black",
+                    ls="--",
+                    lw=1.3,
+                    label=ref.label,
+                    zorder=2.5,
+                )
 
 
 def _finish(ax, title: str, x_label: str, ylim, hline) -> None:
@@ -124,7 +171,16 @@ def _one_legend(axes: list, hues: list[str]) -> None:
     for ax in axes:
         for handle, label in zip(*ax.get_legend_handles_labels()):
             entries.setdefault(label, handle)
-    rank = {f"{h} (each seed one line)": 0 for h in hues} | {lb: 1 for lb in entries if ", seed " in lb}
+    rank = {f"{h} (each seed one line)": 0 for h in hues} | {
+        lb: 1 for lb in entries if ", seed " in lb
+    }
     entries = dict(sorted(entries.items(), key=lambda e: rank.get(e[0], 2)))
-    axes[-1].legend(list(entries.values()), list(entries), fontsize=7.5, loc="upper left",
-                    bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0, frameon=False)
+    axes[-1].legend(
+        list(entries.values()),
+        list(entries),
+        fontsize=7.5,
+        loc="upper left",
+        bbox_to_anchor=(1.02, 1.0),
+        borderaxespad=0.0,
+        frameon=False,
+    )

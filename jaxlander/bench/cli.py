@@ -1,10 +1,10 @@
 """Benchmarks: `python -m jaxlander.bench {env,dqn,e2e,replay,soak} ...`.
 
-  env  env steps/s of every backend beside the plain gymnasium reference (jaxlander/bench/env.py)
-  dqn  DQN learner timings (jaxlander/bench/dqn.py; its own arguments follow `dqn`)
-  e2e  one Sarsa or DQN training run per env backend, side by side (jaxlander/bench/e2e.py)
-  replay  us per DQN update and store call, per replay capacity (jaxlander/bench/replay.py)
-  soak  SIGKILL a sweep / training run at random moments, resume, compare (jaxlander/bench/soak.py)
+env  env steps/s of every backend beside the plain gymnasium reference (jaxlander/bench/env.py)
+dqn  DQN learner timings (jaxlander/bench/dqn.py; its own arguments follow `dqn`)
+e2e  one Sarsa or DQN training run per env backend, side by side (jaxlander/bench/e2e.py)
+replay  us per DQN update and store call, per replay capacity (jaxlander/bench/replay.py)
+soak  SIGKILL a sweep / training run at random moments, resume, compare (jaxlander/bench/soak.py)
 """
 
 from __future__ import annotations
@@ -16,19 +16,36 @@ import sys
 def build_parser() -> argparse.ArgumentParser:
     from jaxlander.bench import env as bench_env
 
-    parser = argparse.ArgumentParser(prog="python -m jaxlander.bench", description=__doc__.split("\n\n")[0])
+    parser = argparse.ArgumentParser(
+        prog="python -m jaxlander.bench", description=__doc__.split("\n\n")[0]
+    )
     sub = parser.add_subparsers(dest="what", required=True, metavar="{env,dqn,e2e,replay,soak}")
     env = sub.add_parser("env", help="env steps/s per backend and uncertainty, with ratios")
     bench_env.add_arguments(env)
-    sub.add_parser("dqn", help="DQN learner timings (arguments: python -m jaxlander.bench dqn --help)",
-                   add_help=False)
-    sub.add_parser("e2e", help="a training run per env backend, side by side (arguments: "
-                               "python -m jaxlander.bench e2e --help)", add_help=False)
-    sub.add_parser("replay", help="us per update and store call per replay capacity (arguments: "
-                                  "python -m jaxlander.bench replay --help)", add_help=False)
-    sub.add_parser("soak", help="kill a sweep or training run at random moments, resume it, compare it "
-                                "with an uninterrupted one (arguments: python -m jaxlander.bench soak "
-                                "--help)", add_help=False)
+    sub.add_parser(
+        "dqn",
+        help="DQN learner timings (arguments: python -m jaxlander.bench dqn --help)",
+        add_help=False,
+    )
+    sub.add_parser(
+        "e2e",
+        help="a training run per env backend, side by side (arguments: "
+        "python -m jaxlander.bench e2e --help)",
+        add_help=False,
+    )
+    sub.add_parser(
+        "replay",
+        help="us per update and store call per replay capacity (arguments: "
+        "python -m jaxlander.bench replay --help)",
+        add_help=False,
+    )
+    sub.add_parser(
+        "soak",
+        help="kill a sweep or training run at random moments, resume it, compare it "
+        "with an uninterrupted one (arguments: python -m jaxlander.bench soak "
+        "--help)",
+        add_help=False,
+    )
     return parser
 
 
@@ -41,7 +58,10 @@ def main(argv: list[str] | None = None) -> int:
         try:
             from jaxlander.bench import dqn as bench_dqn
         except ImportError as err:
-            print(f"python -m jaxlander.bench dqn: jaxlander.bench.dqn is not available ({err})", file=sys.stderr)
+            print(
+                f"python -m jaxlander.bench dqn: jaxlander.bench.dqn is not available ({err})",
+                file=sys.stderr,
+            )
             return 2
         return bench_dqn.main(argv[1:]) or 0
     if argv[:1] == ["e2e"]:

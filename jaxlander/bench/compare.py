@@ -60,19 +60,30 @@ def same_file(name: str, a: bytes, b: bytes) -> bool:
     if name.endswith(".npz"):
         x, y = _npz(a), _npz(b)
         return x.keys() == y.keys() and all(
-            (x[k] == y[k]) if k == "__meta__" else (x[k].dtype == y[k].dtype and np.array_equal(x[k], y[k]))
-            for k in x)
+            (x[k] == y[k])
+            if k == "__meta__"
+            else (x[k].dtype == y[k].dtype and np.array_equal(x[k], y[k]))
+            for k in x
+        )
     return False
 
 
 def compare(clean: Path, killed: Path) -> tuple[list[str], int]:
     """(differences, files compared) between two output folders."""
+
     def files(root):
-        return {p.relative_to(root).as_posix(): p for p in root.rglob("*") if p.is_file() and p.name not in SKIPPED}
+        return {
+            p.relative_to(root).as_posix(): p
+            for p in root.rglob("*")
+            if p.is_file() and p.name not in SKIPPED
+        }
 
     a, b = files(clean), files(killed)
     diffs = [f"only in the uninterrupted run: {k}" for k in sorted(a.keys() - b.keys())]
     diffs += [f"only in the killed run: {k}" for k in sorted(b.keys() - a.keys())]
-    diffs += [f"differs: {k}" for k in sorted(a.keys() & b.keys()) if not same_file(k, a[k].read_bytes(),
-                                                                                     b[k].read_bytes())]
+    diffs += [
+        f"differs: {k}"
+        for k in sorted(a.keys() & b.keys())
+        if not same_file(k, a[k].read_bytes(), b[k].read_bytes())
+    ]
     return diffs, len(a.keys() & b.keys())

@@ -26,9 +26,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--preset", choices=sorted(PRESETS), default="fast")
     p.add_argument("--hidden", type=parse_hidden, default=None)
     p.add_argument("--seeds", type=parse_seeds, default=(0, 1, 2, 3, 4))
-    p.add_argument("--total-steps", type=int, default=None, help="give up after this many env steps")
-    p.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE",
-                   help="override a DQNConfig field (repeatable), e.g. --set lr=0.002")
+    p.add_argument(
+        "--total-steps", type=int, default=None, help="give up after this many env steps"
+    )
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="FIELD=VALUE",
+        help="override a DQNConfig field (repeatable), e.g. --set lr=0.002",
+    )
     p.add_argument("--sync-dispatch", action="store_true", help="jax CPU async dispatch off")
     p.add_argument("--micro", action="store_true", help="also time act, update and gradient steps")
     p.add_argument("--out", default=None, help="write bench.json (+ provenance) here")
@@ -73,9 +80,13 @@ def micro(config, repeats: int = 200) -> dict:
         pop = make_population(replace(config, grad_steps=k).learner_spec)
         state = [pop.init(jax.random.split(jax.random.key(0), 1))]
         n = config.envs_per_seed * config.train_every
-        batch = replay.Batch(np.zeros((1, n, 8), np.float32), np.zeros((1, n), np.int32),
-                             np.zeros((1, n), np.float32), np.zeros((1, n, 8), np.float32),
-                             np.zeros((1, n), bool))
+        batch = replay.Batch(
+            np.zeros((1, n, 8), np.float32),
+            np.zeros((1, n), np.int32),
+            np.zeros((1, n), np.float32),
+            np.zeros((1, n, 8), np.float32),
+            np.zeros((1, n), bool),
+        )
         valid = np.ones((1, n), bool)
 
         def update():
@@ -83,21 +94,26 @@ def micro(config, repeats: int = 200) -> dict:
             return state[0].grad_steps
 
         figures[f"update_call_K{k}_us"] = round(timed(update, repeats), 1)
-    figures["grad_step_us"] = round(figures[f"update_call_K{config.grad_steps}_us"] / config.grad_steps, 1)
+    figures["grad_step_us"] = round(
+        figures[f"update_call_K{config.grad_steps}_us"] / config.grad_steps, 1
+    )
     params = jax.tree.map(np.array, state[0].params)
     keys = jax.random.split(jax.random.key(1), 1)
     obs = np.zeros((1, config.envs_per_seed, 8), np.float32)
     eps = np.full(1, 0.1, np.float32)
     figures[f"act_call_{config.envs_per_seed}envs_us"] = round(
-        timed(lambda: np.asarray(pop.act(params, obs, keys, eps)[0]), repeats * 5), 1)
+        timed(lambda: np.asarray(pop.act(params, obs, keys, eps)[0]), repeats * 5), 1
+    )
     return figures
 
 
 def solve_fields(result, seed: int) -> dict:
     """When a single-seed stop_on_solve run solved: wall-clock seconds and env steps (or None)."""
     solve = result.extra["solve"][str(seed)]
-    return {"seconds_to_solve": solve["wall_s"] if solve else None,
-            "env_steps_to_solve": solve["env_steps"] if solve else None}
+    return {
+        "seconds_to_solve": solve["wall_s"] if solve else None,
+        "env_steps_to_solve": solve["env_steps"] if solve else None,
+    }
 
 
 def median_seconds_to_solve(seconds: list) -> float | None:
@@ -133,28 +149,56 @@ def main(argv: list[str] | None = None) -> int:
         r = train_dqn(config, [seed], options, progress=False, backend=args.backend)
         solve = r.extra["solve"][str(seed)]
         evals = r.runs[0].evaluations
-        row = {"seed": seed, "solved": solve is not None, **solve_fields(r, seed),
-               "solving_eval": solve, "wall_s": round(r.wall_time_s, 2), "env_steps": r.env_steps,
-               "steps_per_s": r.extra["steps_per_s"], "evaluations": len(evals),
-               "best_eval": max((e["mean"] for e in evals), default=None),
-               "seconds_by_phase": r.extra["seconds_by_phase"]}
+        row = {
+            "seed": seed,
+            "solved": solve is not None,
+            **solve_fields(r, seed),
+            "solving_eval": solve,
+            "wall_s": round(r.wall_time_s, 2),
+            "env_steps": r.env_steps,
+            "steps_per_s": r.extra["steps_per_s"],
+            "evaluations": len(evals),
+            "best_eval": max((e["mean"] for e in evals), default=None),
+            "seconds_by_phase": r.extra["seconds_by_phase"],
+        }
         rows.append(row)
-        when = (f"solved {solve['wall_s']:7.1f} s {solve['env_steps']:7d} steps (eval {solve['mean']:.1f})"
-                if solve else f"not solved in {r.env_steps} steps, best eval {row['best_eval']}")
-        print(f"seed {seed}: {when}; {r.extra['steps_per_s']:.0f} steps/s, {len(evals)} evals, "
-              f"phases {json.dumps(r.extra['seconds_by_phase'])}", flush=True)
+        when = (
+            f"solved {solve['wall_s']:7.1f} s {solve['env_steps']:7d} steps (eval {solve['mean']:.1f})"
+            if solve
+            else f"not solved in {r.env_steps} steps, best eval {row['best_eval']}"
+        )
+        print(
+            f"seed {seed}: {when}; {r.extra['steps_per_s']:.0f} steps/s, {len(evals)} evals, "
+            f"phases {json.dumps(r.extra['seconds_by_phase'])}",
+            flush=True,
+        )
     solved = [r for r in rows if r["solved"]]
-    summary = {"seeds": len(rows), "solved": len(solved),
-               "median_seconds_to_solve": median_seconds_to_solve([r["seconds_to_solve"] for r in rows]),
-               "median_env_steps_to_solve": float(np.median([r["env_steps_to_solve"] for r in solved])) if solved else None}
-    print(f"solved {len(solved)}/{len(rows)}; median seconds to solve "
-          f"{summary['median_seconds_to_solve']} (None: half or more unsolved), "
-          f"median env steps {summary['median_env_steps_to_solve']}")
+    summary = {
+        "seeds": len(rows),
+        "solved": len(solved),
+        "median_seconds_to_solve": median_seconds_to_solve([r["seconds_to_solve"] for r in rows]),
+        "median_env_steps_to_solve": float(np.median([r["env_steps_to_solve"] for r in solved]))
+        if solved
+        else None,
+    }
+    print(
+        f"solved {len(solved)}/{len(rows)}; median seconds to solve "
+        f"{summary['median_seconds_to_solve']} (None: half or more unsolved), "
+        f"median env steps {summary['median_env_steps_to_solve']}"
+    )
     if args.out:
         from jaxlander.io import atomic_write_json
         from jaxlander.provenance import provenance
 
-        atomic_write_json(f"{args.out}/bench.json", {
-            "config": config.to_dict(), "env_options": options, "rows": rows, "summary": summary,
-            **({"micro": m} if args.micro else {}), "provenance": provenance()})
+        atomic_write_json(
+            f"{args.out}/bench.json",
+            {
+                "config": config.to_dict(),
+                "env_options": options,
+                "rows": rows,
+                "summary": summary,
+                **({"micro": m} if args.micro else {}),
+                "provenance": provenance(),
+            },
+        )
     return 0

@@ -58,25 +58,50 @@ def _names(choices):
         if bad:
             raise argparse.ArgumentTypeError(f"unknown {bad}; allowed: {','.join(choices)}")
         return names
+
     return parse
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--envs", type=_positive_ints, default=(1, 8, 32), help="numbers of sub-envs (default 1,8,32)")
-    parser.add_argument("--duration", type=_positive_float, default=0.4, help="seconds per timing (default 0.4)")
-    parser.add_argument("--rounds", type=int, default=3, choices=range(1, 21), metavar="1..20",
-                        help="interleaved rounds; the median is reported (default 3)")
-    parser.add_argument("--backends", type=_names(BACKEND_CHOICES), default=BACKEND_CHOICES,
-                        help="backends to time beside the reference (default all; envpool only if installed)")
-    parser.add_argument("--uncertainties", type=_names(tuple(UNCERTAINTIES)), default=tuple(UNCERTAINTIES),
-                        help="option sets (default clean,noise,failure,force,combined)")
+    parser.add_argument(
+        "--envs",
+        type=_positive_ints,
+        default=(1, 8, 32),
+        help="numbers of sub-envs (default 1,8,32)",
+    )
+    parser.add_argument(
+        "--duration", type=_positive_float, default=0.4, help="seconds per timing (default 0.4)"
+    )
+    parser.add_argument(
+        "--rounds",
+        type=int,
+        default=3,
+        choices=range(1, 21),
+        metavar="1..20",
+        help="interleaved rounds; the median is reported (default 3)",
+    )
+    parser.add_argument(
+        "--backends",
+        type=_names(BACKEND_CHOICES),
+        default=BACKEND_CHOICES,
+        help="backends to time beside the reference (default all; envpool only if installed)",
+    )
+    parser.add_argument(
+        "--uncertainties",
+        type=_names(tuple(UNCERTAINTIES)),
+        default=tuple(UNCERTAINTIES),
+        help="option sets (default clean,noise,failure,force,combined)",
+    )
 
 
 def _reference(n: int):
     import gymnasium as gym
     from gymnasium.vector import AutoresetMode, SyncVectorEnv
 
-    return SyncVectorEnv([lambda: gym.make("LunarLander-v3") for _ in range(n)], autoreset_mode=AutoresetMode.NEXT_STEP)
+    return SyncVectorEnv(
+        [lambda: gym.make("LunarLander-v3") for _ in range(n)],
+        autoreset_mode=AutoresetMode.NEXT_STEP,
+    )
 
 
 def configurations(args) -> list[dict]:
@@ -97,7 +122,11 @@ def configurations(args) -> list[dict]:
                     if unc == "clean":
                         print(f"skip {backend} with {n} env(s): {err}")
                     continue
-                configs.append(dict(n=n, backend=backend, unc=unc, env=make_vec_env(n, backend=backend, **opts)))
+                configs.append(
+                    dict(
+                        n=n, backend=backend, unc=unc, env=make_vec_env(n, backend=backend, **opts)
+                    )
+                )
     return configs
 
 
@@ -149,8 +178,10 @@ def measure(configs: list[dict], duration: float, rounds: int) -> None:
 def table(configs: list[dict]) -> str:
     ref = {c["n"]: c for c in configs if c["backend"] == "reference"}
     gym_same = {(c["n"], c["unc"]): c for c in configs if c["backend"] == "gymnasium"}
-    lines = [f"{'envs':>4}  {'backend':<10} {'options':<9} {'procs':>5} {'steps/s':>9} {'steps/cpu-s':>11} "
-             f"{'x ref':>6} {'x gym':>6} {'x ref wall':>10}"]
+    lines = [
+        f"{'envs':>4}  {'backend':<10} {'options':<9} {'procs':>5} {'steps/s':>9} {'steps/cpu-s':>11} "
+        f"{'x ref':>6} {'x gym':>6} {'x ref wall':>10}"
+    ]
     for c in configs:
         r, g = ref[c["n"]], gym_same.get((c["n"], c["unc"]))
         x_gym = "" if g is None else format(c["cpu_sps"] / g["cpu_sps"], "6.2f")
@@ -165,9 +196,13 @@ def run(args) -> int:
     from jaxlander.provenance import git_revision
 
     configs = configurations(args)
-    print(f"timing {len(configs)} setups x {args.rounds} rounds x {args.duration:g} s (random actions, seed 0)")
+    print(
+        f"timing {len(configs)} setups x {args.rounds} rounds x {args.duration:g} s (random actions, seed 0)"
+    )
     measure(configs, args.duration, args.rounds)
     print(table(configs))
-    print(f"git {git_revision()}; median of {args.rounds} interleaved rounds; "
-          "ref = gymnasium SyncVectorEnv, no wrappers")
+    print(
+        f"git {git_revision()}; median of {args.rounds} interleaved rounds; "
+        "ref = gymnasium SyncVectorEnv, no wrappers"
+    )
     return 0

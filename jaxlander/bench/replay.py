@@ -32,28 +32,70 @@ def _capacities(text: str) -> tuple[int, ...]:
     try:
         return tuple(_positive_int(t) for t in text.split(","))
     except argparse.ArgumentTypeError:
-        raise argparse.ArgumentTypeError(f"expected comma-separated integers >= 1, got {text!r}") from None
+        raise argparse.ArgumentTypeError(
+            f"expected comma-separated integers >= 1, got {text!r}"
+        ) from None
 
 
 def build_parser() -> argparse.ArgumentParser:
     from jaxlander.train.arguments import parse_hidden
     from jaxlander.train.dqn_config import PRESETS
 
-    p = argparse.ArgumentParser(prog="python -m jaxlander.bench replay", description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--preset", choices=sorted(PRESETS), default="paper", help="learner settings (default paper)")
-    p.add_argument("--capacities", type=_capacities, default=(100_000, 1_000_000),
-                   help="replay capacities per seed, comma-separated (default 100000,1000000)")
-    p.add_argument("--hidden", type=parse_hidden, default=None, help="hidden widths, e.g. 128 (default: the preset's)")
-    p.add_argument("--batch-size", type=_positive_int, default=None, help="minibatch (default: the preset's)")
-    p.add_argument("--grad-steps", type=_positive_int, default=None,
-                   help="gradient steps per update call (default: the preset's)")
-    p.add_argument("--chunk", type=_positive_int, default=None,
-                   help="transitions stored per call (default: the preset's envs_per_seed x train_every)")
-    p.add_argument("--seeds", type=_positive_int, default=1, help="population size: seeds vmapped together (default 1)")
-    p.add_argument("--repeats", type=_positive_int, default=200, help="calls per timing (default 200)")
-    p.add_argument("--rounds", type=int, default=3, choices=range(1, 21), metavar="1..20",
-                   help="interleaved rounds; the median is reported (default 3)")
+    p = argparse.ArgumentParser(
+        prog="python -m jaxlander.bench replay",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument(
+        "--preset",
+        choices=sorted(PRESETS),
+        default="paper",
+        help="learner settings (default paper)",
+    )
+    p.add_argument(
+        "--capacities",
+        type=_capacities,
+        default=(100_000, 1_000_000),
+        help="replay capacities per seed, comma-separated (default 100000,1000000)",
+    )
+    p.add_argument(
+        "--hidden",
+        type=parse_hidden,
+        default=None,
+        help="hidden widths, e.g. 128 (default: the preset's)",
+    )
+    p.add_argument(
+        "--batch-size", type=_positive_int, default=None, help="minibatch (default: the preset's)"
+    )
+    p.add_argument(
+        "--grad-steps",
+        type=_positive_int,
+        default=None,
+        help="gradient steps per update call (default: the preset's)",
+    )
+    p.add_argument(
+        "--chunk",
+        type=_positive_int,
+        default=None,
+        help="transitions stored per call (default: the preset's envs_per_seed x train_every)",
+    )
+    p.add_argument(
+        "--seeds",
+        type=_positive_int,
+        default=1,
+        help="population size: seeds vmapped together (default 1)",
+    )
+    p.add_argument(
+        "--repeats", type=_positive_int, default=200, help="calls per timing (default 200)"
+    )
+    p.add_argument(
+        "--rounds",
+        type=int,
+        default=3,
+        choices=range(1, 21),
+        metavar="1..20",
+        help="interleaved rounds; the median is reported (default 3)",
+    )
     p.add_argument("--out", default=None, help="write bench.json (+ provenance) here")
     return p
 
@@ -62,10 +104,16 @@ def settings(args) -> dict:
     from jaxlander.train.dqn_config import preset
 
     config = preset(args.preset)
-    return {"preset": args.preset, "hidden": list(args.hidden or config.hidden),
-            "batch_size": args.batch_size or config.batch_size, "grad_steps": args.grad_steps or config.grad_steps,
-            "chunk": args.chunk or config.envs_per_seed * config.train_every,
-            "seeds": args.seeds, "repeats": args.repeats, "rounds": args.rounds}
+    return {
+        "preset": args.preset,
+        "hidden": list(args.hidden or config.hidden),
+        "batch_size": args.batch_size or config.batch_size,
+        "grad_steps": args.grad_steps or config.grad_steps,
+        "chunk": args.chunk or config.envs_per_seed * config.train_every,
+        "seeds": args.seeds,
+        "repeats": args.repeats,
+        "rounds": args.rounds,
+    }
 
 
 def ring_copies(hlo_text: str, seeds: int, capacity: int) -> int:
@@ -76,8 +124,13 @@ def ring_copies(hlo_text: str, seeds: int, capacity: int) -> int:
 def spec_for(s: dict, capacity: int):
     from jaxlander.train.dqn_config import preset
 
-    return replace(preset(s["preset"]), buffer_size=capacity, hidden=tuple(s["hidden"]),
-                   batch_size=s["batch_size"], grad_steps=s["grad_steps"]).learner_spec
+    return replace(
+        preset(s["preset"]),
+        buffer_size=capacity,
+        hidden=tuple(s["hidden"]),
+        batch_size=s["batch_size"],
+        grad_steps=s["grad_steps"],
+    ).learner_spec
 
 
 def build(capacity: int, s: dict, start) -> dict:
@@ -92,17 +145,32 @@ def build(capacity: int, s: dict, start) -> dict:
 
     pop = make_population(spec_for(s, capacity))
     ring = jax.vmap(lambda _: replay.init(capacity))(np.arange(s["seeds"]))
-    state = jax.tree.map(lambda x: x.copy(), start._replace(replay=ring))  # own buffers: they are donated
+    state = jax.tree.map(
+        lambda x: x.copy(), start._replace(replay=ring)
+    )  # own buffers: they are donated
     rng = np.random.default_rng(0)
     shape = (s["seeds"], s["chunk"])
-    batch = replay.Batch(rng.normal(size=shape + (8,)).astype(np.float32), rng.integers(0, 4, shape).astype(np.int32),
-                         rng.normal(size=shape).astype(np.float32), rng.normal(size=shape + (8,)).astype(np.float32),
-                         rng.random(shape) < 0.1)
+    batch = replay.Batch(
+        rng.normal(size=shape + (8,)).astype(np.float32),
+        rng.integers(0, 4, shape).astype(np.int32),
+        rng.normal(size=shape).astype(np.float32),
+        rng.normal(size=shape + (8,)).astype(np.float32),
+        rng.random(shape) < 0.1,
+    )
     valid = np.ones(shape, bool)
     update = pop.update.lower(state, batch, valid).compile()
     store = pop.store.lower(state, batch, valid).compile()
-    return {"capacity": capacity, "state": state, "batch": batch, "valid": valid, "update": update, "store": store,
-            "ring_copies": ring_copies(update.as_text(), s["seeds"], capacity), "update_us": [], "store_us": []}
+    return {
+        "capacity": capacity,
+        "state": state,
+        "batch": batch,
+        "valid": valid,
+        "update": update,
+        "store": store,
+        "ring_copies": ring_copies(update.as_text(), s["seeds"], capacity),
+        "update_us": [],
+        "store_us": [],
+    }
 
 
 def time_calls(c: dict, name: str, repeats: int) -> float:
@@ -130,17 +198,29 @@ def measure(configs: list[dict], repeats: int, rounds: int) -> None:
 
 
 def rows(configs: list[dict]) -> list[dict]:
-    return [{"capacity": c["capacity"], "update_us": round(statistics.median(c["update_us"]), 1),
-             "store_us": round(statistics.median(c["store_us"]), 1), "ring_copies": c["ring_copies"],
-             "update_us_rounds": [round(x, 1) for x in c["update_us"]],
-             "store_us_rounds": [round(x, 1) for x in c["store_us"]]} for c in configs]
+    return [
+        {
+            "capacity": c["capacity"],
+            "update_us": round(statistics.median(c["update_us"]), 1),
+            "store_us": round(statistics.median(c["store_us"]), 1),
+            "ring_copies": c["ring_copies"],
+            "update_us_rounds": [round(x, 1) for x in c["update_us"]],
+            "store_us_rounds": [round(x, 1) for x in c["store_us"]],
+        }
+        for c in configs
+    ]
 
 
 def table(rows: list[dict]) -> str:
     first = rows[0]["update_us"]
-    lines = [f"{'capacity':>9} {'us/update':>10} {'us/store':>9} {'x update':>9} {'ring copies':>11}"]
-    lines += [f"{r['capacity']:>9} {r['update_us']:>10.1f} {r['store_us']:>9.1f} {r['update_us'] / first:>9.2f} "
-              f"{r['ring_copies']:>11}" for r in rows]
+    lines = [
+        f"{'capacity':>9} {'us/update':>10} {'us/store':>9} {'x update':>9} {'ring copies':>11}"
+    ]
+    lines += [
+        f"{r['capacity']:>9} {r['update_us']:>10.1f} {r['store_us']:>9.1f} {r['update_us'] / first:>9.2f} "
+        f"{r['ring_copies']:>11}"
+        for r in rows
+    ]
     return "\n".join(lines)
 
 
@@ -155,18 +235,28 @@ def main(argv: list[str] | None = None) -> int:
     t0 = time.perf_counter()
     start = make_population(spec_for(s, 1)).init(jax.random.split(jax.random.key(0), s["seeds"]))
     configs = [build(cap, s, start) for cap in args.capacities]
-    print(f"{s['preset']} learner, hidden {s['hidden']}: batch {s['batch_size']}, {s['grad_steps']} gradient "
-          f"step(s) and {s['chunk']} row(s) stored per call, {s['seeds']} seed(s); "
-          f"{args.rounds} rounds x {args.repeats} calls", flush=True)
+    print(
+        f"{s['preset']} learner, hidden {s['hidden']}: batch {s['batch_size']}, {s['grad_steps']} gradient "
+        f"step(s) and {s['chunk']} row(s) stored per call, {s['seeds']} seed(s); "
+        f"{args.rounds} rounds x {args.repeats} calls",
+        flush=True,
+    )
     measure(configs, args.repeats, args.rounds)
     result = rows(configs)
     print(table(result))
-    print(f"git {git_revision()}; median of {args.rounds} interleaved rounds; x update: against the first capacity")
+    print(
+        f"git {git_revision()}; median of {args.rounds} interleaved rounds; x update: against the first capacity"
+    )
     if args.out:
         from jaxlander.io import atomic_write_json
         from jaxlander.provenance import provenance
 
-        atomic_write_json(f"{args.out}/bench.json", {
-            "settings": s, "rows": result,
-            "provenance": provenance(wall_time_s=round(time.perf_counter() - t0, 2))})
+        atomic_write_json(
+            f"{args.out}/bench.json",
+            {
+                "settings": s,
+                "rows": result,
+                "provenance": provenance(wall_time_s=round(time.perf_counter() - t0, 2)),
+            },
+        )
     return 0

@@ -49,8 +49,30 @@ eval.num_envs = 2
 agent = [{ label = "sarsa", algorithm = "sarsa", sarsa.scheme = "1x1y" }, { label = "random", algorithm = "random" }]
 "env.failure" = [0.0, 0.1, 0.2]
 """
-SARSA = ("--scheme", "3x3y", "--episodes", "40", "--seeds", "0,1", "--envs-per-seed", "2", "--eval-episodes", "2")
-DQN = ("--hidden", "16", "--total-steps", "6000", "--envs-per-seed", "2", "--seeds", "0", "--eval-episodes", "2")
+SARSA = (
+    "--scheme",
+    "3x3y",
+    "--episodes",
+    "40",
+    "--seeds",
+    "0,1",
+    "--envs-per-seed",
+    "2",
+    "--eval-episodes",
+    "2",
+)
+DQN = (
+    "--hidden",
+    "16",
+    "--total-steps",
+    "6000",
+    "--envs-per-seed",
+    "2",
+    "--seeds",
+    "0",
+    "--eval-episodes",
+    "2",
+)
 KINDS = ("sweep", "sarsa", "dqn")
 
 
@@ -63,13 +85,28 @@ class Target:
     commit_dir: object  # out -> the folder a commit's temporaries appear in
     begins_commit: object  # file name -> whether it is the temporary a commit starts with
     leftover: object  # file name -> whether a killed commit leaves it behind
-    damaged_marks: tuple[str, ...]  # what the runs print when they find a damaged cell or checkpoint
+    damaged_marks: tuple[
+        str, ...
+    ]  # what the runs print when they find a damaged cell or checkpoint
 
 
 def sweep_target(sweep_file: Path, workers: int, executor: str = "local") -> Target:
     def argv(out):
-        return [sys.executable, "-m", "jaxlander.sweep", str(sweep_file), "--out", str(out), "--seeds", "0,1",
-                "--workers", str(workers), "--executor", executor, "--no-progress"]
+        return [
+            sys.executable,
+            "-m",
+            "jaxlander.sweep",
+            str(sweep_file),
+            "--out",
+            str(out),
+            "--seeds",
+            "0,1",
+            "--workers",
+            str(workers),
+            "--executor",
+            executor,
+            "--no-progress",
+        ]
 
     def is_tmp(name):
         return name.startswith(".tmp-")  # sweep/store.py: cells/.tmp-<hash>-XXXX/
@@ -81,14 +118,31 @@ def train_target(algorithm: str, settings: tuple[str, ...], every: str) -> Targe
     def argv(out):
         resume = any((Path(out) / n).is_file() for n in ("checkpoint.npz", "checkpoint.prev.npz"))
         where = ["--resume", str(out)] if resume else [*settings, "--out", str(out)]
-        return [sys.executable, "-m", "jaxlander", "train", algorithm, *where, "--checkpoint-every", every,
-                "--no-progress"]
+        return [
+            sys.executable,
+            "-m",
+            "jaxlander",
+            "train",
+            algorithm,
+            *where,
+            "--checkpoint-every",
+            every,
+            "--no-progress",
+        ]
 
     def leftover(name):  # io.atomic_write_bytes' temporaries of the two checkpoints
-        return name.startswith((".checkpoint.npz.", ".checkpoint.prev.npz.")) and name.endswith(".tmp")
+        return name.startswith((".checkpoint.npz.", ".checkpoint.prev.npz.")) and name.endswith(
+            ".tmp"
+        )
 
-    return Target(algorithm, argv, Path, lambda n: n.startswith(".checkpoint.npz.") and n.endswith(".tmp"),
-                  leftover, ("checkpoint not usable",))
+    return Target(
+        algorithm,
+        argv,
+        Path,
+        lambda n: n.startswith(".checkpoint.npz.") and n.endswith(".tmp"),
+        leftover,
+        ("checkpoint not usable",),
+    )
 
 
 @dataclass
@@ -111,7 +165,9 @@ class Soak:
 
 def _start(target: Target, out: Path, log: Path) -> subprocess.Popen:
     with open(log, "ab") as f:
-        return subprocess.Popen(target.argv(out), stdout=f, stderr=subprocess.STDOUT, start_new_session=True)
+        return subprocess.Popen(
+            target.argv(out), stdout=f, stderr=subprocess.STDOUT, start_new_session=True
+        )
 
 
 def _watch(proc, target: Target, out: Path, until: float, at_commit: int | None) -> str:
@@ -121,7 +177,9 @@ def _watch(proc, target: Target, out: Path, until: float, at_commit: int | None)
     while proc.poll() is None:
         if at_commit is not None:
             try:
-                seen.update(n for n in os.listdir(target.commit_dir(out)) if target.begins_commit(n))
+                seen.update(
+                    n for n in os.listdir(target.commit_dir(out)) if target.begins_commit(n)
+                )
             except FileNotFoundError:
                 pass
             if len(seen) >= at_commit:
@@ -152,7 +210,9 @@ class _Soaker:
         start = time.monotonic()
         proc = _start(self.target, self.clean, self.logs / f"{self.clean.name}.log")
         if proc.wait() != 0:
-            raise RuntimeError(f"the uninterrupted {self.target.name} run exited {proc.returncode}; see {self.logs}")
+            raise RuntimeError(
+                f"the uninterrupted {self.target.name} run exited {proc.returncode}; see {self.logs}"
+            )
         self.report.clean_wall_s = time.monotonic() - start
         return self.report.clean_wall_s
 
@@ -160,7 +220,9 @@ class _Soaker:
         """Start (or resume) the run in OUT and kill it: (killed, exit code, seconds it ran)."""
         r = self.report
         r.starts += 1
-        before = self.leftovers(out)  # an earlier kill's, if this start is killed before it cleans them
+        before = self.leftovers(
+            out
+        )  # an earlier kill's, if this start is killed before it cleans them
         start = time.monotonic()
         proc = _start(self.target, out, self.logs / f"{out.name}.log")
         if _watch(proc, self.target, out, start + wait_s, at_commit) == "exited":
@@ -188,7 +250,9 @@ class _Soaker:
         text = (self.logs / f"{out.name}.log").read_text(errors="replace")
         r.found_damaged += sum(text.count(mark) for mark in self.target.damaged_marks)
         if code != 0:
-            r.differences.append(f"{out.name}: a run exited {code}: {text.strip().splitlines()[-1:]}")
+            r.differences.append(
+                f"{out.name}: a run exited {code}: {text.strip().splitlines()[-1:]}"
+            )
             return
         diffs, n = compare(self.clean, out)
         r.differences += [f"{out.name}: {d}" for d in diffs]
@@ -197,16 +261,22 @@ class _Soaker:
             return
         r.runs_compared += 1
         r.files_compared += n
-        self.log(f"soak {r.kind}: {out.name} resumed to the end ({r.kills} kills so far): "
-                 f"{len(diffs)} differences in {n} files")
+        self.log(
+            f"soak {r.kind}: {out.name} resumed to the end ({r.kills} kills so far): "
+            f"{len(diffs)} differences in {n} files"
+        )
 
 
-def soak(target: Target, workdir: Path, *, kills: int, seed: int, at_commit: float, log=print) -> Soak:
+def soak(
+    target: Target, workdir: Path, *, kills: int, seed: int, at_commit: float, log=print
+) -> Soak:
     """Run TARGET once uninterrupted, then kill and resume runs until KILLS kills have landed;
     each killed run is resumed to the end and compared with the uninterrupted one. A random kill
     falls in (0, T), T the length of the latest run that finished unkilled from the start (the
     machine's load changes)."""
-    rng = np.random.default_rng([seed, KINDS.index(target.name) if target.name in KINDS else len(KINDS)])
+    rng = np.random.default_rng(
+        [seed, KINDS.index(target.name) if target.name in KINDS else len(KINDS)]
+    )
     s = _Soaker(target, workdir, log)
     t0 = time.monotonic()
     horizon = s.run_clean()
@@ -234,6 +304,7 @@ def soak(target: Target, workdir: Path, *, kills: int, seed: int, at_commit: flo
 
 # --- the command ----------------------------------------------------------------------------
 
+
 def _kind(text: str) -> str:
     if text not in KINDS:
         raise argparse.ArgumentTypeError(f"{text!r} is not one of {', '.join(KINDS)}")
@@ -241,31 +312,60 @@ def _kind(text: str) -> str:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="python -m jaxlander.bench soak", description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("kinds", nargs="*", type=_kind, default=[], metavar="KIND",
-                   help="sweep, sarsa and/or dqn (default all three)")
+    p = argparse.ArgumentParser(
+        prog="python -m jaxlander.bench soak",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument(
+        "kinds",
+        nargs="*",
+        type=_kind,
+        default=[],
+        metavar="KIND",
+        help="sweep, sarsa and/or dqn (default all three)",
+    )
     p.add_argument("--kills", type=int, default=30, help="kills of the sweep (default 30)")
-    p.add_argument("--train-kills", type=int, default=10, help="kills of each training run (default 10)")
+    p.add_argument(
+        "--train-kills", type=int, default=10, help="kills of each training run (default 10)"
+    )
     p.add_argument("--seed", type=int, default=0, help="seeds the kill moments (default 0)")
-    p.add_argument("--at-commit", type=float, default=0.3,
-                   help="share of the kills that wait for a commit to begin (default 0.3)")
-    p.add_argument("--sweep", type=Path, default=None, help="a sweep file (default: a built-in grid of six cells)")
+    p.add_argument(
+        "--at-commit",
+        type=float,
+        default=0.3,
+        help="share of the kills that wait for a commit to begin (default 0.3)",
+    )
+    p.add_argument(
+        "--sweep",
+        type=Path,
+        default=None,
+        help="a sweep file (default: a built-in grid of six cells)",
+    )
     p.add_argument("--workers", type=int, default=2, help="the sweep's pool workers (default 2)")
-    p.add_argument("--workdir", type=Path, default=None, help="where the runs write (default: a temporary folder)")
-    p.add_argument("--keep", action="store_true", help="keep the runs' folders (kept anyway on a difference)")
+    p.add_argument(
+        "--workdir",
+        type=Path,
+        default=None,
+        help="where the runs write (default: a temporary folder)",
+    )
+    p.add_argument(
+        "--keep", action="store_true", help="keep the runs' folders (kept anyway on a difference)"
+    )
     p.add_argument("--out", default=None, help="write soak.json (+ provenance) here")
     return p
 
 
 def summary_line(r: Soak, load: tuple[float, float]) -> str:
-    return (f"soak {r.kind}: {r.kills} kills ({r.aimed_at_commits} aimed at a commit), {r.during_commit} "
-            f"landed during a commit; {r.found_damaged} damaged cells or checkpoints found after them; "
-            f"{r.runs_compared} killed runs resumed to the end, {r.files_compared} files compared with the "
-            f"uninterrupted run's (and {r.never_killed} runs that ended before their kill): "
-            f"{len(r.differences)} differences; {r.starts} starts in {r.wall_s:.0f} s "
-            f"(uninterrupted {r.clean_wall_s:.1f} s); load average {load[0]:.1f} -> {load[1]:.1f} on "
-            f"{os.cpu_count()} CPUs")
+    return (
+        f"soak {r.kind}: {r.kills} kills ({r.aimed_at_commits} aimed at a commit), {r.during_commit} "
+        f"landed during a commit; {r.found_damaged} damaged cells or checkpoints found after them; "
+        f"{r.runs_compared} killed runs resumed to the end, {r.files_compared} files compared with the "
+        f"uninterrupted run's (and {r.never_killed} runs that ended before their kill): "
+        f"{len(r.differences)} differences; {r.starts} starts in {r.wall_s:.0f} s "
+        f"(uninterrupted {r.clean_wall_s:.1f} s); load average {load[0]:.1f} -> {load[1]:.1f} on "
+        f"{os.cpu_count()} CPUs"
+    )
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -277,14 +377,22 @@ def main(argv: list[str] | None = None) -> int:
     if sweep_file is None:
         sweep_file = workdir / "soak.toml"
         sweep_file.write_text(BUILTIN_SWEEP)
-    targets = {"sweep": lambda: sweep_target(sweep_file.resolve(), args.workers),
-               "sarsa": lambda: train_target("sarsa", SARSA, "1ep"),
-               "dqn": lambda: train_target("dqn", DQN, "1ep")}
+    targets = {
+        "sweep": lambda: sweep_target(sweep_file.resolve(), args.workers),
+        "sarsa": lambda: train_target("sarsa", SARSA, "1ep"),
+        "dqn": lambda: train_target("dqn", DQN, "1ep"),
+    }
     t0, reports, lines = time.perf_counter(), [], []
     for kind in dict.fromkeys(args.kinds):
         load = os.getloadavg()[0]
-        r = soak(targets[kind](), workdir, kills=args.kills if kind == "sweep" else args.train_kills,
-                 seed=args.seed, at_commit=args.at_commit, log=lambda m: print(m, file=sys.stderr, flush=True))
+        r = soak(
+            targets[kind](),
+            workdir,
+            kills=args.kills if kind == "sweep" else args.train_kills,
+            seed=args.seed,
+            at_commit=args.at_commit,
+            log=lambda m: print(m, file=sys.stderr, flush=True),
+        )
         lines.append(summary_line(r, (load, os.getloadavg()[0])))
         print(lines[-1], flush=True)
         for d in r.differences:
@@ -295,9 +403,17 @@ def main(argv: list[str] | None = None) -> int:
         from jaxlander.io import atomic_write_json
         from jaxlander.provenance import provenance
 
-        atomic_write_json(f"{args.out}/soak.json", {
-            "kinds": list(args.kinds), "seed": args.seed, "at_commit": args.at_commit, "lines": lines,
-            "reports": reports, "provenance": provenance(wall_time_s=round(time.perf_counter() - t0, 2))})
+        atomic_write_json(
+            f"{args.out}/soak.json",
+            {
+                "kinds": list(args.kinds),
+                "seed": args.seed,
+                "at_commit": args.at_commit,
+                "lines": lines,
+                "reports": reports,
+                "provenance": provenance(wall_time_s=round(time.perf_counter() - t0, 2)),
+            },
+        )
         print(json.dumps({"wrote": f"{args.out}/soak.json"}))
     if failed or args.keep:
         print(f"runs kept in {workdir}", file=sys.stderr)

@@ -67,7 +67,9 @@ def writable_file(path) -> None:
     from pathlib import Path
 
     if Path(path).is_dir():
-        raise UsageError(f"--out {path} is a folder; give a file name, e.g. {Path(path) / 'landing.gif'}")
+        raise UsageError(
+            f"--out {path} is a folder; give a file name, e.g. {Path(path) / 'landing.gif'}"
+        )
 
 
 def writable_folder(path) -> None:

@@ -20,18 +20,37 @@ examples:
 
 
 def add_parser(sub) -> None:
-    p = sub.add_parser("evaluate", help="score a saved agent: mean return over 100 unseen episodes, 95%% CI",
-                       description=DESCRIPTION, epilog=EPILOG,
-                       formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("path", metavar="AGENT.npz",
-                   help="a saved agent: OUT/agents/*.npz of `python -m jaxlander train`")
-    p.add_argument("--episodes", type=positive_int, default=100, metavar="N",
-                   help="episodes to play (default 100)")
-    p.add_argument("--seed", type=seed_int, default=0,
-                   help="which set of unseen episodes to play (default 0); the same seed gives the "
-                        "same episodes and the same score")
-    p.add_argument("--json", action="store_true",
-                   help="print the result as JSON (mean, CI, episodes, share >= 200, mean length)")
+    p = sub.add_parser(
+        "evaluate",
+        help="score a saved agent: mean return over 100 unseen episodes, 95%% CI",
+        description=DESCRIPTION,
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument(
+        "path",
+        metavar="AGENT.npz",
+        help="a saved agent: OUT/agents/*.npz of `python -m jaxlander train`",
+    )
+    p.add_argument(
+        "--episodes",
+        type=positive_int,
+        default=100,
+        metavar="N",
+        help="episodes to play (default 100)",
+    )
+    p.add_argument(
+        "--seed",
+        type=seed_int,
+        default=0,
+        help="which set of unseen episodes to play (default 0); the same seed gives the "
+        "same episodes and the same score",
+    )
+    p.add_argument(
+        "--json",
+        action="store_true",
+        help="print the result as JSON (mean, CI, episodes, share >= 200, mean length)",
+    )
     add_env_args(p)
     p.set_defaults(run=run)
 
@@ -42,7 +61,9 @@ def run(args) -> int:
 
     options = checked_env(args, min(args.episodes, DEFAULT_EVAL_ENVS))
     agent = load_agent(args.path)
-    result = evaluate(agent, episodes=args.episodes, seed=args.seed, backend=args.backend, **options)
+    result = evaluate(
+        agent, episodes=args.episodes, seed=args.seed, backend=args.backend, **options
+    )
     if args.json:
         from jaxlander.io import json_text
 

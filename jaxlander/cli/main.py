@@ -40,8 +40,12 @@ python -m jaxlander.sweep --help and python -m jaxlander.bench --help."""
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = Parser(prog="python -m jaxlander", description=DESCRIPTION, epilog=EPILOG,
-                    formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = Parser(
+        prog="python -m jaxlander",
+        description=DESCRIPTION,
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     for name in COMMAND_MODULES:
         importlib.import_module(name).add_parser(sub)

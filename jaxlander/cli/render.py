@@ -18,21 +18,48 @@ example:
 
 
 def add_parser(sub) -> None:
-    p = sub.add_parser("render", help="make a GIF of a saved agent landing (no display needed)",
-                       description=DESCRIPTION, epilog=EPILOG,
-                       formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("path", metavar="AGENT.npz",
-                   help="a saved agent: OUT/agents/*.npz of `python -m jaxlander train`")
-    p.add_argument("--out", required=True, metavar="FILE.gif", help="the GIF to write (folders are created)")
-    p.add_argument("--episodes", type=positive_int, default=1, metavar="N",
-                   help="episodes to show, one after the other (default 1)")
-    p.add_argument("--seed", type=seed_int, default=0,
-                   help="which set of unseen episodes to play, as in `evaluate` (default 0)")
-    p.add_argument("--fps", type=int_range(1, 100), default=25,
-                   help="frames per second of the GIF, 1 to 100 (default 25)")
-    p.add_argument("--frame-skip", type=positive_int, default=2, metavar="N",
-                   help="keep every N-th frame of the episode: 1 is smoothest, larger makes a smaller "
-                        "file (default 2)")
+    p = sub.add_parser(
+        "render",
+        help="make a GIF of a saved agent landing (no display needed)",
+        description=DESCRIPTION,
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument(
+        "path",
+        metavar="AGENT.npz",
+        help="a saved agent: OUT/agents/*.npz of `python -m jaxlander train`",
+    )
+    p.add_argument(
+        "--out", required=True, metavar="FILE.gif", help="the GIF to write (folders are created)"
+    )
+    p.add_argument(
+        "--episodes",
+        type=positive_int,
+        default=1,
+        metavar="N",
+        help="episodes to show, one after the other (default 1)",
+    )
+    p.add_argument(
+        "--seed",
+        type=seed_int,
+        default=0,
+        help="which set of unseen episodes to play, as in `evaluate` (default 0)",
+    )
+    p.add_argument(
+        "--fps",
+        type=int_range(1, 100),
+        default=25,
+        help="frames per second of the GIF, 1 to 100 (default 25)",
+    )
+    p.add_argument(
+        "--frame-skip",
+        type=positive_int,
+        default=2,
+        metavar="N",
+        help="keep every N-th frame of the episode: 1 is smoothest, larger makes a smaller "
+        "file (default 2)",
+    )
     add_env_args(p, backend=False)
     p.set_defaults(run=run)
 
@@ -43,7 +70,14 @@ def run(args) -> int:
 
     writable_file(args.out)
     options = checked_env(args)
-    returns = render_gif(load_agent(args.path), args.out, episodes=args.episodes, seed=args.seed,
-                         fps=args.fps, frame_skip=args.frame_skip, **options)
+    returns = render_gif(
+        load_agent(args.path),
+        args.out,
+        episodes=args.episodes,
+        seed=args.seed,
+        fps=args.fps,
+        frame_skip=args.frame_skip,
+        **options,
+    )
     print(f"wrote {args.out}: returns " + ", ".join(f"{r:.1f}" for r in returns))
     return 0

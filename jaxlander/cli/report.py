@@ -15,13 +15,27 @@ provenance.json and writes one file, ROOT/REPORT.md unless --out says otherwise.
 
 
 def add_parser(sub) -> None:
-    p = sub.add_parser("report", help="write results/REPORT.md: the paper's claims beside our sweep results",
-                       description=DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--root", type=Path, default=Path("results"), metavar="DIR",
-                   help="the folder holding one folder per sweep (default results; results/quick for "
-                        "sweeps run with --quick)")
-    p.add_argument("--out", type=Path, default=None, metavar="FILE.md",
-                   help="where to write the report (default ROOT/REPORT.md)")
+    p = sub.add_parser(
+        "report",
+        help="write results/REPORT.md: the paper's claims beside our sweep results",
+        description=DESCRIPTION,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument(
+        "--root",
+        type=Path,
+        default=Path("results"),
+        metavar="DIR",
+        help="the folder holding one folder per sweep (default results; results/quick for "
+        "sweeps run with --quick)",
+    )
+    p.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        metavar="FILE.md",
+        help="where to write the report (default ROOT/REPORT.md)",
+    )
     p.set_defaults(run=run)
 
 
@@ -29,8 +43,10 @@ def run(args) -> int:
     from jaxlander.sweep.report import write_report
 
     if not args.root.is_dir():
-        raise UsageError(f"--root {args.root}: no such folder; give the folder holding the sweeps' "
-                         f"outputs (results, or results/quick for --quick sweeps)")
+        raise UsageError(
+            f"--root {args.root}: no such folder; give the folder holding the sweeps' "
+            f"outputs (results, or results/quick for --quick sweeps)"
+        )
     path = write_report(args.root, out=args.out)
     print(f"report -> {path}")
     return 0

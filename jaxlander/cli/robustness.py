@@ -39,37 +39,82 @@ def _conditions(text: str) -> list[str]:
     names = [c.strip() for c in text.split(",") if c.strip()]
     unknown = [n for n in names if n not in CONDITIONS]
     if unknown or not names:
-        raise argparse.ArgumentTypeError(f"unknown condition(s) {', '.join(unknown) or repr(text)}; "
-                                         f"known: {', '.join(CONDITIONS)}")
+        raise argparse.ArgumentTypeError(
+            f"unknown condition(s) {', '.join(unknown) or repr(text)}; "
+            f"known: {', '.join(CONDITIONS)}"
+        )
     return names
 
 
 def add_parser(sub) -> None:
-    p = sub.add_parser("robustness", help="score saved agents under every test condition: a CSV and a heatmap",
-                       description=DESCRIPTION, epilog=EPILOG,
-                       formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--cells", nargs="+", default=[], metavar="CELL",
-                   help="finished sweep train cells (results/SWEEP/cells/HASH), one row each: every "
-                        "seed's agent, the mean over seeds; their rows come first (default none; "
-                        "--cells and/or --agents is required)")
-    p.add_argument("--agents", nargs="+", default=[], metavar="AGENT.npz",
-                   help="saved agents (OUT/agents/*.npz of `python -m jaxlander train`), one row each; "
-                        "their file names label the rows, so they must differ (default none)")
-    p.add_argument("--out", required=True, metavar="DIR", help="the folder to write into (created if missing)")
-    p.add_argument("--conditions", type=_conditions, default=None, metavar="LIST",
-                   help="a comma-separated subset of the conditions above (default: all)")
-    p.add_argument("--episodes", type=positive_int, default=100, metavar="N",
-                   help="episodes per agent and condition (default 100)")
-    p.add_argument("--seed", type=seed_int, default=0,
-                   help="which set of unseen episodes an --agents file plays, as in `evaluate` (default 0)")
-    p.add_argument("--seeds", type=parse_seeds, default=None, metavar="LIST",
-                   help="which of each cell's training seeds to evaluate, e.g. 0 (default: all the cell "
-                        "has); a row of one seed has its CI over that seed's episodes")
-    p.add_argument("--num-envs", type=positive_int, default=None, metavar="N",
-                   help="sub-envs the episodes are spread over (default 20, as in `evaluate`)")
-    p.add_argument("--resume", action="store_true",
-                   help="keep the entries already in OUT/robustness.csv for the same cell or agent "
-                        "file, condition, seeds and --episodes; score only the missing ones")
+    p = sub.add_parser(
+        "robustness",
+        help="score saved agents under every test condition: a CSV and a heatmap",
+        description=DESCRIPTION,
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument(
+        "--cells",
+        nargs="+",
+        default=[],
+        metavar="CELL",
+        help="finished sweep train cells (results/SWEEP/cells/HASH), one row each: every "
+        "seed's agent, the mean over seeds; their rows come first (default none; "
+        "--cells and/or --agents is required)",
+    )
+    p.add_argument(
+        "--agents",
+        nargs="+",
+        default=[],
+        metavar="AGENT.npz",
+        help="saved agents (OUT/agents/*.npz of `python -m jaxlander train`), one row each; "
+        "their file names label the rows, so they must differ (default none)",
+    )
+    p.add_argument(
+        "--out", required=True, metavar="DIR", help="the folder to write into (created if missing)"
+    )
+    p.add_argument(
+        "--conditions",
+        type=_conditions,
+        default=None,
+        metavar="LIST",
+        help="a comma-separated subset of the conditions above (default: all)",
+    )
+    p.add_argument(
+        "--episodes",
+        type=positive_int,
+        default=100,
+        metavar="N",
+        help="episodes per agent and condition (default 100)",
+    )
+    p.add_argument(
+        "--seed",
+        type=seed_int,
+        default=0,
+        help="which set of unseen episodes an --agents file plays, as in `evaluate` (default 0)",
+    )
+    p.add_argument(
+        "--seeds",
+        type=parse_seeds,
+        default=None,
+        metavar="LIST",
+        help="which of each cell's training seeds to evaluate, e.g. 0 (default: all the cell "
+        "has); a row of one seed has its CI over that seed's episodes",
+    )
+    p.add_argument(
+        "--num-envs",
+        type=positive_int,
+        default=None,
+        metavar="N",
+        help="sub-envs the episodes are spread over (default 20, as in `evaluate`)",
+    )
+    p.add_argument(
+        "--resume",
+        action="store_true",
+        help="keep the entries already in OUT/robustness.csv for the same cell or agent "
+        "file, condition, seeds and --episodes; score only the missing ones",
+    )
     p.set_defaults(run=run)
 
 
@@ -80,16 +125,25 @@ def sources(args) -> list:
     from jaxlander.sweep.cell_agents import cell_sources
 
     if not args.cells and not args.agents:
-        raise UsageError("nothing to score: give --cells (sweep cells) and/or --agents (saved agent files)")
+        raise UsageError(
+            "nothing to score: give --cells (sweep cells) and/or --agents (saved agent files)"
+        )
     rows = refused(cell_sources, args.cells)
     if args.seeds is not None:
         for row in rows:
             lacking = sorted(set(args.seeds) - set(row.agents))
             if lacking:
-                raise UsageError(f"--seeds {','.join(map(str, args.seeds))}: cell {row.path} has seeds "
-                                 f"{sorted(row.agents)}, not {lacking}")
-        rows = [AgentSource(r.label, {s: r.agents[s] for s in args.seeds}, r.path, r.about) for r in rows]
-    rows += refused(file_sources, args.agents, args.seed)  # file names label the matrix: they must differ
+                raise UsageError(
+                    f"--seeds {','.join(map(str, args.seeds))}: cell {row.path} has seeds "
+                    f"{sorted(row.agents)}, not {lacking}"
+                )
+        rows = [
+            AgentSource(r.label, {s: r.agents[s] for s in args.seeds}, r.path, r.about)
+            for r in rows
+        ]
+    rows += refused(
+        file_sources, args.agents, args.seed
+    )  # file names label the matrix: they must differ
     refused(check_labels, rows)
     return rows
 
@@ -98,7 +152,13 @@ def run(args) -> int:
     from jaxlander.analysis.robustness import run_robustness
 
     writable_folder(args.out)
-    rows = run_robustness(sources(args), args.out, conditions=args.conditions, episodes=args.episodes,
-                          num_envs=args.num_envs, resume=args.resume)
+    rows = run_robustness(
+        sources(args),
+        args.out,
+        conditions=args.conditions,
+        episodes=args.episodes,
+        num_envs=args.num_envs,
+        resume=args.resume,
+    )
     print(f"{len(rows)} entries -> {args.out}/robustness.csv, robustness.png")
     return 0

@@ -30,9 +30,13 @@ examples:
 
 
 def add_parser(sub) -> None:
-    p = sub.add_parser("train", help="train agents (one per seed), score them and save them",
-                       description=DESCRIPTION, epilog=EPILOG,
-                       formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = sub.add_parser(
+        "train",
+        help="train agents (one per seed), score them and save them",
+        description=DESCRIPTION,
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     algos = p.add_subparsers(dest="algorithm", metavar="ALGO", required=True)
     for name in ALGORITHM_MODULES:
         try:

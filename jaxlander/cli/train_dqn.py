@@ -12,7 +12,13 @@ import sys
 from jaxlander.cli.errors import checked_env, refused
 from jaxlander.cli.run_args import add_run_args, fill_settings, finish_run, train_in_run_dir
 from jaxlander.env.seeding import MAX_ENVS_PER_SEED
-from jaxlander.train.arguments import add_env_args, int_range, parse_hidden, parse_seeds, positive_int
+from jaxlander.train.arguments import (
+    add_env_args,
+    int_range,
+    parse_hidden,
+    parse_seeds,
+    positive_int,
+)
 
 # jaxlander.train.dqn_config.PRESETS: the settings the help text quotes
 PRESETS = {
@@ -59,35 +65,81 @@ def _per_preset(field: str) -> str:
 
 
 def add_parser(algos) -> None:
-    p = algos.add_parser("dqn", help="DQN: a neural network with experience replay",
-                         description=DESCRIPTION, epilog=EPILOG,
-                         formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--out", metavar="DIR",
-                   help="the folder to write into (created if missing); required unless --resume")
-    p.add_argument("--seeds", type=parse_seeds, metavar="SEEDS",
-                   help="one agent per seed, e.g. 0,1,2 or 0-4 (default 0)")
-    p.add_argument("--preset", choices=tuple(PRESETS),
-                   help="the settings to start from: 'fast' (the default: tuned to solve quickly on a "
-                        "CPU), 'paper' (as the paper describes), 'paper-code' (as the authors' code did)")
-    p.add_argument("--hidden", type=parse_hidden, metavar="WIDTHS",
-                   help=f"hidden layer widths: '128' means two layers of 128, '64,32' one of 64 then one "
-                        f"of 32 (default {_per_preset('hidden')}; the paper compares 64, 128 and 256)")
-    p.add_argument("--total-steps", type=positive_int, metavar="N",
-                   help=f"stop a seed after this many env steps at most (default {_per_preset('total_steps')})")
-    p.add_argument("--envs-per-seed", type=int_range(1, MAX_ENVS_PER_SEED), metavar="N",
-                   help=f"episodes each seed plays side by side (default: the preset's, "
-                        f"{_per_preset('envs_per_seed')})")
-    p.add_argument("--no-stop-on-solve", action="store_true",
-                   help="keep training a seed after it scores 200, to --total-steps")
-    p.add_argument("--eval-episodes", type=positive_int, metavar="N",
-                   help="episodes of the final greedy evaluation, per seed (default 100)")
-    p.add_argument("--sync-dispatch", action="store_true",
-                   help="run each JAX computation on the calling thread (JAX's CPU async dispatch "
-                        "off); changes speed, not results")
+    p = algos.add_parser(
+        "dqn",
+        help="DQN: a neural network with experience replay",
+        description=DESCRIPTION,
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument(
+        "--out",
+        metavar="DIR",
+        help="the folder to write into (created if missing); required unless --resume",
+    )
+    p.add_argument(
+        "--seeds",
+        type=parse_seeds,
+        metavar="SEEDS",
+        help="one agent per seed, e.g. 0,1,2 or 0-4 (default 0)",
+    )
+    p.add_argument(
+        "--preset",
+        choices=tuple(PRESETS),
+        help="the settings to start from: 'fast' (the default: tuned to solve quickly on a "
+        "CPU), 'paper' (as the paper describes), 'paper-code' (as the authors' code did)",
+    )
+    p.add_argument(
+        "--hidden",
+        type=parse_hidden,
+        metavar="WIDTHS",
+        help=f"hidden layer widths: '128' means two layers of 128, '64,32' one of 64 then one "
+        f"of 32 (default {_per_preset('hidden')}; the paper compares 64, 128 and 256)",
+    )
+    p.add_argument(
+        "--total-steps",
+        type=positive_int,
+        metavar="N",
+        help=f"stop a seed after this many env steps at most (default {_per_preset('total_steps')})",
+    )
+    p.add_argument(
+        "--envs-per-seed",
+        type=int_range(1, MAX_ENVS_PER_SEED),
+        metavar="N",
+        help=f"episodes each seed plays side by side (default: the preset's, "
+        f"{_per_preset('envs_per_seed')})",
+    )
+    p.add_argument(
+        "--no-stop-on-solve",
+        action="store_true",
+        help="keep training a seed after it scores 200, to --total-steps",
+    )
+    p.add_argument(
+        "--eval-episodes",
+        type=positive_int,
+        metavar="N",
+        help="episodes of the final greedy evaluation, per seed (default 100)",
+    )
+    p.add_argument(
+        "--sync-dispatch",
+        action="store_true",
+        help="run each JAX computation on the calling thread (JAX's CPU async dispatch "
+        "off); changes speed, not results",
+    )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     add_env_args(p)
-    add_run_args(p, {"preset": "fast", "hidden": None, "seeds": (0,), "total_steps": None,
-                     "envs_per_seed": None, "no_stop_on_solve": False, "eval_episodes": 100})
+    add_run_args(
+        p,
+        {
+            "preset": "fast",
+            "hidden": None,
+            "seeds": (0,),
+            "total_steps": None,
+            "envs_per_seed": None,
+            "no_stop_on_solve": False,
+            "eval_episodes": 100,
+        },
+    )
     p.set_defaults(run=run)
 
 
@@ -115,28 +167,51 @@ def run(args) -> int:
     if args.sync_dispatch:
         set_async_dispatch(False)
     config = refused(preset, args.preset, **overrides(args))
-    options = checked_env(args, len(args.seeds) * config.envs_per_seed,
-                          min(args.eval_episodes, DEFAULT_EVAL_ENVS))
+    options = checked_env(
+        args, len(args.seeds) * config.envs_per_seed, min(args.eval_episodes, DEFAULT_EVAL_ENVS)
+    )
 
     def train(run_dir):
-        return train_dqn(config, args.seeds, options, progress=not args.no_progress,
-                         backend=args.backend, run_dir=run_dir)
+        return train_dqn(
+            config,
+            args.seeds,
+            options,
+            progress=not args.no_progress,
+            backend=args.backend,
+            run_dir=run_dir,
+        )
 
     result, run_dir, code = train_in_run_dir(args, "dqn", train)
     if code is not None:
         return code
     if not args.no_progress:
-        print(f"final evaluation of seeds {list(args.seeds)}: {args.eval_episodes} greedy episodes each "
-              f"on held-out env seeds ...", file=sys.stderr, flush=True)
-    finals = evaluate_population({run.seed: run.agent for run in result.runs}, episodes=args.eval_episodes,
-                                 backend=args.backend, **options)
+        print(
+            f"final evaluation of seeds {list(args.seeds)}: {args.eval_episodes} greedy episodes each "
+            f"on held-out env seeds ...",
+            file=sys.stderr,
+            flush=True,
+        )
+    finals = evaluate_population(
+        {run.seed: run.agent for run in result.runs},
+        episodes=args.eval_episodes,
+        backend=args.backend,
+        **options,
+    )
     name = "dqn-" + "-".join(str(h) for h in config.hidden)
-    summary = write_training_outputs(args.out, result, final_evals=finals, curve="rolling", name=name)
+    summary = write_training_outputs(
+        args.out, result, final_evals=finals, curve="rolling", name=name
+    )
     finish_run(run_dir)
     for seed, ev in sorted(finals.items()):
         solve = result.extra["solve"][str(seed)]
-        when = f"solved at {solve['wall_s']:.1f} s, {solve['env_steps']} steps" if solve else "not solved in training"
+        when = (
+            f"solved at {solve['wall_s']:.1f} s, {solve['env_steps']} steps"
+            if solve
+            else "not solved in training"
+        )
         print(f"seed {seed}: greedy {ev.score} over {ev.returns.size} episodes ({when})")
-    print(f"mean over seeds {summary['mean_over_seeds']:.1f}, {summary['seeds_solved']}/{len(finals)} "
-          f"solved, {result.wall_time_s:.1f} s, {result.extra['steps_per_s']:.0f} env steps/s -> {args.out}")
+    print(
+        f"mean over seeds {summary['mean_over_seeds']:.1f}, {summary['seeds_solved']}/{len(finals)} "
+        f"solved, {result.wall_time_s:.1f} s, {result.extra['steps_per_s']:.0f} env steps/s -> {args.out}"
+    )
     return 0

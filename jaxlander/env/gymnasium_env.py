@@ -29,7 +29,9 @@ def wrap(env: gym.Env, options: EnvOptions) -> gym.Env:
 
 def make_single(options: EnvOptions, render_mode=None, disable_env_checker=False) -> gym.Env:
     base = gym.make(
-        ENV_ID, render_mode=render_mode, disable_env_checker=disable_env_checker,
+        ENV_ID,
+        render_mode=render_mode,
+        disable_env_checker=disable_env_checker,
         **options.gym_kwargs,
     )
     return wrap(base, options)

@@ -17,22 +17,35 @@ from __future__ import annotations
 
 import gymnasium as gym
 
-from jaxlander.env.gymnasium_env import make_single, gymnasium_vec_env
+from jaxlander.env.gymnasium_env import gymnasium_vec_env, make_single
 from jaxlander.env.options import EnvOptions
 
 
-def make_env(*, noise=0.0, failure=0.0, force=None, mixture=None, seed=None, render_mode=None,
-             **gym_kwargs) -> gym.Env:
+def make_env(
+    *, noise=0.0, failure=0.0, force=None, mixture=None, seed=None, render_mode=None, **gym_kwargs
+) -> gym.Env:
     """One LunarLander-v3 with the given uncertainties; reset once with `seed` if given."""
-    options = EnvOptions.build(noise=noise, failure=failure, force=force, mixture=mixture, **gym_kwargs)
+    options = EnvOptions.build(
+        noise=noise, failure=failure, force=force, mixture=mixture, **gym_kwargs
+    )
     env = make_single(options, render_mode=render_mode)
     if seed is not None:
         env.reset(seed=seed)
     return env
 
 
-def make_vec_env(num_envs: int, *, noise=0.0, failure=0.0, force=None, mixture=None, seed=None,
-                 render_mode=None, backend="auto", **gym_kwargs) -> gym.vector.VectorEnv:
+def make_vec_env(
+    num_envs: int,
+    *,
+    noise=0.0,
+    failure=0.0,
+    force=None,
+    mixture=None,
+    seed=None,
+    render_mode=None,
+    backend="auto",
+    **gym_kwargs,
+) -> gym.vector.VectorEnv:
     """`num_envs` sub-envs with NEXT_STEP autoreset.
 
     With `seed`, the env is reset once with seeds seed, seed+1, ... per sub-env.
@@ -42,7 +55,9 @@ def make_vec_env(num_envs: int, *, noise=0.0, failure=0.0, force=None, mixture=N
     """
     if not isinstance(num_envs, int) or isinstance(num_envs, bool) or num_envs < 1:
         raise ValueError(f"num_envs must be an int >= 1, got {num_envs!r}")
-    options = EnvOptions.build(noise=noise, failure=failure, force=force, mixture=mixture, **gym_kwargs)
+    options = EnvOptions.build(
+        noise=noise, failure=failure, force=force, mixture=mixture, **gym_kwargs
+    )
     from jaxlander.env.backends import choose_backend, make_backend_vec_env
 
     name = choose_backend(backend, num_envs, options, render_mode)

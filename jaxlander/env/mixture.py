@@ -56,8 +56,13 @@ def _interval(value, where: str, field: str, high: float | None) -> tuple[float,
     bound = "0 <= low <= high" + ("" if high is None else f" <= {high:g}")
     allowed = f"a number or a range [low, high] with {bound}"
     pair = (value, value) if _number(value) else value
-    if (not isinstance(pair, (list, tuple)) or len(pair) != 2 or not all(_number(v) for v in pair)
-            or not 0 <= pair[0] <= pair[1] or (high is not None and pair[1] > high)):
+    if (
+        not isinstance(pair, (list, tuple))
+        or len(pair) != 2
+        or not all(_number(v) for v in pair)
+        or not 0 <= pair[0] <= pair[1]
+        or (high is not None and pair[1] > high)
+    ):
         raise ValueError(f"{where}.{field} must be {allowed}, got {value!r}")
     return (float(pair[0]), float(pair[1]))
 
@@ -65,14 +70,17 @@ def _interval(value, where: str, field: str, high: float | None) -> tuple[float,
 def _forces(value, where: str) -> tuple[str, ...]:
     names = (value,) if value is None or isinstance(value, str) else value
     if not isinstance(names, (list, tuple)) or not names:
-        raise ValueError(f"{where}.force must be a name or a non-empty list of names from "
-                         f"{', '.join(FORCE_NAMES)}, got {value!r}")
+        raise ValueError(
+            f"{where}.force must be a name or a non-empty list of names from "
+            f"{', '.join(FORCE_NAMES)}, got {value!r}"
+        )
     out = []
     for name in names:
         name = NO_FORCE if name is None else name
         if name not in FORCE_NAMES:
-            raise ValueError(f"{where}.force: {name!r} is not a force regime; allowed: "
-                             f"{', '.join(FORCE_NAMES)}")
+            raise ValueError(
+                f"{where}.force: {name!r} is not a force regime; allowed: {', '.join(FORCE_NAMES)}"
+            )
         out.append(name)
     return tuple(out)
 
@@ -99,22 +107,32 @@ class MixtureComponent:
     def build(cls, table, where: str = "mixture[0]") -> MixtureComponent:
         """From a table {weight, noise, failure, force} in the loose spelling of the module docstring."""
         if not isinstance(table, dict):
-            raise ValueError(f"{where} must be a table with keys {', '.join(COMPONENT_KEYS)}, got {table!r}")
+            raise ValueError(
+                f"{where} must be a table with keys {', '.join(COMPONENT_KEYS)}, got {table!r}"
+            )
         unknown = sorted(set(table) - set(COMPONENT_KEYS))
         if unknown:
-            raise ValueError(f"{where} has unknown key {unknown[0]!r}; allowed: {', '.join(COMPONENT_KEYS)}")
+            raise ValueError(
+                f"{where} has unknown key {unknown[0]!r}; allowed: {', '.join(COMPONENT_KEYS)}"
+            )
         weight = table.get("weight", 1.0)
         if not _number(weight) or weight <= 0:
             raise ValueError(f"{where}.weight must be a number > 0, got {weight!r}")
-        return cls(weight=weight,
-                   noise=_interval(table.get("noise", 0.0), where, "noise", None),
-                   failure=_interval(table.get("failure", 0.0), where, "failure", 1.0),
-                   force=_forces(table.get("force", NO_FORCE), where))
+        return cls(
+            weight=weight,
+            noise=_interval(table.get("noise", 0.0), where, "noise", None),
+            failure=_interval(table.get("failure", 0.0), where, "failure", 1.0),
+            force=_forces(table.get("force", NO_FORCE), where),
+        )
 
     def to_dict(self) -> dict:
         """The canonical table: every key, ranges as [low, high], forces as a list."""
-        return {"weight": self.weight, "noise": list(self.noise), "failure": list(self.failure),
-                "force": list(self.force)}
+        return {
+            "weight": self.weight,
+            "noise": list(self.noise),
+            "failure": list(self.failure),
+            "force": list(self.force),
+        }
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -124,10 +142,15 @@ class ConditionMixture:
     components: tuple[MixtureComponent, ...]
 
     def __post_init__(self):
-        if not isinstance(self.components, tuple) or not self.components or not all(
-                isinstance(c, MixtureComponent) for c in self.components):
-            raise ValueError(f"mixture components must be a non-empty tuple of MixtureComponent, "
-                             f"got {self.components!r}")
+        if (
+            not isinstance(self.components, tuple)
+            or not self.components
+            or not all(isinstance(c, MixtureComponent) for c in self.components)
+        ):
+            raise ValueError(
+                f"mixture components must be a non-empty tuple of MixtureComponent, "
+                f"got {self.components!r}"
+            )
 
     @classmethod
     def build(cls, spec) -> ConditionMixture:
@@ -138,11 +161,16 @@ class ConditionMixture:
             return cls(components=(spec,))
         tables = [spec] if isinstance(spec, dict) else spec
         if not isinstance(tables, (list, tuple)) or not tables:
-            raise ValueError(f"mixture must be a non-empty list of tables {{weight, noise, failure, "
-                             f"force}} (or one table), got {spec!r}")
-        return cls(components=tuple(
-            c if isinstance(c, MixtureComponent) else MixtureComponent.build(c, f"mixture[{i}]")
-            for i, c in enumerate(tables)))
+            raise ValueError(
+                f"mixture must be a non-empty list of tables {{weight, noise, failure, "
+                f"force}} (or one table), got {spec!r}"
+            )
+        return cls(
+            components=tuple(
+                c if isinstance(c, MixtureComponent) else MixtureComponent.build(c, f"mixture[{i}]")
+                for i, c in enumerate(tables)
+            )
+        )
 
     @classmethod
     def parse(cls, text: str) -> ConditionMixture:
@@ -154,20 +182,26 @@ class ConditionMixture:
             try:
                 data = tomllib.loads(path.read_text(encoding="utf-8"))
             except OSError as exc:
-                raise ValueError(f"cannot read mixture file {text!r}: {exc.strerror or exc} (a mixture is "
-                                 f"a .toml file or an inline TOML list of tables like "
-                                 f"'[{{weight = 2, force = \"large\"}}, {{noise = [0, 0.1]}}]')") from None
+                raise ValueError(
+                    f"cannot read mixture file {text!r}: {exc.strerror or exc} (a mixture is "
+                    f"a .toml file or an inline TOML list of tables like "
+                    f"'[{{weight = 2, force = \"large\"}}, {{noise = [0, 0.1]}}]')"
+                ) from None
             except tomllib.TOMLDecodeError as exc:
                 raise ValueError(f"mixture file {text!r} is not valid TOML: {exc}") from None
             if set(data) != {"mixture"}:
-                raise ValueError(f"mixture file {text!r} must hold one key, mixture (a list of tables "
-                                 f"or [[mixture]] tables), got keys {sorted(data)}")
+                raise ValueError(
+                    f"mixture file {text!r} must hold one key, mixture (a list of tables "
+                    f"or [[mixture]] tables), got keys {sorted(data)}"
+                )
             return cls.build(data["mixture"])
         try:
             value = tomllib.loads(f"mixture = {text}")["mixture"]
         except tomllib.TOMLDecodeError as exc:
-            raise ValueError(f"mixture {text!r} is not an inline TOML list of tables like "
-                             f"'[{{weight = 2, force = \"large\"}}, {{noise = [0, 0.1]}}]' ({exc})") from None
+            raise ValueError(
+                f"mixture {text!r} is not an inline TOML list of tables like "
+                f"'[{{weight = 2, force = \"large\"}}, {{noise = [0, 0.1]}}]' ({exc})"
+            ) from None
         return cls.build(value)
 
     @property
@@ -213,6 +247,7 @@ class ConditionMixture:
 
     def describe(self) -> str:
         """A short label, e.g. 'mixture of 2: large (weight 2); noise 0-0.1 + none/medium'."""
+
         def span(name, lo, hi):
             return "" if hi == 0 else f"{name} {lo:g}" if lo == hi else f"{name} {lo:g}-{hi:g}"
 
@@ -220,6 +255,12 @@ class ConditionMixture:
         parts = []
         for c in self.components:
             force = "" if c.force == (NO_FORCE,) else "/".join(c.force)
-            text = " + ".join(b for b in (span("noise", *c.noise), span("failure", *c.failure), force) if b)
+            text = " + ".join(
+                b for b in (span("noise", *c.noise), span("failure", *c.failure), force) if b
+            )
             parts.append((text or "clean") + ("" if same_weight else f" (weight {c.weight:g})"))
-        return f"mixture: {parts[0]}" if len(parts) == 1 else f"mixture of {len(parts)}: " + "; ".join(parts)
+        return (
+            f"mixture: {parts[0]}"
+            if len(parts) == 1
+            else f"mixture of {len(parts)}: " + "; ".join(parts)
+        )

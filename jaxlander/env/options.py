@@ -44,11 +44,15 @@ class EnvOptions:
     noise: tuple[float, ...] = (0.0,) * OBS_DIM  # sd per observation dimension
     failure: float = 0.0  # probability the executed action is no-op
     force: ForceSpec | None = None  # random force before each physics step
-    mixture: ConditionMixture | None = None  # a condition drawn per episode instead of the three above
+    mixture: ConditionMixture | None = (
+        None  # a condition drawn per episode instead of the three above
+    )
     gym_kwargs: dict[str, Any] = field(default_factory=dict)  # passed to gym.make
 
     @classmethod
-    def build(cls, *, noise=0.0, failure=0.0, force=None, mixture=None, **gym_kwargs) -> "EnvOptions":
+    def build(
+        cls, *, noise=0.0, failure=0.0, force=None, mixture=None, **gym_kwargs
+    ) -> "EnvOptions":
         if not _is_number(failure) or not 0.0 <= failure <= 1.0:
             raise ValueError(f"failure must be a probability in [0, 1], got {failure!r}")
         options = cls(
@@ -58,12 +62,23 @@ class EnvOptions:
             mixture=None if mixture is None else ConditionMixture.build(mixture),
             gym_kwargs=dict(gym_kwargs),
         )
-        if options.mixture is not None and (options.noisy or options.failure > 0 or options.force is not None):
-            given = {"noise": options.noisy, "failure": options.failure > 0, "force": options.force is not None}
-            fixed = ", ".join(f"{k}={v!r}" for k, v in (("noise", noise), ("failure", failure), ("force", force))
-                              if given[k])
-            raise ValueError(f"a mixture draws noise, failure and force per episode: give them inside the "
-                             f"mixture, not also as fixed options (got {fixed})")
+        if options.mixture is not None and (
+            options.noisy or options.failure > 0 or options.force is not None
+        ):
+            given = {
+                "noise": options.noisy,
+                "failure": options.failure > 0,
+                "force": options.force is not None,
+            }
+            fixed = ", ".join(
+                f"{k}={v!r}"
+                for k, v in (("noise", noise), ("failure", failure), ("force", force))
+                if given[k]
+            )
+            raise ValueError(
+                f"a mixture draws noise, failure and force per episode: give them inside the "
+                f"mixture, not also as fixed options (got {fixed})"
+            )
         return options
 
     @property
@@ -88,8 +103,12 @@ class EnvOptions:
         return {
             "noise": list(self.noise),
             "failure": self.failure,
-            "force": None if self.force is None else {
-                "name": self.force.name, "mean": list(self.force.mean), "sd": list(self.force.sd)
+            "force": None
+            if self.force is None
+            else {
+                "name": self.force.name,
+                "mean": list(self.force.mean),
+                "sd": list(self.force.sd),
             },
             **({} if self.mixture is None else {"mixture": self.mixture.to_list()}),
             **self.gym_kwargs,

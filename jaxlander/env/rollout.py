@@ -72,22 +72,29 @@ class VecRollout:
         real = ~reset_step
         self._ret = np.where(real, self._ret + reward, 0.0)
         self._len = np.where(real, self._len + 1, 0)
-        self.group_steps += real.reshape(self.num_groups, -1).sum(axis=1)  # groups are blocks of envs
+        self.group_steps += real.reshape(self.num_groups, -1).sum(
+            axis=1
+        )  # groups are blocks of envs
         done = (terminated | truncated) & real
         if done.any():
             idx = np.flatnonzero(done)
             groups = self.group_of_env[idx]
             np.add.at(self.episodes_done, groups, 1)
             for i, g in zip(idx, groups):
-                self._log.append((g, i, self._ret[i], self._len[i], truncated[i], self.group_steps[g]))
+                self._log.append(
+                    (g, i, self._ret[i], self._len[i], truncated[i], self.group_steps[g])
+                )
             self._conditions.extend(_conditions(info, idx))
         self._prev_done = done
         self.obs = obs
-        return Transition(obs, reward.astype(np.float32), terminated & real, truncated & real,
-                          reset_step, info)
+        return Transition(
+            obs, reward.astype(np.float32), terminated & real, truncated & real, reset_step, info
+        )
 
     def episodes(self, group: int | None = None) -> Episodes:
-        rows = [(*r, *c) for r, c in zip(self._log, self._conditions) if group is None or r[0] == group]
+        rows = [
+            (*r, *c) for r, c in zip(self._log, self._conditions) if group is None or r[0] == group
+        ]
         cols = list(zip(*rows)) if rows else [()] * 9
         return Episodes(
             group=np.array(cols[0], dtype=np.int32),
@@ -111,6 +118,7 @@ def _conditions(info: dict, idx: np.ndarray) -> list[tuple]:
     ended, since NEXT_STEP autoreset draws the next condition only on the following step."""
     if "condition_force" not in info:
         return [(np.nan, np.nan, "")] * len(idx)
-    noise, failure, force = (info[k][idx].tolist() for k in ("condition_noise", "condition_failure",
-                                                               "condition_force"))
+    noise, failure, force = (
+        info[k][idx].tolist() for k in ("condition_noise", "condition_failure", "condition_force")
+    )
     return list(zip(noise, failure, force))

@@ -10,8 +10,8 @@ reset it draws the episode's condition from a stream of its own and sets their s
 
 from __future__ import annotations
 
-import numpy as np
 import gymnasium as gym
+import numpy as np
 
 from jaxlander.env.forces import FORCE_REGIMES, ForceSpec
 from jaxlander.env.mixture import NO_FORCE, Condition, ConditionMixture
@@ -129,7 +129,9 @@ class ConditionMixtureWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
     condition_noise (sd on x), condition_failure, condition_force (a regime name or "none").
     """
 
-    def __init__(self, env: gym.Env, mixture: ConditionMixture, *, noise=None, failure=None, force=None):
+    def __init__(
+        self, env: gym.Env, mixture: ConditionMixture, *, noise=None, failure=None, force=None
+    ):
         gym.utils.RecordConstructorArgs.__init__(self, mixture=mixture)
         gym.Wrapper.__init__(self, env)
         self.mixture = mixture
@@ -156,7 +158,11 @@ class ConditionMixtureWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
 
     def _info(self) -> dict:
         c = self.condition
-        return {"condition_noise": c.noise, "condition_failure": c.failure, "condition_force": c.force}
+        return {
+            "condition_noise": c.noise,
+            "condition_failure": c.failure,
+            "condition_force": c.force,
+        }
 
 
 def wrap_mixture(env: gym.Env, mixture: ConditionMixture) -> gym.Env:

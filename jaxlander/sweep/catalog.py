@@ -13,8 +13,17 @@ from pathlib import Path
 
 # `paper` also runs the two ablations (the report explains the Sarsa scheme ranking and the
 # paper DQN's divergence with them) and robust, the generalist beyond the paper.
-PAPER_SWEEPS = ("discretization", "hidden", "forces", "noise", "failure", "combined", "sarsa-ablation",
-                "dqn-ablation", "robust")
+PAPER_SWEEPS = (
+    "discretization",
+    "hidden",
+    "forces",
+    "noise",
+    "failure",
+    "combined",
+    "sarsa-ablation",
+    "dqn-ablation",
+    "robust",
+)
 SWEEP_HELP = {
     "discretization": "Sarsa schemes 5x4y, 7x5y, 3x3y, 1x1y, naive, and the random agent",
     "hidden": "DQN with 64, 128 and 256 hidden units",
@@ -57,17 +66,24 @@ def sweep_path(name: str) -> Path:
     if name in FILE_SWEEPS:
         path = SWEEPS_DIR / f"{name}.toml"
         if not path.is_file():
-            raise UnknownSweep(f"sweep {name!r} is one of jaxlander's but its file {path} is missing; "
-                               f"the installation is incomplete (reinstall jaxlander)")
+            raise UnknownSweep(
+                f"sweep {name!r} is one of jaxlander's but its file {path} is missing; "
+                f"the installation is incomplete (reinstall jaxlander)"
+            )
         return path
     if is_path(name):
         path = Path(name)
         if not path.is_file():
-            raise UnknownSweep(f"sweep file {name} does not exist" if not path.exists()
-                               else f"sweep file {name} is not a file")
+            raise UnknownSweep(
+                f"sweep file {name} does not exist"
+                if not path.exists()
+                else f"sweep file {name} is not a file"
+            )
         return path
-    raise UnknownSweep(f"unknown sweep {name!r}; valid names: {', '.join(SWEEP_NAMES)}, "
-                       f"or the path of a .toml sweep file")
+    raise UnknownSweep(
+        f"unknown sweep {name!r}; valid names: {', '.join(SWEEP_NAMES)}, "
+        f"or the path of a .toml sweep file"
+    )
 
 
 def paper_paths() -> list[Path]:

@@ -25,8 +25,10 @@ def _record(folder: Path) -> dict:
     if not folder.is_dir():
         raise CellSourceError(f"{folder}: no such folder (a cell is results/SWEEP/cells/HASH)")
     if not (folder / CELL_FILE).is_file():
-        raise CellSourceError(f"{folder} is not a sweep cell: it has no {CELL_FILE} "
-                              f"(a cell is results/SWEEP/cells/HASH)")
+        raise CellSourceError(
+            f"{folder} is not a sweep cell: it has no {CELL_FILE} "
+            f"(a cell is results/SWEEP/cells/HASH)"
+        )
     try:
         return json.loads((folder / CELL_FILE).read_text(encoding="utf-8"))
     except (OSError, ValueError) as exc:
@@ -69,8 +71,10 @@ def cell_source(folder) -> AgentSource:
     record = _record(folder)
     if record.get("kind") != "train":
         source = record.get("settings", {}).get("source", "?")
-        raise CellSourceError(f"{folder} is an evaluate cell: it holds no agents; they are in its source cell "
-                              f"{source} (results/*/cells/{source})")
+        raise CellSourceError(
+            f"{folder} is an evaluate cell: it holds no agents; they are in its source cell "
+            f"{source} (results/*/cells/{source})"
+        )
     agents = {int(s): folder / "agents" / f"seed{s}.npz" for s in record["seeds"]}
     missing = [p.name for p in agents.values() if not p.is_file()]
     if missing:
@@ -83,10 +87,20 @@ def cell_source(folder) -> AgentSource:
     where = f"{sweep}/{cell_hash}" if sweep else cell_hash
     named = label if record["algorithm"] in label else f"{record['algorithm']} {label}"
     return AgentSource(
-        label=f"{named}; trained {trained_in}; {words} [{where}]", agents=agents, path=folder,
-        about={"source": "cell", "sweep": sweep, "cell": cell_hash, "cell_label": label,
-               "algorithm": record["algorithm"], "trained_in": trained_in, "budget": words,
-               "env_steps_per_seed": "" if steps is None else str(round(steps / len(agents)))})
+        label=f"{named}; trained {trained_in}; {words} [{where}]",
+        agents=agents,
+        path=folder,
+        about={
+            "source": "cell",
+            "sweep": sweep,
+            "cell": cell_hash,
+            "cell_label": label,
+            "algorithm": record["algorithm"],
+            "trained_in": trained_in,
+            "budget": words,
+            "env_steps_per_seed": "" if steps is None else str(round(steps / len(agents))),
+        },
+    )
 
 
 def cell_sources(folders) -> list[AgentSource]:

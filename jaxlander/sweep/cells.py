@@ -17,8 +17,16 @@ import json
 from dataclasses import dataclass, field
 
 from jaxlander.sweep.schema import (
-    ALGORITHMS, KINDS, SECTIONS, AgentSettings, EnvSettings, EvalSettings, SettingsError,
-    build_algorithm_config, build_dataclass, config_dict,
+    ALGORITHMS,
+    KINDS,
+    SECTIONS,
+    AgentSettings,
+    EnvSettings,
+    EvalSettings,
+    SettingsError,
+    build_algorithm_config,
+    build_dataclass,
+    config_dict,
 )
 
 HASH_VERSION = 1
@@ -49,8 +57,14 @@ class CellSpec:
     def _cost_parts(self) -> tuple[float, float]:
         # a trainer's options (Sarsa's envs_per_seed) change the cost as much as its config
         config = {**self.settings.get("train_options", {}), **self.settings["config"]}
-        return cost_parts(self.kind, self.algorithm, config, self.settings["eval"]["episodes"],
-                          len(self.seeds), env=self.settings.get("env"))
+        return cost_parts(
+            self.kind,
+            self.algorithm,
+            config,
+            self.settings["eval"]["episodes"],
+            len(self.seeds),
+            env=self.settings.get("env"),
+        )
 
 
 # Cost units per seed of each part of a cell, chosen so that one unit takes about the same time
@@ -90,8 +104,13 @@ def env_step_factor(env: dict | None) -> float:
     if env.get("mixture"):
         comps = env["mixture"]
         total = sum(c["weight"] for c in comps)
-        return sum(c["weight"] * sum(map(_force_step_factor, c["force"])) / len(c["force"])
-                   for c in comps) / total
+        return (
+            sum(
+                c["weight"] * sum(map(_force_step_factor, c["force"])) / len(c["force"])
+                for c in comps
+            )
+            / total
+        )
     return _force_step_factor(env.get("force", "none"))
 
 
@@ -116,8 +135,14 @@ def sarsa_env_share(envs_per_seed: int) -> float:
     return 1.0 - SARSA_SHARED_AT_16 + SARSA_SHARED_AT_16 * 16 / envs_per_seed
 
 
-def cost_parts(kind: str, algorithm: str, config: dict, eval_episodes: int, n_seeds: int,
-               env: dict | None = None) -> tuple[float, float]:
+def cost_parts(
+    kind: str,
+    algorithm: str,
+    config: dict,
+    eval_episodes: int,
+    n_seeds: int,
+    env: dict | None = None,
+) -> tuple[float, float]:
     """(training, final evaluation) cost units of a cell."""
     units, f = 0.0, env_step_factor(env)
     if kind == "train":
@@ -130,8 +155,14 @@ def cost_parts(kind: str, algorithm: str, config: dict, eval_episodes: int, n_se
     return n_seeds * units, n_seeds * COST_UNITS["eval_episode"] * eval_episodes * f
 
 
-def cell_cost(kind: str, algorithm: str, config: dict, eval_episodes: int, n_seeds: int,
-              env: dict | None = None) -> float:
+def cell_cost(
+    kind: str,
+    algorithm: str,
+    config: dict,
+    eval_episodes: int,
+    n_seeds: int,
+    env: dict | None = None,
+) -> float:
     return sum(cost_parts(kind, algorithm, config, eval_episodes, n_seeds, env))
 
 
@@ -147,8 +178,11 @@ def _hashed(settings: dict) -> dict:
 
 
 def cell_hash(settings: dict, seeds) -> str:
-    blob = json.dumps({"v": HASH_VERSION, "settings": _hashed(settings), "seeds": list(seeds)},
-                      sort_keys=True, separators=(",", ":"))
+    blob = json.dumps(
+        {"v": HASH_VERSION, "settings": _hashed(settings), "seeds": list(seeds)},
+        sort_keys=True,
+        separators=(",", ":"),
+    )
     return hashlib.sha256(blob.encode("utf-8")).hexdigest()[:16]
 
 
@@ -185,8 +219,10 @@ def resolve_cell(flat: dict, seeds, point: dict | None = None) -> CellSpec:
     _check_top(top)
     for name in sections:
         if name not in SECTIONS and name not in ALGORITHMS:
-            raise SettingsError(f"unknown section {name!r} (key {name}.{next(iter(sections[name]))}); "
-                                f"sections: {', '.join([*SECTIONS, *ALGORITHMS])}")
+            raise SettingsError(
+                f"unknown section {name!r} (key {name}.{next(iter(sections[name]))}); "
+                f"sections: {', '.join([*SECTIONS, *ALGORITHMS])}"
+            )
     kind = top.get("kind", "train")
     if "algorithm" not in top:
         raise SettingsError(f"missing key 'algorithm'; one of {list(ALGORITHMS)}")
@@ -204,24 +240,45 @@ def resolve_cell(flat: dict, seeds, point: dict | None = None) -> CellSpec:
     agent = build_dataclass(AgentSettings, sections.get("agent", {}), "agent")
     trained_in = build_dataclass(EnvSettings, sections.get("trained_in", {}), "trained_in")
     seeds = tuple(seeds)
-    settings = {"kind": kind, "algorithm": algorithm, "config": config_dict(config),
-                "train_options": options, "env": config_dict(env), "eval": config_dict(evals)}
+    settings = {
+        "kind": kind,
+        "algorithm": algorithm,
+        "config": config_dict(config),
+        "train_options": options,
+        "env": config_dict(env),
+        "eval": config_dict(evals),
+    }
     source = None
     if kind == "train":
         if "trained_in" in sections:
-            raise SettingsError("trained_in.* is for kind = 'evaluate' (a train cell trains in env.*)")
+            raise SettingsError(
+                "trained_in.* is for kind = 'evaluate' (a train cell trains in env.*)"
+            )
         if agent.policy != "greedy":
-            raise SettingsError(f"agent.policy {agent.policy!r} is for kind = 'evaluate'; train cells "
-                                f"evaluate greedily")
+            raise SettingsError(
+                f"agent.policy {agent.policy!r} is for kind = 'evaluate'; train cells "
+                f"evaluate greedily"
+            )
     else:
-        src_flat = {k: v for k, v in flat.items()
-                    if not k.startswith(("env.", "trained_in.", "agent.")) and k not in ("kind", "label")}
+        src_flat = {
+            k: v
+            for k, v in flat.items()
+            if not k.startswith(("env.", "trained_in.", "agent.")) and k not in ("kind", "label")
+        }
         src_flat.update({f"env.{k}": v for k, v in sections.get("trained_in", {}).items()})
         source = resolve_cell(src_flat, seeds)
         settings.update(agent=config_dict(agent), source=source.hash)
     label = top.get("label") or default_label(kind, algorithm, env, trained_in, agent)
-    return CellSpec(kind=kind, algorithm=algorithm, label=label, settings=settings, seeds=seeds,
-                    hash=cell_hash(settings, seeds), point=dict(point or {}), source=source)
+    return CellSpec(
+        kind=kind,
+        algorithm=algorithm,
+        label=label,
+        settings=settings,
+        seeds=seeds,
+        hash=cell_hash(settings, seeds),
+        point=dict(point or {}),
+        source=source,
+    )
 
 
 def env_label(env: EnvSettings) -> str:

@@ -29,14 +29,31 @@ from jaxlander.sweep.measures import (
     score,
 )
 
-AUTHORS_FORCE = {"regular_00": 159, "regular_01": 162, "regular_10": 170, "regular_11": 171,
-                 "medium": 85, "large": 24}
+AUTHORS_FORCE = {
+    "regular_00": 159,
+    "regular_01": 162,
+    "regular_10": 170,
+    "regular_11": 171,
+    "medium": 85,
+    "large": 24,
+}
 FORCES = tuple(AUTHORS_FORCE)
 VARIANT_AGENT = "sarsa gamma 0.99 (variant)"  # forces.toml's label of the labelled gamma 0.99 table
-NOISE_AGENTS = (("authors' POMDP", "pomdp-authors"), ("improved POMDP", "pomdp"), ("Kalman filter", "filter"),
-                ("vanilla", "vanilla"), ("retrained", "retrained"))  # (name in the reason, noise.toml's variant)
-AUTHORS_CLEAN_GREEDY = 161  # the authors' own greedy evaluation of their clean 5x4y table (NOTES.md)
-PAPER_DQN = (("128,128", 205), ("64,64", 178), ("256,256", 190))  # hidden units, the authors' rolling-100
+NOISE_AGENTS = (
+    ("authors' POMDP", "pomdp-authors"),
+    ("improved POMDP", "pomdp"),
+    ("Kalman filter", "filter"),
+    ("vanilla", "vanilla"),
+    ("retrained", "retrained"),
+)  # (name in the reason, noise.toml's variant)
+AUTHORS_CLEAN_GREEDY = (
+    161  # the authors' own greedy evaluation of their clean 5x4y table (NOTES.md)
+)
+PAPER_DQN = (
+    ("128,128", 205),
+    ("64,64", 178),
+    ("256,256", 190),
+)  # hidden units, the authors' rolling-100
 DQN_MARGIN = 20  # a DQN rolling-100 claim holds within this many points of the paper's value
 FAST_DQN = "the tuned `fast` preset (target network, Double DQN, Huber loss, 8 envs per seed)"
 GAMMA_099 = "gamma 0.99 instead of 0.95, the same scheme and schedule"
@@ -49,11 +66,13 @@ class Verdict(StrEnum):
     NOT_MEASURED = "not measured"
 
 
-VOCABULARY = ("Verdicts: *reproduced* when our value on the row's measure meets the rule in its measure column, "
-              "**not reproduced** when it does not, *same order, CIs overlap* when our means are in the paper's "
-              "order but neighbouring 95% CIs over seeds overlap, *not measured* when a cell or curve the measure "
-              "needs is missing. A row without a variant label is the paper's own setting (Sarsa: gamma 0.95; "
-              "DQN: the `paper` preset); a labelled variant changes what its label says.")
+VOCABULARY = (
+    "Verdicts: *reproduced* when our value on the row's measure meets the rule in its measure column, "
+    "**not reproduced** when it does not, *same order, CIs overlap* when our means are in the paper's "
+    "order but neighbouring 95% CIs over seeds overlap, *not measured* when a cell or curve the measure "
+    "needs is missing. A row without a variant label is the paper's own setting (Sarsa: gamma 0.95; "
+    "DQN: the `paper` preset); a labelled variant changes what its label says."
+)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -87,7 +106,9 @@ def in_order(*rows) -> Verdict:
         return Verdict.NOT_REPRODUCED
     lows = [float(r["ci_low"]) if r["ci_low"] else float("nan") for r in rows]
     highs = [float(r["ci_high"]) if r["ci_high"] else float("nan") for r in rows]
-    separated = all(lo > hi for lo, hi in zip(lows, highs[1:], strict=False))  # NaN (one seed) compares False
+    separated = all(
+        lo > hi for lo, hi in zip(lows, highs[1:], strict=False)
+    )  # NaN (one seed) compares False
     return Verdict.REPRODUCED if separated else Verdict.OVERLAP
 
 
@@ -99,7 +120,11 @@ def _short(row: dict | None) -> str:
     """A mean and its CI, for context beside the judged numbers."""
     if row is None:
         return "not run"
-    ci = f" [{float(row['ci_low']):.1f}, {float(row['ci_high']):.1f}]" if row["ci_low"] and row["ci_high"] else ""
+    ci = (
+        f" [{float(row['ci_low']):.1f}, {float(row['ci_high']):.1f}]"
+        if row["ci_low"] and row["ci_high"]
+        else ""
+    )
     return f"{float(row['mean']):.1f}{ci}"
 
 
@@ -111,14 +136,26 @@ def sarsa_reaches_170(d: Sweep | None) -> list[Claim]:
         if variant and row is None:
             continue
         bests, block = block_bests(d, row), best_block(d, row)
-        ours = ("not run" if row is None else "no curve of 100 episodes" if block is None else
-                f"{block:.1f} (seeds: {', '.join(f'{b:.0f}' for b in bests.values())})")
-        out.append(Claim(
-            id="sarsa-5x4y-170" + ("-gamma0.99" if variant else ""), statement="Sarsa 5x4y reaches 170+",
-            paper="170+ (the authors' logs ~179; their own greedy evaluation 161)",
-            measure="best 100-episode training block (each seed's best, mean over seeds); reproduced at >= 170",
-            ours=ours, verdict=at_least(block, 170), variant=variant, context=f"greedy {score(row)}",
-            reason="" if variant or d is None else reasons.table_facts(d, s54, var)))
+        ours = (
+            "not run"
+            if row is None
+            else "no curve of 100 episodes"
+            if block is None
+            else f"{block:.1f} (seeds: {', '.join(f'{b:.0f}' for b in bests.values())})"
+        )
+        out.append(
+            Claim(
+                id="sarsa-5x4y-170" + ("-gamma0.99" if variant else ""),
+                statement="Sarsa 5x4y reaches 170+",
+                paper="170+ (the authors' logs ~179; their own greedy evaluation 161)",
+                measure="best 100-episode training block (each seed's best, mean over seeds); reproduced at >= 170",
+                ours=ours,
+                verdict=at_least(block, 170),
+                variant=variant,
+                context=f"greedy {score(row)}",
+                reason="" if variant or d is None else reasons.table_facts(d, s54, var),
+            )
+        )
     return out
 
 
@@ -126,14 +163,26 @@ def naive_barely_beats_random(d: Sweep | None) -> list[Claim]:
     naive, rnd = _get(d, agent="naive"), _get(d, agent="random")
     block = best_block(d, naive)
     ok = None if naive is None or rnd is None else mean(rnd) < mean(naive) < mean(rnd) + 150
-    return [Claim(
-        id="naive-vs-random", statement="Naive discretisation barely beats random", paper="naive slightly > random",
-        measure="greedy score; reproduced when naive is above random by less than 150",
-        ours=f"naive {score(naive)}; random {score(rnd)}",
-        verdict=Verdict.NOT_MEASURED if ok is None else Verdict.REPRODUCED if ok else Verdict.NOT_REPRODUCED,
-        reason="" if naive is None or block is None else (
-            f"the naive table's best 100-episode training block is {block:.1f} and its greedy score "
-            f"{float(naive['mean']):.1f}: at 10,000 episodes it learns to land, unlike the paper's curve"))]
+    return [
+        Claim(
+            id="naive-vs-random",
+            statement="Naive discretisation barely beats random",
+            paper="naive slightly > random",
+            measure="greedy score; reproduced when naive is above random by less than 150",
+            ours=f"naive {score(naive)}; random {score(rnd)}",
+            verdict=Verdict.NOT_MEASURED
+            if ok is None
+            else Verdict.REPRODUCED
+            if ok
+            else Verdict.NOT_REPRODUCED,
+            reason=""
+            if naive is None or block is None
+            else (
+                f"the naive table's best 100-episode training block is {block:.1f} and its greedy score "
+                f"{float(naive['mean']):.1f}: at 10,000 episodes it learns to land, unlike the paper's curve"
+            ),
+        )
+    ]
 
 
 def best_scheme(s: dict[str, Sweep]) -> list[Claim]:
@@ -141,46 +190,78 @@ def best_scheme(s: dict[str, Sweep]) -> list[Claim]:
     names = ("5x4y", "7x5y", "3x3y", "1x1y")
     schemes = {a: _get(d, agent=a) for a in names}
     rows = list(schemes.values())
-    return [Claim(
-        id="best-scheme", statement="5x4y is the best scheme", paper="5x4y > 7x5y, 3x3y, 1x1y",
-        measure="greedy score; reproduced when 5x4y's mean is the highest",
-        ours="; ".join(f"{a} {mean(r):.1f}" for a, r in schemes.items() if r) or "not run",
-        verdict=Verdict.NOT_MEASURED if any(r is None for r in rows) else at_least(
-            mean(rows[0]), max(mean(r) for r in rows[1:])),
-        reason="; ".join(x for x in (reasons.ranking(schemes, "5x4y"), reasons.ablation(s.get("sarsa-ablation")))
-                         if x) if d else "")]
+    return [
+        Claim(
+            id="best-scheme",
+            statement="5x4y is the best scheme",
+            paper="5x4y > 7x5y, 3x3y, 1x1y",
+            measure="greedy score; reproduced when 5x4y's mean is the highest",
+            ours="; ".join(f"{a} {mean(r):.1f}" for a, r in schemes.items() if r) or "not run",
+            verdict=Verdict.NOT_MEASURED
+            if any(r is None for r in rows)
+            else at_least(mean(rows[0]), max(mean(r) for r in rows[1:])),
+            reason="; ".join(
+                x
+                for x in (
+                    reasons.ranking(schemes, "5x4y"),
+                    reasons.ablation(s.get("sarsa-ablation")),
+                )
+                if x
+            )
+            if d
+            else "",
+        )
+    ]
 
 
 def dqn_widths(h: Sweep | None, ablation: Sweep | None) -> list[Claim]:
     """The paper's DQN (preset paper) at each width on the paper's measure; the tuned preset as a
     labelled variant on the same measure."""
-    measure = (f"best rolling-100 training mean (each seed's best, mean over seeds); reproduced within "
-               f"{DQN_MARGIN} of the paper's")
+    measure = (
+        f"best rolling-100 training mean (each seed's best, mean over seeds); reproduced within "
+        f"{DQN_MARGIN} of the paper's"
+    )
     out = []
     for units, paper in PAPER_DQN:
         row = _get(h, dqn__hidden=units, preset="paper")
         tuned = _get(h, dqn__hidden=units, preset="fast (tuned)")
-        common = {"statement": f"DQN {units.split(',')[0]} hidden units: rolling-100 training mean {paper}",
-                  "paper": str(paper), "measure": measure}
-        out.append(Claim(
-            id=f"dqn-{units.split(',')[0]}-rolling", **common,
-            ours=f"{best_rolling(h, row) if h else 'not run'}{level_off(h, row)}", context=f"greedy {score(row)}",
-            verdict=at_least(best_rolling_value(h, row), paper - DQN_MARGIN),
-            reason=_dqn_reason(h, row, tuned, ablation)))
+        common = {
+            "statement": f"DQN {units.split(',')[0]} hidden units: rolling-100 training mean {paper}",
+            "paper": str(paper),
+            "measure": measure,
+        }
+        out.append(
+            Claim(
+                id=f"dqn-{units.split(',')[0]}-rolling",
+                **common,
+                ours=f"{best_rolling(h, row) if h else 'not run'}{level_off(h, row)}",
+                context=f"greedy {score(row)}",
+                verdict=at_least(best_rolling_value(h, row), paper - DQN_MARGIN),
+                reason=_dqn_reason(h, row, tuned, ablation),
+            )
+        )
         if tuned is not None:
-            out.append(Claim(
-                id=f"dqn-{units.split(',')[0]}-rolling-fast", **common, variant=FAST_DQN,
-                ours=best_rolling(h, tuned), context=f"greedy {score(tuned)}",
-                verdict=at_least(best_rolling_value(h, tuned), paper - DQN_MARGIN),
-                reason=reasons.stopped_on_solving(h, tuned)))
+            out.append(
+                Claim(
+                    id=f"dqn-{units.split(',')[0]}-rolling-fast",
+                    **common,
+                    variant=FAST_DQN,
+                    ours=best_rolling(h, tuned),
+                    context=f"greedy {score(tuned)}",
+                    verdict=at_least(best_rolling_value(h, tuned), paper - DQN_MARGIN),
+                    reason=reasons.stopped_on_solving(h, tuned),
+                )
+            )
     return out
 
 
 def _dqn_reason(h, row, tuned, ablation) -> str:
     text = divergence(h, row)
     if text and tuned is not None:
-        text += (f"; the tuned preset (target network, Double DQN, Huber loss, 8 envs, 4 x 128 per update) "
-                 f"scores {float(tuned['mean']):.1f} greedy at the same width")
+        text += (
+            f"; the tuned preset (target network, Double DQN, Huber loss, 8 envs, 4 x 128 per update) "
+            f"scores {float(tuned['mean']):.1f} greedy at the same width"
+        )
     return text + "; " + reasons.target_network_ablation(ablation) if text else ""
 
 
@@ -188,19 +269,48 @@ def engine_failure(s: dict[str, Sweep]) -> list[Claim]:
     d, fa, full = s.get("discretization"), s.get("failure"), s.get("sarsa-full")
     measure = "greedy score under failure 0.2 of the agent trained clean; reproduced at >= 100"
     sarsa, clean = _get(fa, agent="sarsa", variant="vanilla"), _get(d, agent="5x4y")
-    out = [Claim(id="failure-sarsa", statement="Vanilla Sarsa >= 100 under engine failure 0.2", paper=">= 100",
-                 measure=measure, ours=score(sarsa), verdict=at_least(mean(sarsa), 100),
-                 reason=reasons.failure_cost(d.folder, clean, fa.folder, sarsa) if d and fa else "")]
+    out = [
+        Claim(
+            id="failure-sarsa",
+            statement="Vanilla Sarsa >= 100 under engine failure 0.2",
+            paper=">= 100",
+            measure=measure,
+            ours=score(sarsa),
+            verdict=at_least(mean(sarsa), 100),
+            reason=reasons.failure_cost(d.folder, clean, fa.folder, sarsa) if d and fa else "",
+        )
+    ]
     variant = _get(full, gamma="0.99 (improved)", condition="failure vanilla")
     if variant is not None:
-        out.append(Claim(id="failure-sarsa-gamma0.99", statement="Vanilla Sarsa >= 100 under engine failure 0.2",
-                         paper=">= 100", measure=measure, variant=f"{GAMMA_099} (sweep sarsa-full)",
-                         ours=score(variant), verdict=at_least(mean(variant), 100),
-                         reason=reasons.failure_cost(full.folder, full.find(gamma="0.99 (improved)", condition="clean"),
-                                                     full.folder, variant)))
+        out.append(
+            Claim(
+                id="failure-sarsa-gamma0.99",
+                statement="Vanilla Sarsa >= 100 under engine failure 0.2",
+                paper=">= 100",
+                measure=measure,
+                variant=f"{GAMMA_099} (sweep sarsa-full)",
+                ours=score(variant),
+                verdict=at_least(mean(variant), 100),
+                reason=reasons.failure_cost(
+                    full.folder,
+                    full.find(gamma="0.99 (improved)", condition="clean"),
+                    full.folder,
+                    variant,
+                ),
+            )
+        )
     dqn = _get(fa, agent="dqn", variant="vanilla")
-    out.append(Claim(id="failure-dqn", statement="Vanilla DQN >= 100 under engine failure 0.2", paper=">= 100",
-                     measure=measure, variant=FAST_DQN, ours=score(dqn), verdict=at_least(mean(dqn), 100)))
+    out.append(
+        Claim(
+            id="failure-dqn",
+            statement="Vanilla DQN >= 100 under engine failure 0.2",
+            paper=">= 100",
+            measure=measure,
+            variant=FAST_DQN,
+            ours=score(dqn),
+            verdict=at_least(mean(dqn), 100),
+        )
+    )
     return out
 
 
@@ -210,25 +320,44 @@ def noise_order(s: dict[str, Sweep]) -> list[Claim]:
     d, no = s.get("discretization"), s.get("noise")
     out = []
     for sd in ("0.05", "0.1"):
+
         def at(agent, variant, sd=sd):
             return _get(no, agent=agent, variant=variant, env__noise=sd)
 
         rows = [at("sarsa", v) for v in ("pomdp-authors", "vanilla", "retrained")]
         agents = {name: at("sarsa", v) for name, v in NOISE_AGENTS}
-        out.append(Claim(
-            id=f"noise-{sd}-sarsa", statement=f"Noise sd {sd}: POMDP > vanilla > retrained (Sarsa)",
-            paper="POMDP > vanilla > retrained",
-            measure="greedy scores in that order; reproduced when neighbouring 95% CIs are apart too",
-            ours="; ".join(f"{v} {score(r)}" for v, r in zip(("POMDP (authors' belief)", "vanilla", "retrained"), rows)),
-            verdict=in_order(*rows),
-            context=(f"improved POMDP (belief over the x bins) {_short(agents['improved POMDP'])}; Kalman filter "
-                     f"{_short(agents['Kalman filter'])}") if no else "",
-            reason=reasons.noise_order(sd, _get(d, agent="5x4y"), agents) if no else ""))
+        out.append(
+            Claim(
+                id=f"noise-{sd}-sarsa",
+                statement=f"Noise sd {sd}: POMDP > vanilla > retrained (Sarsa)",
+                paper="POMDP > vanilla > retrained",
+                measure="greedy scores in that order; reproduced when neighbouring 95% CIs are apart too",
+                ours="; ".join(
+                    f"{v} {score(r)}"
+                    for v, r in zip(("POMDP (authors' belief)", "vanilla", "retrained"), rows)
+                ),
+                verdict=in_order(*rows),
+                context=(
+                    f"improved POMDP (belief over the x bins) {_short(agents['improved POMDP'])}; Kalman filter "
+                    f"{_short(agents['Kalman filter'])}"
+                )
+                if no
+                else "",
+                reason=reasons.noise_order(sd, _get(d, agent="5x4y"), agents) if no else "",
+            )
+        )
         dq = [at("dqn", v) for v in ("vanilla", "retrained")]
-        out.append(Claim(
-            id=f"noise-{sd}-dqn", statement=f"Noise sd {sd}: vanilla DQN > retrained DQN", paper="vanilla > retrained",
-            measure="greedy scores in that order; reproduced when the 95% CIs are apart too", variant=FAST_DQN,
-            ours="; ".join(f"{v} {score(r)}" for v, r in zip(("vanilla", "retrained"), dq)), verdict=in_order(*dq)))
+        out.append(
+            Claim(
+                id=f"noise-{sd}-dqn",
+                statement=f"Noise sd {sd}: vanilla DQN > retrained DQN",
+                paper="vanilla > retrained",
+                measure="greedy scores in that order; reproduced when the 95% CIs are apart too",
+                variant=FAST_DQN,
+                ours="; ".join(f"{v} {score(r)}" for v, r in zip(("vanilla", "retrained"), dq)),
+                verdict=in_order(*dq),
+            )
+        )
     return out
 
 
@@ -238,30 +367,47 @@ def random_forces(s: dict[str, Sweep]) -> list[Claim]:
     vanilla = {f: _get(fo, agent="sarsa", variant="vanilla", env__force=f) for f in FORCES}
     regular, clean = {f: vanilla[f] for f in FORCES[:4]}, _get(d, agent="5x4y")
     table = Claim(
-        id="forces-table", statement="Vanilla Sarsa 5x4y under each regular force: the authors' table",
+        id="forces-table",
+        statement="Vanilla Sarsa 5x4y under each regular force: the authors' table",
         paper=" / ".join(str(AUTHORS_FORCE[f]) for f in regular),
         measure="greedy score per regime; reproduced when every regime is within 15 points of the authors'",
-        ours="; ".join(f"{f} {mean(r):.1f} ({mean(r) - AUTHORS_FORCE[f]:+.1f})" for f, r in regular.items() if r)
+        ours="; ".join(
+            f"{f} {mean(r):.1f} ({mean(r) - AUTHORS_FORCE[f]:+.1f})"
+            for f, r in regular.items()
+            if r
+        )
         or "not run",
-        verdict=Verdict.NOT_MEASURED if not all(regular.values()) else Verdict.REPRODUCED if all(
-            abs(mean(r) - AUTHORS_FORCE[f]) <= 15 for f, r in regular.items()) else Verdict.NOT_REPRODUCED,
-        reason=_force_gap(fo, regular, clean))
+        verdict=Verdict.NOT_MEASURED
+        if not all(regular.values())
+        else Verdict.REPRODUCED
+        if all(abs(mean(r) - AUTHORS_FORCE[f]) <= 15 for f, r in regular.items())
+        else Verdict.NOT_REPRODUCED,
+        reason=_force_gap(fo, regular, clean),
+    )
     if all(vanilla.values()) and clean is not None:
         low = min(mean(vanilla[f]) for f in FORCES[:4])
-        ok = low >= mean(clean) - 30 and max(mean(vanilla["medium"]), mean(vanilla["large"])) < low - 30
+        ok = (
+            low >= mean(clean) - 30
+            and max(mean(vanilla["medium"]), mean(vanilla["large"])) < low - 30
+        )
         shape = Verdict.REPRODUCED if ok else Verdict.NOT_REPRODUCED
     else:
         shape = Verdict.NOT_MEASURED
     cost = Claim(
-        id="forces-shape", statement="Regular forces cost little, medium and large a lot (vanilla Sarsa)",
+        id="forces-shape",
+        statement="Regular forces cost little, medium and large a lot (vanilla Sarsa)",
         paper="see the table below",
         measure="greedy score; reproduced when every regular regime is within 30 of clean and medium and "
-                "large are 30 below the regulars",
-        ours="; ".join(f"{f} {mean(r):.0f}" for f, r in vanilla.items() if r) + (f"; clean {mean(clean):.0f}" if clean
-                                                                               else "")
+        "large are 30 below the regulars",
+        ours="; ".join(f"{f} {mean(r):.0f}" for f, r in vanilla.items() if r)
+        + (f"; clean {mean(clean):.0f}" if clean else "")
         + next((r["budget_note"] for r in vanilla.values() if r), ""),
-        verdict=shape, reason="vanilla Sarsa means " + ", ".join(
-            f"{f} {float(r['mean']):.1f}" for f, r in vanilla.items() if r) if fo else "")
+        verdict=shape,
+        reason="vanilla Sarsa means "
+        + ", ".join(f"{f} {float(r['mean']):.1f}" for f, r in vanilla.items() if r)
+        if fo
+        else "",
+    )
     return [table, cost]
 
 
@@ -273,22 +419,37 @@ def _force_gap(fo: Sweep | None, regular: dict, clean: dict | None) -> str:
     theirs_mean = float(np.mean([AUTHORS_FORCE[f] for f in regular]))
     ours, theirs = ours_mean - clean_mean, theirs_mean - AUTHORS_CLEAN_GREEDY
     variant = [fo.find(agent=VARIANT_AGENT, variant="vanilla", env__force=f) for f in regular]
-    inside = sum(float(r["ci_low"]) <= AUTHORS_FORCE[f] <= float(r["ci_high"]) for f, r in regular.items())
-    return (f"of the average gap ({ours_mean - theirs_mean:+.1f}), {clean_mean - AUTHORS_CLEAN_GREEDY:+.1f} is the "
-            f"clean table's (ours {clean_mean:.1f} greedy, the authors' greedy evaluation {AUTHORS_CLEAN_GREEDY}) and "
-            f"{ours - theirs:+.1f} the forces': the regular forces change our score by {ours:+.1f} on average, the "
-            f"authors' table sits {theirs:+.1f} above their clean evaluation; the authors' value lies inside our 95% CI "
-            f"over seeds in {inside} of 4 regimes"
-            + ("; the gamma 0.99 variant's table scores " + ", ".join(f"{float(r['mean']):.1f}" for r in variant)
-               + " under the same forces" if all(variant) else ""))
+    inside = sum(
+        float(r["ci_low"]) <= AUTHORS_FORCE[f] <= float(r["ci_high"]) for f, r in regular.items()
+    )
+    return (
+        f"of the average gap ({ours_mean - theirs_mean:+.1f}), {clean_mean - AUTHORS_CLEAN_GREEDY:+.1f} is the "
+        f"clean table's (ours {clean_mean:.1f} greedy, the authors' greedy evaluation {AUTHORS_CLEAN_GREEDY}) and "
+        f"{ours - theirs:+.1f} the forces': the regular forces change our score by {ours:+.1f} on average, the "
+        f"authors' table sits {theirs:+.1f} above their clean evaluation; the authors' value lies inside our 95% CI "
+        f"over seeds in {inside} of 4 regimes"
+        + (
+            "; the gamma 0.99 variant's table scores "
+            + ", ".join(f"{float(r['mean']):.1f}" for r in variant)
+            + " under the same forces"
+            if all(variant)
+            else ""
+        )
+    )
 
 
 def paper_claims(s: dict[str, Sweep]) -> tuple[Claim, ...]:
     """Every claim of the paper, once, in the report's order; ValueError if one appears twice."""
     d = s.get("discretization")
-    claims = (*sarsa_reaches_170(d), *naive_barely_beats_random(d), *best_scheme(s),
-              *dqn_widths(s.get("hidden"), s.get("dqn-ablation")), *engine_failure(s), *noise_order(s),
-              *random_forces(s))
+    claims = (
+        *sarsa_reaches_170(d),
+        *naive_barely_beats_random(d),
+        *best_scheme(s),
+        *dqn_widths(s.get("hidden"), s.get("dqn-ablation")),
+        *engine_failure(s),
+        *noise_order(s),
+        *random_forces(s),
+    )
     for key in ("id", "row"):
         seen = [c.id if key == "id" else (c.statement, c.variant) for c in claims]
         twice = sorted({k for k in seen if seen.count(k) > 1}, key=str)

@@ -16,8 +16,16 @@ import sys
 import time
 from pathlib import Path
 
-from jaxlander.sweep.catalog import (FILE_SWEEPS, SWEEP_HELP, SWEEP_NAMES, UnknownSweep, default_root,
-                                     is_path, paper_paths, sweep_path)
+from jaxlander.sweep.catalog import (
+    FILE_SWEEPS,
+    SWEEP_HELP,
+    SWEEP_NAMES,
+    UnknownSweep,
+    default_root,
+    is_path,
+    paper_paths,
+    sweep_path,
+)
 from jaxlander.train.arguments import parse_seeds
 
 PROG = "python -m jaxlander.sweep"
@@ -26,33 +34,56 @@ PROG = "python -m jaxlander.sweep"
 def build_parser() -> argparse.ArgumentParser:
     listing = "\n".join(f"  {name:<15} {text}" for name, text in SWEEP_HELP.items())
     p = argparse.ArgumentParser(
-        prog=PROG, description=__doc__,
+        prog=PROG,
+        description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
         epilog=f"sweeps:\n{listing}\n\nA path to a .toml sweep file is accepted as NAME too "
-               f"(write your own grid).\n{PROG} NAME --help shows that sweep's grid, budgets and "
-               f"output folder.")
-    p.add_argument("name", metavar="NAME", help=f"one of: {', '.join(SWEEP_NAMES)}; or a .toml file")
-    p.add_argument("--seeds", type=parse_seeds, default=(0, 1, 2), help="population seeds (default 0,1,2)")
+        f"(write your own grid).\n{PROG} NAME --help shows that sweep's grid, budgets and "
+        f"output folder.",
+    )
+    p.add_argument(
+        "name", metavar="NAME", help=f"one of: {', '.join(SWEEP_NAMES)}; or a .toml file"
+    )
+    p.add_argument(
+        "--seeds", type=parse_seeds, default=(0, 1, 2), help="population seeds (default 0,1,2)"
+    )
     p.add_argument("--workers", type=int, default=2, help="cells run at once (default 2)")
-    p.add_argument("--executor", choices=("local", "ray", "inline"), default="local",
-                   help="local: process pool (spawn); ray: Ray tasks; inline: this process")
-    p.add_argument("--address", default=None, help="Ray cluster address (default RAY_ADDRESS or a local Ray)")
-    p.add_argument("--out", type=Path, default=None,
-                   help="output folder (default results/NAME; with --quick results/quick/NAME; "
-                        "for paper the folder that holds one folder per sweep)")
-    p.add_argument("--quick", action="store_true", help="small budgets from each file's [quick] table")
+    p.add_argument(
+        "--executor",
+        choices=("local", "ray", "inline"),
+        default="local",
+        help="local: process pool (spawn); ray: Ray tasks; inline: this process",
+    )
+    p.add_argument(
+        "--address", default=None, help="Ray cluster address (default RAY_ADDRESS or a local Ray)"
+    )
+    p.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        help="output folder (default results/NAME; with --quick results/quick/NAME; "
+        "for paper the folder that holds one folder per sweep)",
+    )
+    p.add_argument(
+        "--quick", action="store_true", help="small budgets from each file's [quick] table"
+    )
     p.add_argument("--rerun", action="store_true", help="recompute finished cells")
-    p.add_argument("--outputs-only", action="store_true",
-                   help="compute nothing: write summary.csv, figures and provenance.json from the cells "
-                        "finished so far (figure titles and provenance say how many are missing); "
-                        "exit 2, naming them, if any cell is missing")
+    p.add_argument(
+        "--outputs-only",
+        action="store_true",
+        help="compute nothing: write summary.csv, figures and provenance.json from the cells "
+        "finished so far (figure titles and provenance say how many are missing); "
+        "exit 2, naming them, if any cell is missing",
+    )
     p.add_argument("--no-progress", dest="progress", action="store_false", help="no progress bar")
     return p
 
 
 def _name_in(argv: list[str], parser: argparse.ArgumentParser) -> str | None:
     """The NAME positional of argv, without parsing (argparse would act on --help first)."""
-    takes_value = {o for a in parser._actions if a.option_strings and a.nargs != 0 for o in a.option_strings}
+    takes_value = {
+        o for a in parser._actions if a.option_strings and a.nargs != 0 for o in a.option_strings
+    }
     tokens = iter(argv)
     for token in tokens:
         if token == "--":
@@ -120,18 +151,24 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        print("interrupted: finished cells are kept; run the same command again to resume",
-              file=sys.stderr)
+        print(
+            "interrupted: finished cells are kept; run the same command again to resume",
+            file=sys.stderr,
+        )
         return 130
     if missing:  # only --outputs-only leaves cells missing
-        print(f"error: {missing} cell{'s' * (missing > 1)} missing (named above); the outputs hold the "
-              f"rest; run without --outputs-only to compute them", file=sys.stderr)
+        print(
+            f"error: {missing} cell{'s' * (missing > 1)} missing (named above); the outputs hold the "
+            f"rest; run without --outputs-only to compute them",
+            file=sys.stderr,
+        )
         return 2
     return 0
 
 
-def run_sweeps(paths: list[Path], root: Path | None, args, *,
-               single_out: Path | None = None) -> tuple[list[Path], int]:
+def run_sweeps(
+    paths: list[Path], root: Path | None, args, *, single_out: Path | None = None
+) -> tuple[list[Path], int]:
     """Validate every cell of every file, lock the output folders, run all the cells on one
     executor, then write each sweep's outputs: (the output folders, grid cells missing)."""
     from jaxlander.io import temporary_files
@@ -147,25 +184,44 @@ def run_sweeps(paths: list[Path], root: Path | None, args, *,
         spec = load_sweep(path)
         out = single_out or (root / spec.name)
         cells = spec.cells(args.seeds, quick=args.quick)
-        check_figures(spec, cells, quick=args.quick)  # --quick drops categories the paper's values name
+        check_figures(
+            spec, cells, quick=args.quick
+        )  # --quick drops categories the paper's values name
         plans.append((spec, out, CellStore(out / "cells"), cells))
-    log = (lambda msg: print(msg, file=sys.stderr, flush=True))
+    log = lambda msg: print(msg, file=sys.stderr, flush=True)
     with SweepLocks([out for _, out, _, _ in plans], log=log):
         for _, out, _, _ in plans:  # half-written outputs of a killed run (summary.csv, figures)
             for tmp in temporary_files(out):
                 tmp.unlink(missing_ok=True)
         jobs = collect_jobs([(store, cells) for _, _, store, cells in plans])
         # Reuse only from the project's own results: the shipped sweeps' stores beside OUT.
-        cache = project_stores(single_out.parent if single_out else root, FILE_SWEEPS,
-                               exclude=[st.root for _, _, st, _ in plans])
+        cache = project_stores(
+            single_out.parent if single_out else root,
+            FILE_SWEEPS,
+            exclude=[st.root for _, _, st, _ in plans],
+        )
         names = ", ".join(spec.name for spec, _, _, _ in plans)
-        log(f"sweep{'s' * (len(plans) > 1)} {names} -> "
+        log(
+            f"sweep{'s' * (len(plans) > 1)} {names} -> "
             f"{shown(root) if single_out is None else shown(single_out)}: seeds {list(args.seeds)}, "
             f"{args.executor} executor, {args.workers} worker(s)"
-            + (f"; reusing finished cells from {', '.join(shown(s.root) for s in cache)}" if cache else ""))
-        stats = run_jobs(jobs, executor=args.executor, workers=args.workers, address=args.address,
-                         rerun=args.rerun, cache=cache, progress=args.progress, log=log,
-                         compute=not args.outputs_only)
+            + (
+                f"; reusing finished cells from {', '.join(shown(s.root) for s in cache)}"
+                if cache
+                else ""
+            )
+        )
+        stats = run_jobs(
+            jobs,
+            executor=args.executor,
+            workers=args.workers,
+            address=args.address,
+            rerun=args.rerun,
+            cache=cache,
+            progress=args.progress,
+            log=log,
+            compute=not args.outputs_only,
+        )
         wall = time.perf_counter() - start
         outs, missing = [], 0
         from jaxlander.sweep.figures import write_figures
@@ -175,17 +231,34 @@ def run_sweeps(paths: list[Path], root: Path | None, args, *,
             grid = len(cells)
             lost = [c for c in cells if not store.done(c.hash)]  # none unless --outputs-only
             if lost:
-                log(f"{spec.name}: cannot use {len(lost)} of {grid} cells (not computed yet, or damaged "
-                    f"and moved aside): " + ", ".join(f"{c.label} ({c.hash})" for c in lost))
+                log(
+                    f"{spec.name}: cannot use {len(lost)} of {grid} cells (not computed yet, or damaged "
+                    f"and moved aside): " + ", ".join(f"{c.label} ({c.hash})" for c in lost)
+                )
                 missing += len(lost)
             cells = [c for c in cells if c not in lost]
-            partial = f" [partial: {grid - len(cells)} of {grid} cells not run yet]" if len(cells) < grid else ""
+            partial = (
+                f" [partial: {grid - len(cells)} of {grid} cells not run yet]"
+                if len(cells) < grid
+                else ""
+            )
             records = {c.hash: store.record(c.hash) for c in cells}
             write_summary(out / "summary.csv", cells, records)
             write_figures(out, spec, cells, records, store, quick=args.quick, note=partial)
-            write_provenance(out, spec, cells, stats, seeds=args.seeds, quick=args.quick, store=store,
-                             executor=args.executor, workers=args.workers, wall_s=wall, records=records,
-                             missing=grid - len(cells))
+            write_provenance(
+                out,
+                spec,
+                cells,
+                stats,
+                seeds=args.seeds,
+                quick=args.quick,
+                store=store,
+                executor=args.executor,
+                workers=args.workers,
+                wall_s=wall,
+                records=records,
+                missing=grid - len(cells),
+            )
             log(f"{spec.name}: {len(cells)} grid cells{partial} -> {shown(out)}/summary.csv")
             outs.append(out)
     log(f"{len(jobs)} cells: {stats.computed} computed, {stats.reused} reused, {wall:.1f}s")

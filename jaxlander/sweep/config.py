@@ -45,8 +45,20 @@ from jaxlander.sweep.cells import CellSpec, resolve_cell
 from jaxlander.sweep.schema import SettingsError
 
 TOP_LEVEL = ("description", "base", "grid", "exclude", "quick", "figures")
-FIGURE_KEYS = {"name": str, "type": str, "title": str, "where": dict, "x": str, "hue": (str, list),
-               "labels": dict, "ylim": list, "curve": str, "panel": str, "seeds": bool, "paper": list}
+FIGURE_KEYS = {
+    "name": str,
+    "type": str,
+    "title": str,
+    "where": dict,
+    "x": str,
+    "hue": (str, list),
+    "labels": dict,
+    "ylim": list,
+    "curve": str,
+    "panel": str,
+    "seeds": bool,
+    "paper": list,
+}
 FIGURE_TYPES = ("curves", "scores")
 CURVES_ONLY = ("curve", "panel", "seeds")
 CURVES_X = ("episode", "env_steps")
@@ -116,7 +128,8 @@ class SweepSpec:
                 raise SweepConfigError(
                     f"{self.path}: exclude[{i}] {ex} matches no cell of the grid; its keys are settings "
                     f"(e.g. kind, sarsa.gamma) or axis names ({', '.join(a.name for a in axes)}) with one of "
-                    f"that axis's labels")
+                    f"that axis's labels"
+                )
 
     def cells(self, seeds, *, quick: bool = False) -> list[CellSpec]:
         """Every cell of the grid, resolved; SweepConfigError naming the file and cell if bad."""
@@ -161,16 +174,22 @@ def _value_label(value) -> str:
 
 def _axis(path, name: str, values) -> Axis:
     if not isinstance(values, list) or not values:
-        raise SweepConfigError(f"{path}: [grid] {name} must be a non-empty array of values or of "
-                               f"tables, got {values!r}")
+        raise SweepConfigError(
+            f"{path}: [grid] {name} must be a non-empty array of values or of "
+            f"tables, got {values!r}"
+        )
     tables = [isinstance(v, dict) for v in values]
     if any(tables) and not all(tables):
-        raise SweepConfigError(f"{path}: [grid] {name} mixes tables and plain values; use one or the other")
+        raise SweepConfigError(
+            f"{path}: [grid] {name} mixes tables and plain values; use one or the other"
+        )
     if all(tables):
         overrides = tuple(flatten(v) for v in values)
         labels = tuple(str(o.pop("label", None) or _table_label(o)) for o in overrides)
         return Axis(name, overrides, labels, True)
-    return Axis(name, tuple({name: v} for v in values), tuple(_value_label(v) for v in values), False)
+    return Axis(
+        name, tuple({name: v} for v in values), tuple(_value_label(v) for v in values), False
+    )
 
 
 def _table_label(flat: dict) -> str:
@@ -185,14 +204,21 @@ def _check_figures(path, figures) -> tuple[dict, ...]:
             raise SweepConfigError(f"{path}: figures[{i}] must be a table")
         for key, value in fig.items():
             if key not in FIGURE_KEYS:
-                raise SweepConfigError(f"{path}: figures[{i}]: unknown key {key!r}; allowed: "
-                                       f"{', '.join(FIGURE_KEYS)}")
+                raise SweepConfigError(
+                    f"{path}: figures[{i}]: unknown key {key!r}; allowed: {', '.join(FIGURE_KEYS)}"
+                )
             if not isinstance(value, FIGURE_KEYS[key]):
-                kinds = FIGURE_KEYS[key] if isinstance(FIGURE_KEYS[key], tuple) else (FIGURE_KEYS[key],)
-                raise SweepConfigError(f"{path}: figures[{i}].{key} must be "
-                                       f"{' or '.join(k.__name__ for k in kinds)}, got {value!r}")
+                kinds = (
+                    FIGURE_KEYS[key] if isinstance(FIGURE_KEYS[key], tuple) else (FIGURE_KEYS[key],)
+                )
+                raise SweepConfigError(
+                    f"{path}: figures[{i}].{key} must be "
+                    f"{' or '.join(k.__name__ for k in kinds)}, got {value!r}"
+                )
         if fig.get("type") not in FIGURE_TYPES or "name" not in fig:
-            raise SweepConfigError(f"{path}: figures[{i}] needs name and type (one of {list(FIGURE_TYPES)})")
+            raise SweepConfigError(
+                f"{path}: figures[{i}] needs name and type (one of {list(FIGURE_TYPES)})"
+            )
         _check_figure_shape(f"{path}: figures[{i}] ({fig['name']})", fig)
         for j, entry in enumerate(fig.get("paper", [])):
             _check_paper_entry(f"{path}: figures[{i}].paper[{j}]", entry, fig["type"])
@@ -203,26 +229,35 @@ def _check_figure_shape(where: str, fig: dict) -> None:
     """The keys that say how a figure is drawn: hue, labels, ylim, and the curves-only ones."""
     hue = fig.get("hue")
     if isinstance(hue, list) and (not hue or not all(isinstance(k, str) for k in hue)):
-        raise SweepConfigError(f"{where}.hue must be a key or a non-empty array of keys, got {hue!r}")
+        raise SweepConfigError(
+            f"{where}.hue must be a key or a non-empty array of keys, got {hue!r}"
+        )
     bad = {k: v for k, v in fig.get("labels", {}).items() if not isinstance(v, str) or not v}
     if bad:
         raise SweepConfigError(f"{where}.labels must map values to words (strings); bad: {bad}")
     ylim = fig.get("ylim")
-    if ylim is not None and not (len(ylim) == 2 and all(_is_number(v) for v in ylim) and ylim[0] < ylim[1]):
+    if ylim is not None and not (
+        len(ylim) == 2 and all(_is_number(v) for v in ylim) and ylim[0] < ylim[1]
+    ):
         raise SweepConfigError(f"{where}.ylim must be [low, high] with low < high, got {ylim!r}")
     if fig["type"] == "curves":
         if fig.get("x", "episode") not in CURVES_X:
-            raise SweepConfigError(f"{where}.x of a curves figure must be one of {list(CURVES_X)}, "
-                                   f"got {fig['x']!r}")
+            raise SweepConfigError(
+                f"{where}.x of a curves figure must be one of {list(CURVES_X)}, got {fig['x']!r}"
+            )
         per_seed = [k for k in ("panel", "hue", "ylim") if k in fig] + (["x"] if "x" in fig else [])
         if per_seed and not fig.get("seeds"):
-            raise SweepConfigError(f"{where}: {', '.join(per_seed)} of a curves figure draw each seed "
-                                   f"as its own line: set seeds = true")
+            raise SweepConfigError(
+                f"{where}: {', '.join(per_seed)} of a curves figure draw each seed "
+                f"as its own line: set seeds = true"
+            )
     else:
         given = [k for k in CURVES_ONLY if k in fig]
         if given:
-            raise SweepConfigError(f"{where}: {', '.join(given)} {'is' if len(given) == 1 else 'are'} "
-                                   f"for curves figures only")
+            raise SweepConfigError(
+                f"{where}: {', '.join(given)} {'is' if len(given) == 1 else 'are'} "
+                f"for curves figures only"
+            )
 
 
 def _is_number(v) -> bool:
@@ -235,25 +270,37 @@ def _check_paper_entry(where: str, entry, figure_type: str) -> None:
         raise SweepConfigError(f"{where} must be a table with label and y or values")
     for key, value in entry.items():
         if key not in PAPER_KEYS:
-            raise SweepConfigError(f"{where}: unknown key {key!r}; allowed: {', '.join(PAPER_KEYS)}")
+            raise SweepConfigError(
+                f"{where}: unknown key {key!r}; allowed: {', '.join(PAPER_KEYS)}"
+            )
         if key == "y" and not _is_number(value):
             raise SweepConfigError(f"{where}.y must be a number, got {value!r}")
         if key != "y" and not isinstance(value, PAPER_KEYS[key]):
-            raise SweepConfigError(f"{where}.{key} must be {PAPER_KEYS[key].__name__}, got {value!r}")
+            raise SweepConfigError(
+                f"{where}.{key} must be {PAPER_KEYS[key].__name__}, got {value!r}"
+            )
     if not entry.get("label"):
-        raise SweepConfigError(f"{where} needs a label (the legend entry, e.g. \"paper (authors' table)\")")
+        raise SweepConfigError(
+            f'{where} needs a label (the legend entry, e.g. "paper (authors\' table)")'
+        )
     if ("y" in entry) == ("values" in entry):
-        raise SweepConfigError(f"{where} needs exactly one of y (a reference line) or values "
-                               f"(markers at x categories)")
+        raise SweepConfigError(
+            f"{where} needs exactly one of y (a reference line) or values (markers at x categories)"
+        )
     bad = [k for k, v in entry.get("values", {}).items() if not _is_number(v)]
     if bad or ("values" in entry and not entry["values"]):
-        raise SweepConfigError(f"{where}.values must map x categories to numbers; bad: {bad or 'empty'}")
+        raise SweepConfigError(
+            f"{where}.values must map x categories to numbers; bad: {bad or 'empty'}"
+        )
     if figure_type == "curves" and ("values" in entry or "hue" in entry):
-        raise SweepConfigError(f"{where}: a curves figure takes reference lines (y, group), "
-                               f"not values or hue")
+        raise SweepConfigError(
+            f"{where}: a curves figure takes reference lines (y, group), not values or hue"
+        )
     if figure_type == "scores" and "group" in entry:
-        raise SweepConfigError(f"{where}: group is for curves figures; a scores figure places "
-                               f"markers with values and hue")
+        raise SweepConfigError(
+            f"{where}: group is for curves figures; a scores figure places "
+            f"markers with values and hue"
+        )
 
 
 def load_sweep(path) -> SweepSpec:
@@ -266,14 +313,18 @@ def load_sweep(path) -> SweepSpec:
         raise SweepConfigError(f"{path}: not valid TOML: {exc}") from exc
     for key in data:
         if key not in TOP_LEVEL:
-            raise SweepConfigError(f"{path}: unknown top-level key {key!r}; allowed: {', '.join(TOP_LEVEL)}")
+            raise SweepConfigError(
+                f"{path}: unknown top-level key {key!r}; allowed: {', '.join(TOP_LEVEL)}"
+            )
     for key in ("base", "grid", "quick"):
         if not isinstance(data.get(key, {}), dict):
             raise SweepConfigError(f"{path}: [{key}] must be a table")
     exclude = data.get("exclude", [])
     if not isinstance(exclude, list) or not all(isinstance(e, dict) for e in exclude):
         raise SweepConfigError(f"{path}: exclude must be an array of tables")
-    axes = tuple(_axis(path, name, values) for name, values in flatten(data.get("grid", {})).items())
+    axes = tuple(
+        _axis(path, name, values) for name, values in flatten(data.get("grid", {})).items()
+    )
     quick = dict(data.get("quick", {}))
     quick_grid = quick.pop("grid", {})
     if not isinstance(quick_grid, dict):
@@ -281,11 +332,18 @@ def load_sweep(path) -> SweepSpec:
     quick_axes = tuple(_axis(path, name, values) for name, values in flatten(quick_grid).items())
     for axis in quick_axes:
         if axis.name not in {a.name for a in axes}:
-            raise SweepConfigError(f"{path}: [quick.grid] {axis.name} is not an axis of [grid]; axes: "
-                                   f"{', '.join(a.name for a in axes)}")
+            raise SweepConfigError(
+                f"{path}: [quick.grid] {axis.name} is not an axis of [grid]; axes: "
+                f"{', '.join(a.name for a in axes)}"
+            )
     return SweepSpec(
-        name=path.stem, path=path, description=str(data.get("description", "")),
-        base=flatten(data.get("base", {})), axes=axes, exclude=tuple(flatten(e) for e in exclude),
-        quick=flatten(quick), figures=_check_figures(path, data.get("figures", [])),
+        name=path.stem,
+        path=path,
+        description=str(data.get("description", "")),
+        base=flatten(data.get("base", {})),
+        axes=axes,
+        exclude=tuple(flatten(e) for e in exclude),
+        quick=flatten(quick),
+        figures=_check_figures(path, data.get("figures", [])),
         quick_axes=quick_axes,
     )

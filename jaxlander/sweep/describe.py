@@ -9,8 +9,14 @@ from __future__ import annotations
 
 import textwrap
 
-from jaxlander.sweep.catalog import (PAPER_SWEEPS, SWEEP_HELP, SWEEPS_DIR, default_root, paper_paths,
-                                     sweep_path)
+from jaxlander.sweep.catalog import (
+    PAPER_SWEEPS,
+    SWEEP_HELP,
+    SWEEPS_DIR,
+    default_root,
+    paper_paths,
+    sweep_path,
+)
 from jaxlander.sweep.config import load_sweep
 
 PROG = "python -m jaxlander.sweep"
@@ -37,7 +43,9 @@ def _axis_lines(axis, quick_axis) -> list[str]:
         lines = [f"  {axis.name} ({len(axis.values)} values):"]
         width = max(len(label) for label in axis.labels)
         for label, values in zip(axis.labels, axis.values):
-            lines.append(f"    {label:<{width}}  {', '.join(f'{k} = {_value(v)}' for k, v in values.items())}")
+            lines.append(
+                f"    {label:<{width}}  {', '.join(f'{k} = {_value(v)}' for k, v in values.items())}"
+            )
     if quick_axis is not None:
         lines.append(f"    with --quick: {', '.join(quick_axis.labels)}")
     return lines
@@ -54,48 +62,82 @@ def sweep_help(name: str) -> str:
     spec = load_sweep(path)
     quick_axes = {a.name: a for a in spec.quick_axes}
     full, quick = _count(spec, False), _count(spec, True)
-    lines = [f"usage: {PROG} {name} [--seeds S] [--quick] [--out DIR] [--workers N] [options]",
-             f"       (every option: {PROG} --help)", ""]
+    lines = [
+        f"usage: {PROG} {name} [--seeds S] [--quick] [--out DIR] [--workers N] [options]",
+        f"       (every option: {PROG} --help)",
+        "",
+    ]
     shipped = path.resolve().parent == SWEEPS_DIR.resolve() and spec.name in SWEEP_HELP
-    lines += [f"{spec.name}: " + (SWEEP_HELP[spec.name] if shipped else "a sweep file of your own"), ""]
+    lines += [
+        f"{spec.name}: " + (SWEEP_HELP[spec.name] if shipped else "a sweep file of your own"),
+        "",
+    ]
     if spec.description:
         lines += textwrap.wrap(" ".join(spec.description.split()), 96) + [""]
-    lines += [f"file: {path}", "",
-              f"grid: {full} cells (with --quick: {quick}), each over every seed of --seeds "
-              f"(default 0,1,2); the product of:"]
+    lines += [
+        f"file: {path}",
+        "",
+        f"grid: {full} cells (with --quick: {quick}), each over every seed of --seeds "
+        f"(default 0,1,2); the product of:",
+    ]
     for axis in spec.axes:
         lines += _axis_lines(axis, quick_axes.get(axis.name))
     if not spec.axes:
         lines.append("  (no [grid]: one cell)")
     if spec.exclude:
-        lines.append("  except the cells matching: " + "; ".join(
-            ", ".join(f"{k} = {_value(v)}" for k, v in ex.items()) for ex in spec.exclude))
-    lines += ["", "budgets and settings of every cell ([base]):", *_settings(spec.base, "  "),
-              "", "with --quick (smoke-test budgets, [quick]):", *_settings(spec.quick, "  ")]
+        lines.append(
+            "  except the cells matching: "
+            + "; ".join(
+                ", ".join(f"{k} = {_value(v)}" for k, v in ex.items()) for ex in spec.exclude
+            )
+        )
+    lines += [
+        "",
+        "budgets and settings of every cell ([base]):",
+        *_settings(spec.base, "  "),
+        "",
+        "with --quick (smoke-test budgets, [quick]):",
+        *_settings(spec.quick, "  "),
+    ]
     if spec.figures:
-        lines += ["", "figures: " + ", ".join(f"{f['name']}.png" for f in spec.figures) + ", curves.png"]
-    lines += ["", f"output: {default_root(False) / spec.name}/ (with --quick: "
-                  f"{default_root(True) / spec.name}/; --out DIR to choose): summary.csv, the figures, "
-                  f"provenance.json and cells/<hash>/ (finished cells, kept and reused on the next run)"]
+        lines += [
+            "",
+            "figures: " + ", ".join(f"{f['name']}.png" for f in spec.figures) + ", curves.png",
+        ]
+    lines += [
+        "",
+        f"output: {default_root(False) / spec.name}/ (with --quick: "
+        f"{default_root(True) / spec.name}/; --out DIR to choose): summary.csv, the figures, "
+        f"provenance.json and cells/<hash>/ (finished cells, kept and reused on the next run)",
+    ]
     return "\n".join(lines)
 
 
 def paper_help() -> str:
-    lines = [f"usage: {PROG} paper [--seeds S] [--quick] [--out DIR] [--workers N] [options]",
-             f"       (every option: {PROG} --help)", "",
-             "paper: every sweep of the paper (below) on one pool, each cell that several sweeps "
-             "share run once, then the report (REPORT.md: the paper's claims beside our numbers).",
-             "", "sweeps:"]
+    lines = [
+        f"usage: {PROG} paper [--seeds S] [--quick] [--out DIR] [--workers N] [options]",
+        f"       (every option: {PROG} --help)",
+        "",
+        "paper: every sweep of the paper (below) on one pool, each cell that several sweeps "
+        "share run once, then the report (REPORT.md: the paper's claims beside our numbers).",
+        "",
+        "sweeps:",
+    ]
     total = {False: 0, True: 0}
     for name, path in zip(PAPER_SWEEPS, paper_paths()):
         spec = load_sweep(path)
         counts = {q: _count(spec, q) for q in (False, True)}
         for q in total:
             total[q] += counts[q]
-        lines.append(f"  {name:<15} {counts[False]:>3} cells (--quick: {counts[True]:>2})  {SWEEP_HELP[name]}")
-    lines += [f"  {'':<15} {total[False]:>3} cells in all (--quick: {total[True]}); shared cells run once",
-              "", f"Each sweep's grid and budgets: {PROG} NAME --help.", "",
-              f"output: {default_root(False)}/NAME/ for each sweep, and {default_root(False)}/REPORT.md "
-              f"(with --quick: {default_root(True)}/; --out DIR to choose)"]
+        lines.append(
+            f"  {name:<15} {counts[False]:>3} cells (--quick: {counts[True]:>2})  {SWEEP_HELP[name]}"
+        )
+    lines += [
+        f"  {'':<15} {total[False]:>3} cells in all (--quick: {total[True]}); shared cells run once",
+        "",
+        f"Each sweep's grid and budgets: {PROG} NAME --help.",
+        "",
+        f"output: {default_root(False)}/NAME/ for each sweep, and {default_root(False)}/REPORT.md "
+        f"(with --quick: {default_root(True)}/; --out DIR to choose)",
+    ]
     return "\n".join(lines)
-

@@ -31,12 +31,31 @@ from __future__ import annotations
 import heapq
 from dataclasses import dataclass
 
-
 # The share of a 10,000-episode Sarsa cell's training time behind it after each twentieth of its
 # episodes: its env steps so far over all of them (a Sarsa episode's cost is its steps), the
 # mean over the 17 committed paper-budget Sarsa cells (sd at most 0.03; tests/data/paper_budget_cells.py).
-SARSA_TIME_AT_EPISODES = (0.019, 0.053, 0.095, 0.142, 0.191, 0.245, 0.299, 0.354, 0.409, 0.464,
-                          0.519, 0.574, 0.629, 0.682, 0.737, 0.789, 0.842, 0.894, 0.947, 1.0)
+SARSA_TIME_AT_EPISODES = (
+    0.019,
+    0.053,
+    0.095,
+    0.142,
+    0.191,
+    0.245,
+    0.299,
+    0.354,
+    0.409,
+    0.464,
+    0.519,
+    0.574,
+    0.629,
+    0.682,
+    0.737,
+    0.789,
+    0.842,
+    0.894,
+    0.947,
+    1.0,
+)
 CURVES = {"linear": None, "sarsa": SARSA_TIME_AT_EPISODES}
 # A running cell predicts its own end once this share of its time is behind it: the Sarsa curve's
 # spread there (sd 0.005 at 1.9%) is already smaller than the 1.5-3x between cost-unit rates of
@@ -66,8 +85,12 @@ class EtaCell:
     cost: float  # CellSpec.cost: relative, not seconds
     group: str  # cells whose cost converts to seconds at one rate (eta_group)
     source: str | None = None  # the cell that must finish before this one is submitted
-    curve: str | None = None  # how its reported progress maps to time (CURVES); None: it reports none
-    train_share: float = 1.0  # the share of its cost that is training (the rest: the final evaluation)
+    curve: str | None = (
+        None  # how its reported progress maps to time (CURVES); None: it reports none
+    )
+    train_share: float = (
+        1.0  # the share of its cost that is training (the rest: the final evaluation)
+    )
 
 
 def eta_group(kind: str, algorithm: str, config: dict) -> str:
@@ -98,10 +121,13 @@ def eta_cells(jobs: dict) -> dict[str, EtaCell]:
         c = j.cell
         config = c.settings["config"]
         evaluation = c.eval_cost if c.kind == "train" else 0.0
-        out[h] = EtaCell(cost=float(c.cost), group=eta_group(c.kind, c.algorithm, config),
-                         source=c.source.hash if c.source is not None else None,
-                         curve=progress_curve(c.kind, c.algorithm, config),
-                         train_share=1.0 - evaluation / c.cost if c.cost > 0 else 1.0)
+        out[h] = EtaCell(
+            cost=float(c.cost),
+            group=eta_group(c.kind, c.algorithm, config),
+            source=c.source.hash if c.source is not None else None,
+            curve=progress_curve(c.kind, c.algorithm, config),
+            train_share=1.0 - evaluation / c.cost if c.cost > 0 else 1.0,
+        )
     return out
 
 
@@ -115,7 +141,9 @@ class Eta:
         self.queued: list[str] = []  # submitted, waiting for a free worker (first in, first out)
         self.running: dict[str, float] = {}  # hash -> start time
         self.took: dict[str, float] = {}  # finished: hash -> seconds
-        self.reports: dict[str, tuple[float, float, float]] = {}  # running: hash -> (time share, elapsed, at)
+        self.reports: dict[
+            str, tuple[float, float, float]
+        ] = {}  # running: hash -> (time share, elapsed, at)
         groups: dict[str, list[float]] = {}
         for c in cells.values():
             groups.setdefault(c.group, []).append(c.cost)
@@ -187,13 +215,20 @@ class Eta:
         a running cell already past its expected time counts as if it ended now: a lower bound
         on its time, which pulls up a rate the finished cells put too low."""
         samples = [(self.cells[h], s) for h, s in self.took.items()]
-        samples += [(self.cells[h], elapsed / share)  # as if it finished at its pace so far
-                    for h, (share, elapsed, _) in self.reports.items() if share >= TRUST_SHARE]
+        samples += [
+            (self.cells[h], elapsed / share)  # as if it finished at its pace so far
+            for h, (share, elapsed, _) in self.reports.items()
+            if share >= TRUST_SHARE
+        ]
         rate = self._rate(group, samples)
         if rate is None or now is None:
             return rate
-        overdue = [(self.cells[h], now - start) for h, start in self.running.items()
-                   if h not in self.reports and now - start > self._rate(self.cells[h].group, samples) * self.cells[h].cost]
+        overdue = [
+            (self.cells[h], now - start)
+            for h, start in self.running.items()
+            if h not in self.reports
+            and now - start > self._rate(self.cells[h].group, samples) * self.cells[h].cost
+        ]
         return self._rate(group, samples + overdue) if overdue else rate
 
     def _expected(self, now: float) -> dict[str, float] | None:

@@ -20,8 +20,12 @@ from jaxlander.sweep.run import run_cell
 EXECUTORS = ("local", "ray", "inline")
 # One XLA thread per cell: the pool already fills the cores, and results do not depend on
 # how many threads the machine had.
-WORKER_ENV = {"XLA_FLAGS": "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1",
-              "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
+WORKER_ENV = {
+    "XLA_FLAGS": "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1",
+    "OMP_NUM_THREADS": "1",
+    "MKL_NUM_THREADS": "1",
+    "OPENBLAS_NUM_THREADS": "1",
+}
 
 
 def pin_worker_env() -> None:
@@ -29,8 +33,10 @@ def pin_worker_env() -> None:
         os.environ.setdefault(k, v)
     # Compiled XLA programs are shared by the workers (and the next run) through jax's
     # persistent cache; the same program compiles to the same code, so results do not change.
-    os.environ.setdefault("JAX_COMPILATION_CACHE_DIR",
-                          os.path.join(os.path.expanduser("~"), ".cache", "jaxlander", "xla"))
+    os.environ.setdefault(
+        "JAX_COMPILATION_CACHE_DIR",
+        os.path.join(os.path.expanduser("~"), ".cache", "jaxlander", "xla"),
+    )
 
 
 def worker_core(index: int, workers: int, cores: list[int]) -> int | None:
@@ -77,8 +83,12 @@ def die_with_parent(parent_pid: int, *, pdeathsig: bool = True, interval_s: floa
             pass
     if os.getppid() != parent_pid:  # it died before the above took effect
         os._exit(1)
-    threading.Thread(target=_watch_parent, args=(parent_pid, interval_s), daemon=True,
-                     name="jaxlander-watch-parent").start()
+    threading.Thread(
+        target=_watch_parent,
+        args=(parent_pid, interval_s),
+        daemon=True,
+        name="jaxlander-watch-parent",
+    ).start()
 
 
 def _worker_init(counter, workers: int, parent_pid: int, pdeathsig: bool) -> None:
@@ -94,9 +104,12 @@ class LocalExecutor:
     def __init__(self, workers: int):
         context = get_context("spawn")
         main_thread = threading.current_thread() is threading.main_thread()
-        self.pool = ProcessPoolExecutor(max_workers=workers, mp_context=context,
-                                        initializer=_worker_init,
-                                        initargs=(context.Value("i", 0), workers, os.getpid(), main_thread))
+        self.pool = ProcessPoolExecutor(
+            max_workers=workers,
+            mp_context=context,
+            initializer=_worker_init,
+            initargs=(context.Value("i", 0), workers, os.getpid(), main_thread),
+        )
 
     def submit(self, payload):
         return self.pool.submit(run_cell, payload)
@@ -144,17 +157,23 @@ class RayExecutor:
         try:
             import ray
         except ModuleNotFoundError as exc:
-            raise SystemExit('--executor ray needs Ray: pip install "jaxlander[ray]" '
-                             '(or pip install "ray[default]")') from exc
+            raise SystemExit(
+                '--executor ray needs Ray: pip install "jaxlander[ray]" '
+                '(or pip install "ray[default]")'
+            ) from exc
         self.ray = ray
         here = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-        env_vars = dict(WORKER_ENV, PYTHONPATH=os.pathsep.join(filter(None, [here, os.environ.get("PYTHONPATH")])))
+        env_vars = dict(
+            WORKER_ENV,
+            PYTHONPATH=os.pathsep.join(filter(None, [here, os.environ.get("PYTHONPATH")])),
+        )
         if not ray.is_initialized():
             address = address or os.environ.get("RAY_ADDRESS")
             kwargs = {"address": address} if address else {"num_cpus": workers}
             ray.init(**kwargs, runtime_env={"env_vars": env_vars}, log_to_driver=False)
         self.remote = ray.remote(num_cpus=1, max_retries=0)(run_cell).options(
-            runtime_env={"env_vars": env_vars})
+            runtime_env={"env_vars": env_vars}
+        )
 
     def submit(self, payload):
         return self.remote.remote(payload)

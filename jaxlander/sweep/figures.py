@@ -74,7 +74,8 @@ def check_marks(fig: dict, cells, where: str) -> None:
             raise SweepConfigError(
                 f"{where} ({fig['name']}) draws {len(labels)} cells on one spot ({_spot_words(fig, at)}): "
                 f"{', '.join(repr(lb) for lb in labels)}; one mark must be one result: narrow its `where` "
-                f"or add a key to its `hue` that tells them apart")
+                f"or add a key to its `hue` that tells them apart"
+            )
 
 
 def figure_categories(fig: dict, cells) -> dict[str, list[str]]:
@@ -82,10 +83,14 @@ def figure_categories(fig: dict, cells) -> dict[str, list[str]]:
     figure without a hue: its curves' labels) and panels, and the curve labels of its train cells
     (curves), in the order they are drawn."""
     at = [spot(fig, c) for c in cells]
-    return {"x": list(dict.fromkeys(x for _, x, _ in at)),
-            "hue": list(dict.fromkeys(h for _, _, h in at)) if fig.get("hue") or fig.get("type") == "curves" else [],
-            "panel": list(dict.fromkeys(p for p, _, _ in at)) if fig.get("panel") else [],
-            "group": list(dict.fromkeys(c.label for c in cells if c.kind == "train"))}
+    return {
+        "x": list(dict.fromkeys(x for _, x, _ in at)),
+        "hue": list(dict.fromkeys(h for _, _, h in at))
+        if fig.get("hue") or fig.get("type") == "curves"
+        else [],
+        "panel": list(dict.fromkeys(p for p, _, _ in at)) if fig.get("panel") else [],
+        "group": list(dict.fromkeys(c.label for c in cells if c.kind == "train")),
+    }
 
 
 def check_paper_names(spec, cells) -> None:
@@ -97,20 +102,28 @@ def check_paper_names(spec, cells) -> None:
     for i, fig in enumerate(spec.figures):
         cats = figure_categories(fig, figure_cells(fig, cells))
         for j, entry in enumerate(fig.get("paper", [])):
-            named = {"x": list(entry.get("values", {})), "hue": [entry["hue"]] if "hue" in entry else [],
-                     "group": [entry["group"]] if "group" in entry else []}
+            named = {
+                "x": list(entry.get("values", {})),
+                "hue": [entry["hue"]] if "hue" in entry else [],
+                "group": [entry["group"]] if "group" in entry else [],
+            }
             for what, names in named.items():
                 missing = [n for n in names if n not in cats[what]]
                 if missing:
                     key = "values" if what == "x" else what
                     raise SweepConfigError(
                         f"{spec.path}: figures[{i}] ({fig['name']}).paper[{j}].{key} names {missing}, "
-                        f"not in the figure; it has {what} {cats[what]}")
-        unknown = [k for k in fig.get("labels", {}) if k not in cats["x"] + cats["hue"] + cats["panel"]]
+                        f"not in the figure; it has {what} {cats[what]}"
+                    )
+        unknown = [
+            k for k in fig.get("labels", {}) if k not in cats["x"] + cats["hue"] + cats["panel"]
+        ]
         if unknown:
-            raise SweepConfigError(f"{spec.path}: figures[{i}] ({fig['name']}).labels names {unknown}, "
-                                   f"not an x category, hue or panel of the figure; it has x {cats['x']}, "
-                                   f"hue {cats['hue']}, panel {cats['panel']}")
+            raise SweepConfigError(
+                f"{spec.path}: figures[{i}] ({fig['name']}).labels names {unknown}, "
+                f"not an x category, hue or panel of the figure; it has x {cats['x']}, "
+                f"hue {cats['hue']}, panel {cats['panel']}"
+            )
 
 
 def check_figures(spec, cells, *, quick: bool = False) -> None:
@@ -126,14 +139,21 @@ def references(fig: dict) -> list:
     """A [[figures]] table's `paper` entries as plots.Reference objects."""
     from jaxlander.analysis.plots import Reference
 
-    return [Reference(label=e["label"], y=None if "y" not in e else float(e["y"]),
-                      values={str(k): float(v) for k, v in e.get("values", {}).items()},
-                      hue=e.get("hue"), group=e.get("group"))
-            for e in fig.get("paper", [])]
+    return [
+        Reference(
+            label=e["label"],
+            y=None if "y" not in e else float(e["y"]),
+            values={str(k): float(v) for k, v in e.get("values", {}).items()},
+            hue=e.get("hue"),
+            group=e.get("group"),
+        )
+        for e in fig.get("paper", [])
+    ]
 
 
-def curves_figure(path, cells, store, *, title: str, curve: str | None = None,
-                  refs=()) -> Path | None:
+def curves_figure(
+    path, cells, store, *, title: str, curve: str | None = None, refs=()
+) -> Path | None:
     """Mean over seeds with a 95% CI band, one line per train cell."""
     from jaxlander.analysis.plots import compare_curves_figure
 
@@ -147,7 +167,9 @@ def curves_figure(path, cells, store, *, title: str, curve: str | None = None,
     if not groups:
         return None
     if curve is None:
-        curve = "blocks" if all(c.algorithm != "dqn" for c in cells if c.kind == "train") else "rolling"
+        curve = (
+            "blocks" if all(c.algorithm != "dqn" for c in cells if c.kind == "train") else "rolling"
+        )
     compare_curves_figure(path, groups, curve=curve, title=title, references=refs)
     return Path(path)
 
@@ -161,13 +183,29 @@ def seed_curves_figure(path, fig: dict, cells, store, *, title: str, refs=()) ->
         panel, _, hue = spot(fig, c)
         returns = read_returns(store.path(c.hash))
         steps = read_returns(store.path(c.hash), "env_steps") if fig.get("x") == "env_steps" else {}
-        curves += [SeedCurve(panel=panel, hue=labels.get(hue, hue), group=c.label, seed=s, returns=returns[s],
-                             steps=steps.get(s)) for s in sorted(returns)]
+        curves += [
+            SeedCurve(
+                panel=panel,
+                hue=labels.get(hue, hue),
+                group=c.label,
+                seed=s,
+                returns=returns[s],
+                steps=steps.get(s),
+            )
+            for s in sorted(returns)
+        ]
     if not curves:
         return None
-    draw(path, curves, title=title, curve=fig.get("curve", "rolling"), ylim=fig.get("ylim"), references=refs,
-         panel_titles={p: labels.get(p, p) for p in dict.fromkeys(c.panel for c in curves)},
-         x_label="env steps per seed" if fig.get("x") == "env_steps" else "training episode")
+    draw(
+        path,
+        curves,
+        title=title,
+        curve=fig.get("curve", "rolling"),
+        ylim=fig.get("ylim"),
+        references=refs,
+        panel_titles={p: labels.get(p, p) for p in dict.fromkeys(c.panel for c in curves)},
+        x_label="env steps per seed" if fig.get("x") == "env_steps" else "training episode",
+    )
     return Path(path)
 
 
@@ -180,12 +218,29 @@ def scores_figure(path, fig: dict, cells, records, *, title: str, refs=()) -> Pa
     for c in cells:
         _, x, hue = spot(fig, c)
         r = records[c.hash]
-        bars.append(Bar(x=x, hue=hue, mean=float(r["mean"]), low=_nan(r["ci_low"]), high=_nan(r["ci_high"]),
-                        seed_means=tuple(float(m) for m in r["seed_means"])))
+        bars.append(
+            Bar(
+                x=x,
+                hue=hue,
+                mean=float(r["mean"]),
+                low=_nan(r["ci_low"]),
+                high=_nan(r["ci_high"]),
+                seed_means=tuple(float(m) for m in r["seed_means"]),
+            )
+        )
     hue = fig.get("hue")
-    draw(path, bars, title=title, xs=cats["x"], hues=cats["hue"] or [""], references=refs,
-         hue_title=" / ".join(hue) if isinstance(hue, list) else hue, hue_labels=fig.get("labels", {}),
-         x_labels=fig.get("labels", {}), ylim=fig.get("ylim"))
+    draw(
+        path,
+        bars,
+        title=title,
+        xs=cats["x"],
+        hues=cats["hue"] or [""],
+        references=refs,
+        hue_title=" / ".join(hue) if isinstance(hue, list) else hue,
+        hue_labels=fig.get("labels", {}),
+        x_labels=fig.get("labels", {}),
+        ylim=fig.get("ylim"),
+    )
     return Path(path)
 
 
@@ -193,12 +248,16 @@ def _nan(v):
     return float("nan") if v is None else float(v)
 
 
-def write_figures(out: Path, spec, cells, records, store, *, quick: bool = False, note: str = "") -> list[Path]:
+def write_figures(
+    out: Path, spec, cells, records, store, *, quick: bool = False, note: str = ""
+) -> list[Path]:
     """curves.png and every [[figures]] entry; under --quick every title says so, and `note`
     (e.g. that some cells are not run yet) ends every title."""
     suffix = (QUICK_TITLE if quick else "") + note
     written = []
-    p = curves_figure(out / "curves.png", cells, store, title=f"{spec.name}: training curves{suffix}")
+    p = curves_figure(
+        out / "curves.png", cells, store, title=f"{spec.name}: training curves{suffix}"
+    )
     if p:
         written.append(p)
     for i, fig in enumerate(spec.figures):
@@ -211,7 +270,9 @@ def write_figures(out: Path, spec, cells, records, store, *, quick: bool = False
         if fig["type"] == "curves" and fig.get("seeds"):
             p = seed_curves_figure(path, fig, chosen, store, title=title, refs=references(fig))
         elif fig["type"] == "curves":
-            p = curves_figure(path, chosen, store, title=title, curve=fig.get("curve"), refs=references(fig))
+            p = curves_figure(
+                path, chosen, store, title=title, curve=fig.get("curve"), refs=references(fig)
+            )
         else:
             p = scores_figure(path, fig, chosen, records, title=title, refs=references(fig))
         if p:

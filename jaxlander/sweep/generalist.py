@@ -16,8 +16,24 @@ SPECIALISTS = {"vanilla": "trained clean", "retrained": "retrained in the condit
 GENERALIST_PREFIX = "generalist"
 OUTSIDE = "(never trained on)"  # the conditions outside the training mixture say so in their label
 # The issue's targets: at least this greedy mean in these conditions.
-FLOORS = {**{c: 200.0 for c in ("clean", "noise 0.05", "noise 0.1", "failure 0.2", "regular_00", "regular_01",
-                                "regular_10", "regular_11", "combined")}, "medium": 170.0, "large": 110.0}
+FLOORS = {
+    **{
+        c: 200.0
+        for c in (
+            "clean",
+            "noise 0.05",
+            "noise 0.1",
+            "failure 0.2",
+            "regular_00",
+            "regular_01",
+            "regular_10",
+            "regular_11",
+            "combined",
+        )
+    },
+    "medium": 170.0,
+    "large": 110.0,
+}
 
 
 @dataclass(frozen=True)
@@ -28,7 +44,9 @@ class Score:
 
     @classmethod
     def of(cls, row: dict) -> Score:
-        return cls(float(row["mean"]), float(row["ci_low"] or "nan"), float(row["ci_high"] or "nan"))
+        return cls(
+            float(row["mean"]), float(row["ci_low"] or "nan"), float(row["ci_high"] or "nan")
+        )
 
     def text(self) -> str:
         return f"{self.mean:.1f} [{self.low:.1f}, {self.high:.1f}]"
@@ -63,7 +81,9 @@ def _by_condition(rows: list[dict]) -> dict[str, dict[str, dict]]:
 
 def attempts(rows: list[dict]) -> list[str]:
     """The generalist variants, in the sweep's order."""
-    return list(dict.fromkeys(r["variant"] for r in rows if r["variant"].startswith(GENERALIST_PREFIX)))
+    return list(
+        dict.fromkeys(r["variant"] for r in rows if r["variant"].startswith(GENERALIST_PREFIX))
+    )
 
 
 def chosen(rows: list[dict]) -> str | None:
@@ -96,14 +116,34 @@ def targets(rows: list[dict], generalist: str) -> list[tuple[str, bool, str]]:
     out = []
     for condition, floor in FLOORS.items():
         if condition in mean:
-            out.append((f">= {floor:.0f} under {condition}", mean[condition] >= floor, f"{mean[condition]:.1f}"))
+            out.append(
+                (
+                    f">= {floor:.0f} under {condition}",
+                    mean[condition] >= floor,
+                    f"{mean[condition]:.1f}",
+                )
+            )
     lost = [v for v in versus(rows, generalist) if v.verdict == "loses"]
-    out.append(("at least the best specialist's mean, or inside its 95% CI, in every condition", not lost,
-                "lost in " + ", ".join(f"{v.condition} ({v.margin:+.1f})" for v in lost) if lost else "every condition"))
-    for condition in (c for c in table if OUTSIDE in c and generalist in table[c] and "vanilla" in table[c]):
+    out.append(
+        (
+            "at least the best specialist's mean, or inside its 95% CI, in every condition",
+            not lost,
+            "lost in " + ", ".join(f"{v.condition} ({v.margin:+.1f})" for v in lost)
+            if lost
+            else "every condition",
+        )
+    )
+    for condition in (
+        c for c in table if OUTSIDE in c and generalist in table[c] and "vanilla" in table[c]
+    ):
         clean = float(table[condition]["vanilla"]["mean"])
-        out.append((f"above the agent trained clean under {condition}", mean[condition] > clean,
-                    f"{mean[condition]:.1f} against {clean:.1f}"))
+        out.append(
+            (
+                f"above the agent trained clean under {condition}",
+                mean[condition] > clean,
+                f"{mean[condition]:.1f} against {clean:.1f}",
+            )
+        )
     return out
 
 
@@ -111,7 +151,9 @@ def training(folder: Path, rows: list[dict], attempt: str) -> dict | None:
     """The train cell behind an attempt (the source of its evaluate cells): its cell.json."""
     row = next((r for r in rows if r["variant"] == attempt), None)
     try:
-        evaluated = json.loads((folder / "cells" / row["hash"] / "cell.json").read_text(encoding="utf-8"))
+        evaluated = json.loads(
+            (folder / "cells" / row["hash"] / "cell.json").read_text(encoding="utf-8")
+        )
         source = evaluated["settings"]["source"]
         return json.loads((folder / "cells" / source / "cell.json").read_text(encoding="utf-8"))
     except (TypeError, OSError, ValueError, KeyError):
@@ -122,19 +164,28 @@ def training_rows(folder: Path, rows: list[dict]) -> list[str]:
     """One line per attempt: its width, budget, the mixture it trained over, its cost."""
     from jaxlander.env.mixture import ConditionMixture
 
-    lines = ["| attempt | hidden | env steps per seed | episodes per seed | train wall time (s, all seeds) | "
-             "training mixture | train cell |", "|---|---|---|---|---|---|---|"]
+    lines = [
+        "| attempt | hidden | env steps per seed | episodes per seed | train wall time (s, all seeds) | "
+        "training mixture | train cell |",
+        "|---|---|---|---|---|---|---|",
+    ]
     for attempt in attempts(rows):
         cell = training(folder, rows, attempt)
         if cell is None:
             lines.append(f"| {attempt} | not run | | | | | |")
             continue
         config, env = cell["settings"]["config"], cell["settings"]["env"]
-        episodes = "-".join(str(n) for n in sorted({min(cell["train_episodes_per_seed"]),
-                                                      max(cell["train_episodes_per_seed"])}))
-        lines.append(f"| {attempt} | {'-'.join(map(str, config['hidden']))} | {config['total_steps']:,} | "
-                     f"{episodes} | {cell['train_wall_time_s']:.0f} | "
-                     f"{ConditionMixture.build(list(env['mixture'])).describe()} | `{cell['hash']}` |")
+        episodes = "-".join(
+            str(n)
+            for n in sorted(
+                {min(cell["train_episodes_per_seed"]), max(cell["train_episodes_per_seed"])}
+            )
+        )
+        lines.append(
+            f"| {attempt} | {'-'.join(map(str, config['hidden']))} | {config['total_steps']:,} | "
+            f"{episodes} | {cell['train_wall_time_s']:.0f} | "
+            f"{ConditionMixture.build(list(env['mixture'])).describe()} | `{cell['hash']}` |"
+        )
     return lines
 
 
@@ -144,25 +195,42 @@ def section(rows: list[dict], folder: Path | None = None) -> list[str]:
     if generalist is None:
         return []
     table = _by_condition(rows)
-    lines = [f"The generalist is the attempt with the highest mean over the conditions inside its training "
-             f"mixture: **{generalist}**. Each condition's best specialist is the better of the fast DQN 128 "
-             f"trained clean and the one retrained in that condition (sweeps forces, noise, failure, combined and "
-             f"hidden, and robust itself for the three conditions outside the mixture, which only that "
-             f"specialist trained in). Greedy, 100 held-out episodes per "
-             f"seed, mean over seeds [95% CI].", "",
-             "| condition | generalist | best specialist | margin | verdict |", "|---|---|---|---|---|"]
+    lines = [
+        f"The generalist is the attempt with the highest mean over the conditions inside its training "
+        f"mixture: **{generalist}**. Each condition's best specialist is the better of the fast DQN 128 "
+        f"trained clean and the one retrained in that condition (sweeps forces, noise, failure, combined and "
+        f"hidden, and robust itself for the three conditions outside the mixture, which only that "
+        f"specialist trained in). Greedy, 100 held-out episodes per "
+        f"seed, mean over seeds [95% CI].",
+        "",
+        "| condition | generalist | best specialist | margin | verdict |",
+        "|---|---|---|---|---|",
+    ]
     for v in versus(rows, generalist):
-        lines.append(f"| {v.condition} | {v.generalist.text()} | {SPECIALISTS[v.specialist]}: {v.best.text()} | "
-                     f"{v.margin:+.1f} | {v.verdict} |")
+        lines.append(
+            f"| {v.condition} | {v.generalist.text()} | {SPECIALISTS[v.specialist]}: {v.best.text()} | "
+            f"{v.margin:+.1f} | {v.verdict} |"
+        )
     lines += ["", "| target | met | measured |", "|---|---|---|"]
-    lines += [f"| {t} | {'yes' if ok else '**no**'} | {fig} |" for t, ok, fig in targets(rows, generalist)]
+    lines += [
+        f"| {t} | {'yes' if ok else '**no**'} | {fig} |" for t, ok, fig in targets(rows, generalist)
+    ]
     names = attempts(rows)
     if folder is not None:
-        lines += ["", "The attempts' training (one cell each, every seed at once in one process; wall times "
-                  "on this project's 2-core machine while 3-5 other jobs shared it, so pessimistic):", "",
-                  *training_rows(folder, rows)]
-    lines += ["", "Every attempt (greedy mean over seeds per condition):", "",
-              "| condition | " + " | ".join(names) + " |", "|---|" + "---|" * len(names)]
+        lines += [
+            "",
+            "The attempts' training (one cell each, every seed at once in one process; wall times "
+            "on this project's 2-core machine while 3-5 other jobs shared it, so pessimistic):",
+            "",
+            *training_rows(folder, rows),
+        ]
+    lines += [
+        "",
+        "Every attempt (greedy mean over seeds per condition):",
+        "",
+        "| condition | " + " | ".join(names) + " |",
+        "|---|" + "---|" * len(names),
+    ]
     for condition, by_variant in table.items():
         cells = [Score.of(by_variant[n]).text() if n in by_variant else "not run" for n in names]
         lines.append(f"| {condition} | " + " | ".join(cells) + " |")

@@ -64,8 +64,10 @@ class SweepLock:
             except BlockingIOError:
                 os.close(fd)
                 holder = self.read_holder()
-                raise SweepBusy(f"another sweep is writing {self.folder} ({_describe(holder)}); wait for "
-                                f"it to finish or stop it, or give this one another --out") from None
+                raise SweepBusy(
+                    f"another sweep is writing {self.folder} ({_describe(holder)}); wait for "
+                    f"it to finish or stop it, or give this one another --out"
+                ) from None
             try:
                 same = os.fstat(fd).st_ino == os.stat(self.path).st_ino
             except FileNotFoundError:
@@ -75,8 +77,10 @@ class SweepLock:
             os.close(fd)  # the holder removed the file as we opened it: lock the new one
         stale = self.read_holder()
         if stale:  # we hold the flock, so its writer is gone (killed before it could remove it)
-            self.log(f"taking over the stale lock {self.path} left by a sweep that is no longer "
-                     f"running ({_describe(stale)})")
+            self.log(
+                f"taking over the stale lock {self.path} left by a sweep that is no longer "
+                f"running ({_describe(stale)})"
+            )
         record = json.dumps({"pid": os.getpid(), "command": self.command}) + "\n"
         try:
             os.ftruncate(fd, 0)

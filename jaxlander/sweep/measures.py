@@ -41,7 +41,11 @@ def load_sweeps(root: Path, names) -> dict[str, Sweep]:
         if (folder / "summary.csv").is_file():
             with (folder / "summary.csv").open(newline="") as f:
                 rows = list(csv.DictReader(f))
-            prov = json.loads((folder / "provenance.json").read_text()) if (folder / "provenance.json").is_file() else {}
+            prov = (
+                json.loads((folder / "provenance.json").read_text())
+                if (folder / "provenance.json").is_file()
+                else {}
+            )
             note = reduced_budget(rows)
             for row in rows:
                 row["budget_note"] = note
@@ -55,10 +59,17 @@ PAPER_SARSA_EPISODES = 10_000
 def reduced_budget(rows: list[dict]) -> str:
     """' [reduced budget: ...]' when the sweep's Sarsa tables trained fewer episodes per seed than
     the paper's 10,000 (outputs of an earlier run), else ''. Every row of that sweep carries it."""
-    per_seed = {int(r["train_episodes"]) // max(int(r["n_seeds"]), 1)
-                for r in rows if r.get("kind") == "train" and r.get("algorithm") == "sarsa"}
+    per_seed = {
+        int(r["train_episodes"]) // max(int(r["n_seeds"]), 1)
+        for r in rows
+        if r.get("kind") == "train" and r.get("algorithm") == "sarsa"
+    }
     low = sorted(e for e in per_seed if e < PAPER_SARSA_EPISODES)
-    return f" [reduced budget: Sarsa {low[0]:,} episodes per seed, not the paper's 10,000]" if low else ""
+    return (
+        f" [reduced budget: Sarsa {low[0]:,} episodes per seed, not the paper's 10,000]"
+        if low
+        else ""
+    )
 
 
 def score(row: dict | None) -> str:
@@ -66,15 +77,19 @@ def score(row: dict | None) -> str:
         return "not run"
     lo, hi = row["ci_low"], row["ci_high"]
     ci = f" [{float(lo):.1f}, {float(hi):.1f}]" if lo and hi else ""
-    return (f"{float(row['mean']):.1f}{ci} (n={row['n_seeds']} seeds: {row['seeds'].replace(';', ',')}; "
-            f"{row['eval.episodes']} ep/seed){row.get('budget_note', '')}")
+    return (
+        f"{float(row['mean']):.1f}{ci} (n={row['n_seeds']} seeds: {row['seeds'].replace(';', ',')}; "
+        f"{row['eval.episodes']} ep/seed){row.get('budget_note', '')}"
+    )
 
 
 def mean(row) -> float | None:
     return None if row is None else float(row["mean"])
 
 
-def seed_column(sweep: Sweep | None, row: dict | None, column: str = "return") -> dict[str, np.ndarray] | None:
+def seed_column(
+    sweep: Sweep | None, row: dict | None, column: str = "return"
+) -> dict[str, np.ndarray] | None:
     """{seed: one returns.csv column in episode order} of a train cell (the training returns by
     default); None when the cell or its curve is missing."""
     if sweep is None or row is None:
@@ -93,16 +108,24 @@ def _returns_columns(path: str, mtime_ns: int) -> dict[str, dict[str, np.ndarray
     with open(path, newline="") as f:
         for r in csv.DictReader(f):
             for column, value in r.items():
-                if column not in ("seed", "force"):  # force: a mixture cell's regime name, not a number
+                if column not in (
+                    "seed",
+                    "force",
+                ):  # force: a mixture cell's regime name, not a number
                     per_seed.setdefault(column, {}).setdefault(r["seed"], []).append(float(value))
-    return {column: {seed: np.array(v) for seed, v in seeds.items()} for column, seeds in per_seed.items()}
+    return {
+        column: {seed: np.array(v) for seed, v in seeds.items()}
+        for column, seeds in per_seed.items()
+    }
 
 
 def block_bests(sweep: Sweep | None, row: dict | None, block: int = 100) -> dict[str, float]:
     """{seed: its best mean of a `block`-episode training block}; seeds with fewer episodes, or a
     missing cell or curve, give none."""
     returns = seed_column(sweep, row) or {}
-    return {seed: float(block_means(v, block).max()) for seed, v in returns.items() if len(v) >= block}
+    return {
+        seed: float(block_means(v, block).max()) for seed, v in returns.items() if len(v) >= block
+    }
 
 
 def best_block(sweep: Sweep | None, row: dict | None, block: int = 100) -> float | None:
@@ -112,12 +135,18 @@ def best_block(sweep: Sweep | None, row: dict | None, block: int = 100) -> float
     return float(np.mean(list(bests.values()))) if bests else None
 
 
-def rolling_bests(returns: dict[str, np.ndarray], window: int = 100) -> tuple[list[float], list[int]]:
+def rolling_bests(
+    returns: dict[str, np.ndarray], window: int = 100
+) -> tuple[list[float], list[int]]:
     """Each seed's best rolling-`window` training mean (every episode counted) and the episode
     where it ends."""
     bests, where = [], []
     for rets in returns.values():
-        curve = rolling_mean(rets, window)[window - 1:] if len(rets) >= window else rolling_mean(rets, window)
+        curve = (
+            rolling_mean(rets, window)[window - 1 :]
+            if len(rets) >= window
+            else rolling_mean(rets, window)
+        )
         bests.append(float(curve.max()))
         where.append(int(np.argmax(curve)) + min(window, len(rets)))
     return bests, where
@@ -155,10 +184,12 @@ def level_off(sweep: Sweep | None, row: dict | None, window: int = 100) -> str:
     earlier = []
     for seed, rets in returns.items():
         end = max(int(np.searchsorted(steps[seed], 0.75 * steps[seed][-1])), min(window, len(rets)))
-        earlier.append(float(rets[end - min(window, end):end].mean()))
-    return (f"; best reached after {np.mean(at_best):,.0f} env steps (mean over seeds); rolling-100 "
-            f"{np.mean(earlier):.1f} at 75% of the budget, {np.mean(final):.1f} at its end "
-            f"({np.mean(total):,.0f} env steps)")
+        earlier.append(float(rets[end - min(window, end) : end].mean()))
+    return (
+        f"; best reached after {np.mean(at_best):,.0f} env steps (mean over seeds); rolling-100 "
+        f"{np.mean(earlier):.1f} at 75% of the budget, {np.mean(final):.1f} at its end "
+        f"({np.mean(total):,.0f} env steps)"
+    )
 
 
 def divergence(sweep: Sweep | None, row: dict | None, window: int = 100) -> str:
@@ -171,9 +202,12 @@ def divergence(sweep: Sweep | None, row: dict | None, window: int = 100) -> str:
     bests, _ = rolling_bests(returns, window)
     final = [float(r[-window:].mean()) for r in returns.values()]
     fell = [seed for seed, r in returns.items() if ends_below_start(r, window)]
-    per_seed = "; ".join(f"seed {seed}: {a:.0f} -> best {b:.0f} -> {c:.0f}"
-                         for seed, a, b, c in zip(returns, first, bests, final))
-    return (f"rolling-100 training mean, first 100 episodes -> best -> last 100, {per_seed}; "
-            f"{len(fell)} of {len(returns)} seeds ended below their first 100 episodes"
-            + (f" (seed{'s' * (len(fell) > 1)} {', '.join(fell)}: diverged)" if fell else ""))
-
+    per_seed = "; ".join(
+        f"seed {seed}: {a:.0f} -> best {b:.0f} -> {c:.0f}"
+        for seed, a, b, c in zip(returns, first, bests, final)
+    )
+    return (
+        f"rolling-100 training mean, first 100 episodes -> best -> last 100, {per_seed}; "
+        f"{len(fell)} of {len(returns)} seeds ended below their first 100 episodes"
+        + (f" (seed{'s' * (len(fell) > 1)} {', '.join(fell)}: diverged)" if fell else "")
+    )

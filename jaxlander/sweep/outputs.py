@@ -1,9 +1,9 @@
 """What a sweep writes under results/NAME/ once its cells are finished (all atomically).
 
-  summary.csv      one row per cell: its settings, mean, 95% CI over per-seed means, per-seed scores
-  curves.png and each [[figures]] entry: sweep/figures.py
-  provenance.json  the latest run (command, git revision, seeds, versions, machine, wall time),
-                   every earlier run, and where each cell came from (write_provenance)
+summary.csv      one row per cell: its settings, mean, 95% CI over per-seed means, per-seed scores
+curves.png and each [[figures]] entry: sweep/figures.py
+provenance.json  the latest run (command, git revision, seeds, versions, machine, wall time),
+                 every earlier run, and where each cell came from (write_provenance)
 """
 
 from __future__ import annotations
@@ -19,9 +19,18 @@ import numpy as np
 from jaxlander.io import atomic_write_json, atomic_write_text
 from jaxlander.provenance import provenance, recorded_path
 
-SETTING_COLUMNS = ("env.noise", "env.failure", "env.force", "env.wind", "trained_in.noise",
-                   "trained_in.failure", "trained_in.force", "trained_in.wind", "agent.policy",
-                   "eval.episodes")
+SETTING_COLUMNS = (
+    "env.noise",
+    "env.failure",
+    "env.force",
+    "env.wind",
+    "trained_in.noise",
+    "trained_in.failure",
+    "trained_in.force",
+    "trained_in.wind",
+    "agent.policy",
+    "eval.episodes",
+)
 
 
 def cell_view(cell) -> dict:
@@ -58,24 +67,56 @@ def _varying_config_keys(cells) -> list[str]:
 
 def summary_rows(cells, records: dict) -> tuple[list[str], list[list[str]]]:
     config_keys = _varying_config_keys(cells)
-    axes = [a for a in dict.fromkeys(a for c in cells for a in c.point)
-            if a not in SETTING_COLUMNS and a not in config_keys]
+    axes = [
+        a
+        for a in dict.fromkeys(a for c in cells for a in c.point)
+        if a not in SETTING_COLUMNS and a not in config_keys
+    ]
     seeds = sorted({s for c in cells for s in c.seeds})
-    header = ["label", "hash", "kind", "algorithm", *axes, *config_keys, *SETTING_COLUMNS,
-              "seeds", "n_seeds", "mean", "ci_low", "ci_high", *[f"score_seed{s}" for s in seeds],
-              "train_episodes", "env_steps"]
+    header = [
+        "label",
+        "hash",
+        "kind",
+        "algorithm",
+        *axes,
+        *config_keys,
+        *SETTING_COLUMNS,
+        "seeds",
+        "n_seeds",
+        "mean",
+        "ci_low",
+        "ci_high",
+        *[f"score_seed{s}" for s in seeds],
+        "train_episodes",
+        "env_steps",
+    ]
     rows = []
     for c in cells:
         r = records[c.hash]
         view = cell_view(c)
         per_seed = dict(zip((int(s) for s in r["seeds"]), r["seed_means"]))
-        settings = [c.label, c.hash, c.kind, c.algorithm, *(c.point.get(a, "") for a in axes),
-                    *(view.get(k, "") for k in config_keys), *(view.get(k, "") for k in SETTING_COLUMNS),
-                    ";".join(map(str, r["seeds"])), len(r["seeds"])]
-        numbers = [r["mean"], _nan(r["ci_low"]), _nan(r["ci_high"]),
-                   *(per_seed.get(s, float("nan")) for s in seeds)]
-        rows.append([fmt(x) for x in settings] + [fmt(float(x), digits=True) for x in numbers]
-                    + [str(r.get("train_episodes", 0)), str(r.get("env_steps", 0))])
+        settings = [
+            c.label,
+            c.hash,
+            c.kind,
+            c.algorithm,
+            *(c.point.get(a, "") for a in axes),
+            *(view.get(k, "") for k in config_keys),
+            *(view.get(k, "") for k in SETTING_COLUMNS),
+            ";".join(map(str, r["seeds"])),
+            len(r["seeds"]),
+        ]
+        numbers = [
+            r["mean"],
+            _nan(r["ci_low"]),
+            _nan(r["ci_high"]),
+            *(per_seed.get(s, float("nan")) for s in seeds),
+        ]
+        rows.append(
+            [fmt(x) for x in settings]
+            + [fmt(float(x), digits=True) for x in numbers]
+            + [str(r.get("train_episodes", 0)), str(r.get("env_steps", 0))]
+        )
     return header, rows
 
 
@@ -110,7 +151,9 @@ def time_by_kind(cells, records) -> dict:
     out: dict[str, dict] = {}
     for c in cells:
         r = records[c.hash]
-        t = out.setdefault(f"{c.kind} {c.algorithm}", {"cells": 0, "wall_s": 0.0, "train_s": 0.0, "cpu_s": 0.0})
+        t = out.setdefault(
+            f"{c.kind} {c.algorithm}", {"cells": 0, "wall_s": 0.0, "train_s": 0.0, "cpu_s": 0.0}
+        )
         t["cells"] += 1
         t["wall_s"] = round(t["wall_s"] + float(r.get("wall_time_s") or 0), 2)
         t["train_s"] = round(t["train_s"] + float(r.get("train_wall_time_s") or 0), 2)
@@ -130,9 +173,24 @@ def read_provenance(path: Path) -> dict:
     return previous if isinstance(previous, dict) else {"runs": [{"unreadable_provenance": text}]}
 
 
-RUN_KEYS = ("command", "git_revision", "date", "packages", "machine", "seeds", "quick", "executor",
-            "workers", "wall_time_s", "cells", "cells_computed", "cells_reused", "cells_present",
-            "cell_wall_time_s", "sweep_file")
+RUN_KEYS = (
+    "command",
+    "git_revision",
+    "date",
+    "packages",
+    "machine",
+    "seeds",
+    "quick",
+    "executor",
+    "workers",
+    "wall_time_s",
+    "cells",
+    "cells_computed",
+    "cells_reused",
+    "cells_present",
+    "cell_wall_time_s",
+    "sweep_file",
+)
 
 
 def earlier_runs(previous: dict) -> list[dict]:
@@ -162,12 +220,29 @@ def cell_origin(cell, record: dict, now: dict | None, earlier: dict | None, run:
         where = {"origin": now["origin"], "run": run}
         if now.get("from"):
             where["from"] = recorded_path(now["from"])
-    return {"label": cell.label, **where, "provenance": record.get("provenance"),
-            **{k: record.get(k) for k in ("wall_time_s", "train_wall_time_s", "cpu_time_s")}}
+    return {
+        "label": cell.label,
+        **where,
+        "provenance": record.get("provenance"),
+        **{k: record.get(k) for k in ("wall_time_s", "train_wall_time_s", "cpu_time_s")},
+    }
 
 
-def write_provenance(out: Path, spec, cells, stats, *, seeds, quick: bool, executor: str,
-                     workers: int, wall_s: float, records: dict, store, missing: int = 0) -> Path:
+def write_provenance(
+    out: Path,
+    spec,
+    cells,
+    stats,
+    *,
+    seeds,
+    quick: bool,
+    executor: str,
+    workers: int,
+    wall_s: float,
+    records: dict,
+    store,
+    missing: int = 0,
+) -> Path:
     """provenance.json: the latest run at the top (command, revision, ...), every run so far
     under `runs` (an earlier file's runs are kept, never overwritten), and under `cell_origins`
     each cell's origin: computed by run i, reused (copied) from another store by run i, or
@@ -178,21 +253,47 @@ def write_provenance(out: Path, spec, cells, stats, *, seeds, quick: bool, execu
     origins_before = _earlier_origins(previous)
     index = len(runs)
     now = {c.hash: stats.origin(c.hash, store) for c in cells}
-    origins = {c.hash: cell_origin(c, records[c.hash], now[c.hash], origins_before.get(c.hash), index)
-               for c in cells}
-    count = {kind: sum(1 for o in now.values() if o and o["origin"] == kind)
-             for kind in ("computed", "reused", "present")}
-    if "runs" in previous and count["present"] == len(cells) and set(origins) == set(origins_before) \
-            and previous.get("cells_missing", 0) == missing:
+    origins = {
+        c.hash: cell_origin(c, records[c.hash], now[c.hash], origins_before.get(c.hash), index)
+        for c in cells
+    }
+    count = {
+        kind: sum(1 for o in now.values() if o and o["origin"] == kind)
+        for kind in ("computed", "reused", "present")
+    }
+    if (
+        "runs" in previous
+        and count["present"] == len(cells)
+        and set(origins) == set(origins_before)
+        and previous.get("cells_missing", 0) == missing
+    ):
         return path  # a run that found every cell already here produced nothing: no history entry
     run = provenance(
-        sweep_file=str(spec.path), seeds=list(seeds), quick=quick, executor=executor,
-        workers=workers, wall_time_s=round(wall_s, 2), cells=len(cells), cells_missing=missing,
-        cells_computed=count["computed"], cells_reused=count["reused"] + count["present"],
+        sweep_file=str(spec.path),
+        seeds=list(seeds),
+        quick=quick,
+        executor=executor,
+        workers=workers,
+        wall_time_s=round(wall_s, 2),
+        cells=len(cells),
+        cells_missing=missing,
+        cells_computed=count["computed"],
+        cells_reused=count["reused"] + count["present"],
         cells_present=count["present"],
-        cell_wall_time_s={c.hash: stats.cell_seconds[c.hash] for c in cells if c.hash in stats.cell_seconds})
-    return atomic_write_json(path, {**run, "sweep": spec.name, "time_by_kind": time_by_kind(cells, records),
-                                    "runs": [*runs, run], "cell_origins": origins})
+        cell_wall_time_s={
+            c.hash: stats.cell_seconds[c.hash] for c in cells if c.hash in stats.cell_seconds
+        },
+    )
+    return atomic_write_json(
+        path,
+        {
+            **run,
+            "sweep": spec.name,
+            "time_by_kind": time_by_kind(cells, records),
+            "runs": [*runs, run],
+            "cell_origins": origins,
+        },
+    )
 
 
 def provenance_digest(prov: dict) -> dict:
@@ -200,8 +301,19 @@ def provenance_digest(prov: dict) -> dict:
     computed any, and the last such run's command (a rerun that only reused cells is no
     sweep's origin)."""
     runs = [r for r in prov.get("runs", []) if r.get("cells_computed")] or [prov]
-    revisions = sorted({o["provenance"]["git_revision"] for o in (prov.get("cell_origins") or {}).values()
-                        if o.get("provenance")} or {r.get("git_revision", "?") for r in runs})
+    revisions = sorted(
+        {
+            o["provenance"]["git_revision"]
+            for o in (prov.get("cell_origins") or {}).values()
+            if o.get("provenance")
+        }
+        or {r.get("git_revision", "?") for r in runs}
+    )
     walls = [r["wall_time_s"] for r in runs if isinstance(r.get("wall_time_s"), (int, float))]
-    return {"git_revision": ", ".join(revisions), "wall_time_s": round(sum(walls), 2) if walls else None,
-            "command": runs[-1].get("command", "?"), "seeds": prov.get("seeds"), "quick": prov.get("quick")}
+    return {
+        "git_revision": ", ".join(revisions),
+        "wall_time_s": round(sum(walls), 2) if walls else None,
+        "command": runs[-1].get("command", "?"),
+        "seeds": prov.get("seeds"),
+        "quick": prov.get("quick"),
+    }

@@ -27,15 +27,26 @@ def cell_origin(cell_dir: Path, seed: int) -> dict:
     except (OSError, ValueError) as exc:
         raise PublishError(f"{cell_dir}: not a finished sweep cell (cell.json: {exc})") from None
     if record.get("kind") != "train":
-        raise PublishError(f"{cell_dir}: a {record.get('kind')!r} cell holds no agents of its own; "
-                           f"publish its source train cell")
+        raise PublishError(
+            f"{cell_dir}: a {record.get('kind')!r} cell holds no agents of its own; "
+            f"publish its source train cell"
+        )
     if seed not in record.get("seeds", []):
-        raise PublishError(f"{cell_dir}: no seed {seed}; the cell trained seeds {record.get('seeds')}")
+        raise PublishError(
+            f"{cell_dir}: no seed {seed}; the cell trained seeds {record.get('seeds')}"
+        )
     settings = record["settings"]
-    return {"source_cell": recorded_path(cell_dir), "cell_hash": record["hash"], "cell_label": record["label"],
-            "algorithm": record["algorithm"], "trained_in": settings["env"], "train_config": settings["config"],
-            "train_env_steps_per_seed": settings["config"].get("total_steps"),
-            "published_seed": seed, "seed_choice": "the seed asked for (no selection on evaluation scores)"}
+    return {
+        "source_cell": recorded_path(cell_dir),
+        "cell_hash": record["hash"],
+        "cell_label": record["label"],
+        "algorithm": record["algorithm"],
+        "trained_in": settings["env"],
+        "train_config": settings["config"],
+        "train_env_steps_per_seed": settings["config"].get("total_steps"),
+        "published_seed": seed,
+        "seed_choice": "the seed asked for (no selection on evaluation scores)",
+    }
 
 
 def publish(cell_dir: Path, seed: int, out: Path) -> Path:
@@ -55,18 +66,30 @@ def main(argv=None) -> int:
     from jaxlander.io import atomic_write_json
     from jaxlander.provenance import provenance
 
-    p = argparse.ArgumentParser(prog="python -m jaxlander.sweep.publish", description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("cell", type=Path, help="a finished train cell's folder, e.g. results/robust/cells/HASH")
+    p = argparse.ArgumentParser(
+        prog="python -m jaxlander.sweep.publish",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument(
+        "cell", type=Path, help="a finished train cell's folder, e.g. results/robust/cells/HASH"
+    )
     p.add_argument("--seed", type=int, default=0, help="whose agent to publish (default 0)")
-    p.add_argument("--out", type=Path, required=True, help="the agent file to write, e.g. results/agents/dqn-robust.npz")
+    p.add_argument(
+        "--out",
+        type=Path,
+        required=True,
+        help="the agent file to write, e.g. results/agents/dqn-robust.npz",
+    )
     args = p.parse_args(argv)
     try:
         path = publish(args.cell, args.seed, args.out)
     except (PublishError, AgentFileError) as exc:
         p.exit(2, f"{p.prog}: error: {exc}\n")
-    atomic_write_json(path.with_suffix(".json"), provenance(agent=str(path), source_cell=str(args.cell),
-                                                            seed=args.seed))
+    atomic_write_json(
+        path.with_suffix(".json"),
+        provenance(agent=str(path), source_cell=str(args.cell), seed=args.seed),
+    )
     print(f"{path} <- {args.cell} seed {args.seed}")
     return 0
 

@@ -44,11 +44,15 @@ def table_facts(sweep, row, variant_row) -> str:
     variant beside it."""
     if row is None:
         return "the faithful 5x4y cell has not run"
-    parts = [f"its greedy score is {float(row['mean']):.1f} (the authors' own greedy evaluation gave 161)",
-             _lengths_text(sweep.folder, row, "faithful gamma 0.95")]
+    parts = [
+        f"its greedy score is {float(row['mean']):.1f} (the authors' own greedy evaluation gave 161)",
+        _lengths_text(sweep.folder, row, "faithful gamma 0.95"),
+    ]
     if variant_row is not None:
-        parts.append(f"the same scheme with gamma 0.99 (labelled variant) scores {float(variant_row['mean']):.1f} "
-                     + _lengths_text(sweep.folder, variant_row, "with").removeprefix("with: "))
+        parts.append(
+            f"the same scheme with gamma 0.99 (labelled variant) scores {float(variant_row['mean']):.1f} "
+            + _lengths_text(sweep.folder, variant_row, "with").removeprefix("with: ")
+        )
     return "; ".join(p for p in parts if p)
 
 
@@ -62,10 +66,12 @@ def ranking(named_rows: dict[str, dict | None], leader: str) -> str:
         return ""
     lead, top = rows[leader], rows[best]
     overlap = float(lead["ci_high"]) >= float(top["ci_low"])
-    return (f"{best} leads {leader} by {float(top['mean']) - float(lead['mean']):.1f} points; the 95% CIs "
-            f"{'overlap' if overlap else 'do not overlap'} ({leader} [{float(lead['ci_low']):.1f}, "
-            f"{float(lead['ci_high']):.1f}], {best} [{float(top['ci_low']):.1f}, {float(top['ci_high']):.1f}]), "
-            + ("so 3 seeds do not resolve the ranking" if overlap else "a measured difference"))
+    return (
+        f"{best} leads {leader} by {float(top['mean']) - float(lead['mean']):.1f} points; the 95% CIs "
+        f"{'overlap' if overlap else 'do not overlap'} ({leader} [{float(lead['ci_low']):.1f}, "
+        f"{float(lead['ci_high']):.1f}], {best} [{float(top['ci_low']):.1f}, {float(top['ci_high']):.1f}]), "
+        + ("so 3 seeds do not resolve the ranking" if overlap else "a measured difference")
+    )
 
 
 def ablation(sweep) -> str:
@@ -79,15 +85,26 @@ def ablation(sweep) -> str:
         b = sweep.find(change=change, sarsa__scheme="7x5y")
         if a and b:
             parts.append(f"{change}: 5x4y {float(a['mean']):.1f} vs 7x5y {float(b['mean']):.1f}")
-    return "ablation (sweep sarsa-ablation): " + "; ".join(parts) if parts else "the ablation has no finished pairs yet"
+    return (
+        "ablation (sweep sarsa-ablation): " + "; ".join(parts)
+        if parts
+        else "the ablation has no finished pairs yet"
+    )
 
 
-def failure_cost(clean_folder: Path, clean_row, failure_folder: Path, failure_row, variant_row=None) -> str:
+def failure_cost(
+    clean_folder: Path, clean_row, failure_folder: Path, failure_row, variant_row=None
+) -> str:
     """What engine failure does to the faithful table: greedy episode lengths clean vs failing, and
     the labelled gamma 0.99 variant under the same failure when it ran."""
-    parts = [_lengths_text(clean_folder, clean_row, "clean"), _lengths_text(failure_folder, failure_row, "failure 0.2")]
+    parts = [
+        _lengths_text(clean_folder, clean_row, "clean"),
+        _lengths_text(failure_folder, failure_row, "failure 0.2"),
+    ]
     if variant_row is not None:
-        parts.append(f"the gamma 0.99 variant's table scores {float(variant_row['mean']):.1f} under the same failure")
+        parts.append(
+            f"the gamma 0.99 variant's table scores {float(variant_row['mean']):.1f} under the same failure"
+        )
     return "; ".join(p for p in parts if p) or "no evals.csv to measure"
 
 
@@ -105,36 +122,56 @@ def noise_order(sd: str, clean_row, agents: dict[str, dict | None]) -> str:
     v = float(vanilla["mean"])
     parts = []
     if clean_row is not None:
-        parts.append(f"noise sd {sd} costs the clean table {float(clean_row['mean']) - v:.1f} "
-                     f"({float(clean_row['mean']):.1f} clean, {v:.1f} vanilla)")
-    beliefs = {k: r for k, r in agents.items() if r is not None and k not in ("vanilla", "retrained")}
+        parts.append(
+            f"noise sd {sd} costs the clean table {float(clean_row['mean']) - v:.1f} "
+            f"({float(clean_row['mean']):.1f} clean, {v:.1f} vanilla)"
+        )
+    beliefs = {
+        k: r for k, r in agents.items() if r is not None and k not in ("vanilla", "retrained")
+    }
     if beliefs:
-        parts.append("over vanilla: " + ", ".join(f"{k} {float(r['mean']) - v:+.1f}" for k, r in beliefs.items()))
+        parts.append(
+            "over vanilla: "
+            + ", ".join(f"{k} {float(r['mean']) - v:+.1f}" for k, r in beliefs.items())
+        )
         biggest = max(abs(float(r["mean"]) - v) for r in beliefs.values())
-        widths = [w for w in (_half_width(r) for r in (vanilla, *beliefs.values())) if w is not None]
+        widths = [
+            w for w in (_half_width(r) for r in (vanilla, *beliefs.values())) if w is not None
+        ]
         if widths:
-            parts.append(f"the largest of these ({biggest:.1f}) is "
-                         + ("smaller" if biggest < min(widths) else "not smaller")
-                         + f" than every 95% CI half-width (from {min(widths):.1f} to {max(widths):.1f}), so "
-                         + ("3 seeds do not resolve the belief agents from vanilla" if biggest < min(widths)
-                            else "at least one gap is a measured difference"))
+            parts.append(
+                f"the largest of these ({biggest:.1f}) is "
+                + ("smaller" if biggest < min(widths) else "not smaller")
+                + f" than every 95% CI half-width (from {min(widths):.1f} to {max(widths):.1f}), so "
+                + (
+                    "3 seeds do not resolve the belief agents from vanilla"
+                    if biggest < min(widths)
+                    else "at least one gap is a measured difference"
+                )
+            )
     retrained = agents.get("retrained")
     if retrained is not None:
-        parts.append(f"retrained scores {float(retrained['mean']):.1f}, {v - float(retrained['mean']):.1f} below vanilla")
+        parts.append(
+            f"retrained scores {float(retrained['mean']):.1f}, {v - float(retrained['mean']):.1f} below vanilla"
+        )
     return "; ".join(parts)
 
 
 def target_network_ablation(ablation) -> str:
     """What a target network alone does to the paper's DQN at 128 units (sweep dqn-ablation)."""
     if ablation is None:
-        return "the target-network ablation (`python -m jaxlander.sweep dqn-ablation`) has not run yet"
+        return (
+            "the target-network ablation (`python -m jaxlander.sweep dqn-ablation`) has not run yet"
+        )
     faithful, target = ablation.find(change="faithful"), ablation.find(change="target network")
     if target is None:
         return "the target-network cell of sweep dqn-ablation has not run yet"
     every = target.get("dqn.target_update", "?")
-    return (f"ablation (sweep dqn-ablation, 128 units): the paper's DQN with only a target network added "
-            f"(copied every {every} gradient steps) scores {score(target)} greedy, "
-            f"against {score(faithful)} without; {divergence(ablation, target)}")
+    return (
+        f"ablation (sweep dqn-ablation, 128 units): the paper's DQN with only a target network added "
+        f"(copied every {every} gradient steps) scores {score(target)} greedy, "
+        f"against {score(faithful)} without; {divergence(ablation, target)}"
+    )
 
 
 def stopped_on_solving(sweep, row, window: int = 100) -> str:
@@ -145,7 +182,9 @@ def stopped_on_solving(sweep, row, window: int = 100) -> str:
         return ""
     episodes = np.mean([len(r) for r in returns.values()])
     at_end = np.mean([float(r[-window:].mean()) for r in returns.values()])
-    return (f"it stops once a greedy evaluation reaches 200: after {episodes:,.0f} training episodes "
-            f"({np.mean([float(v[-1]) for v in steps.values()]):,.0f} env steps) per seed on average, when its "
-            f"last {window} training episodes (epsilon-greedy, as trained) average {at_end:.1f}; the saved "
-            f"agent's greedy score is {score(row)}")
+    return (
+        f"it stops once a greedy evaluation reaches 200: after {episodes:,.0f} training episodes "
+        f"({np.mean([float(v[-1]) for v in steps.values()]):,.0f} env steps) per seed on average, when its "
+        f"last {window} training episodes (epsilon-greedy, as trained) average {at_end:.1f}; the saved "
+        f"agent's greedy score is {score(row)}"
+    )

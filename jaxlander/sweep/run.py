@@ -24,9 +24,17 @@ CELL_FILE = "cell.json"
 def cell_payload(cell, source_agents: dict[str, bytes] | None = None) -> dict:
     from jaxlander.provenance import pin_revision
 
-    return {"hash": cell.hash, "kind": cell.kind, "algorithm": cell.algorithm, "label": cell.label,
-            "point": cell.point, "settings": cell.settings, "seeds": list(cell.seeds),
-            "source_agents": source_agents or {}, "git_revision": pin_revision()}
+    return {
+        "hash": cell.hash,
+        "kind": cell.kind,
+        "algorithm": cell.algorithm,
+        "label": cell.label,
+        "point": cell.point,
+        "settings": cell.settings,
+        "seeds": list(cell.seeds),
+        "source_agents": source_agents or {},
+        "git_revision": pin_revision(),
+    }
 
 
 def cell_provenance(payload: dict) -> dict:
@@ -35,9 +43,12 @@ def cell_provenance(payload: dict) -> dict:
 
     from jaxlander.provenance import machine, package_versions
 
-    return {"git_revision": payload.get("git_revision", "unknown"),
-            "date": dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds"),
-            "machine": machine(), "packages": package_versions()}
+    return {
+        "git_revision": payload.get("git_revision", "unknown"),
+        "date": dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds"),
+        "machine": machine(),
+        "packages": package_versions(),
+    }
 
 
 class ProgressFile:
@@ -53,7 +64,9 @@ class ProgressFile:
         if now - self.last < self.every_s:
             return
         self.last = now
-        atomic_write_text(self.path, json_text({"fraction": float(fraction), "elapsed_s": now - self.start}))
+        atomic_write_text(
+            self.path, json_text({"fraction": float(fraction), "elapsed_s": now - self.start})
+        )
 
 
 def read_progress(path) -> tuple[float, float, float] | None:
@@ -61,7 +74,11 @@ def read_progress(path) -> tuple[float, float, float] | None:
     try:
         path = Path(path)
         report = json.loads(path.read_text())
-        return float(report["fraction"]), float(report["elapsed_s"]), max(time.time() - path.stat().st_mtime, 0.0)
+        return (
+            float(report["fraction"]),
+            float(report["elapsed_s"]),
+            max(time.time() - path.stat().st_mtime, 0.0),
+        )
     except (OSError, ValueError, KeyError, TypeError):
         return None  # not written yet, or gone with its finished cell
 
@@ -85,7 +102,10 @@ def _random_train(config, seeds, env_options: dict, on_progress=None):
             rollout.step(np.concatenate([r.integers(0, 4, size=n) for r in rngs]))
             steps += 1
             if on_progress is not None and steps % 256 == 0:
-                on_progress(float(np.minimum(rollout.episodes_done, config.episodes).mean()) / config.episodes)
+                on_progress(
+                    float(np.minimum(rollout.episodes_done, config.episodes).mean())
+                    / config.episodes
+                )
     finally:
         env.close()
     runs = []
@@ -93,16 +113,23 @@ def _random_train(config, seeds, env_options: dict, on_progress=None):
         ep = rollout.episodes(g)
         ep = Episodes(*(a[: config.episodes] for a in ep))
         runs.append(SeedRun(seed=seed, agent=RandomAgent(seed), episodes=ep))
-    return TrainResult(algorithm="random", config={"episodes": config.episodes, "num_envs": n},
-                       env_options=env_options, runs=tuple(runs),
-                       wall_time_s=time.perf_counter() - start, env_steps=int(rollout.group_steps.sum()))
+    return TrainResult(
+        algorithm="random",
+        config={"episodes": config.episodes, "num_envs": n},
+        env_options=env_options,
+        runs=tuple(runs),
+        wall_time_s=time.perf_counter() - start,
+        env_steps=int(rollout.group_steps.sum()),
+    )
 
 
 def train(algorithm: str, config, seeds, env_options: dict, options: dict, on_progress=None):
     spec = ALGORITHM_TRAINERS[algorithm]
     if spec is None:
         return _random_train(config, seeds, env_options, on_progress)
-    return load_object(spec)(config, tuple(seeds), env_options, progress=False, on_progress=on_progress, **options)
+    return load_object(spec)(
+        config, tuple(seeds), env_options, progress=False, on_progress=on_progress, **options
+    )
 
 
 def _agent_bytes(agent) -> bytes:
@@ -125,15 +152,22 @@ def _evaluate_all(agents: dict[int, object], settings: dict) -> dict:
     from jaxlander.train.evaluate import evaluate_population
 
     ev = settings["eval"]
-    return evaluate_population(agents, episodes=ev["episodes"], num_envs=ev["num_envs"],
-                               **EnvSettings(**settings["env"]).make_env_kwargs())
+    return evaluate_population(
+        agents,
+        episodes=ev["episodes"],
+        num_envs=ev["num_envs"],
+        **EnvSettings(**settings["env"]).make_env_kwargs(),
+    )
 
 
 def _evals_csv(evals: dict) -> str:
     from jaxlander.analysis.outputs import csv_text
 
-    rows = ((seed, i, f"{r:.4f}", int(n)) for seed, e in evals.items()
-            for i, (r, n) in enumerate(zip(e.returns, e.lengths)))
+    rows = (
+        (seed, i, f"{r:.4f}", int(n))
+        for seed, e in evals.items()
+        for i, (r, n) in enumerate(zip(e.returns, e.lengths))
+    )
     return csv_text(["seed", "episode", "return", "length"], rows)
 
 
@@ -145,20 +179,37 @@ def run_cell(payload: dict) -> dict[str, bytes]:
     start, cpu_start = time.perf_counter(), time.process_time()
     settings, seeds = payload["settings"], payload["seeds"]
     files: dict[str, bytes] = {}
-    record = {k: payload[k] for k in ("hash", "kind", "algorithm", "label", "point", "settings", "seeds")}
+    record = {
+        k: payload[k] for k in ("hash", "kind", "algorithm", "label", "point", "settings", "seeds")
+    }
     if payload["kind"] == "train":
         config, _ = build_config(payload["algorithm"], settings["config"])
-        report = ProgressFile(payload["progress_file"], start) if payload.get("progress_file") else None
-        result = train(payload["algorithm"], config, seeds, EnvSettings(**settings["env"]).make_env_kwargs(),
-                       settings["train_options"], on_progress=report)
+        report = (
+            ProgressFile(payload["progress_file"], start) if payload.get("progress_file") else None
+        )
+        result = train(
+            payload["algorithm"],
+            config,
+            seeds,
+            EnvSettings(**settings["env"]).make_env_kwargs(),
+            settings["train_options"],
+            on_progress=report,
+        )
         agents = {run.seed: run.agent for run in result.runs}
-        files["returns.csv"] = returns_csv(result).encode()  # + the condition columns under a mixture
+        files["returns.csv"] = returns_csv(
+            result
+        ).encode()  # + the condition columns under a mixture
         for seed, agent in agents.items():
             files[f"agents/seed{seed}.npz"] = _agent_bytes(agent)
-        record.update(train_wall_time_s=result.wall_time_s, env_steps=result.env_steps,
-                      train_episodes=int(sum(r.episodes.ret.size for r in result.runs)),
-                      train_episodes_per_seed=[int(r.episodes.ret.size) for r in result.runs],
-                      train_config=result.config, backend=result.backend, train_extra=result.extra)
+        record.update(
+            train_wall_time_s=result.wall_time_s,
+            env_steps=result.env_steps,
+            train_episodes=int(sum(r.episodes.ret.size for r in result.runs)),
+            train_episodes_per_seed=[int(r.episodes.ret.size) for r in result.runs],
+            train_config=result.config,
+            backend=result.backend,
+            train_extra=result.extra,
+        )
     else:
         agents = {int(s): _load_agent_bytes(b) for s, b in payload["source_agents"].items()}
         policy = POLICIES[settings["agent"]["policy"]]
@@ -169,9 +220,15 @@ def run_cell(payload: dict) -> dict[str, bytes]:
     evals = _evaluate_all(agents, settings)
     files["evals.csv"] = _evals_csv(evals).encode()
     summary = evaluation_summary(evals)
-    record.update(summary, mean=summary["mean_over_seeds"], ci_low=summary["ci_low_over_seeds"],
-                  ci_high=summary["ci_high_over_seeds"], eval_episodes=int(sum(e.returns.size for e in evals.values())),
-                  wall_time_s=time.perf_counter() - start, cpu_time_s=time.process_time() - cpu_start,
-                  provenance=cell_provenance(payload))
+    record.update(
+        summary,
+        mean=summary["mean_over_seeds"],
+        ci_low=summary["ci_low_over_seeds"],
+        ci_high=summary["ci_high_over_seeds"],
+        eval_episodes=int(sum(e.returns.size for e in evals.values())),
+        wall_time_s=time.perf_counter() - start,
+        cpu_time_s=time.process_time() - cpu_start,
+        provenance=cell_provenance(payload),
+    )
     files["cell.json"] = json_text(record).encode()
     return files

@@ -74,7 +74,9 @@ def shown(path) -> str:
         return str(path)
 
 
-def _reuse(h: str, job: Job, cache: list[CellStore], stats: RunStats, log) -> tuple[bool, CellStore | None]:
+def _reuse(
+    h: str, job: Job, cache: list[CellStore], stats: RunStats, log
+) -> tuple[bool, CellStore | None]:
     """Copy a finished cell into every store of the job that lacks it: (found, the store it
     was copied from, None when every store already had it)."""
     missing = [s for s in job.stores if not s.done(h)]
@@ -92,27 +94,45 @@ def _reuse(h: str, job: Job, cache: list[CellStore], stats: RunStats, log) -> tu
     return True, holder
 
 
-def _plan_lines(jobs: dict[str, Job], todo: list[str], copied: dict[str, CellStore],
-                present: list[str]) -> list[str]:
+def _plan_lines(
+    jobs: dict[str, Job], todo: list[str], copied: dict[str, CellStore], present: list[str]
+) -> list[str]:
     """What this run will do, in one count: grid cells + their sources = compute + reuse."""
     grid = sum(j.in_grid for j in jobs.values())
     sources = len(jobs) - grid
-    total = (f"{grid} cells in the grid + {sources} source cell{'s' * (sources != 1)} whose trained "
-             f"agents the grid evaluates = {len(jobs)} cells" if sources else f"{grid} cells in the grid")
+    total = (
+        f"{grid} cells in the grid + {sources} source cell{'s' * (sources != 1)} whose trained "
+        f"agents the grid evaluates = {len(jobs)} cells"
+        if sources
+        else f"{grid} cells in the grid"
+    )
     lines = [f"{total}: {len(todo)} to compute, {len(copied) + len(present)} reused"]
     by_store: dict[str, int] = {}
     for h in present:
         root = shown(jobs[h].stores[0].root)
         by_store[root] = by_store.get(root, 0) + 1
     lines += [f"  {n} already in {root}" for root, n in by_store.items()]
-    lines += [f"  reused {jobs[h].cell.label} ({h}) from {shown(store.root)}" for h, store in copied.items()]
+    lines += [
+        f"  reused {jobs[h].cell.label} ({h}) from {shown(store.root)}"
+        for h, store in copied.items()
+    ]
     return lines
 
 
-def run_jobs(jobs: dict[str, Job], *, executor: str = "local", workers: int = 2,
-             address: str | None = None, rerun: bool = False, cache: list[CellStore] = (),
-             progress: bool = True, log=None, refresh_s: float = 5.0, compute: bool = True,
-             status_every_s: float = 600.0) -> RunStats:
+def run_jobs(
+    jobs: dict[str, Job],
+    *,
+    executor: str = "local",
+    workers: int = 2,
+    address: str | None = None,
+    rerun: bool = False,
+    cache: list[CellStore] = (),
+    progress: bool = True,
+    log=None,
+    refresh_s: float = 5.0,
+    compute: bool = True,
+    status_every_s: float = 600.0,
+) -> RunStats:
     """Run every job not finished yet; commit each result as it arrives. With compute=False,
     only copy finished cells from the cache and say what is left to compute. Without a
     progress bar, a line every `status_every_s` says what is running and the ETA."""
@@ -215,14 +235,17 @@ def _read_reports(eta, folder: Path | None, running: list[str]) -> dict[str, flo
 
 def _status_line(jobs: dict[str, Job], shares: dict[str, float], eta) -> str:
     """'running: A (41% of its training), B; ETA 1h02m, 35% of the work done'."""
-    names = [f"{jobs[h].cell.label}" + (f" ({shares[h]:.0%} of its training)" if h in shares else "")
-             for h in eta.running]
+    names = [
+        f"{jobs[h].cell.label}" + (f" ({shares[h]:.0%} of its training)" if h in shares else "")
+        for h in eta.running
+    ]
     return f"running: {', '.join(names) or 'nothing'}; {_eta_text(eta)}"
 
 
 def run_order(todo: list[str], jobs: dict[str, Job], finished: set[str]) -> list[str]:
     """Evaluate cells whose trained agents are already there first (a minute each: a run cut
     short keeps their rows), then the rest longest first (so no long cell starts last)."""
+
     def key(h):
         cell = jobs[h].cell
         ready_eval = cell.kind == "evaluate" and _ready(cell, finished)
@@ -241,9 +264,15 @@ def _bar(total: int, progress: bool):
     from tqdm import tqdm
 
     # The ETA is ours (eta.py: cost-calibrated, per worker), not tqdm's cells-per-second one.
-    return tqdm(total=total, unit="cell", desc="cells to compute", dynamic_ncols=True, file=sys.stderr,
-                bar_format="{desc}: {percentage:3.0f}%|{bar}| {n_fmt}/{total_fmt} [{elapsed}{postfix}]",
-                postfix="ETA once a cell has finished or reported")
+    return tqdm(
+        total=total,
+        unit="cell",
+        desc="cells to compute",
+        dynamic_ncols=True,
+        file=sys.stderr,
+        bar_format="{desc}: {percentage:3.0f}%|{bar}| {n_fmt}/{total_fmt} [{elapsed}{postfix}]",
+        postfix="ETA once a cell has finished or reported",
+    )
 
 
 def _eta_text(eta) -> str:
@@ -281,12 +310,16 @@ def _report(job: Job, record: dict, stats: RunStats, eta, bar, log) -> None:
     stats.cell_seconds[job.cell.hash] = record.get("wall_time_s")
     low, high = as_float(record.get("ci_low")), as_float(record.get("ci_high"))
     ci = "[n/a]" if low != low or high != high else f"[{low:.1f}, {high:.1f}]"
-    line = (f"done {job.cell.label} ({job.cell.hash}): {record['mean']:.1f} {ci} over seeds "
-            f"{record['seeds']} in {record['wall_time_s']:.1f}s; {episodes_text(record)}")
+    line = (
+        f"done {job.cell.label} ({job.cell.hash}): {record['mean']:.1f} {ci} over seeds "
+        f"{record['seeds']} in {record['wall_time_s']:.1f}s; {episodes_text(record)}"
+    )
     if bar is not None:
         bar.set_postfix_str(_eta_text(eta), refresh=False)
         bar.update(1)
         bar.write(line, file=sys.stderr)
     else:
-        log(f"{line} [{stats.computed}/{stats.computed + len(eta.pending) + len(eta.queued) + len(eta.running)} "
-            f"cells, {_eta_text(eta)}]")
+        log(
+            f"{line} [{stats.computed}/{stats.computed + len(eta.pending) + len(eta.queued) + len(eta.running)} "
+            f"cells, {_eta_text(eta)}]"
+        )

@@ -64,10 +64,14 @@ class EnvSettings:
         from jaxlander.env.mixture import ConditionMixture
 
         if self.mixture:
-            object.__setattr__(self, "mixture", tuple(ConditionMixture.build(list(self.mixture)).to_list()))
+            object.__setattr__(
+                self, "mixture", tuple(ConditionMixture.build(list(self.mixture)).to_list())
+            )
 
         if self.force != "none" and self.force not in FORCE_REGIMES:
-            raise ValueError(f"force must be 'none' or one of {sorted(FORCE_REGIMES)}, got {self.force!r}")
+            raise ValueError(
+                f"force must be 'none' or one of {sorted(FORCE_REGIMES)}, got {self.force!r}"
+            )
         if self.wind < 0:
             raise ValueError(f"wind must be >= 0 (gymnasium's wind_power), got {self.wind!r}")
         from jaxlander.env.options import EnvOptions
@@ -75,8 +79,11 @@ class EnvSettings:
         EnvOptions.build(**self.make_env_kwargs())
 
     def make_env_kwargs(self) -> dict:
-        kwargs = {"noise": self.noise, "failure": self.failure,
-                  "force": None if self.force == "none" else self.force}
+        kwargs = {
+            "noise": self.noise,
+            "failure": self.failure,
+            "force": None if self.force == "none" else self.force,
+        }
         if self.wind > 0:
             kwargs.update(enable_wind=True, wind_power=self.wind)
         if self.mixture:
@@ -97,7 +104,9 @@ class EvalSettings:
 
     def __post_init__(self):
         if self.episodes < 1 or self.num_envs < 1:
-            raise ValueError(f"episodes and num_envs must be >= 1, got {self.episodes}, {self.num_envs}")
+            raise ValueError(
+                f"episodes and num_envs must be >= 1, got {self.episodes}, {self.num_envs}"
+            )
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -113,8 +122,10 @@ class AgentSettings:
             try:
                 load_object(POLICIES[self.policy])
             except (ModuleNotFoundError, AttributeError) as exc:
-                raise ValueError(f"policy {self.policy!r} needs {POLICIES[self.policy]}, which is not "
-                                 f"available ({exc})") from None
+                raise ValueError(
+                    f"policy {self.policy!r} needs {POLICIES[self.policy]}, which is not "
+                    f"available ({exc})"
+                ) from None
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -126,11 +137,17 @@ class RandomConfig:
 
     def __post_init__(self):
         if self.episodes < 1 or self.num_envs < 1:
-            raise ValueError(f"episodes and num_envs must be >= 1, got {self.episodes}, {self.num_envs}")
+            raise ValueError(
+                f"episodes and num_envs must be >= 1, got {self.episodes}, {self.num_envs}"
+            )
 
 
-SECTIONS = {"env": EnvSettings, "trained_in": EnvSettings, "eval": EvalSettings,
-            "agent": AgentSettings}
+SECTIONS = {
+    "env": EnvSettings,
+    "trained_in": EnvSettings,
+    "eval": EvalSettings,
+    "agent": AgentSettings,
+}
 
 
 def load_object(spec: str):
@@ -143,8 +160,9 @@ def algorithm_config_class(algorithm: str):
     try:
         return load_object(spec)
     except ModuleNotFoundError as exc:
-        raise SettingsError(f"algorithm {algorithm!r} needs {spec.split(':')[0]}, which is not "
-                            f"available ({exc})") from exc
+        raise SettingsError(
+            f"algorithm {algorithm!r} needs {spec.split(':')[0]}, which is not available ({exc})"
+        ) from exc
 
 
 def trainer_options(algorithm: str) -> dict[str, tuple[object, object]]:
@@ -154,9 +172,11 @@ def trainer_options(algorithm: str) -> dict[str, tuple[object, object]]:
         return {}
     fn = load_object(spec)
     hints = typing.get_type_hints(fn)
-    return {name: (hints.get(name, object), p.default)
-            for name, p in inspect.signature(fn).parameters.items()
-            if p.kind is p.KEYWORD_ONLY and name not in NOT_TRAINER_OPTIONS}
+    return {
+        name: (hints.get(name, object), p.default)
+        for name, p in inspect.signature(fn).parameters.items()
+        if p.kind is p.KEYWORD_ONLY and name not in NOT_TRAINER_OPTIONS
+    }
 
 
 def build_algorithm_config(algorithm: str, values: dict):
@@ -169,7 +189,9 @@ def build_algorithm_config(algorithm: str, values: dict):
     for name, (tp, default) in trainer_options(algorithm).items():
         if name in fields:
             continue
-        options[name] = check_type(values.pop(name), tp, f"{algorithm}.{name}") if name in values else default
+        options[name] = (
+            check_type(values.pop(name), tp, f"{algorithm}.{name}") if name in values else default
+        )
     base = None
     if "preset" in values:
         presets = getattr(importlib.import_module(cls.__module__), "PRESETS", None)
@@ -177,7 +199,9 @@ def build_algorithm_config(algorithm: str, values: dict):
         if not presets:
             raise SettingsError(f"{algorithm}.preset: {algorithm} has no presets")
         if name not in presets:
-            raise SettingsError(f"{algorithm}.preset must be one of {sorted(presets)}, got {name!r}")
+            raise SettingsError(
+                f"{algorithm}.preset must be one of {sorted(presets)}, got {name!r}"
+            )
         base = presets[name]
     try:
         return build_dataclass(cls, values, algorithm, base=base), options
@@ -203,8 +227,10 @@ def check_type(value, tp, key: str):
                 return check_type(value, arg, key)
             except SettingsError:
                 pass
-        raise SettingsError(f"{key} must be {' or '.join(_type_name(a) for a in args if a is not type(None))}, "
-                            f"got {value!r}")
+        raise SettingsError(
+            f"{key} must be {' or '.join(_type_name(a) for a in args if a is not type(None))}, "
+            f"got {value!r}"
+        )
     if origin is typing.Literal:
         if value not in args:
             raise SettingsError(f"{key} must be one of {list(args)}, got {value!r}")
@@ -216,7 +242,11 @@ def check_type(value, tp, key: str):
             return tuple(check_type(v, args[0], f"{key}[{i}]") for i, v in enumerate(value))
         if args and len(args) != len(value):
             raise SettingsError(f"{key} must be an array of {len(args)} items, got {value!r}")
-        return tuple(check_type(v, a, f"{key}[{i}]") for i, (v, a) in enumerate(zip(value, args))) if args else tuple(value)
+        return (
+            tuple(check_type(v, a, f"{key}[{i}]") for i, (v, a) in enumerate(zip(value, args)))
+            if args
+            else tuple(value)
+        )
     if tp is bool:
         if not isinstance(value, bool):
             raise SettingsError(f"{key} must be true or false, got {value!r}")
@@ -247,7 +277,9 @@ def build_dataclass(cls, values: dict, section: str, base=None):
     for name, value in values.items():
         key = f"{section}.{name}"
         if name not in fields:
-            raise SettingsError(f"unknown key {key!r}; {section} takes: {', '.join(sorted(fields))}")
+            raise SettingsError(
+                f"unknown key {key!r}; {section} takes: {', '.join(sorted(fields))}"
+            )
         kwargs[name] = check_type(value, hints[name], key)
     try:
         return dataclasses.replace(base, **kwargs) if base is not None else cls(**kwargs)
@@ -258,6 +290,7 @@ def build_dataclass(cls, values: dict, section: str, base=None):
 def config_dict(obj) -> dict:
     """A built config as JSON-friendly data (tuples -> lists), for hashing and cell.json. A field
     declared with metadata {"omit_default": True} is left out while it holds its default."""
+
     def plain(v):
         if isinstance(v, (tuple, list)):
             return [plain(x) for x in v]
@@ -267,5 +300,8 @@ def config_dict(obj) -> dict:
             return v
         return str(v)
 
-    return {f.name: plain(getattr(obj, f.name)) for f in dataclasses.fields(obj)
-            if f.init and not (f.metadata.get("omit_default") and getattr(obj, f.name) == f.default)}
+    return {
+        f.name: plain(getattr(obj, f.name))
+        for f in dataclasses.fields(obj)
+        if f.init and not (f.metadata.get("omit_default") and getattr(obj, f.name) == f.default)
+    }

@@ -109,7 +109,9 @@ def check_cell(base: Path, cell_hash: str) -> Check:
     listed = record.get(MANIFEST_KEY)
     if listed is None:
         return _check_legacy(base, record)
-    if not isinstance(listed, dict) or not all(_safe(k) and isinstance(v, dict) for k, v in listed.items()):
+    if not isinstance(listed, dict) or not all(
+        _safe(k) and isinstance(v, dict) for k, v in listed.items()
+    ):
         return Check("damaged", f"{CELL_FILE}'s file list is malformed")
     missing = sorted(expected_files(record) - set(listed))
     if missing:
@@ -123,7 +125,9 @@ def check_cell(base: Path, cell_hash: str) -> Check:
             return Check("damaged", f"{rel} cannot be read ({exc.strerror})")
         got = file_entry(data)
         if got["bytes"] != want.get("bytes"):
-            return Check("damaged", f"{rel} has {got['bytes']} bytes, {CELL_FILE} lists {want.get('bytes')}")
+            return Check(
+                "damaged", f"{rel} has {got['bytes']} bytes, {CELL_FILE} lists {want.get('bytes')}"
+            )
         if got["sha256"] != want.get("sha256"):
             return Check("damaged", f"{rel} does not match its sha256 in {CELL_FILE}")
     return Check("finished")
@@ -195,7 +199,9 @@ class CellStore:
             os.replace(self.path(cell_hash), target)
             fsync_dir(self.root)
         except OSError as exc:
-            raise WriteError(self.path(cell_hash), exc, "could not move the damaged cell aside") from exc
+            raise WriteError(
+                self.path(cell_hash), exc, "could not move the damaged cell aside"
+            ) from exc
         self._checks.pop(cell_hash, None)
         return target
 
@@ -203,7 +209,11 @@ class CellStore:
         """Write the file list of a legacy cell into its cell.json (its files as they are now,
         the rest of cell.json unchanged), atomically."""
         base = self.path(cell_hash)
-        files = {str(p.relative_to(base).as_posix()): p.read_bytes() for p in sorted(base.rglob("*")) if p.is_file()}
+        files = {
+            str(p.relative_to(base).as_posix()): p.read_bytes()
+            for p in sorted(base.rglob("*"))
+            if p.is_file()
+        }
         path = atomic_write_bytes(base / CELL_FILE, with_manifest(files)[CELL_FILE])
         self._checks.pop(cell_hash, None)
         return path
@@ -213,7 +223,7 @@ class CellStore:
         if not self.root.is_dir():
             return
         for old in sorted(self.root.glob(f"{OLD_PREFIX}*")):
-            cell_hash = old.name[len(OLD_PREFIX):].rsplit("-", 1)[0]
+            cell_hash = old.name[len(OLD_PREFIX) :].rsplit("-", 1)[0]
             if (old / "cell").is_dir() and not self.path(cell_hash).exists():
                 os.replace(old / "cell", self.path(cell_hash))
         for p in [*self.root.glob(f"{TMP_PREFIX}*"), *self.root.glob(f"{PROGRESS_PREFIX}*")]:
@@ -247,8 +257,12 @@ class CellStore:
             fsync_dir(self.root)
         except OSError as exc:
             cause = exc.cause if isinstance(exc, WriteError) else exc
-            raise WriteError(final, cause, "the cells finished before it are kept; run the same "
-                                           "command again once the folder can be written") from exc
+            raise WriteError(
+                final,
+                cause,
+                "the cells finished before it are kept; run the same "
+                "command again once the folder can be written",
+            ) from exc
         finally:
             if tmp is not None and tmp.exists():
                 shutil.rmtree(tmp, ignore_errors=True)
@@ -270,14 +284,19 @@ class CellStore:
         """cell.json and the files it lists (every file of a legacy cell)."""
         base = self.path(cell_hash)
         record = self.record(cell_hash)
-        names = [CELL_FILE, *record[MANIFEST_KEY]] if MANIFEST_KEY in record else \
-            [str(p.relative_to(base).as_posix()) for p in base.rglob("*") if p.is_file()]
+        names = (
+            [CELL_FILE, *record[MANIFEST_KEY]]
+            if MANIFEST_KEY in record
+            else [str(p.relative_to(base).as_posix()) for p in base.rglob("*") if p.is_file()]
+        )
         return {rel: (base / rel).read_bytes() for rel in names}
 
     def agent_files(self, cell_hash: str) -> dict[str, bytes]:
         """{seed: agent file bytes} of a finished train cell."""
         agents = self.path(cell_hash) / "agents"
-        return {p.stem.removeprefix("seed"): p.read_bytes() for p in sorted(agents.glob("seed*.npz"))}
+        return {
+            p.stem.removeprefix("seed"): p.read_bytes() for p in sorted(agents.glob("seed*.npz"))
+        }
 
 
 def find_elsewhere(stores: list[CellStore], cell_hash: str, log=None) -> CellStore | None:

@@ -66,15 +66,19 @@ def read_meta(path) -> dict:
 def _read(path, header_only: bool = False) -> tuple[dict[str, np.ndarray], dict]:
     path = Path(path)
     if path.is_file() and not zipfile.is_zipfile(path):  # np.load would take it for a pickle
-        raise CheckpointError(f"{path}: not a readable jaxlander checkpoint: not a .npz (zip) archive, "
-                              f"or a truncated one")
+        raise CheckpointError(
+            f"{path}: not a readable jaxlander checkpoint: not a .npz (zip) archive, "
+            f"or a truncated one"
+        )
     try:
         with np.load(path, allow_pickle=False) as data:
             names = [_META_KEY] if header_only else data.files
             arrays = {k: data[k] for k in names}
         header = json.loads(arrays.pop(_META_KEY).tobytes().decode("utf-8"))
     except Exception as exc:  # damaged bytes fail anywhere in the zip, zlib or .npy parsers
-        raise CheckpointError(f"{path}: not a readable jaxlander checkpoint: {exc or type(exc).__name__}") from exc
+        raise CheckpointError(
+            f"{path}: not a readable jaxlander checkpoint: {exc or type(exc).__name__}"
+        ) from exc
     if not isinstance(header, dict) or header.get("format") != FORMAT:
         raise CheckpointError(f"{path}: format is not {FORMAT!r}")
     return arrays, header
@@ -100,8 +104,10 @@ def tree_from(checkpoint: tuple[dict[str, np.ndarray], dict], template, path):
     expected = {jax.tree_util.keystr(p) for p, _ in leaves_with_paths}
     if expected != set(arrays):
         missing, extra = sorted(expected - set(arrays)), sorted(set(arrays) - expected)
-        raise CheckpointError(f"{path}: state structure differs from this config "
-                              f"(missing {missing[:5]}, unexpected {extra[:5]})")
+        raise CheckpointError(
+            f"{path}: state structure differs from this config "
+            f"(missing {missing[:5]}, unexpected {extra[:5]})"
+        )
     leaves = []
     for p, like in leaves_with_paths:
         name = jax.tree_util.keystr(p)
@@ -111,7 +117,9 @@ def tree_from(checkpoint: tuple[dict[str, np.ndarray], dict], template, path):
             continue
         like = np.asarray(like)
         if value.shape != like.shape or value.dtype != like.dtype:
-            raise CheckpointError(f"{path}: {name} is {value.dtype}{list(value.shape)}, this config "
-                                  f"needs {like.dtype}{list(like.shape)}")
+            raise CheckpointError(
+                f"{path}: {name} is {value.dtype}{list(value.shape)}, this config "
+                f"needs {like.dtype}{list(like.shape)}"
+            )
         leaves.append(jax.numpy.asarray(value))
     return jax.tree_util.tree_unflatten(treedef, leaves), header["meta"]

@@ -29,14 +29,18 @@ class DQNConfig:
     envs_per_seed: int = 8  # sub-envs per seed
     train_every: int = 2  # vector steps between update calls
     learning_starts: int = 5_000  # env steps per seed before the first gradient step
-    epsilon_schedule: str = "linear"  # "episode" (x decay per episode), "step" (per env step), "linear"
+    epsilon_schedule: str = (
+        "linear"  # "episode" (x decay per episode), "step" (per env step), "linear"
+    )
     epsilon_start: float = 1.0
     epsilon_end: float = 0.05
     epsilon_decay: float = 0.996  # factor per episode / env step ("episode", "step")
     epsilon_steps: int = 50_000  # env steps per seed from start to end ("linear")
     total_steps: int = 300_000  # env steps per seed
     eval_episodes: int = 100  # greedy episodes per evaluation during training (0 = none)
-    eval_threshold: float = 150.0  # training mean over the last `eval_window` episodes that triggers an evaluation
+    eval_threshold: float = (
+        150.0  # training mean over the last `eval_window` episodes that triggers an evaluation
+    )
     eval_window: int = 20  # episodes in that trigger mean (the rolling-100 lags the greedy policy)
     eval_gap: int = 10_000  # least env steps between two evaluations of a seed
     solve_score: float = 200.0  # an evaluation mean at least this solves the seed
@@ -45,7 +49,9 @@ class DQNConfig:
 
     def __post_init__(self):
         if self.epsilon_schedule not in EPSILON_SCHEDULES:
-            raise ValueError(f"epsilon_schedule must be one of {EPSILON_SCHEDULES}, got {self.epsilon_schedule!r}")
+            raise ValueError(
+                f"epsilon_schedule must be one of {EPSILON_SCHEDULES}, got {self.epsilon_schedule!r}"
+            )
         if self.loss not in LOSSES:
             raise ValueError(f"loss must be one of {LOSSES}, got {self.loss!r}")
         for name in ("envs_per_seed", "train_every", "total_steps", "epsilon_steps", "eval_window"):
@@ -57,16 +63,26 @@ class DQNConfig:
             if not isinstance(v, int) or v < 0:
                 raise ValueError(f"{name} must be an int >= 0, got {v!r}")
         if not (0 <= self.epsilon_end <= self.epsilon_start <= 1):
-            raise ValueError(f"need 0 <= epsilon_end <= epsilon_start <= 1, got {self.epsilon_end}, {self.epsilon_start}")
+            raise ValueError(
+                f"need 0 <= epsilon_end <= epsilon_start <= 1, got {self.epsilon_end}, {self.epsilon_start}"
+            )
         object.__setattr__(self, "hidden", tuple(self.hidden))
         self.learner_spec  # validates the learner fields
 
     @property
     def learner_spec(self) -> LearnerSpec:
-        return LearnerSpec(hidden=self.hidden, lr=self.lr, gamma=self.gamma, loss=self.loss,
-                           double=self.double, target_update=self.target_update,
-                           batch_size=self.batch_size, grad_steps=self.grad_steps,
-                           max_grad_norm=self.max_grad_norm, buffer_size=self.buffer_size)
+        return LearnerSpec(
+            hidden=self.hidden,
+            lr=self.lr,
+            gamma=self.gamma,
+            loss=self.loss,
+            double=self.double,
+            target_update=self.target_update,
+            batch_size=self.batch_size,
+            grad_steps=self.grad_steps,
+            max_grad_norm=self.max_grad_norm,
+            buffer_size=self.buffer_size,
+        )
 
     def to_dict(self) -> dict:
         d = asdict(self)
@@ -78,15 +94,41 @@ PRESETS: dict[str, DQNConfig] = {
     # The paper's description: 8-128-128-4, Adam 1e-3, batch 64, one minibatch per env step,
     # epsilon x0.996 per episode to 0.01, gamma 0.99, replay; MSE against the previous
     # parameters (no separate target network), no Double DQN, one env.
-    "paper": DQNConfig(lr=1e-3, batch_size=64, grad_steps=1, train_every=1, envs_per_seed=1,
-                       loss="mse", double=False, target_update=0, max_grad_norm=0.0,
-                       buffer_size=1_000_000, learning_starts=64, epsilon_schedule="episode",
-                       epsilon_end=0.01, epsilon_decay=0.996, total_steps=300_000),
+    "paper": DQNConfig(
+        lr=1e-3,
+        batch_size=64,
+        grad_steps=1,
+        train_every=1,
+        envs_per_seed=1,
+        loss="mse",
+        double=False,
+        target_update=0,
+        max_grad_norm=0.0,
+        buffer_size=1_000_000,
+        learning_starts=64,
+        epsilon_schedule="episode",
+        epsilon_end=0.01,
+        epsilon_decay=0.996,
+        total_steps=300_000,
+    ),
     # What the authors' code did instead: epsilon decayed per env step, two minibatches of 32.
-    "paper-code": DQNConfig(lr=1e-3, batch_size=32, grad_steps=2, train_every=1, envs_per_seed=1,
-                            loss="mse", double=False, target_update=0, max_grad_norm=0.0,
-                            buffer_size=1_000_000, learning_starts=64, epsilon_schedule="step",
-                            epsilon_end=0.01, epsilon_decay=0.996, total_steps=300_000),
+    "paper-code": DQNConfig(
+        lr=1e-3,
+        batch_size=32,
+        grad_steps=2,
+        train_every=1,
+        envs_per_seed=1,
+        loss="mse",
+        double=False,
+        target_update=0,
+        max_grad_norm=0.0,
+        buffer_size=1_000_000,
+        learning_starts=64,
+        epsilon_schedule="step",
+        epsilon_end=0.01,
+        epsilon_decay=0.996,
+        total_steps=300_000,
+    ),
     # Tuned for wall-clock to solve on a 2-core CPU (see the DQN note in results/dqn).
     "fast": DQNConfig(),
 }

@@ -36,9 +36,15 @@ class EvalResult:
 
     def as_dict(self) -> dict:
         s = self.score
-        return {"mean": s.mean, "ci_low": s.low, "ci_high": s.high, "episodes": s.n,
-                "eval_seed": self.seed, "share_ge_200": self.solved_share,
-                "mean_length": float(np.mean(self.lengths))}
+        return {
+            "mean": s.mean,
+            "ci_low": s.low,
+            "ci_high": s.high,
+            "episodes": s.n,
+            "eval_seed": self.seed,
+            "share_ge_200": self.solved_share,
+            "mean_length": float(np.mean(self.lengths)),
+        }
 
 
 def _quotas(episodes: int, num_envs: int) -> np.ndarray:
@@ -47,8 +53,9 @@ def _quotas(episodes: int, num_envs: int) -> np.ndarray:
     return quota
 
 
-def evaluate(agent, episodes: int = 100, seed: int = 0, num_envs: int | None = None,
-             **env_options) -> EvalResult:
+def evaluate(
+    agent, episodes: int = 100, seed: int = 0, num_envs: int | None = None, **env_options
+) -> EvalResult:
     """Greedy returns of `agent` over `episodes` held-out episodes under `env_options`."""
     if not isinstance(episodes, int) or episodes < 1:
         raise ValueError(f"episodes must be an int >= 1, got {episodes!r}")
@@ -82,11 +89,19 @@ def evaluate(agent, episodes: int = 100, seed: int = 0, num_envs: int | None = N
     return EvalResult(returns=log.ret[sel], lengths=log.length[sel], seed=seed)
 
 
-def evaluate_population(agents: dict[int, object], episodes: int = 100, num_envs: int | None = None,
-                        **env_options) -> dict[int, EvalResult]:
+def evaluate_population(
+    agents: dict[int, object], episodes: int = 100, num_envs: int | None = None, **env_options
+) -> dict[int, EvalResult]:
     """The final evaluation of a population, {training seed: agent}: each agent on evaluation
     seed `final_eval_seed(training seed)` (its own training seed). The one rule of `train
     sarsa`, `train dqn`, the sweeps and the uncertainty study."""
-    return {seed: evaluate(agent, episodes=episodes, seed=final_eval_seed(int(seed)), num_envs=num_envs,
-                           **env_options)
-            for seed, agent in agents.items()}
+    return {
+        seed: evaluate(
+            agent,
+            episodes=episodes,
+            seed=final_eval_seed(int(seed)),
+            num_envs=num_envs,
+            **env_options,
+        )
+        for seed, agent in agents.items()
+    }

@@ -25,7 +25,9 @@ class MetricsLog:
     def write(self, **row) -> None:
         unknown = set(row) - set(self.columns)
         if unknown:
-            raise ValueError(f"unknown metric columns {sorted(unknown)}; log has {list(self.columns)}")
+            raise ValueError(
+                f"unknown metric columns {sorted(unknown)}; log has {list(self.columns)}"
+            )
         self._writer.writerow(row)
         self._file.flush()
 

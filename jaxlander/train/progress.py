@@ -19,8 +19,11 @@ import numpy as np
 def format_score(record: dict) -> str:
     """'221.5 [205.8, 237.2] (95% CI, 100 episodes)' from an evaluation record."""
     lo, hi = record.get("ci_low"), record.get("ci_high")
-    ci = ("no CI" if lo is None or hi is None or math.isnan(lo) or math.isnan(hi)
-          else f"[{lo:.1f}, {hi:.1f}]")
+    ci = (
+        "no CI"
+        if lo is None or hi is None or math.isnan(lo) or math.isnan(hi)
+        else f"[{lo:.1f}, {hi:.1f}]"
+    )
     return f"{record['mean']:.1f} {ci} (95% CI, {record['episodes']} episodes)"
 
 
@@ -32,8 +35,10 @@ def stop_reason(seeds, stop_steps, total_steps: int) -> str:
         return "stopped: every seed solved" if len(seeds) > 1 else "stopped: solved"
     if not solved:
         return f"stopped: budget of {total_steps} env steps per seed reached"
-    return (f"stopped: seed(s) {', '.join(map(str, solved))} solved, "
-            f"{', '.join(map(str, budget))} reached the budget of {total_steps} env steps")
+    return (
+        f"stopped: seed(s) {', '.join(map(str, solved))} solved, "
+        f"{', '.join(map(str, budget))} reached the budget of {total_steps} env steps"
+    )
 
 
 class DQNProgress:
@@ -45,13 +50,16 @@ class DQNProgress:
         if enabled:
             from tqdm import tqdm
 
-            self.bar = tqdm(total=self.total, unit="step", desc=label, mininterval=1.0,
-                            file=sys.stderr)
+            self.bar = tqdm(
+                total=self.total, unit="step", desc=label, mininterval=1.0, file=sys.stderr
+            )
 
     def counted(self, group_steps, stop_steps) -> int:
         """Mean over seeds of the steps that count: up to each seed's stop, at most the total."""
-        per_seed = [min(int(n), self.total if t is None else int(t))
-                    for n, t in zip(np.asarray(group_steps), stop_steps)]
+        per_seed = [
+            min(int(n), self.total if t is None else int(t))
+            for n, t in zip(np.asarray(group_steps), stop_steps)
+        ]
         return min(int(np.mean(per_seed)), self.total)
 
     def update(self, group_steps, stop_steps, postfix: dict) -> None:
@@ -65,19 +73,25 @@ class DQNProgress:
     def evaluating(self, seed: int, steps: int, episodes: int) -> None:
         """Before a greedy evaluation: the bar (or, after the stop, a line) says what the pause is."""
         if self.bar is not None:
-            self.bar.set_description_str(f"{self.label}: evaluating seed {seed} "
-                                         f"({episodes} greedy episodes)", refresh=True)
+            self.bar.set_description_str(
+                f"{self.label}: evaluating seed {seed} ({episodes} greedy episodes)", refresh=True
+            )
         elif self.enabled:
-            print(f"seed {seed}: evaluating the final parameters ({episodes} greedy episodes) ...",
-                  file=sys.stderr, flush=True)
+            print(
+                f"seed {seed}: evaluating the final parameters ({episodes} greedy episodes) ...",
+                file=sys.stderr,
+                flush=True,
+            )
 
     def evaluated(self, seed: int, record: dict, *, solved: bool) -> None:
         """After a greedy evaluation: one line (above the bar while it runs), score and CI."""
         if not self.enabled:
             return
         mark = " -> solved" if solved else ""
-        line = (f"seed {seed}: greedy evaluation at {record['env_steps']} env steps: "
-                f"{format_score(record)}{mark}")
+        line = (
+            f"seed {seed}: greedy evaluation at {record['env_steps']} env steps: "
+            f"{format_score(record)}{mark}"
+        )
         if self.bar is None:
             print(line, file=sys.stderr, flush=True)
             return

@@ -14,7 +14,9 @@ class SeedRun:
     seed: int
     agent: object  # has .kind, .act(obs), .arrays(), .meta() (see agent_io.save_agent_object)
     episodes: Episodes  # its training episodes, in the order they ended
-    evaluations: tuple[dict, ...] = ()  # greedy evaluations during training (EvalResult.as_dict + step info)
+    evaluations: tuple[
+        dict, ...
+    ] = ()  # greedy evaluations during training (EvalResult.as_dict + step info)
 
 
 @dataclass(frozen=True)

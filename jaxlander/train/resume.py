@@ -45,11 +45,28 @@ import numpy as np
 from jaxlander.io import WriteError, atomic_copy, atomic_write_text, json_text, temporary_files
 from jaxlander.train.checkpoint import CheckpointError, save_checkpoint
 from jaxlander.train.metrics_log import MetricsLog
-from jaxlander.train.run_checkpoints import CHECKPOINT_NAME, PREVIOUS_NAME, RUN_NAME, newest_good, set_aside
+from jaxlander.train.run_checkpoints import (
+    CHECKPOINT_NAME,
+    PREVIOUS_NAME,
+    RUN_NAME,
+    newest_good,
+    set_aside,
+)
 
 METRICS_NAME = "metrics.csv"
-METRICS_COLUMNS = ("seed", "episode", "env_steps", "return", "length", "truncated", "epsilon",
-                   "td_loss", "q_mean", "steps_per_s", "wall_s")
+METRICS_COLUMNS = (
+    "seed",
+    "episode",
+    "env_steps",
+    "return",
+    "length",
+    "truncated",
+    "epsilon",
+    "td_loss",
+    "q_mean",
+    "steps_per_s",
+    "wall_s",
+)
 DEFAULT_CHECKPOINT_EVERY = "5m"
 
 
@@ -83,8 +100,10 @@ class CheckpointEvery:
         for part in text.split(","):
             m = re.fullmatch(r"\s*(\d+(?:\.\d+)?)\s*(m|min|s|ep)\s*", part)
             if m is None or float(m.group(1)) <= 0:
-                raise ValueError(f"checkpoint interval must look like '5m', '30s', '1000ep', "
-                                 f"'5m,1000ep' or 'off', got {text!r}")
+                raise ValueError(
+                    f"checkpoint interval must look like '5m', '30s', '1000ep', "
+                    f"'5m,1000ep' or 'off', got {text!r}"
+                )
             value, unit = float(m.group(1)), m.group(2)
             if unit == "ep":
                 if not value.is_integer():
@@ -95,7 +114,9 @@ class CheckpointEvery:
         return cls(minutes=minutes, episodes=episodes)
 
     def describe(self) -> str:
-        parts = ([f"{self.minutes:g}m"] if self.minutes else []) + ([f"{self.episodes}ep"] if self.episodes else [])
+        parts = ([f"{self.minutes:g}m"] if self.minutes else []) + (
+            [f"{self.episodes}ep"] if self.episodes else []
+        )
         return ",".join(parts) or "off"
 
 
@@ -137,8 +158,10 @@ def check_replay(rollout, meta: dict, path) -> None:
     for name in ("group_steps", "episodes_done"):
         got, want = getattr(rollout, name).tolist(), meta["rollout"][name]
         if got != want:
-            raise CheckpointError(f"{path}: replaying the recorded actions gave {name} {got}, the "
-                                  f"checkpoint has {want} (a different env backend or version?)")
+            raise CheckpointError(
+                f"{path}: replaying the recorded actions gave {name} {got}, the "
+                f"checkpoint has {want} (a different env backend or version?)"
+            )
 
 
 class _Interrupt:
@@ -174,8 +197,17 @@ class RunDir:
     metrics.csv is appended to from there. `tensorboard`: a folder for the same rows as
     TensorBoard scalars (needs tensorboardX). `log`: where a fallback is reported (stderr)."""
 
-    def __init__(self, path, every: CheckpointEvery, *, algorithm: str, resume: bool = False,
-                 tensorboard=None, settings: dict | None = None, log=None):
+    def __init__(
+        self,
+        path,
+        every: CheckpointEvery,
+        *,
+        algorithm: str,
+        resume: bool = False,
+        tensorboard=None,
+        settings: dict | None = None,
+        log=None,
+    ):
         self.path = Path(path)
         self.every = every
         self.algorithm = algorithm
@@ -184,7 +216,9 @@ class RunDir:
         self.metrics_path = self.path / METRICS_NAME
         self.resume = resume
         self.settings = settings
-        self.extra_meta: dict = {"cli": settings} if settings is not None else {}  # in every checkpoint
+        self.extra_meta: dict = (
+            {"cli": settings} if settings is not None else {}
+        )  # in every checkpoint
         self.log = log or (lambda msg: print(msg, file=sys.stderr, flush=True))
         self.meta: dict | None = None  # the checkpoint resumed from, once restored
         self.last_good: Path | None = None
@@ -193,8 +227,12 @@ class RunDir:
         self.saved_episodes = 0
         if not resume:
             if settings is not None:
-                self._write(self.path / RUN_NAME, lambda p: atomic_write_text(
-                    p, json_text({"algorithm": algorithm, "cli": settings})))
+                self._write(
+                    self.path / RUN_NAME,
+                    lambda p: atomic_write_text(
+                        p, json_text({"algorithm": algorithm, "cli": settings})
+                    ),
+                )
             self._open_logs(None)
         self.saved_at = time.monotonic()
         self.interrupt = _Interrupt().install()
@@ -203,12 +241,19 @@ class RunDir:
         """(tree, meta) of the newest good checkpoint (run_checkpoints.newest_good: `run_meta`
         must equal its own entries, `template_fn(meta)` builds a template of the saved tree).
         CheckpointError, naming each checkpoint and why it failed, if none is: nothing changed."""
-        path, tree, meta, rejected = newest_good(self.path, algorithm=self.algorithm, settings=self.settings,
-                                                 run_meta=run_meta, template_fn=template_fn)
+        path, tree, meta, rejected = newest_good(
+            self.path,
+            algorithm=self.algorithm,
+            settings=self.settings,
+            run_meta=run_meta,
+            template_fn=template_fn,
+        )
         if rejected:  # checkpoint.npz failed and the previous one is good
             aside = self._write(self.checkpoint, set_aside)
-            self.log(f"checkpoint not usable: {rejected[0]}; moved it to {aside.name} and resumed from "
-                     f"the one before it, {path.name}")
+            self.log(
+                f"checkpoint not usable: {rejected[0]}; moved it to {aside.name} and resumed from "
+                f"the one before it, {path.name}"
+            )
         if path != self.checkpoint:  # checkpoint.npz is the newest good one again
             self._write(self.checkpoint, lambda p: atomic_copy(path, p))
         self._adopt(meta)
@@ -236,7 +281,9 @@ class RunDir:
                 steps = meta["rollout"]["group_steps"]
                 purge = {int(s): int(n) + 1 for s, n in zip(meta["seeds"], steps)}
             self.tensorboard = TensorBoardLog(self.tensorboard_dir, purge_steps=purge)
-        self.metrics = self._write(self.metrics_path, lambda p: MetricsLog(p, METRICS_COLUMNS, append=meta is not None))
+        self.metrics = self._write(
+            self.metrics_path, lambda p: MetricsLog(p, METRICS_COLUMNS, append=meta is not None)
+        )
 
     def _write(self, path: Path, write):
         """write(path), an OSError from it as WriteError naming PATH and what is kept."""
@@ -249,10 +296,14 @@ class RunDir:
 
     def _kept(self) -> str:
         if self.last_good is None:
-            return ("no checkpoint of this run was written yet; run the same command again once the "
-                    "folder can be written")
-        return (f"the last good checkpoint, {self.last_good}, is unchanged; once the folder can be written: "
-                f"{resume_hint(self.algorithm, self.path)}")
+            return (
+                "no checkpoint of this run was written yet; run the same command again once the "
+                "folder can be written"
+            )
+        return (
+            f"the last good checkpoint, {self.last_good}, is unchanged; once the folder can be written: "
+            f"{resume_hint(self.algorithm, self.path)}"
+        )
 
     def due(self, episodes_total: int) -> bool:
         if self.interrupt.requested:
@@ -265,9 +316,17 @@ class RunDir:
     def save(self, tree, meta: dict, *, episodes_total: int) -> Path:
         """Write checkpoint.npz, the one it replaces kept as checkpoint.prev.npz."""
         size = self.metrics_path.stat().st_size if self.metrics_path.exists() else 0
-        meta = {**meta, **self.extra_meta, "algorithm": self.algorithm, "episodes_total": int(episodes_total),
-                "metrics_bytes": size, "metrics_episodes": self.logged}
-        self._write(self.checkpoint, lambda p: save_checkpoint(p, tree, meta, previous=self.previous))
+        meta = {
+            **meta,
+            **self.extra_meta,
+            "algorithm": self.algorithm,
+            "episodes_total": int(episodes_total),
+            "metrics_bytes": size,
+            "metrics_episodes": self.logged,
+        }
+        self._write(
+            self.checkpoint, lambda p: save_checkpoint(p, tree, meta, previous=self.previous)
+        )
         self.last_good = self.checkpoint
         self.saved_at, self.saved_episodes = time.monotonic(), int(episodes_total)
         return self.checkpoint
@@ -280,11 +339,18 @@ class RunDir:
         if not counts:  # episode index per seed, from what is already logged
             for g, *_ in log[: self.logged]:
                 counts[g] = counts.get(g, 0) + 1
-        for g, _env, ret, length, truncated, end_step in log[self.logged:]:
+        for g, _env, ret, length, truncated, end_step in log[self.logged :]:
             g = int(g)
-            row = {"seed": seeds[g], "episode": counts.get(g, 0), "env_steps": int(end_step),
-                   "return": f"{ret:.4f}", "length": int(length), "truncated": int(truncated),
-                   "steps_per_s": f"{step_of_run['steps_per_s']:.0f}", "wall_s": f"{step_of_run['wall_s']:.1f}"}
+            row = {
+                "seed": seeds[g],
+                "episode": counts.get(g, 0),
+                "env_steps": int(end_step),
+                "return": f"{ret:.4f}",
+                "length": int(length),
+                "truncated": int(truncated),
+                "steps_per_s": f"{step_of_run['steps_per_s']:.0f}",
+                "wall_s": f"{step_of_run['wall_s']:.1f}",
+            }
             for k in ("epsilon", "td_loss", "q_mean"):
                 v = step_of_run.get(k)
                 row[k] = "" if v is None else f"{float(v[g]):.6g}"
@@ -300,10 +366,14 @@ class RunDir:
         if self.tensorboard is not None:
             self.tensorboard.flush()
 
-    def nonfinite(self, what: str, bad_seeds, step: int, unit: str = "vector step") -> NonFiniteError:
+    def nonfinite(
+        self, what: str, bad_seeds, step: int, unit: str = "vector step"
+    ) -> NonFiniteError:
         where = self.last_good if self.last_good is not None else "none yet"
-        return NonFiniteError(f"non-finite {what} for seed(s) {list(bad_seeds)} at {unit} {step}; "
-                              f"training stopped; last good checkpoint: {where}")
+        return NonFiniteError(
+            f"non-finite {what} for seed(s) {list(bad_seeds)} at {unit} {step}; "
+            f"training stopped; last good checkpoint: {where}"
+        )
 
     def close(self) -> None:
         self.interrupt.restore()

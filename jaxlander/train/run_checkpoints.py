@@ -30,13 +30,17 @@ def read_run_meta(checkpoint, algorithm: str) -> dict:
     algorithm wrote it."""
     meta = read_meta(checkpoint)
     if meta.get("algorithm") != algorithm:
-        raise CheckpointError(f"{checkpoint} is a {meta.get('algorithm')!r} checkpoint, not {algorithm!r}")
+        raise CheckpointError(
+            f"{checkpoint} is a {meta.get('algorithm')!r} checkpoint, not {algorithm!r}"
+        )
     return meta
 
 
 def checkpoint_files(folder) -> list[Path]:
     """The checkpoints a run folder holds, newest first."""
-    return [p for p in (Path(folder) / CHECKPOINT_NAME, Path(folder) / PREVIOUS_NAME) if p.is_file()]
+    return [
+        p for p in (Path(folder) / CHECKPOINT_NAME, Path(folder) / PREVIOUS_NAME) if p.is_file()
+    ]
 
 
 def run_settings(folder, algorithm: str) -> dict:
@@ -66,8 +70,17 @@ def newest_good(folder, *, algorithm: str, settings: dict | None, run_meta: dict
     rejected = []
     for path in checkpoint_files(folder):
         try:
-            return (path, *verified(path, algorithm=algorithm, settings=settings, run_meta=run_meta,
-                                    template_fn=template_fn), rejected)
+            return (
+                path,
+                *verified(
+                    path,
+                    algorithm=algorithm,
+                    settings=settings,
+                    run_meta=run_meta,
+                    template_fn=template_fn,
+                ),
+                rejected,
+            )
         except CheckpointError as exc:
             rejected.append(exc)
     why = "; ".join(map(str, rejected)) or f"no {CHECKPOINT_NAME} in {folder}"
@@ -91,13 +104,17 @@ def verified(path: Path, *, algorithm: str, settings: dict | None, run_meta: dic
     except CheckpointError:
         raise
     except (KeyError, TypeError, ValueError) as exc:
-        raise CheckpointError(f"{path}: its metadata is incomplete or inconsistent ({exc!r})") from exc
+        raise CheckpointError(
+            f"{path}: its metadata is incomplete or inconsistent ({exc!r})"
+        ) from exc
 
 
 def _differences(want: dict, got) -> str:
     got = got if isinstance(got, dict) else {}
     keys = sorted(k for k in set(want) | set(got) if want.get(k) != got.get(k))
-    return ", ".join(f"--{k.replace('_', '-')} {got.get(k)!r} (the run has {want.get(k)!r})" for k in keys)
+    return ", ".join(
+        f"--{k.replace('_', '-')} {got.get(k)!r} (the run has {want.get(k)!r})" for k in keys
+    )
 
 
 def set_aside(path: Path) -> Path:

@@ -23,19 +23,30 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from jaxlander.env.backends import BackendName
 from jaxlander.agents.discretize import get_scheme
+from jaxlander.agents.sarsa import (
+    EPSILON_SCHEDULES,
+    SarsaParams,
+    first_input,
+    init_state,
+    make_population_step,
+    pack,
+)
+from jaxlander.agents.sarsa_agent import SarsaAgent
+from jaxlander.env.backends import BackendName
 from jaxlander.env.make import make_vec_env
 from jaxlander.env.options import EnvOptions
-from jaxlander.lander import N_ACTIONS
-from jaxlander.train.resume import (ActionLog, RunDir, TrainingInterrupted, check_replay,
-                              replay_actions)
 from jaxlander.env.rollout import Episodes, VecRollout
-from jaxlander.agents.sarsa import (EPSILON_SCHEDULES, SarsaParams, first_input, init_state,
-                             make_population_step, pack)
-from jaxlander.agents.sarsa_agent import SarsaAgent
 from jaxlander.env.seeding import population_env_seeds
+from jaxlander.lander import N_ACTIONS
 from jaxlander.train.result import SeedRun, TrainResult
+from jaxlander.train.resume import (
+    ActionLog,
+    RunDir,
+    TrainingInterrupted,
+    check_replay,
+    replay_actions,
+)
 from jaxlander.train.xla_threads import configure_for_env_loop, pool_threads
 
 DEFAULT_ENVS_PER_SEED = 16
@@ -54,23 +65,34 @@ class SarsaConfig:
 
     def __post_init__(self):
         get_scheme(self.scheme)  # raises for an unknown scheme
-        if not isinstance(self.episodes, int) or isinstance(self.episodes, bool) or self.episodes < 1:
+        if (
+            not isinstance(self.episodes, int)
+            or isinstance(self.episodes, bool)
+            or self.episodes < 1
+        ):
             raise ValueError(f"SarsaConfig.episodes must be an int >= 1, got {self.episodes!r}")
         if not 0 < self.alpha <= 1:
             raise ValueError(f"SarsaConfig.alpha must be in (0, 1], got {self.alpha!r}")
         if not 0 <= self.gamma <= 1:
             raise ValueError(f"SarsaConfig.gamma must be in [0, 1], got {self.gamma!r}")
         if self.epsilon_schedule not in EPSILON_SCHEDULES:
-            raise ValueError(f"SarsaConfig.epsilon_schedule must be one of {sorted(EPSILON_SCHEDULES)}, "
-                             f"got {self.epsilon_schedule!r}")
+            raise ValueError(
+                f"SarsaConfig.epsilon_schedule must be one of {sorted(EPSILON_SCHEDULES)}, "
+                f"got {self.epsilon_schedule!r}"
+            )
 
     @property
     def scheme_obj(self):
         return get_scheme(self.scheme)
 
     def params(self) -> SarsaParams:
-        return SarsaParams(scheme=self.scheme_obj, episodes=self.episodes, alpha=self.alpha,
-                           gamma=self.gamma, epsilon_schedule=self.epsilon_schedule)
+        return SarsaParams(
+            scheme=self.scheme_obj,
+            episodes=self.episodes,
+            alpha=self.alpha,
+            gamma=self.gamma,
+            epsilon_schedule=self.epsilon_schedule,
+        )
 
     def as_dict(self) -> dict:
         d = asdict(self)
@@ -104,16 +126,20 @@ class _Progress:
         self.last = now
         self.bar.update(done - self.n)
         self.n = done
-        self.bar.set_postfix(ret=f"{rollout.recent_mean_return(100):.1f}",
-                             sps=f"{env_steps / (now - self.t0):.0f}", refresh=False)
+        self.bar.set_postfix(
+            ret=f"{rollout.recent_mean_return(100):.1f}",
+            sps=f"{env_steps / (now - self.t0):.0f}",
+            refresh=False,
+        )
 
     def close(self):
         if self.bar is not None:
             self.bar.close()
 
 
-def bare_steps_per_second(num_envs: int, env_options: dict, steps: int, seed: int = 0,
-                          backend: BackendName = "auto") -> float:
+def bare_steps_per_second(
+    num_envs: int, env_options: dict, steps: int, seed: int = 0, backend: BackendName = "auto"
+) -> float:
     """Sub-env steps/s of the same vector env stepped with uniform random actions."""
     env = make_vec_env(num_envs, backend=backend, **env_options)
     try:
@@ -136,10 +162,18 @@ def _host_epsilon(schedule: str, episodes: np.ndarray) -> np.ndarray:
     return np.asarray(values)[np.sum(episodes[:, None] >= np.asarray(bounds), axis=1)]
 
 
-def train_sarsa(config: SarsaConfig, seeds, env_options: dict, *, progress: bool = True,
-                envs_per_seed: int = DEFAULT_ENVS_PER_SEED, bench_steps: int = 0,
-                backend: BackendName = "auto", run_dir: RunDir | None = None,
-                on_progress=None) -> TrainResult:
+def train_sarsa(
+    config: SarsaConfig,
+    seeds,
+    env_options: dict,
+    *,
+    progress: bool = True,
+    envs_per_seed: int = DEFAULT_ENVS_PER_SEED,
+    bench_steps: int = 0,
+    backend: BackendName = "auto",
+    run_dir: RunDir | None = None,
+    on_progress=None,
+) -> TrainResult:
     """Train one Sarsa agent per seed (a population, in one process) under `env_options`.
 
     bench_steps > 0 afterwards steps the same vector env that many times with random actions and
@@ -162,8 +196,13 @@ def train_sarsa(config: SarsaConfig, seeds, env_options: dict, *, progress: bool
     state = init_state(scheme, seeds, envs_per_seed)
     env = make_vec_env(n, backend=backend, **env_options)
     requested, backend = backend, getattr(env, "backend_name", "gymnasium")
-    run_meta = {"config": config.as_dict(), "seeds": list(seeds), "envs_per_seed": envs_per_seed,
-                "env_options": options.describe(), "backend": backend}
+    run_meta = {
+        "config": config.as_dict(),
+        "seeds": list(seeds),
+        "envs_per_seed": envs_per_seed,
+        "env_options": options.describe(),
+        "backend": backend,
+    }
     run_meta = json.loads(json.dumps(run_meta))  # as it reads back from a checkpoint
     bar = _Progress(progress, total=num_seeds * config.episodes, label=f"sarsa {scheme.name}")
     t0 = time.perf_counter()
@@ -174,7 +213,9 @@ def train_sarsa(config: SarsaConfig, seeds, env_options: dict, *, progress: bool
         vec_steps, done_before = 0, 0.0
         actions_log = ActionLog(n) if run_dir is not None else None
         if run_dir is not None and run_dir.resume:
-            state, inp, vec_steps, done_before, actions_log = _restore(run_dir, run_meta, state, inp, rollout, n)
+            state, inp, vec_steps, done_before, actions_log = _restore(
+                run_dir, run_meta, state, inp, rollout, n
+            )
         step = step.lower(state, inp).compile()  # compile outside the timed loop
         t0 = time.perf_counter() - done_before
         since_check = vec_steps % CHECK_EVERY
@@ -191,51 +232,109 @@ def train_sarsa(config: SarsaConfig, seeds, env_options: dict, *, progress: bool
             inp = pack(t.obs, t.reward, t.terminated, t.truncated, t.reset_step, num_seeds)
             bar.update(rollout, config.episodes, vec_steps * n)
             if on_progress is not None and vec_steps % CHECK_EVERY == 0:
-                on_progress(float(np.minimum(rollout.episodes_done, config.episodes).mean()) / config.episodes)
+                on_progress(
+                    float(np.minimum(rollout.episodes_done, config.episodes).mean())
+                    / config.episodes
+                )
             if actions_log is None:
                 continue
             actions_log.append(actions)
             since_check += 1
             if since_check == CHECK_EVERY:
                 since_check = 0
-                _check_point(run_dir, run_meta, config, seeds, state, inp, rollout, actions_log,
-                             vec_steps, time.perf_counter() - t0)
+                _check_point(
+                    run_dir,
+                    run_meta,
+                    config,
+                    seeds,
+                    state,
+                    inp,
+                    rollout,
+                    actions_log,
+                    vec_steps,
+                    time.perf_counter() - t0,
+                )
     finally:
         loop_s = time.perf_counter() - loop_start
         bar.close()
         env.close()
     if run_dir is not None:
-        _check_point(run_dir, run_meta, config, seeds, state, inp, rollout, actions_log, vec_steps,
-                     time.perf_counter() - t0, final=True)
+        _check_point(
+            run_dir,
+            run_meta,
+            config,
+            seeds,
+            state,
+            inp,
+            rollout,
+            actions_log,
+            vec_steps,
+            time.perf_counter() - t0,
+            final=True,
+        )
     wall = time.perf_counter() - t0
     q = np.asarray(jax.device_get(state.q))
     updates = np.asarray(state.updates)
     runs = tuple(
-        SeedRun(seed=seed,
-                agent=SarsaAgent(q[g], scheme, info={"seed": seed, "episodes": config.episodes,
-                                                     "env_options": options.describe()}),
-                episodes=_first_episodes(rollout.episodes(g), config.episodes))
-        for g, seed in enumerate(seeds))
-    extra = {"envs_per_seed": envs_per_seed, "vector_env_steps": vec_steps,
-             "sub_env_steps": vec_steps * n, "train_env_steps_per_s": vec_steps * n / wall,
-             "learned_transitions_per_s": float(updates.sum()) / wall,
-             # the share of the loop's time spent stepping the env: training steps/s over the
-             # same env stepping the very same actions (no reset-rate bias, unlike bench_steps)
-             "env_step_s": env_s, "env_share": env_s / max(loop_s, 1e-9),
-             **xla, "xla_pool_threads": pool_threads()}
+        SeedRun(
+            seed=seed,
+            agent=SarsaAgent(
+                q[g],
+                scheme,
+                info={"seed": seed, "episodes": config.episodes, "env_options": options.describe()},
+            ),
+            episodes=_first_episodes(rollout.episodes(g), config.episodes),
+        )
+        for g, seed in enumerate(seeds)
+    )
+    extra = {
+        "envs_per_seed": envs_per_seed,
+        "vector_env_steps": vec_steps,
+        "sub_env_steps": vec_steps * n,
+        "train_env_steps_per_s": vec_steps * n / wall,
+        "learned_transitions_per_s": float(updates.sum()) / wall,
+        # the share of the loop's time spent stepping the env: training steps/s over the
+        # same env stepping the very same actions (no reset-rate bias, unlike bench_steps)
+        "env_step_s": env_s,
+        "env_share": env_s / max(loop_s, 1e-9),
+        **xla,
+        "xla_pool_threads": pool_threads(),
+    }
     if bench_steps > 0:
         bare = bare_steps_per_second(n, env_options, bench_steps, backend=requested)
-        extra.update(bare_env_steps_per_s=bare, bench_steps=bench_steps, train_vs_bare=extra["train_env_steps_per_s"] / bare)
-    return TrainResult(algorithm="sarsa", config={**config.as_dict(), "envs_per_seed": envs_per_seed},
-                       env_options=options.describe(), runs=runs, wall_time_s=wall,
-                       env_steps=int(updates.sum()), backend=backend, extra=extra)
+        extra.update(
+            bare_env_steps_per_s=bare,
+            bench_steps=bench_steps,
+            train_vs_bare=extra["train_env_steps_per_s"] / bare,
+        )
+    return TrainResult(
+        algorithm="sarsa",
+        config={**config.as_dict(), "envs_per_seed": envs_per_seed},
+        env_options=options.describe(),
+        runs=runs,
+        wall_time_s=wall,
+        env_steps=int(updates.sum()),
+        backend=backend,
+        extra=extra,
+    )
 
 
 _finite_rows = jax.jit(lambda q: jnp.isfinite(q).all(axis=(1, 2)))
 
 
-def _check_point(run_dir: RunDir, run_meta, config, seeds, state, inp, rollout, actions_log,
-                 vec_steps: int, wall: float, final: bool = False) -> None:
+def _check_point(
+    run_dir: RunDir,
+    run_meta,
+    config,
+    seeds,
+    state,
+    inp,
+    rollout,
+    actions_log,
+    vec_steps: int,
+    wall: float,
+    final: bool = False,
+) -> None:
     """metrics rows, the non-finite guard, then a checkpoint when due (or on Ctrl-C)."""
     eps = _host_epsilon(config.epsilon_schedule, np.minimum(rollout.episodes_done, config.episodes))
     sps = vec_steps * rollout.num_envs / max(wall, 1e-9)
@@ -247,20 +346,35 @@ def _check_point(run_dir: RunDir, run_meta, config, seeds, state, inp, rollout, 
     total = int(rollout.episodes_done.sum())
     if final or not run_dir.due(total):
         return
-    meta = {**run_meta, "vec_steps": int(vec_steps), "wall_s": wall,
-            "rollout": {"group_steps": rollout.group_steps.tolist(),
-                        "episodes_done": rollout.episodes_done.tolist()}}
-    path = run_dir.save({"state": state, "inp": inp, "actions": actions_log.array()}, meta,
-                        episodes_total=total)
+    meta = {
+        **run_meta,
+        "vec_steps": int(vec_steps),
+        "wall_s": wall,
+        "rollout": {
+            "group_steps": rollout.group_steps.tolist(),
+            "episodes_done": rollout.episodes_done.tolist(),
+        },
+    }
+    path = run_dir.save(
+        {"state": state, "inp": inp, "actions": actions_log.array()}, meta, episodes_total=total
+    )
     if run_dir.interrupt.requested:
         raise TrainingInterrupted(path, vec_steps)
 
 
 def _restore(run_dir: RunDir, run_meta: dict, state, inp, rollout, n: int):
     """Load the newest good checkpoint's state and replay its actions through the fresh rollout."""
-    tree, meta = run_dir.restore(run_meta, lambda m: {"state": state, "inp": inp,
-                                                      "actions": np.zeros((m["vec_steps"], n), np.int8)})
+    tree, meta = run_dir.restore(
+        run_meta,
+        lambda m: {"state": state, "inp": inp, "actions": np.zeros((m["vec_steps"], n), np.int8)},
+    )
     actions = np.asarray(tree["actions"])
     replay_actions(rollout, actions)
     check_replay(rollout, meta, run_dir.checkpoint)
-    return tree["state"], np.asarray(tree["inp"]), int(meta["vec_steps"]), float(meta["wall_s"]), ActionLog(n, actions)
+    return (
+        tree["state"],
+        np.asarray(tree["inp"]),
+        int(meta["vec_steps"]),
+        float(meta["wall_s"]),
+        ActionLog(n, actions),
+    )

@@ -42,8 +42,10 @@ def require_tensorboardx():
     try:
         from tensorboardX import SummaryWriter
     except ImportError:
-        raise ValueError(f"--tensorboard needs the optional package tensorboardX, which is not "
-                         f"installed: {INSTALL} (or: pip install tensorboardX)") from None
+        raise ValueError(
+            f"--tensorboard needs the optional package tensorboardX, which is not "
+            f"installed: {INSTALL} (or: pip install tensorboardX)"
+        ) from None
     return SummaryWriter
 
 
@@ -69,8 +71,11 @@ class TensorBoardLog:
     def _writer(self, seed: int):
         if seed not in self._writers:
             folder = self.logdir / f"seed{seed}"
-            self._writers[seed] = self._writer_class(str(folder), purge_step=self.purge_steps.get(seed),
-                                                     filename_suffix=fresh_suffix(folder))
+            self._writers[seed] = self._writer_class(
+                str(folder),
+                purge_step=self.purge_steps.get(seed),
+                filename_suffix=fresh_suffix(folder),
+            )
         return self._writers[seed]
 
     def write(self, row: dict) -> None:

@@ -48,7 +48,9 @@ def one_pool_thread() -> bool:
         return False
     finally:
         os.sched_setaffinity(0, cores)
-        for tid in set(_thread_ids()) - before:  # threads started meanwhile inherited the narrow mask
+        for tid in (
+            set(_thread_ids()) - before
+        ):  # threads started meanwhile inherited the narrow mask
             try:
                 os.sched_setaffinity(tid, cores)
             except OSError:  # the thread ended meanwhile

@@ -19,10 +19,32 @@ from pathlib import Path
 
 import numpy as np
 
-SWEEPS = ("discretization", "hidden", "forces", "noise", "failure", "combined", "sarsa-ablation", "sarsa-full")
+SWEEPS = (
+    "discretization",
+    "hidden",
+    "forces",
+    "noise",
+    "failure",
+    "combined",
+    "sarsa-ablation",
+    "sarsa-full",
+)
 FRACTIONS = np.arange(1, 21) / 20  # 0.05, 0.10, ..., 1.0 of the training episodes
-COLUMNS = ["hash", "sweep", "git_revision", "kind", "algorithm", "config", "env", "eval_episodes", "seeds",
-           "source", "wall_time_s", "train_wall_time_s", "step_shares"]
+COLUMNS = [
+    "hash",
+    "sweep",
+    "git_revision",
+    "kind",
+    "algorithm",
+    "config",
+    "env",
+    "eval_episodes",
+    "seeds",
+    "source",
+    "wall_time_s",
+    "train_wall_time_s",
+    "step_shares",
+]
 
 
 def step_shares(returns_csv: Path) -> list[float]:
@@ -44,18 +66,31 @@ def rows(results: Path):
         for path in sorted((results / sweep / "cells").glob("*/cell.json")):
             cell = json.loads(path.read_text())
             s = cell["settings"]
-            if cell["hash"] in seen or (cell["algorithm"] == "sarsa" and s["config"].get("episodes") != 10_000):
+            if cell["hash"] in seen or (
+                cell["algorithm"] == "sarsa" and s["config"].get("episodes") != 10_000
+            ):
                 continue
             seen.add(cell["hash"])
-            fixed = cell["kind"] == "train" and (cell["algorithm"] != "dqn" or not s["config"].get("stop_on_solve", True))
-            yield {"hash": cell["hash"], "sweep": sweep,
-                   "git_revision": cell.get("provenance", {}).get("git_revision", ""), "kind": cell["kind"], "algorithm": cell["algorithm"],
-                   "config": json.dumps({**s.get("train_options", {}), **s["config"]}, sort_keys=True),
-                   "env": json.dumps(s["env"], sort_keys=True), "eval_episodes": s["eval"]["episodes"],
-                   "seeds": len(cell["seeds"]), "source": s.get("source") or "",
-                   "wall_time_s": round(cell["wall_time_s"], 2),
-                   "train_wall_time_s": round(cell.get("train_wall_time_s", 0.0), 2),
-                   "step_shares": ";".join(map(str, step_shares(path.parent / "returns.csv"))) if fixed else ""}
+            fixed = cell["kind"] == "train" and (
+                cell["algorithm"] != "dqn" or not s["config"].get("stop_on_solve", True)
+            )
+            yield {
+                "hash": cell["hash"],
+                "sweep": sweep,
+                "git_revision": cell.get("provenance", {}).get("git_revision", ""),
+                "kind": cell["kind"],
+                "algorithm": cell["algorithm"],
+                "config": json.dumps({**s.get("train_options", {}), **s["config"]}, sort_keys=True),
+                "env": json.dumps(s["env"], sort_keys=True),
+                "eval_episodes": s["eval"]["episodes"],
+                "seeds": len(cell["seeds"]),
+                "source": s.get("source") or "",
+                "wall_time_s": round(cell["wall_time_s"], 2),
+                "train_wall_time_s": round(cell.get("train_wall_time_s", 0.0), 2),
+                "step_shares": ";".join(map(str, step_shares(path.parent / "returns.csv")))
+                if fixed
+                else "",
+            }
 
 
 def main(results: Path, out: Path) -> None:
@@ -67,4 +102,7 @@ def main(results: Path, out: Path) -> None:
 
 if __name__ == "__main__":
     here = Path(__file__).resolve().parent
-    main(Path(sys.argv[1]) if len(sys.argv) > 1 else here.parents[1] / "results", here / "paper-budget-cells.csv")
+    main(
+        Path(sys.argv[1]) if len(sys.argv) > 1 else here.parents[1] / "results",
+        here / "paper-budget-cells.csv",
+    )

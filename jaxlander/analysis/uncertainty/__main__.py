@@ -9,12 +9,14 @@ def main(argv=None) -> int:
     import time
     from pathlib import Path
 
-    from jaxlander.io import atomic_write_json
-    from jaxlander.provenance import provenance
     from jaxlander.analysis.uncertainty.figures import write_figures
     from jaxlander.analysis.uncertainty.study import TRAIN_DIR, run_study
+    from jaxlander.io import atomic_write_json
+    from jaxlander.provenance import provenance
 
-    p = argparse.ArgumentParser(prog="python -m jaxlander.analysis.uncertainty", description=main.__doc__)
+    p = argparse.ArgumentParser(
+        prog="python -m jaxlander.analysis.uncertainty", description=main.__doc__
+    )
     p.add_argument("--out", default="results/uncertainty")
     p.add_argument("--train-dir", default=TRAIN_DIR)
     p.add_argument("--algorithms", default="sarsa,dqn")
@@ -32,12 +34,19 @@ def main(argv=None) -> int:
     else:
         cache = run_study(cache_path, algorithms, episodes=args.episodes, train_dir=args.train_dir)
     made = write_figures(out, cache, args.train_dir)
-    atomic_write_json(out / "provenance.json", provenance(
-        algorithms=list(algorithms), episodes=args.episodes, train_dir=args.train_dir,
-        cells=sorted(cache), figures=[str(m) for m in made],
-        protocol="greedy, 100 held-out episodes per training seed (eval seed = training seed), "
-                 "95% t-interval over the seeds' means",
-        wall_time_s=round(time.perf_counter() - t0, 1)))
+    atomic_write_json(
+        out / "provenance.json",
+        provenance(
+            algorithms=list(algorithms),
+            episodes=args.episodes,
+            train_dir=args.train_dir,
+            cells=sorted(cache),
+            figures=[str(m) for m in made],
+            protocol="greedy, 100 held-out episodes per training seed (eval seed = training seed), "
+            "95% t-interval over the seeds' means",
+            wall_time_s=round(time.perf_counter() - t0, 1),
+        ),
+    )
     print(f"{len(cache)} cells, figures: {', '.join(m.name for m in made)}")
     return 0
 

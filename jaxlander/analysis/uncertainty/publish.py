@@ -43,17 +43,33 @@ def main(argv=None) -> int:
     from jaxlander.io import atomic_write_json
     from jaxlander.provenance import provenance
 
-    p = argparse.ArgumentParser(prog="python -m jaxlander.analysis.uncertainty.publish", description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--results", type=Path, default=Path("results"), help="results folder (default results)")
-    p.add_argument("--noise", type=float, default=NOISE_SD, help="noise sd the belief agents assume (default 0.05)")
+    p = argparse.ArgumentParser(
+        prog="python -m jaxlander.analysis.uncertainty.publish",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument(
+        "--results", type=Path, default=Path("results"), help="results folder (default results)"
+    )
+    p.add_argument(
+        "--noise",
+        type=float,
+        default=NOISE_SD,
+        help="noise sd the belief agents assume (default 0.05)",
+    )
     args = p.parse_args(argv)
     made = belief_agents(args.results, args.noise)
     if not made:
-        p.exit(2, f"no clean agent found under {args.results} (looked for {sorted(v[0] for v in BASES.values())})\n")
+        p.exit(
+            2,
+            f"no clean agent found under {args.results} (looked for {sorted(v[0] for v in BASES.values())})\n",
+        )
     for path, (agent, source) in made.items():
         save_agent_object(path, agent)
-        atomic_write_json(path.with_suffix(".json"), provenance(kind=agent.kind, base_agent=str(source), meta=agent.meta()))
+        atomic_write_json(
+            path.with_suffix(".json"),
+            provenance(kind=agent.kind, base_agent=str(source), meta=agent.meta()),
+        )
         print(f"{path} <- {source}")
     return 0
 

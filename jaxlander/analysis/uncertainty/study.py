@@ -49,18 +49,26 @@ def filter_errors(obs, first, noise_sd: float, process_var: float, seed: int = 0
     return np.array(errs), np.array(vars_)
 
 
-def measure_process_var(tracks: dict[str, tuple], noise_sds=(0.05, 0.1), grid=PROCESS_VAR_GRID) -> list[dict]:
+def measure_process_var(
+    tracks: dict[str, tuple], noise_sds=(0.05, 0.1), grid=PROCESS_VAR_GRID
+) -> list[dict]:
     """One row per (controller, noise sd, process var): rmse, raw rmse, calibration."""
     rows = []
     for name, (obs, first) in tracks.items():
         for sd in noise_sds:
             for q in grid:
                 err, var = filter_errors(obs, first, sd, q)
-                rows.append({"controller": name, "noise_sd": sd, "process_var": q,
-                             "rmse": float(np.sqrt(np.mean(err**2))),
-                             "rmse_vs_noise": float(np.sqrt(np.mean(err**2)) / sd),
-                             "calibration": float(np.mean(err**2 / np.maximum(var, 1e-30))),
-                             "p99_abs_err": float(np.quantile(np.abs(err), 0.99))})
+                rows.append(
+                    {
+                        "controller": name,
+                        "noise_sd": sd,
+                        "process_var": q,
+                        "rmse": float(np.sqrt(np.mean(err**2))),
+                        "rmse_vs_noise": float(np.sqrt(np.mean(err**2)) / sd),
+                        "calibration": float(np.mean(err**2 / np.maximum(var, 1e-30))),
+                        "p99_abs_err": float(np.quantile(np.abs(err), 0.99)),
+                    }
+                )
     return rows
 
 
@@ -71,8 +79,9 @@ def best_process_var(rows: list[dict]) -> float:
     return min(grid, key=score.get)
 
 
-def evaluate_agents(agents: dict[int, object], condition: dict, *, episodes: int = 100,
-                    num_envs: int | None = None) -> dict:
+def evaluate_agents(
+    agents: dict[int, object], condition: dict, *, episodes: int = 100, num_envs: int | None = None
+) -> dict:
     """Evaluate one agent per training seed in one condition by the one final-evaluation rule
     (train.evaluate.evaluate_population, as `train` and the sweeps evaluate, so the study's cells
     and the retrained runs' own evaluations meet the same episodes): per-seed figures and
@@ -81,15 +90,23 @@ def evaluate_agents(agents: dict[int, object], condition: dict, *, episodes: int
     from jaxlander.train.evaluate import evaluate_population
 
     per_seed, returns = {}, {}
-    results = evaluate_population(dict(sorted(agents.items())), episodes=episodes, num_envs=num_envs, **condition)
+    results = evaluate_population(
+        dict(sorted(agents.items())), episodes=episodes, num_envs=num_envs, **condition
+    )
     for seed, result in results.items():
         per_seed[str(seed)] = result.as_dict()
         returns[str(seed)] = [round(float(r), 3) for r in result.returns]
     means = [d["mean"] for d in per_seed.values()]
     across = mean_ci(means)
-    return {"condition": condition, "per_seed": per_seed, "returns": returns, "seed_means": means,
-            "mean_over_seeds": across.mean, "ci_low_over_seeds": across.low,
-            "ci_high_over_seeds": across.high}
+    return {
+        "condition": condition,
+        "per_seed": per_seed,
+        "returns": returns,
+        "seed_means": means,
+        "mean_over_seeds": across.mean,
+        "ci_low_over_seeds": across.low,
+        "ci_high_over_seeds": across.high,
+    }
 
 
 # ---- the issue-5 study: which agents, in which conditions --------------------------------
@@ -99,20 +116,32 @@ AGENT_NAMES = {"sarsa": "sarsa-5x4y", "dqn": "dqn-128-128"}
 STUDY_SEEDS = (0, 1, 2)
 # where each algorithm's clean (vanilla) population lives, first match wins: the DQN engine's
 # published 128-128 population (same settings as the queue's retrained DQN runs), else ours
-CLEAN_DIRS = {"sarsa": (f"{TRAIN_DIR}/sarsa-clean",),
-              "dqn": ("results/dqn/hidden-128", f"{TRAIN_DIR}/dqn-clean")}
+CLEAN_DIRS = {
+    "sarsa": (f"{TRAIN_DIR}/sarsa-clean",),
+    "dqn": ("results/dqn/hidden-128", f"{TRAIN_DIR}/dqn-clean"),
+}
 NOISE_CONDITIONS = ("noise_0.05", "noise_0.1")
-FORCE_CONDITIONS = tuple(f"force_{n}" for n in
-                         ("regular_00", "regular_01", "regular_10", "regular_11", "medium", "large"))
+FORCE_CONDITIONS = tuple(
+    f"force_{n}"
+    for n in ("regular_00", "regular_01", "regular_10", "regular_11", "medium", "large")
+)
 # the training-run folder (under TRAIN_DIR) of the agents retrained in each condition
-RETRAINED_IN = {"clean": "clean", "noise_0.05": "noise0.05", "noise_0.1": "noise0.1",
-                "failure_0.2": "failure0.2", "combined": "combined",
-                **{c: c.removeprefix("force_") for c in FORCE_CONDITIONS}}
+RETRAINED_IN = {
+    "clean": "clean",
+    "noise_0.05": "noise0.05",
+    "noise_0.1": "noise0.1",
+    "failure_0.2": "failure0.2",
+    "combined": "combined",
+    **{c: c.removeprefix("force_") for c in FORCE_CONDITIONS},
+}
 # (condition, agent variant) cells of the study; variants built from the clean agents
 STUDY = {
     "sarsa": [("clean", v) for v in ("vanilla", "pomdp", "filter")]
-    + [(c, v) for c in NOISE_CONDITIONS
-       for v in ("vanilla", "retrained", "pomdp", "pomdp-authors", "filter", "filter-blur")]
+    + [
+        (c, v)
+        for c in NOISE_CONDITIONS
+        for v in ("vanilla", "retrained", "pomdp", "pomdp-authors", "filter", "filter-blur")
+    ]
     + [("failure_0.2", v) for v in ("vanilla", "retrained")]
     + [(c, v) for c in FORCE_CONDITIONS for v in ("vanilla", "retrained")]
     + [("combined", v) for v in ("vanilla", "retrained", "filter")],
@@ -163,7 +192,9 @@ def variant(agent, name: str, condition: dict):
         from jaxlander.agents.belief_agents import SarsaFilterAgent
 
         return SarsaFilterAgent(agent.q, agent.scheme, sd, info=agent.info, sd_floor=sd)
-    raise ValueError(f"unknown study variant {name!r}; known: vanilla, pomdp, pomdp-authors, filter, filter-blur")
+    raise ValueError(
+        f"unknown study variant {name!r}; known: vanilla, pomdp, pomdp-authors, filter, filter-blur"
+    )
 
 
 def retrained_result(algorithm: str, condition_name: str, train_dir=TRAIN_DIR) -> dict | None:
@@ -177,13 +208,25 @@ def retrained_result(algorithm: str, condition_name: str, train_dir=TRAIN_DIR) -
     if not path.is_file():
         return None
     ev = json.loads(path.read_text())
-    return {"per_seed": ev["per_seed"], "seed_means": ev["seed_means"],
-            "mean_over_seeds": ev["mean_over_seeds"], "ci_low_over_seeds": ev["ci_low_over_seeds"],
-            "ci_high_over_seeds": ev["ci_high_over_seeds"], "source": recorded_path(path)}
+    return {
+        "per_seed": ev["per_seed"],
+        "seed_means": ev["seed_means"],
+        "mean_over_seeds": ev["mean_over_seeds"],
+        "ci_low_over_seeds": ev["ci_low_over_seeds"],
+        "ci_high_over_seeds": ev["ci_high_over_seeds"],
+        "source": recorded_path(path),
+    }
 
 
-def run_study(out_path, algorithms=("sarsa", "dqn"), *, episodes: int = 100, train_dir=TRAIN_DIR,
-              study=None, log=print) -> dict:
+def run_study(
+    out_path,
+    algorithms=("sarsa", "dqn"),
+    *,
+    episodes: int = 100,
+    train_dir=TRAIN_DIR,
+    study=None,
+    log=print,
+) -> dict:
     """Fill the study's cells into a JSON cache at out_path (atomic after every cell; cells
     already there are kept, so the study resumes). Cells whose agents are missing are skipped."""
     import json
@@ -207,19 +250,28 @@ def run_study(out_path, algorithms=("sarsa", "dqn"), *, episodes: int = 100, tra
                 cell = retrained_result(algorithm, cond_name, train_dir)
             elif clean:
                 condition = CONDITIONS[cond_name]
-                cell = evaluate_agents({s: variant(a, name, condition) for s, a in clean.items()},
-                                       condition, episodes=episodes)
+                cell = evaluate_agents(
+                    {s: variant(a, name, condition) for s, a in clean.items()},
+                    condition,
+                    episodes=episodes,
+                )
                 cell["source"] = recorded_path(clean_dir)
             else:
                 cell = None
             if cell is None:
                 log(f"{key}: agents not there yet, skipped")
                 continue
-            cell.update(algorithm=algorithm, variant=name, condition_name=cond_name,
-                        wall_s=round(time.perf_counter() - t0, 1))
+            cell.update(
+                algorithm=algorithm,
+                variant=name,
+                condition_name=cond_name,
+                wall_s=round(time.perf_counter() - t0, 1),
+            )
             cache[key] = cell
             atomic_write_json(out_path, cache)
-            log(f"{key:40s} {cell['mean_over_seeds']:7.1f} "
+            log(
+                f"{key:40s} {cell['mean_over_seeds']:7.1f} "
                 f"[{cell['ci_low_over_seeds']:.1f}, {cell['ci_high_over_seeds']:.1f}] "
-                f"seeds {[round(m, 1) for m in cell['seed_means']]} ({cell['wall_s']} s)")
+                f"seeds {[round(m, 1) for m in cell['seed_means']]} ({cell['wall_s']} s)"
+            )
     return cache

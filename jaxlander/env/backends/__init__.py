@@ -107,7 +107,9 @@ def _envpool_why_not(num_envs, options, render_mode) -> str | None:
 BACKENDS: dict[str, Backend] = {
     "lean": Backend(name="lean", why_not=_lean_why_not, make=_make_lean),
     "lean_mp": Backend(name="lean_mp", why_not=_lean_mp_why_not, make=_make_lean_mp),
-    "gymnasium_mp": Backend(name="gymnasium_mp", why_not=_gymnasium_mp_why_not, make=_make_gymnasium_mp),
+    "gymnasium_mp": Backend(
+        name="gymnasium_mp", why_not=_gymnasium_mp_why_not, make=_make_gymnasium_mp
+    ),
     "envpool": Backend(name="envpool", why_not=_envpool_why_not, make=_make_envpool),
 }
 

@@ -21,17 +21,30 @@ class EpisodeConditions:
     def __init__(self, num_envs: int, options):
         n, force = num_envs, options.force
         self.mixture = options.mixture
-        self.may_noise, self.may_fail, self.may_force = options.may_noise, options.may_fail, options.may_force
+        self.may_noise, self.may_fail, self.may_force = (
+            options.may_noise,
+            options.may_fail,
+            options.may_force,
+        )
         self.noise_sd = np.tile(np.array(options.noise, dtype=np.float64), (n, 1))  # (N, 8)
         self.noise_on = np.full(n, options.noisy)  # (N,) bool
         self.p = np.full(n, options.failure)  # (N,) failure probability
         self.force_on = np.full(n, force is not None)  # (N,) bool
-        self.force_mean = np.zeros((n, 2)) + (force.mean_newtons if force is not None else 0.0)  # (N, 2) newtons
-        self.force_sd = np.zeros((n, 2)) + (force.sd_newtons if force is not None else 0.0)  # (N, 2) newtons
-        self.force_name = np.full(n, NO_FORCE if force is None else force.name, dtype=object)  # (N,) str
+        self.force_mean = np.zeros((n, 2)) + (
+            force.mean_newtons if force is not None else 0.0
+        )  # (N, 2) newtons
+        self.force_sd = np.zeros((n, 2)) + (
+            force.sd_newtons if force is not None else 0.0
+        )  # (N, 2) newtons
+        self.force_name = np.full(
+            n, NO_FORCE if force is None else force.name, dtype=object
+        )  # (N,) str
         if self.mixture is not None:
-            self._regimes = {name: (np.array(spec.mean_newtons), np.array(spec.sd_newtons))
-                             for name, spec in FORCE_REGIMES.items() if name in self.mixture.force_names}
+            self._regimes = {
+                name: (np.array(spec.mean_newtons), np.array(spec.sd_newtons))
+                for name, spec in FORCE_REGIMES.items()
+                if name in self.mixture.force_names
+            }
             self._draws = [_own_rng(None, MIXTURE_STREAM) for _ in range(n)]
 
     def seed(self, i: int, seed: int) -> None:
@@ -62,6 +75,11 @@ class EpisodeConditions:
         if self.mixture is None:
             return {}
         n = len(self.p)
-        return {"condition_noise": self.noise_sd[:, 0].copy(), "_condition_noise": np.ones(n, dtype=bool),
-                "condition_failure": self.p.copy(), "_condition_failure": np.ones(n, dtype=bool),
-                "condition_force": self.force_name.copy(), "_condition_force": np.ones(n, dtype=bool)}
+        return {
+            "condition_noise": self.noise_sd[:, 0].copy(),
+            "_condition_noise": np.ones(n, dtype=bool),
+            "condition_failure": self.p.copy(),
+            "_condition_failure": np.ones(n, dtype=bool),
+            "condition_force": self.force_name.copy(),
+            "_condition_force": np.ones(n, dtype=bool),
+        }

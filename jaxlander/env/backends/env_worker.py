@@ -12,9 +12,14 @@ from __future__ import annotations
 import os
 import sys
 
-
-from jaxlander.env.backends.parallel import (applied_forces, half_env, options_from_json, read_byte, shared_arrays,
-                                             write_conditions)
+from jaxlander.env.backends.parallel import (
+    applied_forces,
+    half_env,
+    options_from_json,
+    read_byte,
+    shared_arrays,
+    write_conditions,
+)
 
 
 def _write_step(sh: dict, result, force_names) -> None:

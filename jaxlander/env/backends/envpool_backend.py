@@ -10,8 +10,8 @@ takes an int or a list of consecutive ints and rebuilds the pool.
 
 from __future__ import annotations
 
-import numpy as np
 import gymnasium as gym
+import numpy as np
 from gymnasium.vector import AutoresetMode
 
 from jaxlander.env.backends.spaces import set_lunar_lander_spaces
@@ -50,12 +50,16 @@ class EnvPoolVec(gym.vector.VectorEnv):
     def _build(self, seed: int) -> None:
         import envpool
 
-        self._pool = envpool.make_gymnasium("LunarLander-v3", num_envs=self.num_envs, num_threads=1, seed=seed)
+        self._pool = envpool.make_gymnasium(
+            "LunarLander-v3", num_envs=self.num_envs, num_threads=1, seed=seed
+        )
         self._seed = seed
 
     def reset(self, *, seed=None, options=None):
         if seed is not None:
-            seeds = [seed + i for i in range(self.num_envs)] if isinstance(seed, int) else list(seed)
+            seeds = (
+                [seed + i for i in range(self.num_envs)] if isinstance(seed, int) else list(seed)
+            )
             if seeds != [seeds[0] + i for i in range(self.num_envs)]:
                 raise ValueError(
                     f"the envpool backend needs consecutive seeds (seed, seed+1, ...), got {seeds!r}"

@@ -83,25 +83,42 @@ class Definitions:
         self.floor = Box2D.b2FixtureDef(shape=Box2D.b2EdgeShape(vertices=[(0, 0), (W, 0)]))
         self.edge_shape = Box2D.b2EdgeShape()
         self.edge = _fixture(self.edge_shape, density=0, friction=0.1)
-        self.lander = Box2D.b2BodyDef(type=Box2D.b2_dynamicBody, position=(INITIAL_X, INITIAL_Y), angle=0.0)
+        self.lander = Box2D.b2BodyDef(
+            type=Box2D.b2_dynamicBody, position=(INITIAL_X, INITIAL_Y), angle=0.0
+        )
         self.lander_fixture = _fixture(
             Box2D.b2PolygonShape(vertices=[(x / SCALE, y / SCALE) for x, y in LANDER_POLY]),
-            density=5.0, friction=0.1, categoryBits=0x0010, maskBits=0x001, restitution=0.0,
+            density=5.0,
+            friction=0.1,
+            categoryBits=0x0010,
+            maskBits=0x001,
+            restitution=0.0,
         )
         self.legs, self.joints = [], []
         for i in [-1, +1]:
-            self.legs.append(Box2D.b2BodyDef(
-                type=Box2D.b2_dynamicBody, position=(INITIAL_X - i * LEG_AWAY / SCALE, INITIAL_Y), angle=(i * 0.05),
-            ))
+            self.legs.append(
+                Box2D.b2BodyDef(
+                    type=Box2D.b2_dynamicBody,
+                    position=(INITIAL_X - i * LEG_AWAY / SCALE, INITIAL_Y),
+                    angle=(i * 0.05),
+                )
+            )
             rjd = Box2D.b2RevoluteJointDef(
-                localAnchorA=(0, 0), localAnchorB=(i * LEG_AWAY / SCALE, LEG_DOWN / SCALE),
-                enableMotor=True, enableLimit=True, maxMotorTorque=LEG_SPRING_TORQUE, motorSpeed=+0.3 * i,
+                localAnchorA=(0, 0),
+                localAnchorB=(i * LEG_AWAY / SCALE, LEG_DOWN / SCALE),
+                enableMotor=True,
+                enableLimit=True,
+                maxMotorTorque=LEG_SPRING_TORQUE,
+                motorSpeed=+0.3 * i,
             )
             rjd.lowerAngle, rjd.upperAngle = ((+0.9 - 0.5), +0.9) if i == -1 else (-0.9, -0.9 + 0.5)
             self.joints.append(rjd)
         self.leg_fixture = _fixture(
             Box2D.b2PolygonShape(box=(LEG_W / SCALE, LEG_H / SCALE)),
-            density=1.0, restitution=0.0, categoryBits=0x0020, maskBits=0x001,
+            density=1.0,
+            restitution=0.0,
+            categoryBits=0x0020,
+            maskBits=0x001,
         )
 
 
@@ -132,7 +149,10 @@ class Lander:
         moon = world.CreateBody(defs.moon)
         moon.CreateFixture(defs.floor)
         for i in range(CHUNKS - 1):
-            defs.edge_shape.vertices = [(CHUNK_X[i], smooth_y[i]), (CHUNK_X[i + 1], smooth_y[i + 1])]
+            defs.edge_shape.vertices = [
+                (CHUNK_X[i], smooth_y[i]),
+                (CHUNK_X[i + 1], smooth_y[i + 1]),
+            ]
             defs.edge.shape = defs.edge_shape
             moon.CreateFixture(defs.edge)
         lander = self.lander = world.CreateBody(defs.lander)
@@ -146,7 +166,9 @@ class Lander:
             leg.CreateFixture(defs.leg_fixture)
             joint_def.bodyA = lander
             joint_def.bodyB = leg
-            joint_def.referenceAngle = leg.angle - lander.angle  # as b2RevoluteJointDef(bodyA=, bodyB=) sets it
+            joint_def.referenceAngle = (
+                leg.angle - lander.angle
+            )  # as b2RevoluteJointDef(bodyA=, bodyB=) sets it
             world.CreateJoint(joint_def)
             legs.append(leg)
         self.legs = tuple(legs)
@@ -154,8 +176,13 @@ class Lander:
         contacts.legs = self.legs
 
 
-def step_landers(landers: list[Lander], actions: list[int], dispersion: list[list[float]],
-                 before: list[list[float]], forces: list | None) -> list[tuple]:
+def step_landers(
+    landers: list[Lander],
+    actions: list[int],
+    dispersion: list[list[float]],
+    before: list[list[float]],
+    forces: list | None,
+) -> list[tuple]:
     """One physics step of each lander; returns raw rows (x, y, vx, vy, angle, w, leg0, leg1, awake, game_over), flat.
 
     `before` holds each lander's (x, y, angle) after its last step (Box2D keeps them until the next
@@ -166,7 +193,9 @@ def step_landers(landers: list[Lander], actions: list[int], dispersion: list[lis
     extend = rows.extend
     if forces is None:
         forces = (None,) * len(landers)
-    for env, a, (r0, r1), (px, py, angle), force in zip(landers, actions, dispersion, before, forces):
+    for env, a, (r0, r1), (px, py, angle), force in zip(
+        landers, actions, dispersion, before, forces
+    ):
         lander = env.lander
         if force is not None:
             lander.ApplyForceToCenter(force, False)
@@ -179,18 +208,34 @@ def step_landers(landers: list[Lander], actions: list[int], dispersion: list[lis
                 ox = tip0 * (_MAIN_Y + 2 * d0) + side0 * d1
                 oy = -tip1 * (_MAIN_Y + 2 * d0) - side1 * d1
                 lander.ApplyLinearImpulse(
-                    (-ox * MAIN_ENGINE_POWER * 1.0, -oy * MAIN_ENGINE_POWER * 1.0), (px + ox, py + oy), True
+                    (-ox * MAIN_ENGINE_POWER * 1.0, -oy * MAIN_ENGINE_POWER * 1.0),
+                    (px + ox, py + oy),
+                    True,
                 )
             else:
                 direction = a - 2
                 ox = tip0 * d0 + side0 * (3 * d1 + direction * SIDE_ENGINE_AWAY / SCALE)
                 oy = -tip1 * d0 - side1 * (3 * d1 + direction * SIDE_ENGINE_AWAY / SCALE)
                 pos = (px + ox - tip0 * 17 / SCALE, py + oy + tip1 * SIDE_ENGINE_HEIGHT / SCALE)
-                lander.ApplyLinearImpulse((-ox * SIDE_ENGINE_POWER * 1.0, -oy * SIDE_ENGINE_POWER * 1.0), pos, True)
+                lander.ApplyLinearImpulse(
+                    (-ox * SIDE_ENGINE_POWER * 1.0, -oy * SIDE_ENGINE_POWER * 1.0), pos, True
+                )
         env.world.Step(DT, 6 * 30, 2 * 30)
         c = env.contacts
         p, v = lander.position, lander.linearVelocity  # .x/.y: pybox2d's .tuple is a Python lambda
         legs = c.leg_contact
-        extend((p.x, p.y, v.x, v.y, lander.angle, lander.angularVelocity, legs[0], legs[1],
-                lander.awake, c.game_over))
+        extend(
+            (
+                p.x,
+                p.y,
+                v.x,
+                v.y,
+                lander.angle,
+                lander.angularVelocity,
+                legs[0],
+                legs[1],
+                lander.awake,
+                c.game_over,
+            )
+        )
     return rows

@@ -22,22 +22,30 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 import gymnasium as gym
+import numpy as np
 from gymnasium.envs.box2d.lunar_lander import FPS, LEG_DOWN, SCALE, VIEWPORT_H, VIEWPORT_W
 from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode
 
 from jaxlander.env.backends.conditions import EpisodeConditions
-from jaxlander.env.backends.lander_physics import HELIPAD_Y, RESET_DRAWS, Definitions, Lander, step_landers
-from jaxlander.env.backends.streams import SMALL, Streams, std_normal, uniform01
+from jaxlander.env.backends.lander_physics import (
+    HELIPAD_Y,
+    RESET_DRAWS,
+    Definitions,
+    Lander,
+    step_landers,
+)
 from jaxlander.env.backends.spaces import set_lunar_lander_spaces
+from jaxlander.env.backends.streams import SMALL, Streams, std_normal, uniform01
 from jaxlander.env.wrappers import _FAILURE_STREAM, _FORCE_STREAM, _NOISE_STREAM, _own_rng
 
 MAX_EPISODE_STEPS = 1000  # LunarLander-v3's TimeLimit
 _BLOCK = 256  # values read ahead per stream and env
 # LunarLander.step's state scaling per column: ((raw - _OFF) * _MUL) / _DIV
-_OFF = np.array([VIEWPORT_W / SCALE / 2, HELIPAD_Y + LEG_DOWN / SCALE, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+_OFF = np.array(
+    [VIEWPORT_W / SCALE / 2, HELIPAD_Y + LEG_DOWN / SCALE, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+)
 _OFF_Y = HELIPAD_Y + LEG_DOWN / SCALE
 _HALF_W, _HALF_H = VIEWPORT_W / SCALE / 2, VIEWPORT_H / SCALE / 2
 _MUL = np.array([1.0, 1.0, VIEWPORT_W / SCALE / 2, VIEWPORT_H / SCALE / 2, 1.0, 20.0, 1.0, 1.0])
@@ -87,7 +95,9 @@ class LeanLunarLanderVec(gym.vector.VectorEnv):
         else:
             seeds = list(seed)
             if len(seeds) != n:
-                raise ValueError(f"seed must be None, an int or a list of {n} seeds, got {len(seeds)} seeds")
+                raise ValueError(
+                    f"seed must be None, an int or a list of {n} seeds, got {len(seeds)} seeds"
+                )
         for i, s in enumerate(seeds):
             if s is not None:
                 self._seed(i, s)
@@ -100,14 +110,16 @@ class LeanLunarLanderVec(gym.vector.VectorEnv):
         if not self._started:
             raise RuntimeError("call reset() before step()")
         actions = np.asarray(actions)
-        if actions.shape != (self.num_envs,) or actions.dtype.kind not in "iu" or (
-            actions.size and (actions.min() < 0 or actions.max() > 3)
+        if (
+            actions.shape != (self.num_envs,)
+            or actions.dtype.kind not in "iu"
+            or (actions.size and (actions.min() < 0 or actions.max() > 3))
         ):
-            raise ValueError(
-                f"actions must be {self.num_envs} integers in 0..3, got {actions!r}"
-            )
+            raise ValueError(f"actions must be {self.num_envs} integers in 0..3, got {actions!r}")
         resetting = self._autoreset.copy()
-        obs, (reward, terminated, truncated, info) = self._advance_any(resetting, actions.astype(np.int64))
+        obs, (reward, terminated, truncated, info) = self._advance_any(
+            resetting, actions.astype(np.int64)
+        )
         self._autoreset = terminated | truncated
         return obs, reward, terminated, truncated, info
 
@@ -124,7 +136,9 @@ class LeanLunarLanderVec(gym.vector.VectorEnv):
         self._cond.seed(i, seed)
 
     def _advance_any(self, resetting: np.ndarray, actions: np.ndarray):
-        return (self._advance_small if self.num_envs <= SMALL else self._advance)(resetting, actions)
+        return (self._advance_small if self.num_envs <= SMALL else self._advance)(
+            resetting, actions
+        )
 
     def _finish(self, obs, reward, terminated, resetting, info):
         """Time limit, observation noise and the condition's info, shared by both paths."""
@@ -137,7 +151,9 @@ class LeanLunarLanderVec(gym.vector.VectorEnv):
                 z = self._noise.take(self._all, 8)  # (N, 8), reset observations are noisy too
                 obs = (obs + z * c.noise_sd).astype(np.float32)
             elif rows.size:
-                obs[rows] = (obs[rows] + self._noise.take(rows, 8) * c.noise_sd[rows]).astype(np.float32)
+                obs[rows] = (obs[rows] + self._noise.take(rows, 8) * c.noise_sd[rows]).astype(
+                    np.float32
+                )
         info.update(c.info())
         return obs, (reward, terminated, truncated, info)
 
@@ -159,17 +175,32 @@ class LeanLunarLanderVec(gym.vector.VectorEnv):
         c = self._cond
         if c.may_fail and not all(reset_l):
             p = c.p.tolist()
-            failed = [not r and p[i] > 0 and self._failure.take_one(i, 1)[0] < p[i] for i, r in enumerate(reset_l)]
+            failed = [
+                not r and p[i] > 0 and self._failure.take_one(i, 1)[0] < p[i]
+                for i, r in enumerate(reset_l)
+            ]
             executed = [0 if f else a for f, a in zip(failed, executed)]
-            info.update(executed_action=np.array(executed, dtype=np.int64), _executed_action=stepping.copy(),
-                        engine_failed=np.array(failed, dtype=bool), _engine_failed=stepping.copy())
+            info.update(
+                executed_action=np.array(executed, dtype=np.int64),
+                _executed_action=stepping.copy(),
+                engine_failed=np.array(failed, dtype=bool),
+                _engine_failed=stepping.copy(),
+            )
         forces = None
         if c.may_force and not all(reset_l):
             mean, sd, on = c.force_mean.tolist(), c.force_sd.tolist(), c.force_on.tolist()
-            forces = [None if r or not on[i] else self._force.take_one(i, 2) for i, r in enumerate(reset_l)]
-            forces = [None if z is None else (m[0] + s[0] * z[0], m[1] + s[1] * z[1])
-                      for z, m, s in zip(forces, mean, sd)]
-            info.update(applied_force=np.array([f or (0.0, 0.0) for f in forces]), _applied_force=stepping.copy())
+            forces = [
+                None if r or not on[i] else self._force.take_one(i, 2)
+                for i, r in enumerate(reset_l)
+            ]
+            forces = [
+                None if z is None else (m[0] + s[0] * z[0], m[1] + s[1] * z[1])
+                for z, m, s in zip(forces, mean, sd)
+            ]
+            info.update(
+                applied_force=np.array([f or (0.0, 0.0) for f in forces]),
+                _applied_force=stepping.copy(),
+            )
         dispersion = [self._env_stream.take_one(i, 2) for i in range(n)]
         flat = step_landers(self._landers, executed, dispersion, self._before, forces)
         rows = [flat[10 * i : 10 * i + 10] for i in range(n)]
@@ -193,8 +224,12 @@ class LeanLunarLanderVec(gym.vector.VectorEnv):
             if rows.size:
                 failed[rows] = self._failure.take(rows, 1)[:, 0] < c.p[rows]
             executed = np.where(failed, 0, executed)
-            info.update(executed_action=executed.copy(), _executed_action=stepping.copy(),
-                        engine_failed=failed, _engine_failed=stepping.copy())
+            info.update(
+                executed_action=executed.copy(),
+                _executed_action=stepping.copy(),
+                engine_failed=failed,
+                _engine_failed=stepping.copy(),
+            )
         forces = None
         if c.may_force and rows_step.size:
             applied = np.zeros((n, 2))
@@ -205,8 +240,10 @@ class LeanLunarLanderVec(gym.vector.VectorEnv):
             forces = [tuple(f) if s else None for f, s in zip(applied.tolist(), pushed)]
             info.update(applied_force=applied, _applied_force=stepping.copy())
         dispersion = self._env_stream.take(self._all, 2).tolist()
-        raw = np.array(step_landers(self._landers, executed.tolist(), dispersion, self._before, forces),
-                       dtype=np.float64).reshape(n, 10)
+        raw = np.array(
+            step_landers(self._landers, executed.tolist(), dispersion, self._before, forces),
+            dtype=np.float64,
+        ).reshape(n, 10)
         self._before = raw[:, [0, 1, 4]].tolist()
         obs, reward, terminated = self._shape(raw, executed, resetting)
         return self._finish(obs, reward, terminated, resetting, info)
@@ -225,7 +262,9 @@ class LeanLunarLanderVec(gym.vector.VectorEnv):
         terms[:, 3:] = state[:, 6:8]
         terms *= _SHAPING  # a - b == a + (-b) exactly, so the signs can live in the products
         shaping = terms[:, 0] + terms[:, 1] + terms[:, 2] + terms[:, 3] + terms[:, 4]
-        reward = (shaping - self._prev_shaping) - _FUEL[executed]  # x - 0.0 == x: one fuel term per action
+        reward = (shaping - self._prev_shaping) - _FUEL[
+            executed
+        ]  # x - 0.0 == x: one fuel term per action
         self._prev_shaping = shaping
         crashed = (raw[:, 9] > 0) | (np.abs(state[:, 0]) >= 1.0)
         rested = raw[:, 8] == 0
@@ -241,10 +280,23 @@ class LeanLunarLanderVec(gym.vector.VectorEnv):
         for (x, y, vx, vy, angle, w, leg0, leg1, awake, game_over), a, r, i in zip(
             rows, executed, resetting, range(len(rows))
         ):
-            s = [(x - _HALF_W) / _HALF_W, (y - _OFF_Y) / _HALF_H, vx * _HALF_W / FPS, vy * _HALF_H / FPS,
-                 angle, 20.0 * w / FPS, leg0, leg1]
-            shaping = (-100 * math.sqrt(s[0] * s[0] + s[1] * s[1]) - 100 * math.sqrt(s[2] * s[2] + s[3] * s[3])
-                       - 100 * abs(angle) + 10 * leg0 + 10 * leg1)
+            s = [
+                (x - _HALF_W) / _HALF_W,
+                (y - _OFF_Y) / _HALF_H,
+                vx * _HALF_W / FPS,
+                vy * _HALF_H / FPS,
+                angle,
+                20.0 * w / FPS,
+                leg0,
+                leg1,
+            ]
+            shaping = (
+                -100 * math.sqrt(s[0] * s[0] + s[1] * s[1])
+                - 100 * math.sqrt(s[2] * s[2] + s[3] * s[3])
+                - 100 * abs(angle)
+                + 10 * leg0
+                + 10 * leg1
+            )
             reward = shaping - prev[i] - _FUEL_LIST[a]
             prev[i] = shaping
             crashed = game_over > 0 or abs(s[0]) >= 1.0

@@ -18,8 +18,8 @@ import sys
 import tempfile
 import time
 
-import numpy as np
 import gymnasium as gym
+import numpy as np
 from gymnasium.vector import AutoresetMode
 
 from jaxlander.env.backends.lean import LeanLunarLanderVec
@@ -47,11 +47,15 @@ def applied_forces(info: dict, num_envs: int) -> np.ndarray:
     if value is None:
         return np.zeros((num_envs, 2))
     if value.dtype == object:
-        return np.array([v if isinstance(v, tuple) else (0.0, 0.0) for v in value.tolist()], dtype=float)
+        return np.array(
+            [v if isinstance(v, tuple) else (0.0, 0.0) for v in value.tolist()], dtype=float
+        )
     return value
 
 
-SPIN_S = 0.001  # poll a reply this long before sleeping in the kernel (a sleeping vCPU wakes slowly)
+SPIN_S = (
+    0.001  # poll a reply this long before sleeping in the kernel (a sleeping vCPU wakes slowly)
+)
 
 
 def read_byte(fd: int, spin_s: float = SPIN_S) -> bytes:
@@ -71,11 +75,20 @@ def read_byte(fd: int, spin_s: float = SPIN_S) -> bytes:
 
 def _fields(n: int) -> list[tuple[str, str, tuple]]:
     return [
-        ("actions", "i8", (n,)), ("seeds", "i8", (n,)), ("seeded", "u1", (n,)),
-        ("obs", "f4", (n, 8)), ("reward", "f8", (n,)), ("terminated", "u1", (n,)),
-        ("truncated", "u1", (n,)), ("executed", "i8", (n,)), ("failed", "u1", (n,)),
-        ("applied", "f8", (n, 2)), ("stepped", "u1", (n,)),
-        ("cond_noise", "f8", (n,)), ("cond_failure", "f8", (n,)), ("cond_force", "i8", (n,)),
+        ("actions", "i8", (n,)),
+        ("seeds", "i8", (n,)),
+        ("seeded", "u1", (n,)),
+        ("obs", "f4", (n, 8)),
+        ("reward", "f8", (n,)),
+        ("terminated", "u1", (n,)),
+        ("truncated", "u1", (n,)),
+        ("executed", "i8", (n,)),
+        ("failed", "u1", (n,)),
+        ("applied", "f8", (n, 2)),
+        ("stepped", "u1", (n,)),
+        ("cond_noise", "f8", (n,)),
+        ("cond_failure", "f8", (n,)),
+        ("cond_force", "i8", (n,)),
     ]
 
 
@@ -97,21 +110,34 @@ def shared_arrays(path: str, n: int, create: bool) -> dict[str, np.ndarray]:
 
 def options_to_json(options) -> str:
     force = options.force
-    return json.dumps({
-        "noise": list(options.noise), "failure": options.failure, "gym_kwargs": options.gym_kwargs,
-        "force": None if force is None else {"mean": list(force.mean), "sd": list(force.sd), "name": force.name},
-        "mixture": None if options.mixture is None else options.mixture.to_list(),
-    })
+    return json.dumps(
+        {
+            "noise": list(options.noise),
+            "failure": options.failure,
+            "gym_kwargs": options.gym_kwargs,
+            "force": None
+            if force is None
+            else {"mean": list(force.mean), "sd": list(force.sd), "name": force.name},
+            "mixture": None if options.mixture is None else options.mixture.to_list(),
+        }
+    )
 
 
 def options_from_json(text: str):
-    from jaxlander.env.options import EnvOptions
     from jaxlander.env.forces import ForceSpec
+    from jaxlander.env.options import EnvOptions
 
     d = json.loads(text)
-    force = d["force"] and ForceSpec(mean=tuple(d["force"]["mean"]), sd=tuple(d["force"]["sd"]), name=d["force"]["name"])
-    return EnvOptions.build(noise=d["noise"], failure=d["failure"], force=force, mixture=d.get("mixture"),
-                            **d["gym_kwargs"])
+    force = d["force"] and ForceSpec(
+        mean=tuple(d["force"]["mean"]), sd=tuple(d["force"]["sd"]), name=d["force"]["name"]
+    )
+    return EnvOptions.build(
+        noise=d["noise"],
+        failure=d["failure"],
+        force=force,
+        mixture=d.get("mixture"),
+        **d["gym_kwargs"],
+    )
 
 
 CONDITION_KEYS = ("condition_noise", "condition_failure", "condition_force")
@@ -129,7 +155,9 @@ def read_conditions(here: dict, sh: dict, force_names: tuple[str, ...]) -> dict:
     """The conditions of both halves as one info dict (every sub-env has one: masks all true)."""
     far_force = np.array([force_names[i] for i in sh["cond_force"].tolist()], dtype=object)
     out = {}
-    for key, far in zip(CONDITION_KEYS, (sh["cond_noise"].copy(), sh["cond_failure"].copy(), far_force)):
+    for key, far in zip(
+        CONDITION_KEYS, (sh["cond_noise"].copy(), sh["cond_failure"].copy(), far_force)
+    ):
         out[key] = np.concatenate([np.asarray(here[key], dtype=far.dtype), far])
         out["_" + key] = np.ones(len(out[key]), dtype=bool)
     return out
@@ -137,7 +165,9 @@ def read_conditions(here: dict, sh: dict, force_names: tuple[str, ...]) -> dict:
 
 def _worker_environ() -> dict[str, str]:
     """This environment, with jaxlander importable in the worker even when not installed."""
-    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))))
+    root = os.path.dirname(
+        os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    )
     path = os.environ.get("PYTHONPATH")
     return dict(os.environ, PYTHONPATH=root if not path else root + os.pathsep + path)
 
@@ -156,7 +186,9 @@ class TwoProcessVec(gym.vector.VectorEnv):
         self._here = half_env(kind, self.local, options)
         for attr in ("single_observation_space", "single_action_space"):
             setattr(self, attr, getattr(self._here, attr))
-        self.observation_space = gym.vector.utils.batch_space(self.single_observation_space, num_envs)
+        self.observation_space = gym.vector.utils.batch_space(
+            self.single_observation_space, num_envs
+        )
         self.action_space = gym.vector.utils.batch_space(self.single_action_space, num_envs)
         self.render_mode = None
         shm_dir = "/dev/shm" if os.path.isdir("/dev/shm") else None
@@ -164,9 +196,19 @@ class TwoProcessVec(gym.vector.VectorEnv):
         os.close(fd)
         self._shared = shared_arrays(self._path, self.remote, create=True)
         self._proc = subprocess.Popen(
-            [sys.executable, "-m", "jaxlander.env.backends.env_worker", self._path, str(self.remote),
-             kind, options_to_json(options)],
-            stdin=subprocess.PIPE, stdout=subprocess.PIPE, bufsize=0, env=_worker_environ(),
+            [
+                sys.executable,
+                "-m",
+                "jaxlander.env.backends.env_worker",
+                self._path,
+                str(self.remote),
+                kind,
+                options_to_json(options),
+            ],
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            bufsize=0,
+            env=_worker_environ(),
         )
         self._reply_fd = self._proc.stdout.fileno()
         os.set_blocking(self._reply_fd, False)
@@ -186,39 +228,57 @@ class TwoProcessVec(gym.vector.VectorEnv):
 
     def reset(self, *, seed=None, options=None):
         n = self.num_envs
-        seeds = [None] * n if seed is None else [seed + i for i in range(n)] if isinstance(seed, int) else list(seed)
+        seeds = (
+            [None] * n
+            if seed is None
+            else [seed + i for i in range(n)]
+            if isinstance(seed, int)
+            else list(seed)
+        )
         if len(seeds) != n:
-            raise ValueError(f"seed must be None, an int or a list of {n} seeds, got {len(seeds)} seeds")
-        far = seeds[self.local:]
+            raise ValueError(
+                f"seed must be None, an int or a list of {n} seeds, got {len(seeds)} seeds"
+            )
+        far = seeds[self.local :]
         self._shared["seeded"][:] = [s is not None for s in far]
         self._shared["seeds"][:] = [0 if s is None else s for s in far]
         self._send(b"r")
         obs_here, info_here = self._here.reset(seed=seeds[: self.local])
         self._wait()
-        info = {} if self.options.mixture is None else read_conditions(
-            info_here, self._shared, self.options.mixture.force_names)
+        info = (
+            {}
+            if self.options.mixture is None
+            else read_conditions(info_here, self._shared, self.options.mixture.force_names)
+        )
         return np.concatenate([obs_here, self._shared["obs"]]), info
 
     def step(self, actions):
         actions = np.asarray(actions)
         if actions.shape != (self.num_envs,):
             raise ValueError(f"actions must be {self.num_envs} integers in 0..3, got {actions!r}")
-        self._shared["actions"][:] = actions[self.local:]
+        self._shared["actions"][:] = actions[self.local :]
         self._send(b"s")
         obs, reward, terminated, truncated, info = self._here.step(actions[: self.local])
         self._wait()
         sh = self._shared
         info = self._merge_info(info, sh)
-        return (np.concatenate([obs, sh["obs"]]), np.concatenate([reward, sh["reward"]]),
-                np.concatenate([terminated, sh["terminated"].astype(bool)]),
-                np.concatenate([truncated, sh["truncated"].astype(bool)]), info)
+        return (
+            np.concatenate([obs, sh["obs"]]),
+            np.concatenate([reward, sh["reward"]]),
+            np.concatenate([terminated, sh["terminated"].astype(bool)]),
+            np.concatenate([truncated, sh["truncated"].astype(bool)]),
+            info,
+        )
 
     def _merge_info(self, here: dict, sh: dict) -> dict:
         stepped_far = sh["stepped"].astype(bool)
         out = {}
         pairs = []
         if self.options.may_fail:
-            pairs += [("executed_action", sh["executed"]), ("engine_failed", sh["failed"].astype(bool))]
+            pairs += [
+                ("executed_action", sh["executed"]),
+                ("engine_failed", sh["failed"].astype(bool)),
+            ]
         if self.options.may_force:
             pairs += [("applied_force", sh["applied"])]
         for key, far in pairs:

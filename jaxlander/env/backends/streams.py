@@ -29,7 +29,13 @@ def std_normal(gen: np.random.Generator, n: int) -> np.ndarray:
 class Streams:
     """`num_envs` streams of float64 values, each from its own generator, read ahead `block` at a time."""
 
-    def __init__(self, num_envs: int, draw: Draw, block: int, new_generator: Callable[[], np.random.Generator]):
+    def __init__(
+        self,
+        num_envs: int,
+        draw: Draw,
+        block: int,
+        new_generator: Callable[[], np.random.Generator],
+    ):
         self.draw = draw
         self.block = block
         self.new_generator = new_generator  # for a stream used before any seeded reset
@@ -46,9 +52,9 @@ class Streams:
         gen = self.gens[i]
         if gen is None:
             gen = self.gens[i] = self.new_generator()
-        left = self.buf[i, self.pos[i]:].copy()
+        left = self.buf[i, self.pos[i] :].copy()
         self.buf[i, : left.size] = left
-        self.buf[i, left.size:] = self.draw(gen, self.block - left.size)
+        self.buf[i, left.size :] = self.draw(gen, self.block - left.size)
         self.pos[i] = 0
 
     def take(self, rows: np.ndarray, k: int) -> np.ndarray:
