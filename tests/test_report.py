@@ -85,12 +85,12 @@ def test_report_puts_claims_beside_numbers_and_embeds_figures(tmp_path: Path):
     assert "Verdicts: *reproduced* when" in text  # the one sentence that explains the vocabulary
 
 
-def test_report_lists_full_budget_runs_and_the_robustness_matrix(tmp_path: Path):
+def write_training_run(run: Path, config: dict, eval_seeds: list[int]) -> None:
+    """A `train` output folder as the report reads it: two seeds, means 150 and 160."""
     import json
 
-    root = tmp_path / "results"
-    run = root / "sarsa" / "5x4y"
     run.mkdir(parents=True)
+    per_seed = {str(s): {"eval_seed": e} for s, e in enumerate(eval_seeds)}
     (run / "evaluation.json").write_text(
         json.dumps(
             {
@@ -98,11 +98,18 @@ def test_report_lists_full_budget_runs_and_the_robustness_matrix(tmp_path: Path)
                 "mean_over_seeds": 155.0,
                 "ci_low_over_seeds": 91.5,
                 "ci_high_over_seeds": 218.5,
+                "per_seed": per_seed,
             }
         )
     )
-    (run / "config.json").write_text(json.dumps({"algorithm": "sarsa"}))
+    (run / "config.json").write_text(json.dumps(config))
     (run / "provenance.json").write_text(json.dumps({"seeds": [0, 1], "git_revision": "abc123"}))
+
+
+def test_report_lists_training_runs_and_the_robustness_matrix(tmp_path: Path):
+    root = tmp_path / "results"
+    sarsa = {"algorithm": "sarsa", "config": {"episodes": 10_000}}
+    write_training_run(root / "sarsa" / "5x4y", sarsa, eval_seeds=[0, 1])
     (root / "robustness").mkdir()
     (root / "robustness" / "robustness.csv").write_text(
         "agent,condition,mean\nsarsa-5x4y,clean,160.7\nsarsa-5x4y,noise_0.05,108.4\n"
@@ -110,10 +117,24 @@ def test_report_lists_full_budget_runs_and_the_robustness_matrix(tmp_path: Path)
     assert cli_main(["report", "--root", str(root)]) == 0
     text = (root / "REPORT.md").read_text()
     assert (
-        "| [sarsa/5x4y](sarsa/5x4y/provenance.json) | sarsa | [0, 1] | 155.0 [91.5, 218.5] | 150.0, 160.0 | `abc123` |"
-        in text
+        "| [sarsa/5x4y](sarsa/5x4y/provenance.json) | sarsa | 10,000 episodes | [0, 1] | "
+        "155.0 [91.5, 218.5] | 150.0, 160.0 | own seed's held-out episodes | `abc123` |" in text
     )
     assert "| agent | clean | noise_0.05 |" in text and "| sarsa-5x4y | 160.7 | 108.4 |" in text
+
+
+def test_training_runs_say_a_reduced_budget_and_an_earlier_evaluation_rule(tmp_path: Path):
+    root = tmp_path / "results"
+    short = {"algorithm": "sarsa", "config": {"episodes": 4_000}}
+    write_training_run(root / "uncertainty" / "sarsa-clean", short, eval_seeds=[0, 1])
+    dqn = {"algorithm": "dqn", "config": {"episodes": None, "total_steps": 200_000}}
+    write_training_run(root / "dqn" / "hidden-128", dqn, eval_seeds=[0, 0])
+    assert cli_main(["report", "--root", str(root)]) == 0
+    text = (root / "REPORT.md").read_text()
+    assert "| sarsa | 4,000 episodes (reduced) | [0, 1] |" in text
+    assert "| dqn | 200,000 env steps | [0, 1] |" in text
+    assert "| earlier rule: eval seeds 0, 0 |" in text
+    assert text.count("own seed's held-out episodes |") == 1
 
 
 def row(mean, **match):

@@ -15,6 +15,7 @@ import json
 import math
 from pathlib import Path
 
+from jaxlander.env.seeding import final_eval_seed
 from jaxlander.io import atomic_write_text
 from jaxlander.stats import as_float
 from jaxlander.sweep.claims import (
@@ -25,7 +26,7 @@ from jaxlander.sweep.claims import (
     Verdict,
     paper_claims,
 )
-from jaxlander.sweep.measures import Sweep, load_sweeps, score
+from jaxlander.sweep.measures import PAPER_SARSA_EPISODES, Sweep, load_sweeps, score
 from jaxlander.sweep.outputs import provenance_digest
 
 
@@ -176,10 +177,15 @@ def write_report(root, names=None, out: Path | None = None) -> Path:
         *misses(claims),
         "",
         VARIANTS,
-        "## Full-budget runs (outside the sweeps)",
+        "## Training runs outside the sweeps",
         "",
-        "These `train` runs outside the sweeps use the paper's budget (Sarsa: 10,000 episodes) "
-        "or the tuned presets' full budgets; each links to its provenance.",
+        "These `train` runs came before or beside the sweeps; each links to its provenance. Their "
+        f"budgets are read from config.json: a Sarsa run under the paper's "
+        f"{PAPER_SARSA_EPISODES:,} episodes says reduced, and its score is not the paper's "
+        "claim (the sweeps' cells are). 'Evaluated on' is "
+        "read from each run's evaluation.json: runs made before the one evaluation rule played "
+        "every seed's agent on eval seed 0 and were not rerun (seed 0's score is the same under "
+        "both rules).",
         "",
         *training_runs_table(root),
         "",
@@ -206,8 +212,9 @@ def write_report(root, names=None, out: Path | None = None) -> Path:
 def training_runs_table(root: Path) -> list[str]:
     """Every `train` output folder outside the sweeps (full-budget runs), one row each."""
     rows = [
-        "| run | algorithm | seeds | greedy mean [95% CI over seeds] | per seed | git revision |",
-        "|---|---|---|---|---|---|",
+        "| run | algorithm | budget per seed | seeds | greedy mean [95% CI over seeds] | per seed "
+        "| evaluated on | git revision |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     found = sorted(
         p.parent for p in root.rglob("evaluation.json") if "cells" not in p.relative_to(root).parts
@@ -222,11 +229,36 @@ def training_runs_table(root: Path) -> list[str]:
         per_seed = ", ".join(f"{m:.1f}" for m in ev["seed_means"])
         rel = folder.relative_to(root).as_posix()
         rows.append(
-            f"| [{rel}]({rel}/provenance.json) | {config.get('algorithm', '?')} | {prov.get('seeds')} | "
+            f"| [{rel}]({rel}/provenance.json) | {config.get('algorithm', '?')} | "
+            f"{_training_budget(config)} | {prov.get('seeds')} | "
             f"{ev['mean_over_seeds']:.1f} {_ci(ev['ci_low_over_seeds'], ev['ci_high_over_seeds'])} | "
-            f"{per_seed} | `{prov.get('git_revision', '?')}` |"
+            f"{per_seed} | {_evaluation_rule(ev)} | `{prov.get('git_revision', '?')}` |"
         )
     return rows if len(rows) > 2 else ["No training runs outside the sweeps."]
+
+
+def _training_budget(config: dict) -> str:
+    """A run's training budget as its config.json states it, labelled where a Sarsa run trained
+    for fewer episodes than the paper's."""
+    trainer = config.get("config", {})
+    if trainer.get("episodes") is not None:
+        episodes = trainer["episodes"]
+        reduced = " (reduced)" if episodes < PAPER_SARSA_EPISODES else ""
+        return f"{episodes:,} episodes{reduced}"
+    if trainer.get("total_steps") is not None:
+        return f"{trainer['total_steps']:,} env steps"
+    return "?"
+
+
+def _evaluation_rule(evaluation: dict) -> str:
+    """Whether a run's final evaluation followed the one rule (each agent on its own training
+    seed's held-out episodes) or an earlier one, read from the eval seeds it recorded."""
+    used = {int(s): r.get("eval_seed") for s, r in evaluation.get("per_seed", {}).items()}
+    if not used:
+        return "?"
+    if all(e == final_eval_seed(s) for s, e in used.items()):
+        return "own seed's held-out episodes"
+    return "earlier rule: eval seeds " + ", ".join(str(used[s]) for s in sorted(used))
 
 
 def _ci(low, high) -> str:
