@@ -1,0 +1,36 @@
+"""gymnasium's hand-written controller as a reference row: one action per observation, the
+robustness matrix's columns, and bad input refused on one line."""
+
+from __future__ import annotations
+
+import csv
+
+import numpy as np
+
+from jaxlander.analysis.heuristic import HeuristicController, main
+
+
+def test_the_controller_gives_one_discrete_action_per_observation():
+    obs = np.zeros((3, 8), dtype=np.float32)
+    actions = HeuristicController().act(obs)
+    assert actions.shape == (3,) and actions.dtype == np.int64
+    assert set(actions.tolist()) <= {0, 1, 2, 3}
+
+
+def test_a_run_writes_one_matrix_entry_per_condition_on_each_seeds_episodes(tmp_path):
+    out = tmp_path / "heuristic"
+    args = ["--out", str(out), "--conditions", "clean,force_large", "--seeds", "0,1"]
+    assert main([*args, "--episodes", "2"]) == 0
+    with open(out / "robustness.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    assert [r["condition"] for r in rows] == ["clean", "force_large"]
+    assert all(r["eval_seeds"] == "0;1" and r["ci_over"] == "seeds" for r in rows)
+    assert all(r["source"] == "controller" for r in rows)
+    assert (out / "robustness.png").is_file() and (out / "provenance.json").is_file()
+
+
+def test_an_unknown_condition_is_refused_on_one_line(tmp_path, capsys):
+    assert main(["--out", str(tmp_path), "--conditions", "clean,bogus"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "bogus" in err[0] and "force_large" in err[0]
+    assert not (tmp_path / "robustness.csv").exists()
