@@ -11,22 +11,12 @@ disjoint from the final evaluation's), so the final held-out score is not used t
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 from pathlib import Path
 
-import numpy as np
-
+from jaxlander.analysis.outputs import read_returns
 from jaxlander.io import atomic_write_bytes, atomic_write_json
 from jaxlander.provenance import provenance
-
-
-def read_returns(run_dir: Path) -> dict[int, np.ndarray]:
-    per_seed: dict[int, list[float]] = {}
-    with open(run_dir / "returns.csv") as f:
-        for row in csv.DictReader(f):
-            per_seed.setdefault(int(row["seed"]), []).append(float(row["return"]))
-    return {s: np.array(v) for s, v in sorted(per_seed.items())}
 
 
 def hidden_figure(run_dirs: list[Path], out: Path) -> dict:
@@ -36,7 +26,7 @@ def hidden_figure(run_dirs: list[Path], out: Path) -> dict:
     for d in run_dirs:
         cfg = json.loads((d / "config.json").read_text())["config"]
         label = "DQN " + "-".join(str(h) for h in cfg["hidden"])
-        groups[label] = list(read_returns(d).values())
+        groups[label] = [returns for _, returns in sorted(read_returns(d).items())]
         ev = json.loads((d / "evaluation.json").read_text())
         sources[label] = {
             "dir": str(d),

@@ -18,6 +18,8 @@ import csv
 import io
 from pathlib import Path
 
+import numpy as np
+
 from jaxlander.agents.saved import save_agent_object
 from jaxlander.io import atomic_write_json, atomic_write_text
 from jaxlander.provenance import provenance
@@ -62,6 +64,35 @@ def returns_csv(result: TrainResult) -> str:
     conditions = bool(result.env_options.get("mixture"))
     header = RETURNS_COLUMNS + (CONDITION_COLUMNS if conditions else [])
     return csv_text(header, returns_rows(result, conditions))
+
+
+NOT_NUMBERS = ("seed", "force")  # the key of every column; a mixture episode's regime name
+
+
+def read_returns_columns(path) -> dict[str, dict[int, np.ndarray]]:
+    """{column: {seed: values in episode order}} of one returns.csv file: every column but the
+    seed and the force name, as floats (older files have fewer columns); seeds in file order."""
+    per_seed: dict[str, dict[int, list[float]]] = {}
+    with open(path, newline="") as f:
+        for row in csv.DictReader(f):
+            seed = int(row["seed"])
+            for column, value in row.items():
+                if column not in NOT_NUMBERS:
+                    per_seed.setdefault(column, {}).setdefault(seed, []).append(float(value))
+    return {
+        column: {seed: np.array(values) for seed, values in seeds.items()}
+        for column, seeds in per_seed.items()
+    }
+
+
+def read_returns(folder, column: str = "return") -> dict[int, np.ndarray]:
+    """{seed: one column of the returns.csv in a run or cell folder, in episode order}: the
+    training returns, or e.g. "env_steps" (the seed's env steps when each episode ended); {}
+    when the folder has no returns.csv."""
+    path = Path(folder) / "returns.csv"
+    if not path.is_file():
+        return {}
+    return read_returns_columns(path).get(column, {})
 
 
 def evaluation_summary(final_evals: dict) -> dict:

@@ -11,19 +11,13 @@ Runs live under results/sarsa/<scheme>/ (written by `python -m jaxlander train s
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 import shutil
-import time
 from pathlib import Path
 
 import numpy as np
 
-from jaxlander.agents.baselines import RandomAgent
-from jaxlander.analysis.outputs import csv_text
-from jaxlander.env.make import make_vec_env
-from jaxlander.env.rollout import VecRollout
-from jaxlander.env.seeding import population_env_seeds
+from jaxlander.analysis.outputs import csv_text, read_returns, returns_csv
 from jaxlander.io import atomic_write_json, atomic_write_text
 from jaxlander.provenance import provenance
 
@@ -32,50 +26,35 @@ SARSA = ROOT / "sarsa"
 ENVS_PER_SEED = 4
 
 
-def random_returns(
-    seeds, episodes: int, envs_per_seed: int = ENVS_PER_SEED
-) -> dict[int, np.ndarray]:
-    """Per-seed returns of the uniform random agent on the training env seeds."""
-    env = make_vec_env(len(seeds) * envs_per_seed)
-    try:
-        rollout = VecRollout(env, population_env_seeds(seeds, envs_per_seed), num_groups=len(seeds))
-        agents = [RandomAgent(seed) for seed in seeds]
-        while (rollout.episodes_done < episodes).any():
-            obs = rollout.obs.reshape(len(seeds), envs_per_seed, -1)
-            rollout.step(np.concatenate([a.act(o) for a, o in zip(agents, obs)]))
-    finally:
-        env.close()
-    return {seed: rollout.episodes(g).ret[:episodes] for g, seed in enumerate(seeds)}
-
-
 def run_random(seeds, episodes: int) -> None:
-    t0 = time.perf_counter()
-    rets = random_returns(seeds, episodes)
-    rows = ((seed, i, f"{r:.4f}") for seed, rs in rets.items() for i, r in enumerate(rs))
+    """results/sarsa/random/: the random baseline's training returns (returns.csv, as `train`
+    writes it) on the training env seeds, ENVS_PER_SEED sub-envs per seed."""
+    from jaxlander.train.random_baseline import train_random
+
+    result = train_random(seeds, episodes=episodes, num_envs=ENVS_PER_SEED, env_options={})
     out = SARSA / "random"
-    atomic_write_text(out / "returns.csv", csv_text(["seed", "episode", "return"], rows))
+    atomic_write_text(out / "returns.csv", returns_csv(result))
     atomic_write_json(
         out / "provenance.json",
         provenance(
             seeds=list(seeds),
             episodes=episodes,
             envs_per_seed=ENVS_PER_SEED,
-            wall_time_s=round(time.perf_counter() - t0, 2),
-            mean_return={str(s): float(r.mean()) for s, r in rets.items()},
+            actions="uniform, from np.random.default_rng([seed, 1]) (train/random_baseline.py)",
+            wall_time_s=round(result.wall_time_s, 2),
+            env_steps=result.env_steps,
+            mean_return={str(run.seed): float(run.episodes.ret.mean()) for run in result.runs},
         ),
     )
 
 
 def returns_by_seed(folder: Path) -> dict[int, np.ndarray]:
     """A run folder's training returns.csv as {seed: returns in episode order}, seeds sorted."""
-    by_seed: dict[int, list[float]] = {}
-    with (folder / "returns.csv").open() as f:
-        for row in csv.DictReader(f):
-            by_seed.setdefault(int(row["seed"]), []).append(float(row["return"]))
-    return {seed: np.asarray(v) for seed, v in sorted(by_seed.items())}
+    return dict(sorted(read_returns(folder).items()))
 
 
-def read_returns(folder: Path) -> list[np.ndarray]:
+def returns_of_seeds(folder: Path) -> list[np.ndarray]:
+    """A run folder's training returns, one array per seed, seeds sorted."""
     return list(returns_by_seed(folder).values())
 
 
@@ -86,7 +65,7 @@ def figure(path: Path, names: list[str], title: str) -> None:
     for name in names:
         folder = SARSA / name
         if (folder / "returns.csv").is_file():
-            groups[name] = read_returns(folder)
+            groups[name] = returns_of_seeds(folder)
             prov = json.loads((folder / "provenance.json").read_text())
             sources[name] = {
                 k: prov.get(k) for k in ("command", "git_revision", "seeds", "wall_time_s", "date")
@@ -197,7 +176,10 @@ def run_agent(scheme: str = "5x4y", run: Path | None = None, name: str | None = 
 
 
 def main(argv=None) -> int:
+    from jaxlander.provenance import pin_revision
     from jaxlander.train.arguments import parse_seeds
+
+    pin_revision()  # the code this command started with, whatever HEAD is when it finishes
 
     p = argparse.ArgumentParser(
         prog="python -m jaxlander.analysis.sarsa_results",

@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from jaxlander.analysis.outputs import read_returns_columns
 from jaxlander.stats import block_means, ends_below_start, mean_ci, rolling_mean
 
 
@@ -104,18 +105,9 @@ def seed_column(
 def _returns_columns(path: str, mtime_ns: int) -> dict[str, dict[str, np.ndarray]]:
     """{column: {seed: values in episode order}} of one returns.csv, read once per report (the
     paper-DQN rows ask five questions of each curve); mtime_ns keys out a rewritten file."""
-    per_seed: dict[str, dict[str, list]] = {}
-    with open(path, newline="") as f:
-        for r in csv.DictReader(f):
-            for column, value in r.items():
-                if column not in (
-                    "seed",
-                    "force",
-                ):  # force: a mixture cell's regime name, not a number
-                    per_seed.setdefault(column, {}).setdefault(r["seed"], []).append(float(value))
     return {
-        column: {seed: np.array(v) for seed, v in seeds.items()}
-        for column, seeds in per_seed.items()
+        column: {str(seed): values for seed, values in seeds.items()}
+        for column, seeds in read_returns_columns(path).items()
     }
 
 

@@ -8,14 +8,13 @@ provenance.json  the latest run (command, git revision, seeds, versions, machine
 
 from __future__ import annotations
 
-import csv
-import io
 import json
 import math
 from pathlib import Path
 
-import numpy as np
-
+# read_returns: re-exported for sweep.figures, which reads the cells' curves with it
+from jaxlander.analysis.outputs import csv_text
+from jaxlander.analysis.outputs import read_returns as read_returns
 from jaxlander.io import atomic_write_json, atomic_write_text
 from jaxlander.provenance import provenance, recorded_path
 
@@ -126,24 +125,7 @@ def _nan(v):
 
 def write_summary(path, cells, records) -> Path:
     header, rows = summary_rows(cells, records)
-    buffer = io.StringIO()
-    writer = csv.writer(buffer, lineterminator="\n")
-    writer.writerow(header)
-    writer.writerows(rows)
-    return atomic_write_text(path, buffer.getvalue())
-
-
-def read_returns(cell_dir: Path, column: str = "return") -> dict[int, np.ndarray]:
-    """{seed: one column of a train cell's returns.csv in episode order}: the training returns,
-    or e.g. "env_steps" (the seed's env steps when each episode ended)."""
-    per_seed: dict[int, list] = {}
-    path = cell_dir / "returns.csv"
-    if not path.is_file():
-        return {}
-    with path.open(newline="") as f:
-        for row in csv.DictReader(f):
-            per_seed.setdefault(int(row["seed"]), []).append(float(row[column]))
-    return {s: np.array(v) for s, v in per_seed.items()}
+    return atomic_write_text(path, csv_text(header, rows))
 
 
 def time_by_kind(cells, records) -> dict:

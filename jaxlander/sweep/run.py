@@ -13,8 +13,6 @@ import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
-
 from jaxlander.io import atomic_write_text, json_text
 from jaxlander.sweep.schema import ALGORITHM_TRAINERS, POLICIES, EnvSettings, load_object
 
@@ -83,50 +81,18 @@ def read_progress(path) -> tuple[float, float, float] | None:
         return None  # not written yet, or gone with its finished cell
 
 
-def _random_train(config, seeds, env_options: dict, on_progress=None):
-    """The random agent's 'training': it plays config.episodes episodes per seed, learning nothing."""
-    from jaxlander.agents.baselines import RandomAgent
-    from jaxlander.env.make import make_vec_env
-    from jaxlander.env.rollout import Episodes, VecRollout
-    from jaxlander.env.seeding import population_env_seeds
-    from jaxlander.train.result import SeedRun, TrainResult
-
-    start = time.perf_counter()
-    n = config.num_envs
-    env = make_vec_env(n * len(seeds), **env_options)
-    try:
-        rollout = VecRollout(env, population_env_seeds(seeds, n), num_groups=len(seeds))
-        rngs = [np.random.default_rng([seed, 1]) for seed in seeds]
-        steps = 0
-        while (rollout.episodes_done < config.episodes).any():
-            rollout.step(np.concatenate([r.integers(0, 4, size=n) for r in rngs]))
-            steps += 1
-            if on_progress is not None and steps % 256 == 0:
-                on_progress(
-                    float(np.minimum(rollout.episodes_done, config.episodes).mean())
-                    / config.episodes
-                )
-    finally:
-        env.close()
-    runs = []
-    for g, seed in enumerate(seeds):
-        ep = rollout.episodes(g)
-        ep = Episodes(*(a[: config.episodes] for a in ep))
-        runs.append(SeedRun(seed=seed, agent=RandomAgent(seed), episodes=ep))
-    return TrainResult(
-        algorithm="random",
-        config={"episodes": config.episodes, "num_envs": n},
-        env_options=env_options,
-        runs=tuple(runs),
-        wall_time_s=time.perf_counter() - start,
-        env_steps=int(rollout.group_steps.sum()),
-    )
-
-
 def train(algorithm: str, config, seeds, env_options: dict, options: dict, on_progress=None):
     spec = ALGORITHM_TRAINERS[algorithm]
     if spec is None:
-        return _random_train(config, seeds, env_options, on_progress)
+        from jaxlander.train.random_baseline import train_random
+
+        return train_random(
+            seeds,
+            episodes=config.episodes,
+            num_envs=config.num_envs,
+            env_options=env_options,
+            on_progress=on_progress,
+        )
     return load_object(spec)(
         config, tuple(seeds), env_options, progress=False, on_progress=on_progress, **options
     )
@@ -196,9 +162,8 @@ def run_cell(payload: dict) -> dict[str, bytes]:
             on_progress=report,
         )
         agents = {run.seed: run.agent for run in result.runs}
-        files["returns.csv"] = returns_csv(
-            result
-        ).encode()  # + the condition columns under a mixture
+        # returns.csv gets the condition columns under a mixture
+        files["returns.csv"] = returns_csv(result).encode()
         for seed, agent in agents.items():
             files[f"agents/seed{seed}.npz"] = _agent_bytes(agent)
         record.update(

@@ -9,7 +9,6 @@ bands over seeds), as the paper's "trained Q" curves.
 
 from __future__ import annotations
 
-import csv
 from pathlib import Path
 
 import numpy as np
@@ -106,23 +105,15 @@ def bars_figure(
     return path
 
 
-def read_returns(path) -> dict[int, np.ndarray]:
-    per_seed: dict[int, list] = {}
-    with open(path) as f:
-        for row in csv.DictReader(f):
-            per_seed.setdefault(int(row["seed"]), []).append(float(row["return"]))
-    return {s: np.array(v) for s, v in per_seed.items()}
-
-
 def training_curves_figure(path, algorithm: str, runs: dict[str, Path]):
     """Training curves of the populations in runs {label: `train` output folder}."""
+    from jaxlander.analysis.outputs import read_returns
     from jaxlander.analysis.plots import compare_curves_figure
 
     groups = {}
     for label, folder in runs.items():
-        f = Path(folder) / "returns.csv"
-        if f.is_file():
-            groups[label] = list(read_returns(f).values())
+        if (Path(folder) / "returns.csv").is_file():
+            groups[label] = list(read_returns(folder).values())
     if len(groups) < 2:
         return None
     curve = "blocks" if algorithm == "sarsa" else "rolling"
