@@ -1,11 +1,12 @@
-"""jaxlander: RL agents on gymnasium's LunarLander under the uncertainties of Gadgil, Xin, Xu (2020).
+"""jaxlander: RL agents on gymnasium's LunarLander under the uncertainties of Gadgil, Xin, Xu
+(2020).
 
 The public API, imported on first use so that `import jaxlander` (and every command's --help)
 stays fast: make_env, make_vec_env, EnvOptions, ConditionMixture, FORCE_REGIMES, ForceSpec,
 load_agent, save_agent_object, evaluate, EvalResult.
 
-Layout (imports point down this list; the shared top-level modules lander, io, provenance and
-stats import nothing of jaxlander's):
+Layout (imports point down this list; the shared top-level modules lander, io, provenance,
+stats and arguments (the command-line vocabulary) import nothing of jaxlander's):
   cli/        python -m jaxlander SUBCOMMAND
   sweep/      python -m jaxlander.sweep          bench/   python -m jaxlander.bench
   analysis/   outputs, plots, robustness, render, the uncertainty study

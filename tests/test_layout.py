@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 PACKAGE = Path(__file__).resolve().parents[1] / "jaxlander"
-SHARED = {"lander", "io", "provenance", "stats"}  # top-level modules everyone may import
+SHARED = {"lander", "io", "provenance", "stats", "arguments"}  # top-level: everyone may import
 # Layer of each top-level part: a module may import its own layer or lower ones only.
 LAYERS = {
     "shared": 0,

@@ -347,7 +347,7 @@ def test_cli_mistakes_are_one_line_exit_2(argv, needles, tmp_path, capsys):
 
 def test_cli_flag_gives_the_canonical_list_to_the_trainer(tmp_path):
     from jaxlander.cli.main import build_parser
-    from jaxlander.train.arguments import env_options
+    from jaxlander.env.flags import env_options
 
     (tmp_path / "m.toml").write_text(f"mixture = {INLINE}\n")
     for spec in (INLINE, str(tmp_path / "m.toml")):

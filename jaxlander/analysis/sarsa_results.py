@@ -176,8 +176,8 @@ def run_agent(scheme: str = "5x4y", run: Path | None = None, name: str | None = 
 
 
 def main(argv=None) -> int:
+    from jaxlander.arguments import parse_seeds
     from jaxlander.provenance import pin_revision
-    from jaxlander.train.arguments import parse_seeds
 
     pin_revision()  # the code this command started with, whatever HEAD is when it finishes
 

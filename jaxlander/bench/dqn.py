@@ -15,11 +15,12 @@ from dataclasses import replace
 
 import numpy as np
 
-from jaxlander.train.arguments import add_env_args, env_options, parse_seeds
+from jaxlander.arguments import parse_seeds
+from jaxlander.env.flags import add_env_args, env_options
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from jaxlander.train.arguments import parse_hidden
+    from jaxlander.arguments import parse_hidden
     from jaxlander.train.dqn import PRESETS
 
     p = argparse.ArgumentParser(prog="python -m jaxlander.bench dqn", description=__doc__)

@@ -23,7 +23,8 @@ from multiprocessing import get_context
 
 import numpy as np
 
-from jaxlander.train.arguments import add_env_args, env_options, parse_seeds
+from jaxlander.arguments import parse_seeds
+from jaxlander.env.flags import add_env_args, env_options
 
 
 def _names(text: str, allowed, what: str) -> tuple[str, ...]:

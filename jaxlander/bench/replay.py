@@ -38,7 +38,7 @@ def _capacities(text: str) -> tuple[int, ...]:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from jaxlander.train.arguments import parse_hidden
+    from jaxlander.arguments import parse_hidden
     from jaxlander.train.dqn_config import PRESETS
 
     p = argparse.ArgumentParser(

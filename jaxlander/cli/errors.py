@@ -5,7 +5,7 @@
 and exit code 2; nothing is written. A traceback means a bug in jaxlander, not in the command.
 
 Mistakes are caught where they are cheapest. A bad option value is refused while argparse parses
-it (the `type=` functions of jaxlander.train.arguments, and `Parser.error` below keeps that to
+it (the `type=` functions of jaxlander.arguments, and `Parser.error` below keeps that to
 one line). A bad file or a combination of options that cannot run is found by the command
 before it writes anything: it raises UsageError, or a loader raises AgentFileError or
 CheckpointError, and `jaxlander.cli.main.main` prints the line. A file that cannot be written
@@ -51,8 +51,8 @@ def checked_env(args, *num_envs: int) -> dict:
     and, where the command has --backend, that backend for each count of sub-envs it will run.
     Raises UsageError before any env is built."""
     from jaxlander.env.backends import choose_backend
+    from jaxlander.env.flags import env_options
     from jaxlander.env.options import EnvOptions
-    from jaxlander.train.arguments import env_options
 
     options = env_options(args)
     built = refused(EnvOptions.build, **options)

@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import argparse
 
+from jaxlander.arguments import positive_int, seed_int
 from jaxlander.cli.errors import checked_env
-from jaxlander.train.arguments import add_env_args, positive_int, seed_int
+from jaxlander.env.flags import add_env_args
 
 DESCRIPTION = """\
 Score a saved agent: play --episodes episodes with its greedy policy, on env seeds that no

@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import argparse
 
+from jaxlander.arguments import int_range, positive_int, seed_int
 from jaxlander.cli.errors import checked_env, writable_file
-from jaxlander.train.arguments import add_env_args, int_range, positive_int, seed_int
+from jaxlander.env.flags import add_env_args
 
 DESCRIPTION = """\
 Make an animated GIF of a saved agent playing greedy episodes, each frame showing the step and

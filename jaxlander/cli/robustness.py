@@ -6,8 +6,8 @@ import argparse
 import textwrap
 
 from jaxlander.analysis.robustness import CONDITIONS
+from jaxlander.arguments import parse_seeds, positive_int, seed_int
 from jaxlander.cli.errors import UsageError, refused, writable_folder
-from jaxlander.train.arguments import parse_seeds, positive_int, seed_int
 
 DESCRIPTION = f"""\
 Score trained agents under every test condition, as `evaluate` does (greedy, unseen

@@ -9,16 +9,16 @@ from __future__ import annotations
 import argparse
 import sys
 
-from jaxlander.cli.errors import checked_env, refused
-from jaxlander.cli.run_args import add_run_args, fill_settings, finish_run, train_in_run_dir
-from jaxlander.env.seeding import MAX_ENVS_PER_SEED
-from jaxlander.train.arguments import (
-    add_env_args,
+from jaxlander.arguments import (
     int_range,
     parse_hidden,
     parse_seeds,
     positive_int,
 )
+from jaxlander.cli.errors import checked_env, refused
+from jaxlander.cli.run_args import add_run_args, fill_settings, finish_run, train_in_run_dir
+from jaxlander.env.flags import add_env_args
+from jaxlander.env.seeding import MAX_ENVS_PER_SEED
 
 # jaxlander.train.dqn_config.PRESETS: the settings the help text quotes
 PRESETS = {

@@ -8,17 +8,17 @@ from __future__ import annotations
 
 import argparse
 
-from jaxlander.cli.errors import checked_env, refused
-from jaxlander.cli.run_args import add_run_args, fill_settings, finish_run, train_in_run_dir
-from jaxlander.env.seeding import MAX_ENVS_PER_SEED
-from jaxlander.train.arguments import (
-    add_env_args,
+from jaxlander.arguments import (
     float_range,
     int_range,
     nonnegative_int,
     parse_seeds,
     positive_int,
 )
+from jaxlander.cli.errors import checked_env, refused
+from jaxlander.cli.run_args import add_run_args, fill_settings, finish_run, train_in_run_dir
+from jaxlander.env.flags import add_env_args
+from jaxlander.env.seeding import MAX_ENVS_PER_SEED
 
 SCHEMES = ("5x4y", "7x5y", "3x3y", "1x1y", "naive")  # jaxlander.agents.discretize.SCHEMES
 EPSILON_SCHEDULES = ("paper", "code")  # jaxlander.agents.sarsa.EPSILON_SCHEDULES

@@ -11,7 +11,9 @@ one Python env loop needs around it.
   rollout        the env loop's bookkeeping: NEXT_STEP autoreset masking, episode statistics
   seeding        training and evaluation env seeds, disjoint
   heuristic      gymnasium's hand-written controller as a batched reference agent
+  flags          the env's command-line flags (--noise ... --backend) and the options they name
 
-May import: gymnasium, numpy, jaxlander.lander, jaxlander.io. Never jaxlander.agents (learners
-get sizes from jaxlander.lander) and nothing above (train, analysis, sweep, bench, cli).
+May import: gymnasium, numpy, jaxlander.lander, jaxlander.io, jaxlander.arguments. Never
+jaxlander.agents (learners get sizes from jaxlander.lander) and nothing above (train, analysis,
+sweep, bench, cli).
 """

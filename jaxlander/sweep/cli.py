@@ -16,6 +16,7 @@ import sys
 import time
 from pathlib import Path
 
+from jaxlander.arguments import parse_seeds
 from jaxlander.sweep.catalog import (
     FILE_SWEEPS,
     SWEEP_HELP,
@@ -26,7 +27,6 @@ from jaxlander.sweep.catalog import (
     paper_paths,
     sweep_path,
 )
-from jaxlander.train.arguments import parse_seeds
 
 PROG = "python -m jaxlander.sweep"
 

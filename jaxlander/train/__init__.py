@@ -9,7 +9,7 @@
   run_checkpoints  a run folder's last two checkpoints and run.json; the one a resume takes
   metrics_log      a CSV written as the run goes
   xla_threads      XLA's CPU thread setup for many tiny jitted calls
-  arguments        the command-line vocabulary every command shares (seeds, env flags)
+  random_baseline  the uniform random agent's 'training': its episodes of play, learning nothing
 
 May import: jaxlander.agents, jaxlander.env and the shared top-level modules. Nothing above.
 """
