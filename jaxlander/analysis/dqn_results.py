@@ -1,4 +1,5 @@
-"""python -m jaxlander.analysis.dqn_results: the DQN deliverables built from finished training folders.
+"""python -m jaxlander.analysis.dqn_results: the DQN deliverables built from finished training
+folders.
 
   hidden-figure RUN_DIR... --out PNG   rolling-100 training curves per hidden size (mean over
                                        seeds, 95% CI band) plus a provenance JSON beside the PNG
@@ -69,8 +70,8 @@ def publish(run_dir: Path, name: str, agents_dir: Path) -> dict:
         agent=str(dst),
         source=str(src),
         seed=int(chosen),
-        selection="best greedy evaluation during training (eval seeds 1000+, disjoint from the final evaluation's, "
-        "the seed's own training seed)",
+        selection="best greedy evaluation during training (eval seeds 1000+, disjoint from the "
+        "final evaluation's, the seed's own training seed)",
         training_eval_of_chosen=candidates[chosen],
         final_greedy_eval_of_chosen=ev["per_seed"][chosen],
         all_seeds={
@@ -113,9 +114,8 @@ def main(argv=None) -> int:
         )
     else:
         rec = publish(args.run, args.name, args.agents_dir)
-        print(
-            f"{rec['agent']}: seed {rec['seed']}, final greedy {rec['final_greedy_eval_of_chosen']['mean']:.1f}"
-        )
+        final = rec["final_greedy_eval_of_chosen"]["mean"]
+        print(f"{rec['agent']}: seed {rec['seed']}, final greedy {final:.1f}")
     return 0
 
 

@@ -107,7 +107,8 @@ def evaluation_summary(final_evals: dict) -> dict:
         "ci_low_over_seeds": across.low,
         "ci_high_over_seeds": across.high,
         "seeds_solved": int(sum(m >= 200 for m in means)),
-        "protocol": "greedy, 100 episodes per seed unless stated, held-out env seeds, 95% t-interval",
+        "protocol": "greedy, 100 episodes per seed unless stated, held-out env seeds, "
+        "95% t-interval",
     }
 
 

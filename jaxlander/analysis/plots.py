@@ -371,7 +371,10 @@ def scores_figure(
     draw_references(ax, references, position=position)
     if ylim is not None:
         ax.set_ylim(*ylim)
-        title += f"\n(y axis clipped to [{ylim[0]:g}, {ylim[1]:g}]: what lies outside is written as numbers)"
+        title += (
+            f"\n(y axis clipped to [{ylim[0]:g}, {ylim[1]:g}]: what lies outside is written as "
+            "numbers)"
+        )
     ax.set_ylabel(ylabel or "greedy return (mean over seeds, 95% CI)")
     ax.set_title(title, fontsize=10)
     ax.grid(alpha=0.3, axis="y")

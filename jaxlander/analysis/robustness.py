@@ -234,8 +234,8 @@ def robustness_rows(
                 on_entry(rows)
             if log:
                 log(
-                    f"{src.label[:60]:60s} {name:18s} {row['mean']:8.1f} [{row['ci_low']:.1f}, {row['ci_high']:.1f}] "
-                    f"over {row['ci_over']}"
+                    f"{src.label[:60]:60s} {name:18s} {row['mean']:8.1f} "
+                    f"[{row['ci_low']:.1f}, {row['ci_high']:.1f}] over {row['ci_over']}"
                 )
     return rows
 
@@ -268,8 +268,9 @@ def heatmap_figure(path, rows: list[dict], title: str | None = None):
     if title is None:
         episodes = sorted({int(r["episodes"]) for r in rows})
         title = (
-            f"greedy return: mean over a row's seeds, each seed's agent on its own held-out episodes "
-            f"({'/'.join(map(str, episodes))} per seed);\na row of one agent: the mean of its episodes"
+            "greedy return: mean over a row's seeds, each seed's agent on its own held-out "
+            f"episodes ({'/'.join(map(str, episodes))} per seed);\na row of one agent: the mean of "
+            "its episodes"
         )
     fig, ax = plt.subplots(figsize=(1.0 + 0.85 * len(conds), 1.2 + 0.45 * len(agents)))
     im = ax.imshow(m, cmap="RdYlGn", vmin=-150, vmax=250, aspect="auto")

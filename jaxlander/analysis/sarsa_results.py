@@ -162,7 +162,8 @@ def run_agent(scheme: str = "5x4y", run: Path | None = None, name: str | None = 
         provenance(
             agent=dest.name,
             chosen_seed=int(best),
-            choice="the seed with the highest greedy mean over its 100 held-out evaluation episodes",
+            choice="the seed with the highest greedy mean over its 100 held-out evaluation "
+            "episodes",
             per_seed=ev["per_seed"],
             mean_over_seeds=ev["mean_over_seeds"],
             ci_over_seeds=[ev["ci_low_over_seeds"], ev["ci_high_over_seeds"]],

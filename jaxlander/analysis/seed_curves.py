@@ -92,7 +92,10 @@ def draw(
         else "mean of 100-episode blocks"
     )
     if ylim is not None:
-        title += f"\n(y axis clipped to [{ylim[0]:g}, {ylim[1]:g}]; a triangle marks where a seed leaves it)"
+        title += (
+            f"\n(y axis clipped to [{ylim[0]:g}, {ylim[1]:g}]; a triangle marks where a seed "
+            "leaves it)"
+        )
     fig.subplots_adjust(top=0.9 - 0.045 * (title.count("\n") + 1))
     fig.suptitle(title, fontsize=10, y=0.98, va="top")
     _one_legend(list(axes.values()), hues)

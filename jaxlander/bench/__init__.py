@@ -3,7 +3,8 @@
   env   env steps/s of every backend beside gymnasium's SyncVectorEnv
   dqn   DQN learner timings and seconds to solve, per seed
   e2e   one training run per env backend, side by side
-  soak  a sweep or training run SIGKILLed at random moments and resumed, against an uninterrupted one
+  soak  a sweep or training run SIGKILLed at random moments and resumed, against an
+        uninterrupted one
   compare  whether two output folders hold the same result (timings left out)
   cli   the dispatcher
 

@@ -164,7 +164,8 @@ def main(argv: list[str] | None = None) -> int:
         }
         rows.append(row)
         when = (
-            f"solved {solve['wall_s']:7.1f} s {solve['env_steps']:7d} steps (eval {solve['mean']:.1f})"
+            f"solved {solve['wall_s']:7.1f} s {solve['env_steps']:7d} steps "
+            f"(eval {solve['mean']:.1f})"
             if solve
             else f"not solved in {r.env_steps} steps, best eval {row['best_eval']}"
         )

@@ -1,4 +1,5 @@
-"""python -m jaxlander.bench e2e {sarsa,dqn}: the same training run on each env backend, side by side.
+"""python -m jaxlander.bench e2e {sarsa,dqn}: the same training run on each env backend, \
+side by side.
 
 Each backend trains the same configuration and seeds in turn (never two at once), the first
 backend listed being the baseline every speed-up is measured against:

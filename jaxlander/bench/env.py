@@ -179,15 +179,16 @@ def table(configs: list[dict]) -> str:
     ref = {c["n"]: c for c in configs if c["backend"] == "reference"}
     gym_same = {(c["n"], c["unc"]): c for c in configs if c["backend"] == "gymnasium"}
     lines = [
-        f"{'envs':>4}  {'backend':<10} {'options':<9} {'procs':>5} {'steps/s':>9} {'steps/cpu-s':>11} "
-        f"{'x ref':>6} {'x gym':>6} {'x ref wall':>10}"
+        f"{'envs':>4}  {'backend':<10} {'options':<9} {'procs':>5} {'steps/s':>9} "
+        f"{'steps/cpu-s':>11} {'x ref':>6} {'x gym':>6} {'x ref wall':>10}"
     ]
     for c in configs:
         r, g = ref[c["n"]], gym_same.get((c["n"], c["unc"]))
         x_gym = "" if g is None else format(c["cpu_sps"] / g["cpu_sps"], "6.2f")
         lines.append(
-            f"{c['n']:>4}  {c['backend']:<10} {c['unc']:<9} {CORES[c['backend']]:>5} {c['wall_sps']:>9.0f} "
-            f"{c['cpu_sps']:>11.0f} {c['cpu_sps'] / r['cpu_sps']:>6.2f} {x_gym:>6} {c['wall_sps'] / r['wall_sps']:>10.2f}"
+            f"{c['n']:>4}  {c['backend']:<10} {c['unc']:<9} {CORES[c['backend']]:>5} "
+            f"{c['wall_sps']:>9.0f} {c['cpu_sps']:>11.0f} {c['cpu_sps'] / r['cpu_sps']:>6.2f} "
+            f"{x_gym:>6} {c['wall_sps'] / r['wall_sps']:>10.2f}"
         )
     return "\n".join(lines)
 
@@ -197,7 +198,8 @@ def run(args) -> int:
 
     configs = configurations(args)
     print(
-        f"timing {len(configs)} setups x {args.rounds} rounds x {args.duration:g} s (random actions, seed 0)"
+        f"timing {len(configs)} setups x {args.rounds} rounds x {args.duration:g} s "
+        "(random actions, seed 0)"
     )
     measure(configs, args.duration, args.rounds)
     print(table(configs))

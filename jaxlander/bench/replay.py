@@ -117,7 +117,8 @@ def settings(args) -> dict:
 
 
 def ring_copies(hlo_text: str, seeds: int, capacity: int) -> int:
-    """Copy instructions of a whole ring field (shape [seeds, capacity, ...]) in compiled HLO text."""
+    """Copy instructions of a whole ring field (shape [seeds, capacity, ...]) in compiled HLO
+    text."""
     return len(re.findall(rf"= \w+\[{seeds},{capacity}[,\]][^ ]* copy\(", hlo_text))
 
 
@@ -217,8 +218,8 @@ def table(rows: list[dict]) -> str:
         f"{'capacity':>9} {'us/update':>10} {'us/store':>9} {'x update':>9} {'ring copies':>11}"
     ]
     lines += [
-        f"{r['capacity']:>9} {r['update_us']:>10.1f} {r['store_us']:>9.1f} {r['update_us'] / first:>9.2f} "
-        f"{r['ring_copies']:>11}"
+        f"{r['capacity']:>9} {r['update_us']:>10.1f} {r['store_us']:>9.1f} "
+        f"{r['update_us'] / first:>9.2f} {r['ring_copies']:>11}"
         for r in rows
     ]
     return "\n".join(lines)
@@ -236,16 +237,17 @@ def main(argv: list[str] | None = None) -> int:
     start = make_population(spec_for(s, 1)).init(jax.random.split(jax.random.key(0), s["seeds"]))
     configs = [build(cap, s, start) for cap in args.capacities]
     print(
-        f"{s['preset']} learner, hidden {s['hidden']}: batch {s['batch_size']}, {s['grad_steps']} gradient "
-        f"step(s) and {s['chunk']} row(s) stored per call, {s['seeds']} seed(s); "
-        f"{args.rounds} rounds x {args.repeats} calls",
+        f"{s['preset']} learner, hidden {s['hidden']}: batch {s['batch_size']}, "
+        f"{s['grad_steps']} gradient step(s) and {s['chunk']} row(s) stored per call, "
+        f"{s['seeds']} seed(s); {args.rounds} rounds x {args.repeats} calls",
         flush=True,
     )
     measure(configs, args.repeats, args.rounds)
     result = rows(configs)
     print(table(result))
     print(
-        f"git {git_revision()}; median of {args.rounds} interleaved rounds; x update: against the first capacity"
+        f"git {git_revision()}; median of {args.rounds} interleaved rounds; x update: against the "
+        "first capacity"
     )
     if args.out:
         from jaxlander.io import atomic_write_json

@@ -13,7 +13,8 @@ process group) at a moment uniform in (0, T), T following the latest run that en
 begins its second commit (a cell's temporary folder, a checkpoint's temporary file appears;
 the first is let through so that every run gets further). A kill "landed during a commit"
 when it left such a temporary behind. A killed run that finishes is compared with the
-uninterrupted one, and a new one starts until --kills kills have landed. Compared (bench/compare.py): every file, hidden ones too (a leftover is a
+uninterrupted one, and a new one starts until --kills kills have landed. Compared \
+(bench/compare.py): every file, hidden ones too (a leftover is a
 difference), with what differs between any two runs (timings, when, where) left out; .npz
 arrays bit for bit. The runs' own lines count the cells or checkpoints they found damaged
 (there should be none: a kill never damages). Prints one line per kind; --out writes
@@ -46,7 +47,8 @@ random.num_envs = 2
 eval.episodes = 4
 eval.num_envs = 2
 [grid]
-agent = [{ label = "sarsa", algorithm = "sarsa", sarsa.scheme = "1x1y" }, { label = "random", algorithm = "random" }]
+agent = [{ label = "sarsa", algorithm = "sarsa", sarsa.scheme = "1x1y" }, \
+{ label = "random", algorithm = "random" }]
 "env.failure" = [0.0, 0.1, 0.2]
 """
 SARSA = (
@@ -211,7 +213,8 @@ class _Soaker:
         proc = _start(self.target, self.clean, self.logs / f"{self.clean.name}.log")
         if proc.wait() != 0:
             raise RuntimeError(
-                f"the uninterrupted {self.target.name} run exited {proc.returncode}; see {self.logs}"
+                f"the uninterrupted {self.target.name} run exited {proc.returncode}; "
+                f"see {self.logs}"
             )
         self.report.clean_wall_s = time.monotonic() - start
         return self.report.clean_wall_s
@@ -358,11 +361,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 def summary_line(r: Soak, load: tuple[float, float]) -> str:
     return (
-        f"soak {r.kind}: {r.kills} kills ({r.aimed_at_commits} aimed at a commit), {r.during_commit} "
-        f"landed during a commit; {r.found_damaged} damaged cells or checkpoints found after them; "
-        f"{r.runs_compared} killed runs resumed to the end, {r.files_compared} files compared with the "
-        f"uninterrupted run's (and {r.never_killed} runs that ended before their kill): "
-        f"{len(r.differences)} differences; {r.starts} starts in {r.wall_s:.0f} s "
+        f"soak {r.kind}: {r.kills} kills ({r.aimed_at_commits} aimed at a commit), "
+        f"{r.during_commit} landed during a commit; {r.found_damaged} damaged cells or checkpoints "
+        f"found after them; {r.runs_compared} killed runs resumed to the end, {r.files_compared} "
+        f"files compared with the uninterrupted run's (and {r.never_killed} runs that ended before "
+        f"their kill): {len(r.differences)} differences; {r.starts} starts in {r.wall_s:.0f} s "
         f"(uninterrupted {r.clean_wall_s:.1f} s); load average {load[0]:.1f} -> {load[1]:.1f} on "
         f"{os.cpu_count()} CPUs"
     )

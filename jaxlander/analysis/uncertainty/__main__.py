@@ -1,10 +1,12 @@
-"""python -m jaxlander.analysis.uncertainty: evaluate the uncertainty study's cells (resumable), then its figures."""
+"""python -m jaxlander.analysis.uncertainty: evaluate the uncertainty study's cells (resumable),
+then its figures."""
 
 from __future__ import annotations
 
 
 def main(argv=None) -> int:
-    """python -m jaxlander.analysis.uncertainty [--out results/uncertainty] [--algorithms sarsa,dqn]"""
+    """python -m jaxlander.analysis.uncertainty [--out results/uncertainty]
+    [--algorithms sarsa,dqn]"""
     import argparse
     import time
     from pathlib import Path

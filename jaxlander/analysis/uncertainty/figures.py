@@ -207,12 +207,11 @@ def summary_markdown(path, cache: dict):
             row = []
             for v in variants:
                 c = cells.get(f"{algorithm}|{v}|{cond}")
-                row.append(
-                    ""
-                    if c is None
-                    else f"{c['mean_over_seeds']:.1f} "
-                    f"[{as_float(c['ci_low_over_seeds']):.0f}, {as_float(c['ci_high_over_seeds']):.0f}]"
-                )
+                if c is None:
+                    row.append("")
+                    continue
+                low, high = as_float(c["ci_low_over_seeds"]), as_float(c["ci_high_over_seeds"])
+                row.append(f"{c['mean_over_seeds']:.1f} [{low:.0f}, {high:.0f}]")
             if any(row):
                 lines.append(f"| {cond} | " + " | ".join(row) + " |")
         lines.append("")

@@ -1,4 +1,5 @@
-"""python -m jaxlander.analysis.uncertainty.process_var: choose the Kalman filter's process variance.
+"""python -m jaxlander.analysis.uncertainty.process_var: choose the Kalman filter's process \
+variance.
 
 Runs gymnasium's heuristic and the random agent on clean LunarLander-v3, adds synthetic x noise
 (so the true x is known), scores each candidate process variance (RMSE, calibration) and writes
@@ -46,8 +47,8 @@ def main(argv=None) -> int:
             rows=rows,
             chosen_process_var=best,
             rule="lowest mean rmse/noise_sd over controllers and noise sds",
-            tracks="clean LunarLander-v3, eval env seeds 0 (heuristic, 8 envs x 2000 steps) and 1 (random, 8 x 1000); "
-            "synthetic x noise added",
+            tracks="clean LunarLander-v3, eval env seeds 0 (heuristic, 8 envs x 2000 steps) and 1 "
+            "(random, 8 x 1000); synthetic x noise added",
             wall_time_s=round(time.time() - t0, 1),
         ),
     )

@@ -60,10 +60,8 @@ def main(argv=None) -> int:
     args = p.parse_args(argv)
     made = belief_agents(args.results, args.noise)
     if not made:
-        p.exit(
-            2,
-            f"no clean agent found under {args.results} (looked for {sorted(v[0] for v in BASES.values())})\n",
-        )
+        looked_for = sorted(v[0] for v in BASES.values())
+        p.exit(2, f"no clean agent found under {args.results} (looked for {looked_for})\n")
     for path, (agent, source) in made.items():
         save_agent_object(path, agent)
         atomic_write_json(
