@@ -160,7 +160,8 @@ def atomic_write_json(path: str | os.PathLike, obj) -> Path:
 
 
 def savez_bytes(**arrays: np.ndarray) -> bytes:
-    """The bytes of np.savez_compressed(arrays). Object arrays are refused (they would need pickle)."""
+    """The bytes of np.savez_compressed(arrays). Object arrays are refused (they would need
+    pickle)."""
     for name, value in arrays.items():
         if np.asarray(value).dtype == object:
             raise TypeError(f"array {name!r} has dtype object; only numeric arrays can be saved")

@@ -76,7 +76,8 @@ VECTOR_EXTENSIONS = (
 
 
 def cpu_description(cpuinfo: str | None = None) -> dict[str, object]:
-    """{"cpu_model", "vector_extensions"} from /proc/cpuinfo (Linux); the platform's name elsewhere."""
+    """{"cpu_model", "vector_extensions"} from /proc/cpuinfo (Linux); the platform's name
+    elsewhere."""
     if cpuinfo is None:
         try:
             cpuinfo = Path("/proc/cpuinfo").read_text(encoding="utf-8", errors="replace")
@@ -173,7 +174,8 @@ def _module_of(path: str) -> str | None:
 
 
 def _recorded_argument(arg: str) -> str:
-    """An argument with an absolute path in it (`/a/b` or `--out=/a/b`) recorded by recorded_path."""
+    """An argument with an absolute path in it (`/a/b` or `--out=/a/b`) recorded by
+    recorded_path."""
     option, eq, value = arg.partition("=") if arg.startswith("-") else ("", "", arg)
     if not eq:
         option, value = "", arg

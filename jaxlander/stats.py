@@ -86,14 +86,16 @@ def mean_ci(values) -> MeanCI:
 
 
 def block_means(values, block: int = 100) -> np.ndarray:
-    """Means of consecutive blocks (the paper's Sarsa curves); a trailing partial block is dropped."""
+    """Means of consecutive blocks (the paper's Sarsa curves); a trailing partial block is
+    dropped."""
     values = np.asarray(values, dtype=np.float64)
     n = values.size // block
     return values[: n * block].reshape(n, block).mean(axis=1)
 
 
 def rolling_mean(values, window: int = 100) -> np.ndarray:
-    """Mean of the previous `window` values at each index (fewer at the start); counts every episode."""
+    """Mean of the previous `window` values at each index (fewer at the start); counts every
+    episode."""
     values = np.asarray(values, dtype=np.float64)
     csum = np.concatenate([[0.0], np.cumsum(values)])
     idx = np.arange(1, values.size + 1)

@@ -23,7 +23,8 @@ class UsageError(Exception):
 
 
 class Parser(argparse.ArgumentParser):
-    """argparse that reports a bad argument in one line with a pointer to --help, not a usage block."""
+    """argparse that reports a bad argument in one line with a pointer to --help, not a usage
+    block."""
 
     def error(self, message: str):
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
@@ -39,7 +40,8 @@ def user_errors() -> tuple[type[Exception], ...]:
 
 
 def refused(fn, *args, **kwargs):
-    """fn(*args, **kwargs), a ValueError from it (a setting it refuses) reported as the user's mistake."""
+    """fn(*args, **kwargs), a ValueError from it (a setting it refuses) reported as the user's
+    mistake."""
     try:
         return fn(*args, **kwargs)
     except ValueError as exc:

@@ -1,4 +1,5 @@
-"""python -m jaxlander robustness --cells CELL ... --agents A.npz ... --out DIR: the robustness matrix."""
+"""python -m jaxlander robustness --cells CELL ... --agents A.npz ... --out DIR: the robustness
+matrix."""
 
 from __future__ import annotations
 

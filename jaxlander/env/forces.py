@@ -73,8 +73,8 @@ def resolve_force(force) -> ForceSpec | None:
     if isinstance(force, str):
         if force not in FORCE_REGIMES:
             raise ValueError(
-                f"force must be one of {sorted(FORCE_REGIMES)} or ((mean_x, sd_x), (mean_y, sd_y)), "
-                f"got {force!r}"
+                f"force must be one of {sorted(FORCE_REGIMES)} or "
+                f"((mean_x, sd_x), (mean_y, sd_y)), got {force!r}"
             )
         return FORCE_REGIMES[force]
     try:

@@ -1,4 +1,5 @@
-"""The reference env: gymnasium's own LunarLander-v3 under jaxlander's wrappers, one or a SyncVectorEnv."""
+"""The reference env: gymnasium's own LunarLander-v3 under jaxlander's wrappers, one or a
+SyncVectorEnv."""
 
 from __future__ import annotations
 

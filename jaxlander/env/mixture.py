@@ -1,4 +1,5 @@
-"""ConditionMixture: a distribution over the paper's conditions, one draw per episode (domain randomisation).
+"""ConditionMixture: a distribution over the paper's conditions, one draw per episode (domain
+randomisation).
 
 A mixture is a weighted list of components. At every reset a sub-env picks a component with
 probability weight / total weight, then draws inside it:
@@ -105,7 +106,8 @@ class MixtureComponent:
 
     @classmethod
     def build(cls, table, where: str = "mixture[0]") -> MixtureComponent:
-        """From a table {weight, noise, failure, force} in the loose spelling of the module docstring."""
+        """From a table {weight, noise, failure, force} in the loose spelling of the module
+        docstring."""
         if not isinstance(table, dict):
             raise ValueError(
                 f"{where} must be a table with keys {', '.join(COMPONENT_KEYS)}, got {table!r}"
@@ -228,7 +230,8 @@ class ConditionMixture:
         return any(f != NO_FORCE for c in self.components for f in c.force)
 
     def draw(self, rng) -> Condition:
-        """One episode's condition from `rng` (a numpy Generator): always DRAWS_PER_EPISODE uniforms."""
+        """One episode's condition from `rng` (a numpy Generator): always DRAWS_PER_EPISODE
+        uniforms."""
         u_comp, u_noise, u_fail, u_force = rng.random(DRAWS_PER_EPISODE).tolist()
         acc, c = 0.0, self.components[-1]
         for weight, component in zip(self.weights, self.components):

@@ -115,7 +115,8 @@ BACKENDS: dict[str, Backend] = {
 
 
 def choose_backend(backend: str, num_envs: int, options, render_mode=None) -> str:
-    """The backend that will run these options: `backend` itself, or for "auto" the fastest that can.
+    """The backend that will run these options: `backend` itself, or for "auto" the fastest that
+    can.
 
     Raises ValueError for an unknown name, or a named backend that cannot run the options.
     """

@@ -1,4 +1,5 @@
-"""The optional `envpool` backend: EnvPool's C++ LunarLander-v3 on one thread (`pip install jaxlander[envpool]`).
+"""The optional `envpool` backend: EnvPool's C++ LunarLander-v3 on one thread (`pip install
+jaxlander[envpool]`).
 
 EnvPool has its own physics build and random streams, so it is statistically, not bitwise,
 equivalent to gymnasium. It cannot reach the lander body, so force regimes and wind are
@@ -62,7 +63,8 @@ class EnvPoolVec(gym.vector.VectorEnv):
             )
             if seeds != [seeds[0] + i for i in range(self.num_envs)]:
                 raise ValueError(
-                    f"the envpool backend needs consecutive seeds (seed, seed+1, ...), got {seeds!r}"
+                    "the envpool backend needs consecutive seeds (seed, seed+1, ...), "
+                    f"got {seeds!r}"
                 )
             self._build(int(seeds[0]))
         elif self._pool is None:

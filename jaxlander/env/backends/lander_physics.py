@@ -1,4 +1,5 @@
-"""gymnasium 1.4 LunarLander-v3's Box2D world, rebuilt with prebuilt definitions and stepped in bulk.
+"""gymnasium 1.4 LunarLander-v3's Box2D world, rebuilt with prebuilt definitions and stepped in
+bulk.
 
 The worlds, bodies, fixtures and joints are created in the same order with the same values as
 `gymnasium.envs.box2d.lunar_lander.LunarLander.reset`, and the engine impulses are computed with
@@ -183,7 +184,8 @@ def step_landers(
     before: list[list[float]],
     forces: list | None,
 ) -> list[tuple]:
-    """One physics step of each lander; returns raw rows (x, y, vx, vy, angle, w, leg0, leg1, awake, game_over), flat.
+    """One physics step of each lander; returns raw rows (x, y, vx, vy, angle, w, leg0, leg1, awake,
+    game_over), flat.
 
     `before` holds each lander's (x, y, angle) after its last step (Box2D keeps them until the next
     world step); `dispersion` the two uniform [0, 1) draws of this step; `forces` an (fx, fy) per

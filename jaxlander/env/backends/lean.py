@@ -60,7 +60,8 @@ def _unseeded_env_rng() -> np.random.Generator:
 
 
 class LeanLunarLanderVec(gym.vector.VectorEnv):
-    """`num_envs` LunarLander-v3 sub-envs with the paper's uncertainties; see the module docstring."""
+    """`num_envs` LunarLander-v3 sub-envs with the paper's uncertainties; see the module
+    docstring."""
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP}
     backend_name = "lean"
@@ -209,7 +210,8 @@ class LeanLunarLanderVec(gym.vector.VectorEnv):
         return self._finish(obs, reward, terminated, resetting, info)
 
     def _advance(self, resetting: np.ndarray, actions: np.ndarray):
-        """Reset the `resetting` sub-envs (each takes its reset's own physics step) and step the rest."""
+        """Reset the `resetting` sub-envs (each takes its reset's own physics step) and step the
+        rest."""
         n = self.num_envs
         stepping = ~resetting
         for i in np.flatnonzero(resetting).tolist():
@@ -249,7 +251,8 @@ class LeanLunarLanderVec(gym.vector.VectorEnv):
         return self._finish(obs, reward, terminated, resetting, info)
 
     def _shape(self, raw: np.ndarray, executed: np.ndarray, resetting: np.ndarray):
-        """Observation, reward and termination from raw Box2D rows, as LunarLander.step computes them.
+        """Observation, reward and termination from raw Box2D rows, as LunarLander.step computes
+        them.
 
         Each state column is ((raw - off) * mul) / div with the constants of LunarLander.step;
         the identity entries (- 0.0, * 1.0, / 1.0) are exact, so the values are bit-identical.
@@ -274,7 +277,8 @@ class LeanLunarLanderVec(gym.vector.VectorEnv):
         return state.astype(np.float32), reward, terminated
 
     def _shape_small(self, rows: list, executed: list[int], resetting: list[bool]):
-        """_shape for a few envs: the same float64 operations on Python floats (LunarLander.step's own form)."""
+        """_shape for a few envs: the same float64 operations on Python floats (LunarLander.step's
+        own form)."""
         states, rewards, terms = [], [], []
         prev = self._prev_shaping.tolist()
         for (x, y, vx, vy, angle, w, leg0, leg1, awake, game_over), a, r, i in zip(

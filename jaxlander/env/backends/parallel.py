@@ -173,7 +173,8 @@ def _worker_environ() -> dict[str, str]:
 
 
 class TwoProcessVec(gym.vector.VectorEnv):
-    """N sub-envs of `kind`: the first `local` here, the rest in a worker process, stepped concurrently."""
+    """N sub-envs of `kind`: the first `local` here, the rest in a worker process, stepped
+    concurrently."""
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP}
 

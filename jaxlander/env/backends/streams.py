@@ -1,11 +1,11 @@
 """Per-sub-env random streams read ahead in blocks, consumed in exactly the order of single draws.
 
 Each sub-env owns one `np.random.Generator` per stream (the env's own `np_random`, and one per
-perturbation, seeded as jaxlander/env/wrappers.py seeds them). Drawing `random(k)` or `normal(size=k)`
-in one call yields the same numbers as k single draws from the same generator (numpy draws each
-double from the bit generator in turn; tests/test_backends.py checks it), so a block read ahead
-and consumed in order gives the gymnasium wrappers' exact sequence while costing one numpy call
-per block instead of one per value.
+perturbation, seeded as jaxlander/env/wrappers.py seeds them). Drawing `random(k)` or
+`normal(size=k)` in one call yields the same numbers as k single draws from the same generator
+(numpy draws each double from the bit generator in turn; tests/test_backends.py checks it), so a
+block read ahead and consumed in order gives the gymnasium wrappers' exact sequence while costing
+one numpy call per block instead of one per value.
 """
 
 from __future__ import annotations
@@ -27,7 +27,8 @@ def std_normal(gen: np.random.Generator, n: int) -> np.ndarray:
 
 
 class Streams:
-    """`num_envs` streams of float64 values, each from its own generator, read ahead `block` at a time."""
+    """`num_envs` streams of float64 values, each from its own generator, read ahead `block` at a
+    time."""
 
     def __init__(
         self,
