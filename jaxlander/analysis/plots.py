@@ -11,12 +11,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from jaxlander.analysis.curves import BLOCK, WINDOW, band, block_for
+from jaxlander.analysis.score_bars import Bar, draw_bars, refuse_two_bars_on_one_spot
 from jaxlander.io import atomic_write_figure
-from jaxlander.stats import block_means, rolling_mean, t975
 
-BLOCK = 100  # the paper's Sarsa curves: means of 100-episode blocks
-SHORT_BLOCK = 10  # runs of under 100 episodes: 10-episode blocks (the paper's evaluation blocks)
-WINDOW = 100  # DQN curves: mean of the previous 100 episodes
 SOLVED = 200.0
 
 _REFERENCE_STYLES = (("*", "crimson"), ("D", "darkorange"), ("P", "purple"), ("X", "saddlebrown"))
@@ -46,49 +44,6 @@ class Points:
     high: np.ndarray
     marker: str = "o"
     color: str = "black"
-
-
-@dataclass(frozen=True)
-class Bar:
-    """One bar of a scores figure: its x category, hue, mean, 95% CI and per-seed scores."""
-
-    x: str
-    hue: str
-    mean: float
-    low: float  # NaN without a CI (one seed)
-    high: float
-    seed_means: tuple[float, ...] = ()
-
-
-def smooth(returns: np.ndarray, curve: str, block: int = BLOCK) -> tuple[np.ndarray, np.ndarray]:
-    """(x = episode index at the end of each point, y) for one seed's returns."""
-    if curve == "blocks":
-        y = block_means(returns, block)
-        return (np.arange(y.size) + 1) * block, y
-    if curve == "rolling":
-        y = rolling_mean(returns, WINDOW)
-        return np.arange(1, y.size + 1), y
-    raise ValueError(f"curve must be 'blocks' or 'rolling', got {curve!r}")
-
-
-def block_for(shortest: int) -> int:
-    """The block of a 'blocks' curve whose shortest seed has `shortest` episodes: the paper's
-    100, 10 below 100 episodes, 1 (each episode's return) below 20."""
-    return BLOCK if shortest >= BLOCK else SHORT_BLOCK if shortest >= 2 * SHORT_BLOCK else 1
-
-
-def band(per_seed: list[np.ndarray], curve: str, block: int = BLOCK):
-    """Mean over seeds and its 95% CI band, truncated to the shortest seed."""
-    smoothed = [smooth(np.asarray(r), curve, block) for r in per_seed]
-    n = min(len(y) for _, y in smoothed)
-    x = smoothed[0][0][:n]
-    ys = np.stack([y[:n] for _, y in smoothed])  # (seeds, points)
-    mean = ys.mean(axis=0)
-    if len(ys) > 1:
-        half = t975(len(ys) - 1) * ys.std(axis=0, ddof=1) / np.sqrt(len(ys))
-    else:
-        half = np.zeros_like(mean)
-    return x, mean, mean - half, mean + half
 
 
 def _pyplot():
@@ -175,6 +130,37 @@ def _errorbars(ax, pts: Points) -> None:
     )
 
 
+def _draw_groups(ax, groups, *, curve: str, block: int, named: bool) -> tuple[dict, bool]:
+    """One line per group (mean over its seeds with `block` episodes or more) with a 95% CI band
+    when it has 2 seeds or more; `named`: each label says what the curve is (the y axis then
+    says only "return"). Returns ({group: its line's colour}, whether a band was drawn)."""
+    colors, banded = {}, False
+    for label, per_seed in groups.items():
+        per_seed = [
+            np.asarray(r) for r in per_seed if len(r) >= (block if curve == "blocks" else 1)
+        ]
+        if not per_seed:
+            continue
+        x, mean, lo, hi = band(per_seed, curve, block)
+        seeds = "seed" if len(per_seed) == 1 else "seeds"
+        what = f": {_ylabel(curve, block)}" if named else ""
+        (line,) = ax.plot(x, mean, label=f"{label}{what} (n={len(per_seed)} {seeds})", lw=1.4)
+        colors[label] = line.get_color()
+        if len(per_seed) > 1:
+            ax.fill_between(x, lo, hi, color=line.get_color(), alpha=0.2, lw=0)
+            banded = True
+    return colors, banded
+
+
+def _block_note(curve: str, block: int) -> str:
+    """The title's note when a 'blocks' curve is not of the paper's 100-episode blocks."""
+    if curve != "blocks" or block == BLOCK:
+        return ""
+    if block == 1:
+        return "\n(each episode's return: fewer than 20 episodes)"
+    return f"\n(means of {block}-episode blocks: fewer than {BLOCK} episodes)"
+
+
 def compare_curves_figure(
     path,
     groups: dict[str, list[np.ndarray]],
@@ -197,21 +183,7 @@ def compare_curves_figure(
     fig, ax = plt.subplots(figsize=(7, 4.2))
     lengths = [len(r) for g in groups.values() for r in g if len(r)]
     block = block_for(min(lengths)) if curve == "blocks" and lengths else BLOCK
-    colors, banded = {}, False
-    for label, per_seed in groups.items():
-        per_seed = [
-            np.asarray(r) for r in per_seed if len(r) >= (block if curve == "blocks" else 1)
-        ]
-        if not per_seed:
-            continue
-        x, mean, lo, hi = band(per_seed, curve, block)
-        seeds = "seed" if len(per_seed) == 1 else "seeds"
-        what = f": {_ylabel(curve, block)}" if points else ""  # the y label is then "return"
-        (line,) = ax.plot(x, mean, label=f"{label}{what} (n={len(per_seed)} {seeds})", lw=1.4)
-        colors[label] = line.get_color()
-        if len(per_seed) > 1:
-            ax.fill_between(x, lo, hi, color=line.get_color(), alpha=0.2, lw=0)
-            banded = True
+    colors, banded = _draw_groups(ax, groups, curve=curve, block=block, named=bool(points))
     for pts in points:
         _errorbars(ax, pts)
     if hline is not None:
@@ -226,16 +198,9 @@ def compare_curves_figure(
             va="center",
             transform=ax.transAxes,
         )
-    note = ""
-    if curve == "blocks" and block != BLOCK:
-        note = (
-            "\n(each episode's return: fewer than 20 episodes)"
-            if block == 1
-            else f"\n(means of {block}-episode blocks: fewer than {BLOCK} episodes)"
-        )
     ax.set_xlabel("training episode")
     ax.set_ylabel("return" if points else _ylabel(curve, block))
-    ax.set_title(title + note, fontsize=10)
+    ax.set_title(title + _block_note(curve, block), fontsize=10)
     ax.grid(alpha=0.3)
     _legend(
         ax, [Patch(color="grey", alpha=0.3, label="shaded: 95% CI over seeds")] if banded else ()
@@ -312,12 +277,7 @@ def scores_figure(
     legend entry is its words in `hue_labels`, else "hue_title: hue"; an x category's tick is its
     words in `x_labels`, else the category. With `ylim` the axis stays
     there and what lies outside it (a mean, a CI, a seed) is written beside its bar."""
-    spots = [(b.x, b.hue) for b in bars]
-    twice = sorted({s for s in spots if spots.count(s) > 1})
-    if twice:
-        raise ValueError(
-            f"{title!r}: two or more bars on one (x, hue): {twice}; one bar must be one result"
-        )
+    refuse_two_bars_on_one_spot(bars, title)
     hue_labels = hue_labels or {}
     words = {
         h: hue_labels.get(h) or (f"{hue_title}: {h}" if hue_title is not None else None)
@@ -335,33 +295,7 @@ def scores_figure(
         j = hues.index(hue) if hue in hues else (len(hues) - 1) / 2
         return xs.index(x) - 0.4 + width * (j + 0.5)
 
-    labelled = set()
-    for b in bars:
-        j = hues.index(b.hue)
-        pos = position(b.x, b.hue)
-        err = None if np.isnan(b.low) else [[b.mean - b.low], [b.high - b.mean]]
-        ax.bar(
-            pos,
-            b.mean,
-            width * 0.9,
-            yerr=err,
-            capsize=3,
-            color=f"C{j}",
-            label=words[b.hue] if b.hue not in labelled else None,
-        )
-        labelled.add(b.hue)
-        if b.seed_means:
-            ax.scatter(
-                [pos] * len(b.seed_means),
-                b.seed_means,
-                s=9,
-                color="black",
-                zorder=3,
-                label="each seed" if "seeds" not in labelled else None,
-            )
-            labelled.add("seeds")
-        if ylim is not None and _off_axis(ax, pos, b, ylim, first="off" not in labelled):
-            labelled.add("off")
+    draw_bars(ax, bars, hues=hues, words=words, position=position, width=width, ylim=ylim)
     ax.set_xticks(range(len(xs)))
     ax.set_xticklabels(
         [(x_labels or {}).get(x, x) for x in xs], rotation=20, ha="right", fontsize=8
@@ -381,41 +315,3 @@ def scores_figure(
     _legend(ax, first=[w for w in words.values() if w])
     atomic_write_figure(path, fig)
     plt.close(fig)
-
-
-def _off_axis(ax, pos: float, b: Bar, ylim, *, first: bool) -> bool:
-    """What of bar `b` lies outside `ylim`: seeds as triangles on the edge, and the mean, CI and
-    those seeds written as numbers at the edge they leave by. True if a seed was marked."""
-    lo, hi = ylim
-    out = [m for m in b.seed_means if not lo <= m <= hi]
-    for i, m in enumerate(out):
-        ax.scatter(
-            [pos],
-            [lo if m < lo else hi],
-            marker="v" if m < lo else "^",
-            s=40,
-            color="white",
-            edgecolor="black",
-            zorder=4,
-            clip_on=False,
-            label="a seed off the axis (its score written beside it)" if first and i == 0 else None,
-        )
-    parts = [f"mean {b.mean:.0f}"] if not lo <= b.mean <= hi else []
-    has_ci = not np.isnan(b.low)
-    if has_ci and (b.low < lo or b.high > hi):
-        parts.append(f"CI [{b.low:.0f}, {b.high:.0f}]")
-    if out:
-        parts.append("seed" + "s" * (len(out) > 1) + " " + ", ".join(f"{m:.0f}" for m in out))
-    if parts:
-        below = b.mean < lo or any(m < lo for m in out) or (has_ci and b.low < lo)
-        ax.text(
-            pos,
-            lo + 0.06 * (hi - lo) if below else hi - 0.06 * (hi - lo),
-            "\n".join(parts),
-            fontsize=7,
-            ha="center",
-            va="bottom" if below else "top",
-            zorder=5,
-            bbox={"facecolor": "white", "edgecolor": "grey", "alpha": 0.9, "pad": 1.5},
-        )
-    return bool(out)

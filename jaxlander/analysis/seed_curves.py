@@ -14,7 +14,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from jaxlander.analysis.plots import SOLVED, WINDOW, _pyplot, smooth
+from jaxlander.analysis.curves import WINDOW, smooth
+from jaxlander.analysis.plots import SOLVED, _pyplot
 from jaxlander.io import atomic_write_figure
 from jaxlander.stats import ends_below_start
 
