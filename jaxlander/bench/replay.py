@@ -38,14 +38,21 @@ def _capacities(text: str) -> tuple[int, ...]:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from jaxlander.arguments import parse_hidden
-    from jaxlander.train.dqn_config import PRESETS
-
     p = argparse.ArgumentParser(
         prog="python -m jaxlander.bench replay",
         description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
+    _add_learner_args(p)
+    _add_timing_args(p)
+    return p
+
+
+def _add_learner_args(p: argparse.ArgumentParser) -> None:
+    """The learner and replay being timed: preset, capacities and what overrides the preset."""
+    from jaxlander.arguments import parse_hidden
+    from jaxlander.train.dqn_config import PRESETS
+
     p.add_argument(
         "--preset",
         choices=sorted(PRESETS),
@@ -85,6 +92,10 @@ def build_parser() -> argparse.ArgumentParser:
         default=1,
         help="population size: seeds vmapped together (default 1)",
     )
+
+
+def _add_timing_args(p: argparse.ArgumentParser) -> None:
+    """How long and how often to time, and where to write the result."""
     p.add_argument(
         "--repeats", type=_positive_int, default=200, help="calls per timing (default 200)"
     )
@@ -97,7 +108,6 @@ def build_parser() -> argparse.ArgumentParser:
         help="interleaved rounds; the median is reported (default 3)",
     )
     p.add_argument("--out", default=None, help="write bench.json (+ provenance) here")
-    return p
 
 
 def settings(args) -> dict:

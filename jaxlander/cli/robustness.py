@@ -55,6 +55,13 @@ def add_parser(sub) -> None:
         epilog=EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
+    _add_source_args(p)
+    _add_evaluation_args(p)
+    p.set_defaults(run=run)
+
+
+def _add_source_args(p: argparse.ArgumentParser) -> None:
+    """The matrix's rows (--cells, --agents) and where it is written (--out)."""
     p.add_argument(
         "--cells",
         nargs="+",
@@ -75,6 +82,10 @@ def add_parser(sub) -> None:
     p.add_argument(
         "--out", required=True, metavar="DIR", help="the folder to write into (created if missing)"
     )
+
+
+def _add_evaluation_args(p: argparse.ArgumentParser) -> None:
+    """The matrix's columns (--conditions) and how each entry is scored."""
     p.add_argument(
         "--conditions",
         type=_conditions,
@@ -116,7 +127,6 @@ def add_parser(sub) -> None:
         help="keep the entries already in OUT/robustness.csv for the same cell or agent "
         "file, condition, seeds and --episodes; score only the missing ones",
     )
-    p.set_defaults(run=run)
 
 
 def sources(args) -> list:
