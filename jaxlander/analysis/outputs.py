@@ -2,7 +2,8 @@
 
 returns.csv        seed, episode, return, length, truncated, env_steps (every episode); trained
                    under a condition mixture, also noise, failure, force: the condition the
-                   episode ran in (readers that name their columns read both kinds)
+                   episode ran in. Written by returns_csv (for train, sweep cells and the
+                   random baseline alike), read by read_returns / read_returns_columns
 evaluations.csv    greedy evaluations during training, if the trainer made any
 evaluation.json    final greedy evaluation per seed and the across-seed mean with 95% CI
 curve.png          the paper's curve ("blocks": means of 100-episode blocks; "rolling":
