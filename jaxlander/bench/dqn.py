@@ -123,57 +123,51 @@ def median_seconds_to_solve(seconds: list) -> float | None:
     return float(np.median(solved)) if len(solved) > len(seconds) / 2 else None
 
 
-def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
-    from jaxlander.train.dqn import preset, train_dqn
-    from jaxlander.train.xla_threads import set_async_dispatch
+def _config(args, base):
+    """The preset `base` with --set, --hidden and --total-steps applied, stopping on its first
+    solve."""
+    fields = parse_overrides(args.set, base)
+    if args.hidden is not None:
+        fields["hidden"] = args.hidden
+    if args.total_steps is not None:
+        fields["total_steps"] = args.total_steps
+    return replace(base, stop_on_solve=True, **fields)
 
-    if args.sync_dispatch:
-        set_async_dispatch(False)
-    try:
-        base = preset(args.preset)
-        fields = parse_overrides(args.set, base)
-        if args.hidden is not None:
-            fields["hidden"] = args.hidden
-        if args.total_steps is not None:
-            fields["total_steps"] = args.total_steps
-        config = replace(base, stop_on_solve=True, **fields)
-    except ValueError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    options = env_options(args)
-    rows = []
-    if args.micro:
-        m = micro(config)
-        print("micro: " + ", ".join(f"{k} {v}" for k, v in m.items()), flush=True)
-    for seed in args.seeds:
-        r = train_dqn(config, [seed], options, progress=False, backend=args.backend)
-        solve = r.extra["solve"][str(seed)]
-        evals = r.runs[0].evaluations
-        row = {
-            "seed": seed,
-            "solved": solve is not None,
-            **solve_fields(r, seed),
-            "solving_eval": solve,
-            "wall_s": round(r.wall_time_s, 2),
-            "env_steps": r.env_steps,
-            "steps_per_s": r.extra["steps_per_s"],
-            "evaluations": len(evals),
-            "best_eval": max((e["mean"] for e in evals), default=None),
-            "seconds_by_phase": r.extra["seconds_by_phase"],
-        }
-        rows.append(row)
-        when = (
-            f"solved {solve['wall_s']:7.1f} s {solve['env_steps']:7d} steps "
-            f"(eval {solve['mean']:.1f})"
-            if solve
-            else f"not solved in {r.env_steps} steps, best eval {row['best_eval']}"
-        )
-        print(
-            f"seed {seed}: {when}; {r.extra['steps_per_s']:.0f} steps/s, {len(evals)} evals, "
-            f"phases {json.dumps(r.extra['seconds_by_phase'])}",
-            flush=True,
-        )
+
+def _train_seed(config, seed: int, options: dict, backend: str) -> dict:
+    """Train one seed alone until it solves (or runs out of steps); its row, printed in one line."""
+    from jaxlander.train.dqn import train_dqn
+
+    r = train_dqn(config, [seed], options, progress=False, backend=backend)
+    solve = r.extra["solve"][str(seed)]
+    evals = r.runs[0].evaluations
+    row = {
+        "seed": seed,
+        "solved": solve is not None,
+        **solve_fields(r, seed),
+        "solving_eval": solve,
+        "wall_s": round(r.wall_time_s, 2),
+        "env_steps": r.env_steps,
+        "steps_per_s": r.extra["steps_per_s"],
+        "evaluations": len(evals),
+        "best_eval": max((e["mean"] for e in evals), default=None),
+        "seconds_by_phase": r.extra["seconds_by_phase"],
+    }
+    when = (
+        f"solved {solve['wall_s']:7.1f} s {solve['env_steps']:7d} steps (eval {solve['mean']:.1f})"
+        if solve
+        else f"not solved in {r.env_steps} steps, best eval {row['best_eval']}"
+    )
+    print(
+        f"seed {seed}: {when}; {r.extra['steps_per_s']:.0f} steps/s, {len(evals)} evals, "
+        f"phases {json.dumps(r.extra['seconds_by_phase'])}",
+        flush=True,
+    )
+    return row
+
+
+def _summary(rows: list[dict]) -> dict:
+    """How many seeds solved, and the medians to solve (printed in one line)."""
     solved = [r for r in rows if r["solved"]]
     summary = {
         "seeds": len(rows),
@@ -188,6 +182,27 @@ def main(argv: list[str] | None = None) -> int:
         f"{summary['median_seconds_to_solve']} (None: half or more unsolved), "
         f"median env steps {summary['median_env_steps_to_solve']}"
     )
+    return summary
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    from jaxlander.train.dqn import preset
+    from jaxlander.train.xla_threads import set_async_dispatch
+
+    if args.sync_dispatch:
+        set_async_dispatch(False)
+    try:
+        config = _config(args, preset(args.preset))
+    except ValueError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    options = env_options(args)
+    if args.micro:
+        m = micro(config)
+        print("micro: " + ", ".join(f"{k} {v}" for k, v in m.items()), flush=True)
+    rows = [_train_seed(config, seed, options, args.backend) for seed in args.seeds]
+    summary = _summary(rows)
     if args.out:
         from jaxlander.io import atomic_write_json
         from jaxlander.provenance import provenance
