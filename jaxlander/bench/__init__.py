@@ -4,7 +4,7 @@
   dqn   DQN learner timings and seconds to solve, per seed
   e2e   one training run per env backend, side by side
   soak  a sweep or training run SIGKILLed at random moments and resumed, against an
-        uninterrupted one
+        uninterrupted one (soak_targets: the kinds of run it kills)
   compare  whether two output folders hold the same result (timings left out)
   cli   the dispatcher
 
