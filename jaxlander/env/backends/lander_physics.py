@@ -226,18 +226,6 @@ def step_landers(
         c = env.contacts
         p, v = lander.position, lander.linearVelocity  # .x/.y: pybox2d's .tuple is a Python lambda
         legs = c.leg_contact
-        extend(
-            (
-                p.x,
-                p.y,
-                v.x,
-                v.y,
-                lander.angle,
-                lander.angularVelocity,
-                legs[0],
-                legs[1],
-                lander.awake,
-                c.game_over,
-            )
-        )
+        extend((p.x, p.y, v.x, v.y, lander.angle, lander.angularVelocity))
+        extend((legs[0], legs[1], lander.awake, c.game_over))
     return rows
