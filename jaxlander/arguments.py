@@ -104,3 +104,12 @@ def parse_hidden(text: str) -> tuple[int, ...]:
             f"--hidden must look like '128' or '128,128', got {text!r}"
         )
     return sizes * 2 if len(sizes) == 1 else sizes
+
+
+def add_agent_path(parser: argparse.ArgumentParser) -> None:
+    """The positional AGENT.npz of the commands that take one saved agent."""
+    parser.add_argument(
+        "path",
+        metavar="AGENT.npz",
+        help="a saved agent: OUT/agents/*.npz of `python -m jaxlander train`",
+    )

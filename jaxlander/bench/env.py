@@ -62,6 +62,18 @@ def _names(choices):
     return parse
 
 
+def add_rounds_arg(parser: argparse.ArgumentParser) -> None:
+    """--rounds: the interleaved rounds every bench times in, the median reported."""
+    parser.add_argument(
+        "--rounds",
+        type=int,
+        default=3,
+        choices=range(1, 21),
+        metavar="1..20",
+        help="interleaved rounds; the median is reported (default 3)",
+    )
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--envs",
@@ -72,14 +84,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--duration", type=_positive_float, default=0.4, help="seconds per timing (default 0.4)"
     )
-    parser.add_argument(
-        "--rounds",
-        type=int,
-        default=3,
-        choices=range(1, 21),
-        metavar="1..20",
-        help="interleaved rounds; the median is reported (default 3)",
-    )
+    add_rounds_arg(parser)
     parser.add_argument(
         "--backends",
         type=_names(BACKEND_CHOICES),

@@ -96,17 +96,12 @@ def _add_learner_args(p: argparse.ArgumentParser) -> None:
 
 def _add_timing_args(p: argparse.ArgumentParser) -> None:
     """How long and how often to time, and where to write the result."""
+    from jaxlander.bench.env import add_rounds_arg
+
     p.add_argument(
         "--repeats", type=_positive_int, default=200, help="calls per timing (default 200)"
     )
-    p.add_argument(
-        "--rounds",
-        type=int,
-        default=3,
-        choices=range(1, 21),
-        metavar="1..20",
-        help="interleaved rounds; the median is reported (default 3)",
-    )
+    add_rounds_arg(p)
     p.add_argument("--out", default=None, help="write bench.json (+ provenance) here")
 
 

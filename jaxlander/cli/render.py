@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from jaxlander.arguments import int_range, positive_int, seed_int
+from jaxlander.arguments import add_agent_path, int_range, positive_int, seed_int
 from jaxlander.cli.errors import checked_env, writable_file
 from jaxlander.env.flags import add_env_args
 
@@ -26,11 +26,7 @@ def add_parser(sub) -> None:
         epilog=EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument(
-        "path",
-        metavar="AGENT.npz",
-        help="a saved agent: OUT/agents/*.npz of `python -m jaxlander train`",
-    )
+    add_agent_path(p)
     p.add_argument(
         "--out", required=True, metavar="FILE.gif", help="the GIF to write (folders are created)"
     )
