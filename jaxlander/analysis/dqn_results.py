@@ -1,4 +1,5 @@
-"""python -m jaxlander.analysis.dqn_results: the DQN deliverables built from finished training folders.
+"""python -m jaxlander.analysis.dqn_results: the DQN deliverables built from finished training
+folders.
 
   hidden-figure RUN_DIR... --out PNG   rolling-100 training curves per hidden size (mean over
                                        seeds, 95% CI band) plus a provenance JSON beside the PNG
@@ -11,22 +12,12 @@ disjoint from the final evaluation's), so the final held-out score is not used t
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 from pathlib import Path
 
-import numpy as np
-
+from jaxlander.analysis.outputs import read_returns
 from jaxlander.io import atomic_write_bytes, atomic_write_json
 from jaxlander.provenance import provenance
-
-
-def read_returns(run_dir: Path) -> dict[int, np.ndarray]:
-    per_seed: dict[int, list[float]] = {}
-    with open(run_dir / "returns.csv") as f:
-        for row in csv.DictReader(f):
-            per_seed.setdefault(int(row["seed"]), []).append(float(row["return"]))
-    return {s: np.array(v) for s, v in sorted(per_seed.items())}
 
 
 def hidden_figure(run_dirs: list[Path], out: Path) -> dict:
@@ -36,7 +27,7 @@ def hidden_figure(run_dirs: list[Path], out: Path) -> dict:
     for d in run_dirs:
         cfg = json.loads((d / "config.json").read_text())["config"]
         label = "DQN " + "-".join(str(h) for h in cfg["hidden"])
-        groups[label] = list(read_returns(d).values())
+        groups[label] = [returns for _, returns in sorted(read_returns(d).items())]
         ev = json.loads((d / "evaluation.json").read_text())
         sources[label] = {
             "dir": str(d),
@@ -79,8 +70,8 @@ def publish(run_dir: Path, name: str, agents_dir: Path) -> dict:
         agent=str(dst),
         source=str(src),
         seed=int(chosen),
-        selection="best greedy evaluation during training (eval seeds 1000+, disjoint from the final evaluation's, "
-        "the seed's own training seed)",
+        selection="best greedy evaluation during training (eval seeds 1000+, disjoint from the "
+        "final evaluation's, the seed's own training seed)",
         training_eval_of_chosen=candidates[chosen],
         final_greedy_eval_of_chosen=ev["per_seed"][chosen],
         all_seeds={
@@ -123,9 +114,8 @@ def main(argv=None) -> int:
         )
     else:
         rec = publish(args.run, args.name, args.agents_dir)
-        print(
-            f"{rec['agent']}: seed {rec['seed']}, final greedy {rec['final_greedy_eval_of_chosen']['mean']:.1f}"
-        )
+        final = rec["final_greedy_eval_of_chosen"]["mean"]
+        print(f"{rec['agent']}: seed {rec['seed']}, final greedy {final:.1f}")
     return 0
 
 

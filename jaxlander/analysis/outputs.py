@@ -2,7 +2,8 @@
 
 returns.csv        seed, episode, return, length, truncated, env_steps (every episode); trained
                    under a condition mixture, also noise, failure, force: the condition the
-                   episode ran in (readers that name their columns read both kinds)
+                   episode ran in. Written by returns_csv (for train, sweep cells and the
+                   random baseline alike), read by read_returns / read_returns_columns
 evaluations.csv    greedy evaluations during training, if the trainer made any
 evaluation.json    final greedy evaluation per seed and the across-seed mean with 95% CI
 curve.png          the paper's curve ("blocks": means of 100-episode blocks; "rolling":
@@ -17,6 +18,8 @@ from __future__ import annotations
 import csv
 import io
 from pathlib import Path
+
+import numpy as np
 
 from jaxlander.agents.saved import save_agent_object
 from jaxlander.io import atomic_write_json, atomic_write_text
@@ -64,6 +67,35 @@ def returns_csv(result: TrainResult) -> str:
     return csv_text(header, returns_rows(result, conditions))
 
 
+NOT_NUMBERS = ("seed", "force")  # the key of every column; a mixture episode's regime name
+
+
+def read_returns_columns(path) -> dict[str, dict[int, np.ndarray]]:
+    """{column: {seed: values in episode order}} of one returns.csv file: every column but the
+    seed and the force name, as floats (older files have fewer columns); seeds in file order."""
+    per_seed: dict[str, dict[int, list[float]]] = {}
+    with open(path, newline="") as f:
+        for row in csv.DictReader(f):
+            seed = int(row["seed"])
+            for column, value in row.items():
+                if column not in NOT_NUMBERS:
+                    per_seed.setdefault(column, {}).setdefault(seed, []).append(float(value))
+    return {
+        column: {seed: np.array(values) for seed, values in seeds.items()}
+        for column, seeds in per_seed.items()
+    }
+
+
+def read_returns(folder, column: str = "return") -> dict[int, np.ndarray]:
+    """{seed: one column of the returns.csv in a run or cell folder, in episode order}: the
+    training returns, or e.g. "env_steps" (the seed's env steps when each episode ended); {}
+    when the folder has no returns.csv."""
+    path = Path(folder) / "returns.csv"
+    if not path.is_file():
+        return {}
+    return read_returns_columns(path).get(column, {})
+
+
 def evaluation_summary(final_evals: dict) -> dict:
     """Per-seed greedy scores and the across-seed mean with its 95% CI (over per-seed means)."""
     per_seed = {str(seed): ev.as_dict() for seed, ev in sorted(final_evals.items())}
@@ -76,7 +108,8 @@ def evaluation_summary(final_evals: dict) -> dict:
         "ci_low_over_seeds": across.low,
         "ci_high_over_seeds": across.high,
         "seeds_solved": int(sum(m >= 200 for m in means)),
-        "protocol": "greedy, 100 episodes per seed unless stated, held-out env seeds, 95% t-interval",
+        "protocol": "greedy, 100 episodes per seed unless stated, held-out env seeds, "
+        "95% t-interval",
     }
 
 

@@ -14,7 +14,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from jaxlander.analysis.plots import SOLVED, WINDOW, _pyplot, smooth
+from jaxlander.analysis.curves import WINDOW, smooth
+from jaxlander.analysis.plots import SOLVED, _pyplot
 from jaxlander.io import atomic_write_figure
 from jaxlander.stats import ends_below_start
 
@@ -92,7 +93,10 @@ def draw(
         else "mean of 100-episode blocks"
     )
     if ylim is not None:
-        title += f"\n(y axis clipped to [{ylim[0]:g}, {ylim[1]:g}]; a triangle marks where a seed leaves it)"
+        title += (
+            f"\n(y axis clipped to [{ylim[0]:g}, {ylim[1]:g}]; a triangle marks where a seed "
+            "leaves it)"
+        )
     fig.subplots_adjust(top=0.9 - 0.045 * (title.count("\n") + 1))
     fig.suptitle(title, fontsize=10, y=0.98, va="top")
     _one_legend(list(axes.values()), hues)

@@ -1,4 +1,5 @@
-"""python -m jaxlander.bench e2e {sarsa,dqn}: the same training run on each env backend, side by side.
+"""python -m jaxlander.bench e2e {sarsa,dqn}: the same training run on each env backend, \
+side by side.
 
 Each backend trains the same configuration and seeds in turn (never two at once), the first
 backend listed being the baseline every speed-up is measured against:
@@ -23,7 +24,8 @@ from multiprocessing import get_context
 
 import numpy as np
 
-from jaxlander.train.arguments import add_env_args, env_options, parse_seeds
+from jaxlander.arguments import parse_seeds
+from jaxlander.env.flags import add_env_args, env_options
 
 
 def _names(text: str, allowed, what: str) -> tuple[str, ...]:

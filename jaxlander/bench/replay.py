@@ -38,14 +38,21 @@ def _capacities(text: str) -> tuple[int, ...]:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from jaxlander.train.arguments import parse_hidden
-    from jaxlander.train.dqn_config import PRESETS
-
     p = argparse.ArgumentParser(
         prog="python -m jaxlander.bench replay",
         description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
+    _add_learner_args(p)
+    _add_timing_args(p)
+    return p
+
+
+def _add_learner_args(p: argparse.ArgumentParser) -> None:
+    """The learner and replay being timed: preset, capacities and what overrides the preset."""
+    from jaxlander.arguments import parse_hidden
+    from jaxlander.train.dqn_config import PRESETS
+
     p.add_argument(
         "--preset",
         choices=sorted(PRESETS),
@@ -85,19 +92,17 @@ def build_parser() -> argparse.ArgumentParser:
         default=1,
         help="population size: seeds vmapped together (default 1)",
     )
+
+
+def _add_timing_args(p: argparse.ArgumentParser) -> None:
+    """How long and how often to time, and where to write the result."""
+    from jaxlander.bench.env import add_rounds_arg
+
     p.add_argument(
         "--repeats", type=_positive_int, default=200, help="calls per timing (default 200)"
     )
-    p.add_argument(
-        "--rounds",
-        type=int,
-        default=3,
-        choices=range(1, 21),
-        metavar="1..20",
-        help="interleaved rounds; the median is reported (default 3)",
-    )
+    add_rounds_arg(p)
     p.add_argument("--out", default=None, help="write bench.json (+ provenance) here")
-    return p
 
 
 def settings(args) -> dict:
@@ -117,7 +122,8 @@ def settings(args) -> dict:
 
 
 def ring_copies(hlo_text: str, seeds: int, capacity: int) -> int:
-    """Copy instructions of a whole ring field (shape [seeds, capacity, ...]) in compiled HLO text."""
+    """Copy instructions of a whole ring field (shape [seeds, capacity, ...]) in compiled HLO
+    text."""
     return len(re.findall(rf"= \w+\[{seeds},{capacity}[,\]][^ ]* copy\(", hlo_text))
 
 
@@ -217,8 +223,8 @@ def table(rows: list[dict]) -> str:
         f"{'capacity':>9} {'us/update':>10} {'us/store':>9} {'x update':>9} {'ring copies':>11}"
     ]
     lines += [
-        f"{r['capacity']:>9} {r['update_us']:>10.1f} {r['store_us']:>9.1f} {r['update_us'] / first:>9.2f} "
-        f"{r['ring_copies']:>11}"
+        f"{r['capacity']:>9} {r['update_us']:>10.1f} {r['store_us']:>9.1f} "
+        f"{r['update_us'] / first:>9.2f} {r['ring_copies']:>11}"
         for r in rows
     ]
     return "\n".join(lines)
@@ -236,16 +242,17 @@ def main(argv: list[str] | None = None) -> int:
     start = make_population(spec_for(s, 1)).init(jax.random.split(jax.random.key(0), s["seeds"]))
     configs = [build(cap, s, start) for cap in args.capacities]
     print(
-        f"{s['preset']} learner, hidden {s['hidden']}: batch {s['batch_size']}, {s['grad_steps']} gradient "
-        f"step(s) and {s['chunk']} row(s) stored per call, {s['seeds']} seed(s); "
-        f"{args.rounds} rounds x {args.repeats} calls",
+        f"{s['preset']} learner, hidden {s['hidden']}: batch {s['batch_size']}, "
+        f"{s['grad_steps']} gradient step(s) and {s['chunk']} row(s) stored per call, "
+        f"{s['seeds']} seed(s); {args.rounds} rounds x {args.repeats} calls",
         flush=True,
     )
     measure(configs, args.repeats, args.rounds)
     result = rows(configs)
     print(table(result))
     print(
-        f"git {git_revision()}; median of {args.rounds} interleaved rounds; x update: against the first capacity"
+        f"git {git_revision()}; median of {args.rounds} interleaved rounds; x update: against the "
+        "first capacity"
     )
     if args.out:
         from jaxlander.io import atomic_write_json

@@ -5,7 +5,7 @@
 and exit code 2; nothing is written. A traceback means a bug in jaxlander, not in the command.
 
 Mistakes are caught where they are cheapest. A bad option value is refused while argparse parses
-it (the `type=` functions of jaxlander.train.arguments, and `Parser.error` below keeps that to
+it (the `type=` functions of jaxlander.arguments, and `Parser.error` below keeps that to
 one line). A bad file or a combination of options that cannot run is found by the command
 before it writes anything: it raises UsageError, or a loader raises AgentFileError or
 CheckpointError, and `jaxlander.cli.main.main` prints the line. A file that cannot be written
@@ -23,7 +23,8 @@ class UsageError(Exception):
 
 
 class Parser(argparse.ArgumentParser):
-    """argparse that reports a bad argument in one line with a pointer to --help, not a usage block."""
+    """argparse that reports a bad argument in one line with a pointer to --help, not a usage
+    block."""
 
     def error(self, message: str):
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
@@ -39,7 +40,8 @@ def user_errors() -> tuple[type[Exception], ...]:
 
 
 def refused(fn, *args, **kwargs):
-    """fn(*args, **kwargs), a ValueError from it (a setting it refuses) reported as the user's mistake."""
+    """fn(*args, **kwargs), a ValueError from it (a setting it refuses) reported as the user's
+    mistake."""
     try:
         return fn(*args, **kwargs)
     except ValueError as exc:
@@ -51,8 +53,8 @@ def checked_env(args, *num_envs: int) -> dict:
     and, where the command has --backend, that backend for each count of sub-envs it will run.
     Raises UsageError before any env is built."""
     from jaxlander.env.backends import choose_backend
+    from jaxlander.env.flags import env_options
     from jaxlander.env.options import EnvOptions
-    from jaxlander.train.arguments import env_options
 
     options = env_options(args)
     built = refused(EnvOptions.build, **options)

@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import argparse
 
+from jaxlander.arguments import add_agent_path, positive_int, seed_int
 from jaxlander.cli.errors import checked_env
-from jaxlander.train.arguments import add_env_args, positive_int, seed_int
+from jaxlander.env.flags import add_env_args
 
 DESCRIPTION = """\
 Score a saved agent: play --episodes episodes with its greedy policy, on env seeds that no
@@ -27,11 +28,7 @@ def add_parser(sub) -> None:
         epilog=EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument(
-        "path",
-        metavar="AGENT.npz",
-        help="a saved agent: OUT/agents/*.npz of `python -m jaxlander train`",
-    )
+    add_agent_path(p)
     p.add_argument(
         "--episodes",
         type=positive_int,
