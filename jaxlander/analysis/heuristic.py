@@ -60,7 +60,7 @@ def heuristic_rows(conditions: dict[str, dict], seeds, episodes: int, log=print)
 
 
 def _seeds(text: str) -> list[int]:
-    from jaxlander.train.arguments import parse_seeds
+    from jaxlander.arguments import parse_seeds
 
     return list(parse_seeds(text))
 
