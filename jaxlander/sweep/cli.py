@@ -173,9 +173,10 @@ def run_sweeps(
     executor, then write each sweep's outputs: (the output folders, grid cells missing)."""
     from jaxlander.io import temporary_files
     from jaxlander.sweep.config import load_sweep
+    from jaxlander.sweep.display import display_path
     from jaxlander.sweep.figures import check_figures
     from jaxlander.sweep.lock import SweepLocks
-    from jaxlander.sweep.schedule import collect_jobs, run_jobs, shown
+    from jaxlander.sweep.schedule import collect_jobs, run_jobs
     from jaxlander.sweep.store import CellStore, project_stores
 
     start = time.perf_counter()
@@ -203,10 +204,10 @@ def run_sweeps(
         names = ", ".join(spec.name for spec, _, _, _ in plans)
         log(
             f"sweep{'s' * (len(plans) > 1)} {names} -> "
-            f"{shown(root) if single_out is None else shown(single_out)}: seeds {list(args.seeds)}, "
+            f"{display_path(root) if single_out is None else display_path(single_out)}: seeds {list(args.seeds)}, "
             f"{args.executor} executor, {args.workers} worker(s)"
             + (
-                f"; reusing finished cells from {', '.join(shown(s.root) for s in cache)}"
+                f"; reusing finished cells from {', '.join(display_path(s.root) for s in cache)}"
                 if cache
                 else ""
             )
@@ -259,7 +260,7 @@ def run_sweeps(
                 records=records,
                 missing=grid - len(cells),
             )
-            log(f"{spec.name}: {len(cells)} grid cells{partial} -> {shown(out)}/summary.csv")
+            log(f"{spec.name}: {len(cells)} grid cells{partial} -> {display_path(out)}/summary.csv")
             outs.append(out)
     log(f"{len(jobs)} cells: {stats.computed} computed, {stats.reused} reused, {wall:.1f}s")
     return outs, missing

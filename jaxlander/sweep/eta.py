@@ -117,16 +117,16 @@ def progress_curve(kind: str, algorithm: str, config: dict) -> str | None:
 def eta_cells(jobs: dict) -> dict[str, EtaCell]:
     """EtaCells of the scheduler's jobs (hash -> Job)."""
     out = {}
-    for h, j in jobs.items():
-        c = j.cell
-        config = c.settings["config"]
-        evaluation = c.eval_cost if c.kind == "train" else 0.0
+    for h, job in jobs.items():
+        cell = job.cell
+        config = cell.settings["config"]
+        evaluation = cell.eval_cost if cell.kind == "train" else 0.0
         out[h] = EtaCell(
-            cost=float(c.cost),
-            group=eta_group(c.kind, c.algorithm, config),
-            source=c.source.hash if c.source is not None else None,
-            curve=progress_curve(c.kind, c.algorithm, config),
-            train_share=1.0 - evaluation / c.cost if c.cost > 0 else 1.0,
+            cost=float(cell.cost),
+            group=eta_group(cell.kind, cell.algorithm, config),
+            source=cell.source.hash if cell.source is not None else None,
+            curve=progress_curve(cell.kind, cell.algorithm, config),
+            train_share=1.0 - evaluation / cell.cost if cell.cost > 0 else 1.0,
         )
     return out
 
@@ -145,8 +145,8 @@ class Eta:
             str, tuple[float, float, float]
         ] = {}  # running: hash -> (time share, elapsed, at)
         groups: dict[str, list[float]] = {}
-        for c in cells.values():
-            groups.setdefault(c.group, []).append(c.cost)
+        for cell in cells.values():
+            groups.setdefault(cell.group, []).append(cell.cost)
         self.mean_cost = {g: sum(v) / len(v) for g, v in groups.items()}
 
     # --- events ---------------------------------------------------------------------------
@@ -199,15 +199,17 @@ class Eta:
         shrunk toward the ratio over all samples by one pseudo-cell of the group's mean cost
         (a group's first cell or two say little on their own; cost units are meant to take
         about the same time in every group, so the other groups' cells inform it too)."""
-        cost = sum(c.cost for c, _ in samples)
+        cost = sum(cell.cost for cell, _ in samples)
         if cost <= 0:
             return None
-        overall = sum(s for _, s in samples) / cost
-        mine = [(c.cost, s) for c, s in samples if c.group == group]
+        overall = sum(seconds for _, seconds in samples) / cost
+        mine = [(cell.cost, seconds) for cell, seconds in samples if cell.group == group]
         prior = self.mean_cost.get(group, 0.0)
         if not mine and prior == 0:
             return overall
-        return (sum(s for _, s in mine) + prior * overall) / (sum(c for c, _ in mine) + prior)
+        own_seconds = sum(seconds for _, seconds in mine)
+        own_cost = sum(cost for cost, _ in mine)
+        return (own_seconds + prior * overall) / (own_cost + prior)
 
     def rate(self, group: str, now: float | None = None) -> float | None:
         """Seconds per cost unit for `group`, from the finished cells and the running cells'
@@ -233,10 +235,10 @@ class Eta:
 
     def _expected(self, now: float) -> dict[str, float] | None:
         """Expected seconds of every cell at the rates known at `now`."""
-        rates = {g: self.rate(g, now) for g in {c.group for c in self.cells.values()}}
+        rates = {g: self.rate(g, now) for g in {cell.group for cell in self.cells.values()}}
         if any(r is None for r in rates.values()):
             return None
-        return {h: rates[c.group] * c.cost for h, c in self.cells.items()}
+        return {h: rates[cell.group] * cell.cost for h, cell in self.cells.items()}
 
     def remaining(self, now: float) -> float | None:
         """Seconds until the last cell ends; None until a cell has finished (nothing calibrated)."""

@@ -12,12 +12,10 @@ from __future__ import annotations
 
 import csv
 import json
-import math
 from pathlib import Path
 
 from jaxlander.env.seeding import final_eval_seed
 from jaxlander.io import atomic_write_text
-from jaxlander.stats import as_float
 from jaxlander.sweep.claims import (
     AUTHORS_FORCE,
     VARIANT_AGENT,
@@ -26,6 +24,7 @@ from jaxlander.sweep.claims import (
     Verdict,
     paper_claims,
 )
+from jaxlander.sweep.display import interval_text
 from jaxlander.sweep.measures import PAPER_SARSA_EPISODES, Sweep, load_sweeps, score
 from jaxlander.sweep.outputs import provenance_digest
 
@@ -231,7 +230,7 @@ def training_runs_table(root: Path) -> list[str]:
         rows.append(
             f"| [{rel}]({rel}/provenance.json) | {config.get('algorithm', '?')} | "
             f"{_training_budget(config)} | {prov.get('seeds')} | "
-            f"{ev['mean_over_seeds']:.1f} {_ci(ev['ci_low_over_seeds'], ev['ci_high_over_seeds'])} | "
+            f"{ev['mean_over_seeds']:.1f} {interval_text(ev['ci_low_over_seeds'], ev['ci_high_over_seeds'])} | "
             f"{per_seed} | {_evaluation_rule(ev)} | `{prov.get('git_revision', '?')}` |"
         )
     return rows if len(rows) > 2 else ["No training runs outside the sweeps."]
@@ -259,12 +258,6 @@ def _evaluation_rule(evaluation: dict) -> str:
     if all(e == final_eval_seed(s) for s, e in used.items()):
         return "own seed's held-out episodes"
     return "earlier rule: eval seeds " + ", ".join(str(used[s]) for s in sorted(used))
-
-
-def _ci(low, high) -> str:
-    """[low, high], or [n/a] where the CI is undefined (one seed: null in strict JSON)."""
-    low, high = as_float(low), as_float(high)
-    return "[n/a]" if math.isnan(low) or math.isnan(high) else f"[{low:.1f}, {high:.1f}]"
 
 
 def robustness_table(root: Path) -> list[str]:

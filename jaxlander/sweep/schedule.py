@@ -19,6 +19,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from jaxlander.sweep.display import display_path, interval_text
 from jaxlander.sweep.executors import make_executor
 from jaxlander.sweep.run import cell_payload
 from jaxlander.sweep.store import CellStore, find_elsewhere
@@ -65,15 +66,6 @@ class RunStats:
         return self.origins.get((cell_hash, str(store.root)))
 
 
-def shown(path) -> str:
-    """A path as the user would type it: relative to the working directory when inside it."""
-    path = Path(path)
-    try:
-        return str(path.resolve().relative_to(Path.cwd().resolve()))
-    except ValueError:
-        return str(path)
-
-
 def _reuse(
     h: str, job: Job, cache: list[CellStore], stats: RunStats, log
 ) -> tuple[bool, CellStore | None]:
@@ -109,11 +101,11 @@ def _plan_lines(
     lines = [f"{total}: {len(todo)} to compute, {len(copied) + len(present)} reused"]
     by_store: dict[str, int] = {}
     for h in present:
-        root = shown(jobs[h].stores[0].root)
+        root = display_path(jobs[h].stores[0].root)
         by_store[root] = by_store.get(root, 0) + 1
     lines += [f"  {n} already in {root}" for root, n in by_store.items()]
     lines += [
-        f"  reused {jobs[h].cell.label} ({h}) from {shown(store.root)}"
+        f"  reused {jobs[h].cell.label} ({h}) from {display_path(store.root)}"
         for h, store in copied.items()
     ]
     return lines
@@ -304,12 +296,9 @@ def episodes_text(record: dict) -> str:
 
 
 def _report(job: Job, record: dict, stats: RunStats, eta, bar, log) -> None:
-    from jaxlander.stats import as_float
-
     stats.episodes += int(record.get("train_episodes", 0)) + int(record.get("eval_episodes", 0))
     stats.cell_seconds[job.cell.hash] = record.get("wall_time_s")
-    low, high = as_float(record.get("ci_low")), as_float(record.get("ci_high"))
-    ci = "[n/a]" if low != low or high != high else f"[{low:.1f}, {high:.1f}]"
+    ci = interval_text(record.get("ci_low"), record.get("ci_high"))
     line = (
         f"done {job.cell.label} ({job.cell.hash}): {record['mean']:.1f} {ci} over seeds "
         f"{record['seeds']} in {record['wall_time_s']:.1f}s; {episodes_text(record)}"
