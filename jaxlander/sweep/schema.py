@@ -9,7 +9,6 @@ the key and what is allowed. Nothing here trains anything.
 from __future__ import annotations
 
 import dataclasses
-import importlib
 import inspect
 import types
 import typing
@@ -18,27 +17,77 @@ from numbers import Real
 
 KINDS = ("train", "evaluate")
 ALGORITHMS = ("sarsa", "dqn", "random")
-# Sections naming a trainer's config class, imported only when a cell uses it.
-ALGORITHM_CONFIGS = {
-    "sarsa": "jaxlander.train.sarsa:SarsaConfig",
-    "dqn": "jaxlander.train.dqn_config:DQNConfig",
-    "random": "jaxlander.sweep.schema:RandomConfig",
-}
+
+
+def _sarsa_config():
+    from jaxlander.train.sarsa import SarsaConfig
+
+    return SarsaConfig
+
+
+def _sarsa_trainer():
+    from jaxlander.train.sarsa import train_sarsa
+
+    return train_sarsa
+
+
+def _dqn_config():
+    from jaxlander.train.dqn_config import DQNConfig
+
+    return DQNConfig
+
+
+def _dqn_trainer():
+    from jaxlander.train.dqn import train_dqn
+
+    return train_dqn
+
+
+def _dqn_presets():
+    from jaxlander.train.dqn_config import PRESETS
+
+    return PRESETS
+
+
+def _random_config():
+    return RandomConfig
+
+
+def _pomdp_policy():
+    from jaxlander.agents.belief_agents import pomdp_policy
+
+    return pomdp_policy
+
+
+def _pomdp_authors_policy():
+    from jaxlander.agents.belief_agents import pomdp_authors_policy
+
+    return pomdp_authors_policy
+
+
+def _filter_policy():
+    from jaxlander.agents.belief_agents import filter_policy
+
+    return filter_policy
+
+
+# The registries: each entry is a function that imports its object when a cell first needs it
+# (so reading a sweep file does not import JAX), resolved by load_object.
+# Each section's config class:
+ALGORITHM_CONFIGS = {"sarsa": _sarsa_config, "dqn": _dqn_config, "random": _random_config}
 # The trainers; their keyword-only options (envs_per_seed, ...) are settable in the same
 # section as the config fields (sarsa.envs_per_seed = 8), except the ones listed here.
-ALGORITHM_TRAINERS = {
-    "sarsa": "jaxlander.train.sarsa:train_sarsa",
-    "dqn": "jaxlander.train.dqn:train_dqn",
-    "random": None,
-}
+ALGORITHM_TRAINERS = {"sarsa": _sarsa_trainer, "dqn": _dqn_trainer, "random": None}
+# The named base configs a section's `preset` key picks from.
+ALGORITHM_PRESETS = {"dqn": _dqn_presets}
 NOT_TRAINER_OPTIONS = ("progress", "bench_steps", "on_progress")
-# Policies an `evaluate` cell can wrap a trained agent in: name -> "module:function" called as
+# Policies an `evaluate` cell can wrap a trained agent in, called as
 # fn(agent, env_settings: EnvSettings) -> agent. "greedy" is the agent itself.
-POLICIES: dict[str, str | None] = {
+POLICIES = {
     "greedy": None,
-    "pomdp": "jaxlander.agents.belief_agents:pomdp_policy",  # the paper's POMDP agent (Sarsa)
-    "pomdp-authors": "jaxlander.agents.belief_agents:pomdp_authors_policy",  # the authors' 10 hypotheses
-    "filter": "jaxlander.agents.belief_agents:filter_policy",  # Kalman-filtered belief (Sarsa, DQN)
+    "pomdp": _pomdp_policy,  # the paper's POMDP agent (Sarsa)
+    "pomdp-authors": _pomdp_authors_policy,  # the authors' 10 hypotheses
+    "filter": _filter_policy,  # Kalman-filtered belief (Sarsa, DQN)
 }
 
 
@@ -150,27 +199,26 @@ SECTIONS = {
 }
 
 
-def load_object(spec: str):
-    module, name = spec.split(":")
-    return getattr(importlib.import_module(module), name)
+def load_object(entry):
+    """The object a registry entry (ALGORITHM_CONFIGS, ALGORITHM_TRAINERS, POLICIES) imports."""
+    return entry()
 
 
 def algorithm_config_class(algorithm: str):
-    spec = ALGORITHM_CONFIGS[algorithm]
     try:
-        return load_object(spec)
+        return load_object(ALGORITHM_CONFIGS[algorithm])
     except ModuleNotFoundError as exc:
         raise SettingsError(
-            f"algorithm {algorithm!r} needs {spec.split(':')[0]}, which is not available ({exc})"
+            f"algorithm {algorithm!r} needs {exc.name}, which is not available ({exc})"
         ) from exc
 
 
 def trainer_options(algorithm: str) -> dict[str, tuple[object, object]]:
     """{option: (type, default)} of the trainer's keyword-only parameters."""
-    spec = ALGORITHM_TRAINERS[algorithm]
-    if spec is None:
+    entry = ALGORITHM_TRAINERS[algorithm]
+    if entry is None:
         return {}
-    fn = load_object(spec)
+    fn = load_object(entry)
     hints = typing.get_type_hints(fn)
     return {
         name: (hints.get(name, object), p.default)
@@ -194,7 +242,9 @@ def build_algorithm_config(algorithm: str, values: dict):
         )
     base = None
     if "preset" in values:
-        presets = getattr(importlib.import_module(cls.__module__), "PRESETS", None)
+        presets = (
+            load_object(ALGORITHM_PRESETS[algorithm]) if algorithm in ALGORITHM_PRESETS else None
+        )
         name = values.pop("preset")
         if not presets:
             raise SettingsError(f"{algorithm}.preset: {algorithm} has no presets")
