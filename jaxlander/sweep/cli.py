@@ -13,8 +13,8 @@ from __future__ import annotations
 
 import argparse
 import sys
-import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from jaxlander.sweep.catalog import (
     FILE_SWEEPS,
@@ -27,6 +27,9 @@ from jaxlander.sweep.catalog import (
     sweep_path,
 )
 from jaxlander.train.arguments import parse_seeds
+
+if TYPE_CHECKING:
+    from jaxlander.sweep.driver import SweepOptions
 
 PROG = "python -m jaxlander.sweep"
 
@@ -100,29 +103,58 @@ def _default_out(name: str, path: Path | None, quick: bool) -> Path:
     return default_root(quick) if name == "paper" else default_root(quick) / path.stem
 
 
-def main(argv: list[str] | None = None) -> int:
+def sweep_options(args: argparse.Namespace) -> SweepOptions:
+    """The parsed command line as the driver's typed options."""
+    from jaxlander.sweep.driver import SweepOptions
+    from jaxlander.sweep.schedule import ExecutorChoice
+
+    return SweepOptions(
+        seeds=args.seeds,
+        quick=args.quick,
+        rerun=args.rerun,
+        outputs_only=args.outputs_only,
+        progress=args.progress,
+        where=ExecutorChoice(executor=args.executor, workers=args.workers, address=args.address),
+    )
+
+
+def _sweep_help(argv: list[str], parser: argparse.ArgumentParser) -> int | None:
+    """`NAME --help` for a sweep NAME: print its grid, budgets and output folder (exit status);
+    None for any other command line."""
+    name = _name_in(argv, parser)
+    if name is None or not any(a in ("-h", "--help") for a in argv):
+        return None
+    if not (name == "paper" or name in FILE_SWEEPS or is_path(name)):
+        return None
+    from jaxlander.sweep.describe import sweep_help
+
+    try:
+        print(sweep_help(name))
+    except (UnknownSweep, ValueError) as exc:  # SweepConfigError is a ValueError
+        print(f"{PROG}: error: {exc}", file=sys.stderr)
+        return 2
+    return 0
+
+
+def _restore_interrupt() -> None:
+    """A shell starts background jobs with SIGINT ignored, and Python keeps that; restore the
+    handler so `kill -INT` stops a backgrounded sweep as cleanly as Ctrl-C does."""
     import signal
 
+    if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+
+
+def main(argv: list[str] | None = None) -> int:
     from jaxlander.provenance import pin_revision
 
     argv = sys.argv[1:] if argv is None else list(argv)
     parser = build_parser()
-    name = _name_in(argv, parser)
-    if name is not None and any(a in ("-h", "--help") for a in argv):
-        if name == "paper" or name in FILE_SWEEPS or is_path(name):
-            from jaxlander.sweep.describe import sweep_help
-
-            try:
-                print(sweep_help(name))
-            except (UnknownSweep, ValueError) as exc:  # SweepConfigError is a ValueError
-                print(f"{PROG}: error: {exc}", file=sys.stderr)
-                return 2
-            return 0
+    described = _sweep_help(argv, parser)
+    if described is not None:
+        return described
     pin_revision()
-    # A shell starts background jobs with SIGINT ignored, and Python keeps that; restore the
-    # handler so `kill -INT` stops a backgrounded sweep as cleanly as Ctrl-C does.
-    if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
-        signal.signal(signal.SIGINT, signal.default_int_handler)
+    _restore_interrupt()
     args = parser.parse_args(argv)
     try:
         paths = paper_paths() if args.name == "paper" else [sweep_path(args.name)]
@@ -130,23 +162,30 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(str(exc))
     if args.workers < 1:
         parser.error(f"--workers must be >= 1, got {args.workers}")
-    from jaxlander.io import WriteError
-    from jaxlander.sweep.config import SweepConfigError
     from jaxlander.sweep.executors import pin_worker_env
-    from jaxlander.sweep.lock import SweepBusy
 
     pin_worker_env()  # before jax is imported here (inline executor)
+    return _run(args, paths, sweep_options(args))
+
+
+def _run(args: argparse.Namespace, paths: list[Path], options: SweepOptions) -> int:
+    """Run the sweeps (and, for `paper`, write the report); the exit status."""
+    from jaxlander.io import WriteError
+    from jaxlander.sweep.config import SweepConfigError
+    from jaxlander.sweep.driver import run_sweeps
+    from jaxlander.sweep.lock import SweepBusy
+
     try:
         if args.name == "paper":
             root = args.out or default_root(args.quick)
-            _, missing = run_sweeps(paths, root, args)
+            _, missing = run_sweeps(paths, root, options)
             from jaxlander.sweep.report import write_report
 
             report = write_report(root)
             print(f"report -> {report}", file=sys.stderr)
         else:
             out = args.out or _default_out(args.name, paths[0], args.quick)
-            _, missing = run_sweeps(paths, None, args, single_out=out)
+            _, missing = run_sweeps(paths, None, options, single_out=out)
     except (SweepConfigError, SweepBusy, WriteError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
@@ -158,112 +197,12 @@ def main(argv: list[str] | None = None) -> int:
         return 130
     if missing:  # only --outputs-only leaves cells missing
         print(
-            f"error: {missing} cell{'s' * (missing > 1)} missing (named above); the outputs hold the "
-            f"rest; run without --outputs-only to compute them",
+            f"error: {missing} cell{'s' * (missing > 1)} missing (named above); the outputs "
+            f"hold the rest; run without --outputs-only to compute them",
             file=sys.stderr,
         )
         return 2
     return 0
-
-
-def run_sweeps(
-    paths: list[Path], root: Path | None, args, *, single_out: Path | None = None
-) -> tuple[list[Path], int]:
-    """Validate every cell of every file, lock the output folders, run all the cells on one
-    executor, then write each sweep's outputs: (the output folders, grid cells missing)."""
-    from jaxlander.io import temporary_files
-    from jaxlander.sweep.config import load_sweep
-    from jaxlander.sweep.display import display_path
-    from jaxlander.sweep.figures import check_figures
-    from jaxlander.sweep.lock import SweepLocks
-    from jaxlander.sweep.schedule import collect_jobs, run_jobs
-    from jaxlander.sweep.store import CellStore, project_stores
-
-    start = time.perf_counter()
-    plans = []
-    for path in paths:
-        spec = load_sweep(path)
-        out = single_out or (root / spec.name)
-        cells = spec.cells(args.seeds, quick=args.quick)
-        check_figures(
-            spec, cells, quick=args.quick
-        )  # --quick drops categories the paper's values name
-        plans.append((spec, out, CellStore(out / "cells"), cells))
-    log = lambda msg: print(msg, file=sys.stderr, flush=True)
-    with SweepLocks([out for _, out, _, _ in plans], log=log):
-        for _, out, _, _ in plans:  # half-written outputs of a killed run (summary.csv, figures)
-            for tmp in temporary_files(out):
-                tmp.unlink(missing_ok=True)
-        jobs = collect_jobs([(store, cells) for _, _, store, cells in plans])
-        # Reuse only from the project's own results: the shipped sweeps' stores beside OUT.
-        cache = project_stores(
-            single_out.parent if single_out else root,
-            FILE_SWEEPS,
-            exclude=[st.root for _, _, st, _ in plans],
-        )
-        names = ", ".join(spec.name for spec, _, _, _ in plans)
-        log(
-            f"sweep{'s' * (len(plans) > 1)} {names} -> "
-            f"{display_path(root) if single_out is None else display_path(single_out)}: seeds {list(args.seeds)}, "
-            f"{args.executor} executor, {args.workers} worker(s)"
-            + (
-                f"; reusing finished cells from {', '.join(display_path(s.root) for s in cache)}"
-                if cache
-                else ""
-            )
-        )
-        stats = run_jobs(
-            jobs,
-            executor=args.executor,
-            workers=args.workers,
-            address=args.address,
-            rerun=args.rerun,
-            cache=cache,
-            progress=args.progress,
-            log=log,
-            compute=not args.outputs_only,
-        )
-        wall = time.perf_counter() - start
-        outs, missing = [], 0
-        from jaxlander.sweep.figures import write_figures
-        from jaxlander.sweep.outputs import write_provenance, write_summary
-
-        for spec, out, store, cells in plans:
-            grid = len(cells)
-            lost = [c for c in cells if not store.done(c.hash)]  # none unless --outputs-only
-            if lost:
-                log(
-                    f"{spec.name}: cannot use {len(lost)} of {grid} cells (not computed yet, or damaged "
-                    f"and moved aside): " + ", ".join(f"{c.label} ({c.hash})" for c in lost)
-                )
-                missing += len(lost)
-            cells = [c for c in cells if c not in lost]
-            partial = (
-                f" [partial: {grid - len(cells)} of {grid} cells not run yet]"
-                if len(cells) < grid
-                else ""
-            )
-            records = {c.hash: store.record(c.hash) for c in cells}
-            write_summary(out / "summary.csv", cells, records)
-            write_figures(out, spec, cells, records, store, quick=args.quick, note=partial)
-            write_provenance(
-                out,
-                spec,
-                cells,
-                stats,
-                seeds=args.seeds,
-                quick=args.quick,
-                store=store,
-                executor=args.executor,
-                workers=args.workers,
-                wall_s=wall,
-                records=records,
-                missing=grid - len(cells),
-            )
-            log(f"{spec.name}: {len(cells)} grid cells{partial} -> {display_path(out)}/summary.csv")
-            outs.append(out)
-    log(f"{len(jobs)} cells: {stats.computed} computed, {stats.reused} reused, {wall:.1f}s")
-    return outs, missing
 
 
 if __name__ == "__main__":

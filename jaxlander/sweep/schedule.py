@@ -16,6 +16,7 @@ from __future__ import annotations
 import shutil
 import sys
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -111,38 +112,79 @@ def _plan_lines(
     return lines
 
 
+@dataclass(frozen=True, kw_only=True)
+class ExecutorChoice:
+    """Where the cells run: make_executor's kind, its worker count and a Ray address."""
+
+    executor: str = "local"  # local: process pool; ray: Ray tasks; inline: this process
+    workers: int = 2  # cells run at once
+    address: str | None = None  # Ray cluster address (None: RAY_ADDRESS or a local Ray)
+
+
+@dataclass(frozen=True, kw_only=True)
+class RunOptions:
+    """How run_jobs treats the jobs: what it may reuse or must compute, and what it shows."""
+
+    where: ExecutorChoice = ExecutorChoice()
+    rerun: bool = False  # recompute finished cells
+    compute: bool = True  # False: only copy finished cells and say what is left to compute
+    cache: Sequence[CellStore] = ()  # other stores finished cells may be copied from
+    progress: bool = True  # a progress bar (else a status line every status_every_s)
+    refresh_s: float = 5.0  # how long to wait on running cells between looks
+    status_every_s: float = 600.0
+
+    @classmethod
+    def of(cls, *, executor="local", workers=2, address=None, **options) -> RunOptions:
+        """Options from flat keywords (executor, workers, address and the fields above)."""
+        return cls(
+            where=ExecutorChoice(executor=executor, workers=workers, address=address), **options
+        )
+
+
+def _log_to_stderr(msg: str) -> None:
+    print(msg, file=sys.stderr, flush=True)
+
+
 def run_jobs(
-    jobs: dict[str, Job],
-    *,
-    executor: str = "local",
-    workers: int = 2,
-    address: str | None = None,
-    rerun: bool = False,
-    cache: list[CellStore] = (),
-    progress: bool = True,
-    log=None,
-    refresh_s: float = 5.0,
-    compute: bool = True,
-    status_every_s: float = 600.0,
+    jobs: dict[str, Job], options: RunOptions | None = None, *, log=None, **keywords
 ) -> RunStats:
     """Run every job not finished yet; commit each result as it arrives. With compute=False,
     only copy finished cells from the cache and say what is left to compute. Without a
-    progress bar, a line every `status_every_s` says what is running and the ETA."""
-    from jaxlander.sweep.eta import Eta, eta_cells
-
-    log = log or (lambda msg: print(msg, file=sys.stderr, flush=True))
+    progress bar, a line every `status_every_s` says what is running and the ETA. `options`
+    or, for a caller without one, its fields as keywords (RunOptions.of)."""
+    options = options or RunOptions.of(**keywords)
+    log = log or _log_to_stderr
     stats = RunStats()
     start = time.perf_counter()
+    _prepare_stores(jobs, options.compute, log)
+    finished, copied, present = _reuse_finished(jobs, options, stats, log)
+    todo = run_order([h for h in jobs if h not in finished], jobs, finished)
+    for line in _plan_lines(jobs, todo, copied, present):
+        log(line)
+    if todo and options.compute:
+        _compute(_start_run(jobs, todo, finished, options, stats, log), start)
+    return stats
+
+
+def _prepare_stores(jobs: dict[str, Job], compute: bool, log) -> None:
+    """Remove every store's temporaries of a killed run; move aside each cell that does not
+    verify (to be computed again)."""
     for store in {str(s.root): s for job in jobs.values() for s in job.stores}.values():
         store.clean_temporaries()
     then = "computing it again" if compute else "a run without --outputs-only computes it again"
     for h, job in jobs.items():
         for store in job.stores:
             store.prepare(h, job.cell.label, log, then)
+
+
+def _reuse_finished(
+    jobs: dict[str, Job], options: RunOptions, stats: RunStats, log
+) -> tuple[set[str], dict[str, CellStore], list[str]]:
+    """(every finished cell, those copied from another store -> it, those already present)."""
     finished, copied, present = set(), {}, []
-    if not rerun:
+    if not options.rerun:
         for h, job in jobs.items():
-            found, holder = _reuse(h, job, list(cache), stats, log)
+            found, holder = _reuse(h, job, list(options.cache), stats, log)
             if not found:
                 continue
             finished.add(h)
@@ -151,63 +193,108 @@ def run_jobs(
             else:
                 copied[h] = holder
     stats.reused, stats.present = len(finished), len(present)
-    todo = run_order([h for h in jobs if h not in finished], jobs, finished)
-    for line in _plan_lines(jobs, todo, copied, present):
-        log(line)
-    if not todo or not compute:
-        return stats
-    eta = Eta(eta_cells({h: jobs[h] for h in todo}), todo, workers if executor != "inline" else 1)
-    bar = _bar(len(todo), progress)
-    runner = make_executor(executor, workers, address)
+    return finished, copied, present
+
+
+@dataclass
+class _Run:
+    """The compute phase's state: the cells waiting, running (executor handle -> hash) and
+    finished, the ETA, the progress bar (or the time of the last status line), the executor."""
+
+    jobs: dict[str, Job]
+    options: RunOptions
+    stats: RunStats
+    log: object
+    todo: list[str]
+    finished: set[str]
+    eta: object  # eta.Eta
+    bar: object  # tqdm, or None
+    runner: object  # an executor of executors.py
+    reports: Path | None  # the running cells' progress files (local executor only)
+    running: dict = field(default_factory=dict)
+    last_status: float = field(default_factory=time.perf_counter)
+
+
+def _start_run(jobs, todo, finished, options: RunOptions, stats, log) -> _Run:
+    from jaxlander.sweep.eta import Eta, eta_cells
+
+    where = options.where
+    workers = where.workers if where.executor != "inline" else 1
+    eta = Eta(eta_cells({h: jobs[h] for h in todo}), todo, workers)
+    bar = _bar(len(todo), options.progress)
+    runner = make_executor(where.executor, where.workers, where.address)
     # Running cells report their progress through files only where we share their disk.
-    # (in the first store, not /tmp: a killed sweep's is removed by the next run's clean_temporaries)
-    reports = jobs[todo[0]].stores[0].progress_folder() if executor == "local" else None
-    running: dict = {}
+    # (in the first store, not /tmp: a killed sweep's is removed by the next run's
+    # clean_temporaries)
+    reports = jobs[todo[0]].stores[0].progress_folder() if where.executor == "local" else None
+    return _Run(jobs, options, stats, log, todo, finished, eta, bar, runner, reports)
+
+
+def _compute(run: _Run, start: float) -> None:
+    """Submit, wait, commit and show until every cell has run; then tear down."""
     interrupted = False
-    last_status = time.perf_counter()
     try:
-        while todo or running:
-            for h in [h for h in todo if _ready(jobs[h].cell, finished)]:
-                todo.remove(h)
-                cell = jobs[h].cell
-                agents = None
-                if cell.source is not None:
-                    agents = jobs[cell.source.hash].stores[0].agent_files(cell.source.hash)
-                payload = cell_payload(cell, agents)
-                if reports is not None:
-                    payload["progress_file"] = str(reports / f"{h}.json")
-                running[runner.submit(payload)] = h
-                eta.submitted(h, time.perf_counter())
-            if not running:
-                raise RuntimeError(f"cells waiting on sources that never finish: {todo}")
-            for handle in runner.wait(list(running), timeout=refresh_s):
-                h = running.pop(handle)
-                files = runner.result(handle)
-                for store in jobs[h].stores:
-                    store.commit(h, files)
-                    stats.origins[(h, str(store.root))] = {"origin": "computed", "from": None}
-                finished.add(h)
-                stats.computed += 1
-                record = jobs[h].stores[0].record(h)
-                eta.finished(h, time.perf_counter(), record.get("wall_time_s"))
-                _report(jobs[h], record, stats, eta, bar, log)
-            shares = _read_reports(eta, reports, list(running.values()))
-            if bar is not None:
-                bar.set_postfix_str(_eta_text(eta), refresh=True)
-            elif time.perf_counter() - last_status >= status_every_s:
-                last_status = time.perf_counter()
-                log(_status_line(jobs, shares, eta))
+        while run.todo or run.running:
+            _submit_ready(run)
+            _commit_arrived(run)
+            _show_status(run)
     except BaseException:
         interrupted = True
         raise
     finally:
-        runner.shutdown(interrupted=interrupted)
-        if bar is not None:
-            bar.close()
-        if reports is not None:
-            shutil.rmtree(reports, ignore_errors=True)
-        stats.wall_s = time.perf_counter() - start
-    return stats
+        _teardown(run, interrupted)
+        run.stats.wall_s = time.perf_counter() - start
+
+
+def _submit_ready(run: _Run) -> None:
+    """Submit every waiting cell whose source has finished (with the source's agents)."""
+    for h in [h for h in run.todo if _ready(run.jobs[h].cell, run.finished)]:
+        run.todo.remove(h)
+        cell = run.jobs[h].cell
+        agents = None
+        if cell.source is not None:
+            agents = run.jobs[cell.source.hash].stores[0].agent_files(cell.source.hash)
+        payload = cell_payload(cell, agents)
+        if run.reports is not None:
+            payload["progress_file"] = str(run.reports / f"{h}.json")
+        run.running[run.runner.submit(payload)] = h
+        run.eta.submitted(h, time.perf_counter())
+    if not run.running:
+        raise RuntimeError(f"cells waiting on sources that never finish: {run.todo}")
+
+
+def _commit_arrived(run: _Run) -> None:
+    """Commit each result that arrives within refresh_s to every store of its job."""
+    for handle in run.runner.wait(list(run.running), timeout=run.options.refresh_s):
+        h = run.running.pop(handle)
+        files = run.runner.result(handle)
+        for store in run.jobs[h].stores:
+            store.commit(h, files)
+            run.stats.origins[(h, str(store.root))] = {"origin": "computed", "from": None}
+        run.finished.add(h)
+        run.stats.computed += 1
+        record = run.jobs[h].stores[0].record(h)
+        run.eta.finished(h, time.perf_counter(), record.get("wall_time_s"))
+        _report(run.jobs[h], record, run.stats, run.eta, run.bar, run.log)
+
+
+def _show_status(run: _Run) -> None:
+    """Pass the running cells' reports to the ETA; show it on the bar, or in a status line
+    every status_every_s."""
+    shares = _read_reports(run.eta, run.reports, list(run.running.values()))
+    if run.bar is not None:
+        run.bar.set_postfix_str(_eta_text(run.eta), refresh=True)
+    elif time.perf_counter() - run.last_status >= run.options.status_every_s:
+        run.last_status = time.perf_counter()
+        run.log(_status_line(run.jobs, shares, run.eta))
+
+
+def _teardown(run: _Run, interrupted: bool) -> None:
+    run.runner.shutdown(interrupted=interrupted)
+    if run.bar is not None:
+        run.bar.close()
+    if run.reports is not None:
+        shutil.rmtree(run.reports, ignore_errors=True)
 
 
 def _read_reports(eta, folder: Path | None, running: list[str]) -> dict[str, float]:
@@ -308,7 +395,5 @@ def _report(job: Job, record: dict, stats: RunStats, eta, bar, log) -> None:
         bar.update(1)
         bar.write(line, file=sys.stderr)
     else:
-        log(
-            f"{line} [{stats.computed}/{stats.computed + len(eta.pending) + len(eta.queued) + len(eta.running)} "
-            f"cells, {_eta_text(eta)}]"
-        )
+        cells = stats.computed + len(eta.pending) + len(eta.queued) + len(eta.running)
+        log(f"{line} [{stats.computed}/{cells} cells, {_eta_text(eta)}]")
