@@ -10,10 +10,6 @@ row of its own whose `variant` says what differs; the paper's own setting has no
 
 from __future__ import annotations
 
-import itertools
-from dataclasses import dataclass
-from enum import StrEnum
-
 import numpy as np
 
 from jaxlander.sweep import reasons
@@ -28,16 +24,9 @@ from jaxlander.sweep.measures import (
     mean,
     score,
 )
+from jaxlander.sweep.paper_values import AUTHORS_CLEAN_GREEDY, AUTHORS_FORCE, FORCES, PAPER_DQN
+from jaxlander.sweep.verdicts import Claim, Verdict, at_least, in_order
 
-AUTHORS_FORCE = {
-    "regular_00": 159,
-    "regular_01": 162,
-    "regular_10": 170,
-    "regular_11": 171,
-    "medium": 85,
-    "large": 24,
-}
-FORCES = tuple(AUTHORS_FORCE)
 VARIANT_AGENT = "sarsa gamma 0.99 (variant)"  # forces.toml's label of the labelled gamma 0.99 table
 NOISE_AGENTS = (
     ("authors' POMDP", "pomdp-authors"),
@@ -46,70 +35,9 @@ NOISE_AGENTS = (
     ("vanilla", "vanilla"),
     ("retrained", "retrained"),
 )  # (name in the reason, noise.toml's variant)
-AUTHORS_CLEAN_GREEDY = (
-    161  # the authors' own greedy evaluation of their clean 5x4y table (NOTES.md)
-)
-PAPER_DQN = (
-    ("128,128", 205),
-    ("64,64", 178),
-    ("256,256", 190),
-)  # hidden units, the authors' rolling-100
 DQN_MARGIN = 20  # a DQN rolling-100 claim holds within this many points of the paper's value
 FAST_DQN = "the tuned `fast` preset (target network, Double DQN, Huber loss, 8 envs per seed)"
 GAMMA_099 = "gamma 0.99 instead of 0.95, the same scheme and schedule"
-
-
-class Verdict(StrEnum):
-    REPRODUCED = "reproduced"
-    NOT_REPRODUCED = "not reproduced"
-    OVERLAP = "same order, CIs overlap"
-    NOT_MEASURED = "not measured"
-
-
-VOCABULARY = (
-    "Verdicts: *reproduced* when our value on the row's measure meets the rule in its measure column, "
-    "**not reproduced** when it does not, *same order, CIs overlap* when our means are in the paper's "
-    "order but neighbouring 95% CIs over seeds overlap, *not measured* when a cell or curve the measure "
-    "needs is missing. A row without a variant label is the paper's own setting (Sarsa: gamma 0.95; "
-    "DQN: the `paper` preset); a labelled variant changes what its label says."
-)
-
-
-@dataclass(frozen=True, kw_only=True)
-class Claim:
-    """One row of the report: a claim of the paper, judged on one measure of our cells."""
-
-    id: str  # stable key, e.g. "dqn-128-rolling"; a variant's id extends its claim's
-    statement: str  # the paper's claim, in words
-    paper: str  # the paper's value ("170+", "205", "POMDP > vanilla > retrained")
-    measure: str  # what is compared, and the rule of the verdict
-    ours: str  # our value on that measure, with its seeds
-    verdict: Verdict
-    variant: str = ""  # "" for the paper's own setting; else what this labelled variant changes
-    context: str = ""  # other figures of the same cells, shown beside ours, not judged
-    reason: str = ""  # measured from the cells: why it did not reproduce (or what the numbers show)
-
-
-def at_least(value: float | None, threshold: float) -> Verdict:
-    if value is None:
-        return Verdict.NOT_MEASURED
-    return Verdict.REPRODUCED if value >= threshold else Verdict.NOT_REPRODUCED
-
-
-def in_order(*rows) -> Verdict:
-    """Means in the given order with every neighbouring pair's CIs apart: reproduced; in order
-    with some overlapping (or undefined, one seed): same order."""
-    if any(r is None for r in rows):
-        return Verdict.NOT_MEASURED
-    means = [float(r["mean"]) for r in rows]
-    if not all(a > b for a, b in itertools.pairwise(means)):
-        return Verdict.NOT_REPRODUCED
-    lows = [float(r["ci_low"]) if r["ci_low"] else float("nan") for r in rows]
-    highs = [float(r["ci_high"]) if r["ci_high"] else float("nan") for r in rows]
-    separated = all(
-        lo > hi for lo, hi in zip(lows, highs[1:], strict=False)
-    )  # NaN (one seed) compares False
-    return Verdict.REPRODUCED if separated else Verdict.OVERLAP
 
 
 def _get(sweep: Sweep | None, **match) -> dict | None:
@@ -148,7 +76,8 @@ def sarsa_reaches_170(d: Sweep | None) -> list[Claim]:
                 id="sarsa-5x4y-170" + ("-gamma0.99" if variant else ""),
                 statement="Sarsa 5x4y reaches 170+",
                 paper="170+ (the authors' logs ~179; their own greedy evaluation 161)",
-                measure="best 100-episode training block (each seed's best, mean over seeds); reproduced at >= 170",
+                measure="best 100-episode training block (each seed's best, mean over seeds); "
+                "reproduced at >= 170",
                 ours=ours,
                 verdict=at_least(block, 170),
                 variant=variant,
@@ -178,8 +107,9 @@ def naive_barely_beats_random(d: Sweep | None) -> list[Claim]:
             reason=""
             if naive is None or block is None
             else (
-                f"the naive table's best 100-episode training block is {block:.1f} and its greedy score "
-                f"{float(naive['mean']):.1f}: at 10,000 episodes it learns to land, unlike the paper's curve"
+                f"the naive table's best 100-episode training block is {block:.1f} and its greedy "
+                f"score {float(naive['mean']):.1f}: at 10,000 episodes it learns to land, unlike "
+                "the paper's curve"
             ),
         )
     ]
@@ -218,7 +148,7 @@ def dqn_widths(h: Sweep | None, ablation: Sweep | None) -> list[Claim]:
     """The paper's DQN (preset paper) at each width on the paper's measure; the tuned preset as a
     labelled variant on the same measure."""
     measure = (
-        f"best rolling-100 training mean (each seed's best, mean over seeds); reproduced within "
+        "best rolling-100 training mean (each seed's best, mean over seeds); reproduced within "
         f"{DQN_MARGIN} of the paper's"
     )
     out = []
@@ -226,7 +156,8 @@ def dqn_widths(h: Sweep | None, ablation: Sweep | None) -> list[Claim]:
         row = _get(h, dqn__hidden=units, preset="paper")
         tuned = _get(h, dqn__hidden=units, preset="fast (tuned)")
         common = {
-            "statement": f"DQN {units.split(',')[0]} hidden units: rolling-100 training mean {paper}",
+            "statement": f"DQN {units.split(',')[0]} hidden units: rolling-100 training mean "
+            f"{paper}",
             "paper": str(paper),
             "measure": measure,
         }
@@ -259,8 +190,8 @@ def _dqn_reason(h, row, tuned, ablation) -> str:
     text = divergence(h, row)
     if text and tuned is not None:
         text += (
-            f"; the tuned preset (target network, Double DQN, Huber loss, 8 envs, 4 x 128 per update) "
-            f"scores {float(tuned['mean']):.1f} greedy at the same width"
+            "; the tuned preset (target network, Double DQN, Huber loss, 8 envs, 4 x 128 per "
+            f"update) scores {float(tuned['mean']):.1f} greedy at the same width"
         )
     return text + "; " + reasons.target_network_ablation(ablation) if text else ""
 
@@ -331,15 +262,16 @@ def noise_order(s: dict[str, Sweep]) -> list[Claim]:
                 id=f"noise-{sd}-sarsa",
                 statement=f"Noise sd {sd}: POMDP > vanilla > retrained (Sarsa)",
                 paper="POMDP > vanilla > retrained",
-                measure="greedy scores in that order; reproduced when neighbouring 95% CIs are apart too",
+                measure="greedy scores in that order; reproduced when neighbouring 95% CIs are "
+                "apart too",
                 ours="; ".join(
                     f"{v} {score(r)}"
                     for v, r in zip(("POMDP (authors' belief)", "vanilla", "retrained"), rows)
                 ),
                 verdict=in_order(*rows),
                 context=(
-                    f"improved POMDP (belief over the x bins) {_short(agents['improved POMDP'])}; Kalman filter "
-                    f"{_short(agents['Kalman filter'])}"
+                    f"improved POMDP (belief over the x bins) {_short(agents['improved POMDP'])}; "
+                    f"Kalman filter {_short(agents['Kalman filter'])}"
                 )
                 if no
                 else "",
@@ -370,7 +302,8 @@ def random_forces(s: dict[str, Sweep]) -> list[Claim]:
         id="forces-table",
         statement="Vanilla Sarsa 5x4y under each regular force: the authors' table",
         paper=" / ".join(str(AUTHORS_FORCE[f]) for f in regular),
-        measure="greedy score per regime; reproduced when every regime is within 15 points of the authors'",
+        measure="greedy score per regime; reproduced when every regime is within 15 points of the "
+        "authors'",
         ours="; ".join(
             f"{f} {mean(r):.1f} ({mean(r) - AUTHORS_FORCE[f]:+.1f})"
             for f, r in regular.items()
@@ -397,7 +330,8 @@ def random_forces(s: dict[str, Sweep]) -> list[Claim]:
         id="forces-shape",
         statement="Regular forces cost little, medium and large a lot (vanilla Sarsa)",
         paper="see the table below",
-        measure="greedy score; reproduced when every regular regime is within 30 of clean and medium and "
+        measure="greedy score; reproduced when every regular regime is within 30 of clean and "
+        "medium and "
         "large are 30 below the regulars",
         ours="; ".join(f"{f} {mean(r):.0f}" for f, r in vanilla.items() if r)
         + (f"; clean {mean(clean):.0f}" if clean else "")
@@ -423,11 +357,12 @@ def _force_gap(fo: Sweep | None, regular: dict, clean: dict | None) -> str:
         float(r["ci_low"]) <= AUTHORS_FORCE[f] <= float(r["ci_high"]) for f, r in regular.items()
     )
     return (
-        f"of the average gap ({ours_mean - theirs_mean:+.1f}), {clean_mean - AUTHORS_CLEAN_GREEDY:+.1f} is the "
-        f"clean table's (ours {clean_mean:.1f} greedy, the authors' greedy evaluation {AUTHORS_CLEAN_GREEDY}) and "
-        f"{ours - theirs:+.1f} the forces': the regular forces change our score by {ours:+.1f} on average, the "
-        f"authors' table sits {theirs:+.1f} above their clean evaluation; the authors' value lies inside our 95% CI "
-        f"over seeds in {inside} of 4 regimes"
+        f"of the average gap ({ours_mean - theirs_mean:+.1f}), "
+        f"{clean_mean - AUTHORS_CLEAN_GREEDY:+.1f} is the clean table's (ours {clean_mean:.1f} "
+        f"greedy, the authors' greedy evaluation {AUTHORS_CLEAN_GREEDY}) and {ours - theirs:+.1f} "
+        f"the forces': the regular forces change our score by {ours:+.1f} on average, the authors' "
+        f"table sits {theirs:+.1f} above their clean evaluation; the authors' value lies inside "
+        f"our 95% CI over seeds in {inside} of 4 regimes"
         + (
             "; the gamma 0.99 variant's table scores "
             + ", ".join(f"{float(r['mean']):.1f}" for r in variant)

@@ -16,17 +16,12 @@ from pathlib import Path
 
 from jaxlander.env.seeding import final_eval_seed
 from jaxlander.io import atomic_write_text
-from jaxlander.sweep.claims import (
-    AUTHORS_FORCE,
-    VARIANT_AGENT,
-    VOCABULARY,
-    Claim,
-    Verdict,
-    paper_claims,
-)
+from jaxlander.sweep.claims import VARIANT_AGENT, paper_claims
 from jaxlander.sweep.display import interval_text
 from jaxlander.sweep.measures import PAPER_SARSA_EPISODES, Sweep, load_sweeps, score
 from jaxlander.sweep.outputs import provenance_digest
+from jaxlander.sweep.paper_values import AUTHORS_FORCE
+from jaxlander.sweep.verdicts import VOCABULARY, Claim, Verdict
 
 
 def claim_row(c: Claim) -> str:
