@@ -32,10 +32,14 @@ SWEEP_HELP = {
     "failure": "engine failure p = 0.2 x Sarsa and DQN, vanilla and retrained",
     "combined": "noise 0.05 + failure 0.2 + regular_11, vanilla and retrained",
     "paper": "the six above, sarsa-ablation, dqn-ablation and robust, then results/REPORT.md",
-    "sarsa-full": "Sarsa at 10,000 episodes, gamma 0.95 and 0.99: clean, noise, failure (not in paper)",
-    "sarsa-ablation": "Sarsa 5x4y vs 7x5y, one setting changed: gamma, envs per seed, epsilon (part of paper)",
-    "dqn-ablation": "the paper's DQN at 128 units with and without a target network (part of paper)",
-    "robust": "beyond the paper: a generalist DQN over a mixture of conditions vs the specialists (part of paper)",
+    "sarsa-full": "Sarsa at 10,000 episodes, gamma 0.95 and 0.99: clean, noise, failure (not in "
+    "paper)",
+    "sarsa-ablation": "Sarsa 5x4y vs 7x5y, one setting changed: gamma, envs per seed, epsilon "
+    "(part of paper)",
+    "dqn-ablation": "the paper's DQN at 128 units with and without a target network (part of "
+    "paper)",
+    "robust": "beyond the paper: a generalist DQN over a mixture of conditions vs the specialists "
+    "(part of paper)",
 }
 SWEEP_NAMES = tuple(SWEEP_HELP)
 FILE_SWEEPS = tuple(n for n in SWEEP_NAMES if n != "paper")  # the names with a file of their own
@@ -57,7 +61,8 @@ class UnknownSweep(ValueError):
 
 
 def is_path(name: str) -> bool:
-    """NAME names a file (a .toml, a path with a folder, or a file that exists), not a sweep name."""
+    """NAME names a file (a .toml, a path with a folder, or a file that exists), not a sweep
+    name."""
     return name.endswith(".toml") or "/" in name or Path(name).is_file()
 
 
@@ -67,8 +72,8 @@ def sweep_path(name: str) -> Path:
         path = SWEEPS_DIR / f"{name}.toml"
         if not path.is_file():
             raise UnknownSweep(
-                f"sweep {name!r} is one of jaxlander's but its file {path} is missing; "
-                f"the installation is incomplete (reinstall jaxlander)"
+                f"sweep {name!r} is one of jaxlander's but its file {path} is missing; the "
+                "installation is incomplete (reinstall jaxlander)"
             )
         return path
     if is_path(name):
@@ -81,8 +86,8 @@ def sweep_path(name: str) -> Path:
             )
         return path
     raise UnknownSweep(
-        f"unknown sweep {name!r}; valid names: {', '.join(SWEEP_NAMES)}, "
-        f"or the path of a .toml sweep file"
+        f"unknown sweep {name!r}; valid names: {', '.join(SWEEP_NAMES)}, or the path of a .toml "
+        "sweep file"
     )
 
 

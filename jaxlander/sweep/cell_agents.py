@@ -3,8 +3,9 @@
 A train cell (results/SWEEP/cells/HASH/) keeps one agent per training seed in agents/seedK.npz
 and its settings, label and budget in cell.json. `cell_source` reads them into an AgentSource
 labelled with the cell's label (the sweep's own label for that hash in its summary.csv, else
-the one in cell.json; after the algorithm's name unless it names it), the condition it trained in, its training budget (Sarsa episodes per
-seed, DQN env steps per seed) and the sweep and hash it came from.
+the one in cell.json; after the algorithm's name unless it names it), the condition it trained
+in, its training budget (Sarsa episodes per seed, DQN env steps per seed) and the sweep and hash
+it came from.
 """
 
 from __future__ import annotations
@@ -26,8 +27,8 @@ def _record(folder: Path) -> dict:
         raise CellSourceError(f"{folder}: no such folder (a cell is results/SWEEP/cells/HASH)")
     if not (folder / CELL_FILE).is_file():
         raise CellSourceError(
-            f"{folder} is not a sweep cell: it has no {CELL_FILE} "
-            f"(a cell is results/SWEEP/cells/HASH)"
+            f"{folder} is not a sweep cell: it has no {CELL_FILE} (a cell is "
+            "results/SWEEP/cells/HASH)"
         )
     try:
         return json.loads((folder / CELL_FILE).read_text(encoding="utf-8"))

@@ -125,8 +125,8 @@ def dqn_step_units(config: dict, step_factor: float = 1.0) -> float:
 
 # A Sarsa vector step has a fixed cost (one jitted update call and the Python around it) that
 # the envs of a seed share: 5x4y for 10,000 episodes took 4478 s with 1 env per seed against
-# 600-630 s with 16 (one cell per core; the two in different sessions), 7.3x = 1 + 15 * 0.42. So at 16 envs per
-# seed (the unit) 42% of an episode's cost is that shared part.
+# 600-630 s with 16 (one cell per core; the two in different sessions), 7.3x = 1 + 15 * 0.42.
+# So at 16 envs per seed (the unit) 42% of an episode's cost is that shared part.
 SARSA_SHARED_AT_16 = 0.42
 
 
@@ -220,8 +220,8 @@ def resolve_cell(flat: dict, seeds, point: dict | None = None) -> CellSpec:
     for name in sections:
         if name not in SECTIONS and name not in ALGORITHMS:
             raise SettingsError(
-                f"unknown section {name!r} (key {name}.{next(iter(sections[name]))}); "
-                f"sections: {', '.join([*SECTIONS, *ALGORITHMS])}"
+                f"unknown section {name!r} (key {name}.{next(iter(sections[name]))}); sections: "
+                f"{', '.join([*SECTIONS, *ALGORITHMS])}"
             )
     kind = top.get("kind", "train")
     if "algorithm" not in top:
@@ -256,8 +256,8 @@ def resolve_cell(flat: dict, seeds, point: dict | None = None) -> CellSpec:
             )
         if agent.policy != "greedy":
             raise SettingsError(
-                f"agent.policy {agent.policy!r} is for kind = 'evaluate'; train cells "
-                f"evaluate greedily"
+                f"agent.policy {agent.policy!r} is for kind = 'evaluate'; train cells evaluate "
+                "greedily"
             )
     else:
         src_flat = {

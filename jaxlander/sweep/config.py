@@ -24,7 +24,7 @@
                       y = 170                            a reference line, or
                       values = { regular_00 = 159 }      markers at x categories (scores only)
                       hue = "vanilla"                    the bars the markers sit on (scores)
-                      group = "5x4y"                     the curve whose colour a line takes (curves)
+                      group = "5x4y"                     the curve whose colour it takes (curves)
                     Without --quick, every x category, hue, group and label named must be in the
                     figure, and under any budget each cell drawn must have a spot of its own: two
                     cells on one (x, hue) of a scores figure, or on one curve, are refused
@@ -126,9 +126,9 @@ class SweepSpec:
                     break
             else:
                 raise SweepConfigError(
-                    f"{self.path}: exclude[{i}] {ex} matches no cell of the grid; its keys are settings "
-                    f"(e.g. kind, sarsa.gamma) or axis names ({', '.join(a.name for a in axes)}) with one of "
-                    f"that axis's labels"
+                    f"{self.path}: exclude[{i}] {ex} matches no cell of the grid; its keys are "
+                    "settings (e.g. kind, sarsa.gamma) or axis names "
+                    f"({', '.join(a.name for a in axes)}) with one of that axis's labels"
                 )
 
     def cells(self, seeds, *, quick: bool = False) -> list[CellSpec]:
@@ -175,8 +175,8 @@ def _value_label(value) -> str:
 def _axis(path, name: str, values) -> Axis:
     if not isinstance(values, list) or not values:
         raise SweepConfigError(
-            f"{path}: [grid] {name} must be a non-empty array of values or of "
-            f"tables, got {values!r}"
+            f"{path}: [grid] {name} must be a non-empty array of values or of tables, got "
+            f"{values!r}"
         )
     tables = [isinstance(v, dict) for v in values]
     if any(tables) and not all(tables):
@@ -212,8 +212,8 @@ def _check_figures(path, figures) -> tuple[dict, ...]:
                     FIGURE_KEYS[key] if isinstance(FIGURE_KEYS[key], tuple) else (FIGURE_KEYS[key],)
                 )
                 raise SweepConfigError(
-                    f"{path}: figures[{i}].{key} must be "
-                    f"{' or '.join(k.__name__ for k in kinds)}, got {value!r}"
+                    f"{path}: figures[{i}].{key} must be {' or '.join(k.__name__ for k in kinds)}, "
+                    f"got {value!r}"
                 )
         if fig.get("type") not in FIGURE_TYPES or "name" not in fig:
             raise SweepConfigError(
@@ -248,15 +248,15 @@ def _check_figure_shape(where: str, fig: dict) -> None:
         per_seed = [k for k in ("panel", "hue", "ylim") if k in fig] + (["x"] if "x" in fig else [])
         if per_seed and not fig.get("seeds"):
             raise SweepConfigError(
-                f"{where}: {', '.join(per_seed)} of a curves figure draw each seed "
-                f"as its own line: set seeds = true"
+                f"{where}: {', '.join(per_seed)} of a curves figure draw each seed as its own "
+                "line: set seeds = true"
             )
     else:
         given = [k for k in CURVES_ONLY if k in fig]
         if given:
             raise SweepConfigError(
-                f"{where}: {', '.join(given)} {'is' if len(given) == 1 else 'are'} "
-                f"for curves figures only"
+                f"{where}: {', '.join(given)} {'is' if len(given) == 1 else 'are'} for curves "
+                "figures only"
             )
 
 
@@ -298,8 +298,8 @@ def _check_paper_entry(where: str, entry, figure_type: str) -> None:
         )
     if figure_type == "scores" and "group" in entry:
         raise SweepConfigError(
-            f"{where}: group is for curves figures; a scores figure places "
-            f"markers with values and hue"
+            f"{where}: group is for curves figures; a scores figure places markers with values and "
+            "hue"
         )
 
 

@@ -44,7 +44,8 @@ def _axis_lines(axis, quick_axis) -> list[str]:
         width = max(len(label) for label in axis.labels)
         for label, values in zip(axis.labels, axis.values):
             lines.append(
-                f"    {label:<{width}}  {', '.join(f'{k} = {_value(v)}' for k, v in values.items())}"
+                f"    {label:<{width}}  "
+                f"{', '.join(f'{k} = {_value(v)}' for k, v in values.items())}"
             )
     if quick_axis is not None:
         lines.append(f"    with --quick: {', '.join(quick_axis.labels)}")
@@ -130,10 +131,12 @@ def paper_help() -> str:
         for q in total:
             total[q] += counts[q]
         lines.append(
-            f"  {name:<15} {counts[False]:>3} cells (--quick: {counts[True]:>2})  {SWEEP_HELP[name]}"
+            f"  {name:<15} {counts[False]:>3} cells (--quick: {counts[True]:>2})  "
+            f"{SWEEP_HELP[name]}"
         )
     lines += [
-        f"  {'':<15} {total[False]:>3} cells in all (--quick: {total[True]}); shared cells run once",
+        f"  {'':<15} {total[False]:>3} cells in all (--quick: {total[True]}); shared cells run "
+        f"once",
         "",
         f"Each sweep's grid and budgets: {PROG} NAME --help.",
         "",

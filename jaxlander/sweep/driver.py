@@ -107,9 +107,9 @@ def _start_line(plans: list[SweepPlan], out: Path, options: SweepOptions, cache)
         else ""
     )
     return (
-        f"sweep{'s' * (len(plans) > 1)} {names} -> {display_path(out)}: "
-        f"seeds {list(options.seeds)}, {options.where.executor} executor, "
-        f"{options.where.workers} worker(s){reusing}"
+        f"sweep{'s' * (len(plans) > 1)} {names} -> {display_path(out)}: seeds "
+        f"{list(options.seeds)}, {options.where.executor} executor, {options.where.workers} "
+        f"worker(s){reusing}"
     )
 
 

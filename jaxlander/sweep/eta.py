@@ -4,11 +4,11 @@ Cells differ in cost by orders of magnitude (a 10,000-episode Sarsa table agains
 evaluation), and the scheduler starts the longest first, so cells per second says little.
 Instead, `CellSpec.cost` (a rough relative cost, in units meant to take about the same time in
 every kind of cell) is calibrated into seconds by the cells that have finished: per group (kind,
-algorithm and training budget), shrunk toward the rate over all finished cells while a group has few of its own,
-and pulled up by running cells already past their expected time. The cells still to run are then
-laid out on the workers the way the scheduler runs them (first come, first served in the order
-submitted; an evaluate cell only once its source has finished; a running cell has its elapsed
-time behind it), and the ETA is when the last one ends.
+algorithm and training budget), shrunk toward the rate over all finished cells while a group
+has few of its own, and pulled up by running cells already past their expected time. The cells
+still to run are then laid out on the workers the way the scheduler runs them (first come,
+first served in the order submitted; an evaluate cell only once its source has finished; a
+running cell has its elapsed time behind it), and the ETA is when the last one ends.
 
 How close that gets depends on how much the cells of a group vary (tests/test_eta.py replays
 committed sweeps' cell times, and synthetic sweeps with that spread): once 10% of the work is
@@ -33,7 +33,8 @@ from dataclasses import dataclass
 
 # The share of a 10,000-episode Sarsa cell's training time behind it after each twentieth of its
 # episodes: its env steps so far over all of them (a Sarsa episode's cost is its steps), the
-# mean over the 17 committed paper-budget Sarsa cells (sd at most 0.03; tests/data/paper_budget_cells.py).
+# mean over the 17 committed paper-budget Sarsa cells (sd at most 0.03;
+# tests/data/paper_budget_cells.py).
 SARSA_TIME_AT_EPISODES = (
     0.019,
     0.053,

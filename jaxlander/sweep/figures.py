@@ -37,7 +37,8 @@ def figure_cells(fig: dict, cells) -> list:
 
 
 def category(view: dict, key: str | list | None) -> str:
-    """A cell's value of a figure key as drawn: a key's setting, or several keys' joined by " / "."""
+    """A cell's value of a figure key as drawn: a key's setting, or several keys' joined by
+    " / "."""
     if not key:
         return ""
     if isinstance(key, list):
@@ -72,9 +73,9 @@ def check_marks(fig: dict, cells, where: str) -> None:
     for at, labels in on.items():
         if len(labels) > 1:
             raise SweepConfigError(
-                f"{where} ({fig['name']}) draws {len(labels)} cells on one spot ({_spot_words(fig, at)}): "
-                f"{', '.join(repr(lb) for lb in labels)}; one mark must be one result: narrow its `where` "
-                f"or add a key to its `hue` that tells them apart"
+                f"{where} ({fig['name']}) draws {len(labels)} cells on one spot "
+                f"({_spot_words(fig, at)}): {', '.join(repr(lb) for lb in labels)}; one mark must "
+                "be one result: narrow its `where` or add a key to its `hue` that tells them apart"
             )
 
 
@@ -112,17 +113,17 @@ def check_paper_names(spec, cells) -> None:
                 if missing:
                     key = "values" if what == "x" else what
                     raise SweepConfigError(
-                        f"{spec.path}: figures[{i}] ({fig['name']}).paper[{j}].{key} names {missing}, "
-                        f"not in the figure; it has {what} {cats[what]}"
+                        f"{spec.path}: figures[{i}] ({fig['name']}).paper[{j}].{key} names "
+                        f"{missing}, not in the figure; it has {what} {cats[what]}"
                     )
         unknown = [
             k for k in fig.get("labels", {}) if k not in cats["x"] + cats["hue"] + cats["panel"]
         ]
         if unknown:
             raise SweepConfigError(
-                f"{spec.path}: figures[{i}] ({fig['name']}).labels names {unknown}, "
-                f"not an x category, hue or panel of the figure; it has x {cats['x']}, "
-                f"hue {cats['hue']}, panel {cats['panel']}"
+                f"{spec.path}: figures[{i}] ({fig['name']}).labels names {unknown}, not an x "
+                f"category, hue or panel of the figure; it has x {cats['x']}, hue {cats['hue']}, "
+                f"panel {cats['panel']}"
             )
 
 

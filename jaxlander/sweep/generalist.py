@@ -1,4 +1,5 @@
-"""REPORT.md's section on sweep robust: the generalist DQN against the best specialist per condition.
+"""REPORT.md's section on sweep robust: the generalist DQN against the best specialist per
+condition.
 
 Reads sweep robust's summary rows (one per condition x variant: the generalist attempts, the DQN
 trained clean, the DQN retrained in the condition) and says, per condition, whether the chosen
@@ -165,7 +166,8 @@ def training_rows(folder: Path, rows: list[dict]) -> list[str]:
     from jaxlander.env.mixture import ConditionMixture
 
     lines = [
-        "| attempt | hidden | env steps per seed | episodes per seed | train wall time (s, all seeds) | "
+        "| attempt | hidden | env steps per seed | episodes per seed | train wall time (s, all "
+        "seeds) | "
         "training mixture | train cell |",
         "|---|---|---|---|---|---|---|",
     ]
@@ -190,17 +192,18 @@ def training_rows(folder: Path, rows: list[dict]) -> list[str]:
 
 
 def section(rows: list[dict], folder: Path | None = None) -> list[str]:
-    """The Markdown lines of REPORT.md's generalist section (nothing when sweep robust has no rows)."""
+    """The Markdown lines of REPORT.md's generalist section (nothing when sweep robust has no
+    rows)."""
     generalist = chosen(rows)
     if generalist is None:
         return []
     table = _by_condition(rows)
     lines = [
-        f"The generalist is the attempt with the highest mean over the conditions inside its training "
-        f"mixture: **{generalist}**. Each condition's best specialist is the better of the fast DQN 128 "
-        f"trained clean and the one retrained in that condition (sweeps forces, noise, failure, combined and "
-        f"hidden, and robust itself for the three conditions outside the mixture, which only that "
-        f"specialist trained in). Greedy, 100 held-out episodes per "
+        "The generalist is the attempt with the highest mean over the conditions inside its "
+        f"training mixture: **{generalist}**. Each condition's best specialist is the better of "
+        "the fast DQN 128 trained clean and the one retrained in that condition (sweeps forces, "
+        "noise, failure, combined and hidden, and robust itself for the three conditions outside "
+        "the mixture, which only that specialist trained in). Greedy, 100 held-out episodes per "
         f"seed, mean over seeds [95% CI].",
         "",
         "| condition | generalist | best specialist | margin | verdict |",
@@ -208,8 +211,8 @@ def section(rows: list[dict], folder: Path | None = None) -> list[str]:
     ]
     for v in versus(rows, generalist):
         lines.append(
-            f"| {v.condition} | {v.generalist.text()} | {SPECIALISTS[v.specialist]}: {v.best.text()} | "
-            f"{v.margin:+.1f} | {v.verdict} |"
+            f"| {v.condition} | {v.generalist.text()} | {SPECIALISTS[v.specialist]}: "
+            f"{v.best.text()} | {v.margin:+.1f} | {v.verdict} |"
         )
     lines += ["", "| target | met | measured |", "|---|---|---|"]
     lines += [

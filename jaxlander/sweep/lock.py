@@ -1,4 +1,5 @@
-"""One sweep at a time per output folder: OUT/.sweep.lock, holding the running sweep's pid and command.
+"""One sweep at a time per output folder: OUT/.sweep.lock, holding the running sweep's pid and
+command.
 
 The lock is an exclusive flock(2) on that file, so the kernel releases it the moment its
 process dies, however it dies: a lock file left behind by a killed run is stale, and the next
@@ -65,8 +66,8 @@ class SweepLock:
                 os.close(fd)
                 holder = self.read_holder()
                 raise SweepBusy(
-                    f"another sweep is writing {self.folder} ({_describe(holder)}); wait for "
-                    f"it to finish or stop it, or give this one another --out"
+                    f"another sweep is writing {self.folder} ({_describe(holder)}); wait for it to "
+                    "finish or stop it, or give this one another --out"
                 ) from None
             try:
                 same = os.fstat(fd).st_ino == os.stat(self.path).st_ino
@@ -78,8 +79,8 @@ class SweepLock:
         stale = self.read_holder()
         if stale:  # we hold the flock, so its writer is gone (killed before it could remove it)
             self.log(
-                f"taking over the stale lock {self.path} left by a sweep that is no longer "
-                f"running ({_describe(stale)})"
+                f"taking over the stale lock {self.path} left by a sweep that is no longer running "
+                f"({_describe(stale)})"
             )
         record = json.dumps({"pid": os.getpid(), "command": self.command}) + "\n"
         try:

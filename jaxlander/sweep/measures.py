@@ -78,7 +78,8 @@ def score(row: dict | None) -> str:
     lo, hi = row["ci_low"], row["ci_high"]
     ci = f" [{float(lo):.1f}, {float(hi):.1f}]" if lo and hi else ""
     return (
-        f"{float(row['mean']):.1f}{ci} (n={row['n_seeds']} seeds: {row['seeds'].replace(';', ',')}; "
+        f"{float(row['mean']):.1f}{ci} "
+        f"(n={row['n_seeds']} seeds: {row['seeds'].replace(';', ',')}; "
         f"{row['eval.episodes']} ep/seed){row.get('budget_note', '')}"
     )
 

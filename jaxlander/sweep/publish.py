@@ -19,7 +19,8 @@ class PublishError(ValueError):
 
 
 def cell_origin(cell_dir: Path, seed: int) -> dict:
-    """The header fields that say where seed `seed`'s agent of the train cell in `cell_dir` came from."""
+    """The header fields that say where seed `seed`'s agent of the train cell in `cell_dir` came
+    from."""
     from jaxlander.provenance import recorded_path
 
     try:
@@ -28,8 +29,8 @@ def cell_origin(cell_dir: Path, seed: int) -> dict:
         raise PublishError(f"{cell_dir}: not a finished sweep cell (cell.json: {exc})") from None
     if record.get("kind") != "train":
         raise PublishError(
-            f"{cell_dir}: a {record.get('kind')!r} cell holds no agents of its own; "
-            f"publish its source train cell"
+            f"{cell_dir}: a {record.get('kind')!r} cell holds no agents of its own; publish its "
+            "source train cell"
         )
     if seed not in record.get("seeds", []):
         raise PublishError(
@@ -50,7 +51,8 @@ def cell_origin(cell_dir: Path, seed: int) -> dict:
 
 
 def publish(cell_dir: Path, seed: int, out: Path) -> Path:
-    """Write seed `seed`'s agent of `cell_dir` to `out` with its origin in the header; returns the path."""
+    """Write seed `seed`'s agent of `cell_dir` to `out` with its origin in the header; returns
+    the path."""
     from jaxlander.agents.saved import read_agent_file, save_agent
 
     origin = cell_origin(cell_dir, seed)

@@ -17,7 +17,8 @@ TIME_LIMIT = 1000  # LunarLander-v3's TimeLimit: an episode this long hovered un
 
 
 def greedy_lengths(folder: Path, row: dict | None) -> tuple[float, float] | None:
-    """(mean greedy episode length, share cut off by the time limit) of a cell, from its evals.csv."""
+    """(mean greedy episode length, share cut off by the time limit) of a cell, from its
+    evals.csv."""
     if row is None:
         return None
     path = folder / "cells" / row["hash"] / "evals.csv"
@@ -35,7 +36,10 @@ def _lengths_text(folder: Path, row: dict | None, what: str) -> str:
     if got is None:
         return ""
     mean_len, cut = got
-    return f"{what}: greedy episodes last {mean_len:.0f} steps on average, {cut:.0%} cut off at {TIME_LIMIT}"
+    return (
+        f"{what}: greedy episodes last {mean_len:.0f} steps on average, {cut:.0%} cut off at "
+        f"{TIME_LIMIT}"
+    )
 
 
 def table_facts(sweep, row, variant_row) -> str:
@@ -45,12 +49,14 @@ def table_facts(sweep, row, variant_row) -> str:
     if row is None:
         return "the faithful 5x4y cell has not run"
     parts = [
-        f"its greedy score is {float(row['mean']):.1f} (the authors' own greedy evaluation gave 161)",
+        f"its greedy score is {float(row['mean']):.1f} "
+        "(the authors' own greedy evaluation gave 161)",
         _lengths_text(sweep.folder, row, "faithful gamma 0.95"),
     ]
     if variant_row is not None:
         parts.append(
-            f"the same scheme with gamma 0.99 (labelled variant) scores {float(variant_row['mean']):.1f} "
+            "the same scheme with gamma 0.99 (labelled variant) scores "
+            f"{float(variant_row['mean']):.1f} "
             + _lengths_text(sweep.folder, variant_row, "with").removeprefix("with: ")
         )
     return "; ".join(p for p in parts if p)
@@ -67,9 +73,10 @@ def ranking(named_rows: dict[str, dict | None], leader: str) -> str:
     lead, top = rows[leader], rows[best]
     overlap = float(lead["ci_high"]) >= float(top["ci_low"])
     return (
-        f"{best} leads {leader} by {float(top['mean']) - float(lead['mean']):.1f} points; the 95% CIs "
-        f"{'overlap' if overlap else 'do not overlap'} ({leader} [{float(lead['ci_low']):.1f}, "
-        f"{float(lead['ci_high']):.1f}], {best} [{float(top['ci_low']):.1f}, {float(top['ci_high']):.1f}]), "
+        f"{best} leads {leader} by {float(top['mean']) - float(lead['mean']):.1f} points; the 95% "
+        f"CIs {'overlap' if overlap else 'do not overlap'} ({leader} [{float(lead['ci_low']):.1f}, "
+        f"{float(lead['ci_high']):.1f}], {best} [{float(top['ci_low']):.1f}, "
+        f"{float(top['ci_high']):.1f}]), "
         + ("so 3 seeds do not resolve the ranking" if overlap else "a measured difference")
     )
 
@@ -103,7 +110,8 @@ def failure_cost(
     ]
     if variant_row is not None:
         parts.append(
-            f"the gamma 0.99 variant's table scores {float(variant_row['mean']):.1f} under the same failure"
+            f"the gamma 0.99 variant's table scores {float(variant_row['mean']):.1f} "
+            "under the same failure"
         )
     return "; ".join(p for p in parts if p) or "no evals.csv to measure"
 
@@ -113,9 +121,9 @@ def _half_width(row: dict) -> float | None:
 
 
 def noise_order(sd: str, clean_row, agents: dict[str, dict | None]) -> str:
-    """Why the noisy-x ordering (belief > vanilla > retrained) missed: what the noise costs the clean
-    table, what each belief agent gains over vanilla, and whether those gains exceed the seed spread.
-    `agents` maps a name to its summary row, "vanilla" and "retrained" among them."""
+    """Why the noisy-x ordering (belief > vanilla > retrained) missed: what the noise costs the
+    clean table, what each belief agent gains over vanilla, and whether those gains exceed the
+    seed spread. `agents` maps a name to its summary row, "vanilla" and "retrained" among them."""
     vanilla = agents.get("vanilla")
     if vanilla is None:
         return "the vanilla evaluation has not run"
@@ -142,7 +150,8 @@ def noise_order(sd: str, clean_row, agents: dict[str, dict | None]) -> str:
             parts.append(
                 f"the largest of these ({biggest:.1f}) is "
                 + ("smaller" if biggest < min(widths) else "not smaller")
-                + f" than every 95% CI half-width (from {min(widths):.1f} to {max(widths):.1f}), so "
+                + " than every 95% CI half-width "
+                + f"(from {min(widths):.1f} to {max(widths):.1f}), so "
                 + (
                     "3 seeds do not resolve the belief agents from vanilla"
                     if biggest < min(widths)
@@ -152,7 +161,8 @@ def noise_order(sd: str, clean_row, agents: dict[str, dict | None]) -> str:
     retrained = agents.get("retrained")
     if retrained is not None:
         parts.append(
-            f"retrained scores {float(retrained['mean']):.1f}, {v - float(retrained['mean']):.1f} below vanilla"
+            f"retrained scores {float(retrained['mean']):.1f}, "
+            f"{v - float(retrained['mean']):.1f} below vanilla"
         )
     return "; ".join(parts)
 
@@ -168,15 +178,16 @@ def target_network_ablation(ablation) -> str:
         return "the target-network cell of sweep dqn-ablation has not run yet"
     every = target.get("dqn.target_update", "?")
     return (
-        f"ablation (sweep dqn-ablation, 128 units): the paper's DQN with only a target network added "
-        f"(copied every {every} gradient steps) scores {score(target)} greedy, "
-        f"against {score(faithful)} without; {divergence(ablation, target)}"
+        "ablation (sweep dqn-ablation, 128 units): the paper's DQN with only a target network "
+        f"added (copied every {every} gradient steps) scores {score(target)} greedy, against "
+        f"{score(faithful)} without; {divergence(ablation, target)}"
     )
 
 
 def stopped_on_solving(sweep, row, window: int = 100) -> str:
-    """Why a run that stops once a greedy evaluation reaches 200 has a low training mean: where it
-    stopped, what its last `window` training episodes averaged, and its saved agent's greedy score."""
+    """Why a run that stops once a greedy evaluation reaches 200 has a low training mean: where
+    it stopped, what its last `window` training episodes averaged, and its saved agent's greedy
+    score."""
     returns, steps = seed_column(sweep, row), seed_column(sweep, row, "env_steps")
     if not returns or not steps:
         return ""
@@ -184,7 +195,7 @@ def stopped_on_solving(sweep, row, window: int = 100) -> str:
     at_end = np.mean([float(r[-window:].mean()) for r in returns.values()])
     return (
         f"it stops once a greedy evaluation reaches 200: after {episodes:,.0f} training episodes "
-        f"({np.mean([float(v[-1]) for v in steps.values()]):,.0f} env steps) per seed on average, when its "
-        f"last {window} training episodes (epsilon-greedy, as trained) average {at_end:.1f}; the saved "
-        f"agent's greedy score is {score(row)}"
+        f"({np.mean([float(v[-1]) for v in steps.values()]):,.0f} env steps) per seed on average, "
+        f"when its last {window} training episodes (epsilon-greedy, as trained) average "
+        f"{at_end:.1f}; the saved agent's greedy score is {score(row)}"
     )

@@ -172,8 +172,8 @@ class AgentSettings:
                 load_object(POLICIES[self.policy])
             except (ModuleNotFoundError, AttributeError) as exc:
                 raise ValueError(
-                    f"policy {self.policy!r} needs {POLICIES[self.policy]}, which is not "
-                    f"available ({exc})"
+                    f"policy {self.policy!r} needs {POLICIES[self.policy]}, which is not available "
+                    f"({exc})"
                 ) from None
 
 
@@ -278,8 +278,8 @@ def check_type(value, tp, key: str):
             except SettingsError:
                 pass
         raise SettingsError(
-            f"{key} must be {' or '.join(_type_name(a) for a in args if a is not type(None))}, "
-            f"got {value!r}"
+            f"{key} must be {' or '.join(_type_name(a) for a in args if a is not type(None))}, got "
+            f"{value!r}"
         )
     if origin is typing.Literal:
         if value not in args:
