@@ -213,17 +213,18 @@ def build_config(algorithm: str, values: dict):
     return build_algorithm_config(algorithm, values)
 
 
-def resolve_cell(flat: dict, seeds, point: dict | None = None) -> CellSpec:
-    """Validate a flat settings dict by building every config object; SettingsError if bad."""
-    top, sections = split_sections(flat)
-    _check_top(top)
+def _check_sections(sections: dict[str, dict]) -> None:
     for name in sections:
         if name not in SECTIONS and name not in ALGORITHMS:
             raise SettingsError(
                 f"unknown section {name!r} (key {name}.{next(iter(sections[name]))}); sections: "
                 f"{', '.join([*SECTIONS, *ALGORITHMS])}"
             )
-    kind = top.get("kind", "train")
+
+
+def _algorithm_config(top: dict, sections: dict[str, dict]) -> tuple[str, object, dict]:
+    """(algorithm, its config, its trainer options); the other algorithms' sections are checked
+    too (a typo in their budgets)."""
     if "algorithm" not in top:
         raise SettingsError(f"missing key 'algorithm'; one of {list(ALGORITHMS)}")
     algorithm = top["algorithm"]
@@ -235,6 +236,37 @@ def resolve_cell(flat: dict, seeds, point: dict | None = None) -> CellSpec:
             except SettingsError as exc:
                 if "not available" not in str(exc):
                     raise
+    return algorithm, config, options
+
+
+def _check_train_cell(sections: dict[str, dict], agent: AgentSettings) -> None:
+    if "trained_in" in sections:
+        raise SettingsError("trained_in.* is for kind = 'evaluate' (a train cell trains in env.*)")
+    if agent.policy != "greedy":
+        raise SettingsError(
+            f"agent.policy {agent.policy!r} is for kind = 'evaluate'; train cells evaluate greedily"
+        )
+
+
+def _source_cell(flat: dict, sections: dict[str, dict], seeds: tuple) -> CellSpec:
+    """The train cell an evaluate cell reads its agents from: its settings, trained in
+    `trained_in`."""
+    src_flat = {
+        k: v
+        for k, v in flat.items()
+        if not k.startswith(("env.", "trained_in.", "agent.")) and k not in ("kind", "label")
+    }
+    src_flat.update({f"env.{k}": v for k, v in sections.get("trained_in", {}).items()})
+    return resolve_cell(src_flat, seeds)
+
+
+def resolve_cell(flat: dict, seeds, point: dict | None = None) -> CellSpec:
+    """Validate a flat settings dict by building every config object; SettingsError if bad."""
+    top, sections = split_sections(flat)
+    _check_top(top)
+    _check_sections(sections)
+    kind = top.get("kind", "train")
+    algorithm, config, options = _algorithm_config(top, sections)
     env = build_dataclass(EnvSettings, sections.get("env", {}), "env")
     evals = build_dataclass(EvalSettings, sections.get("eval", {}), "eval")
     agent = build_dataclass(AgentSettings, sections.get("agent", {}), "agent")
@@ -250,23 +282,9 @@ def resolve_cell(flat: dict, seeds, point: dict | None = None) -> CellSpec:
     }
     source = None
     if kind == "train":
-        if "trained_in" in sections:
-            raise SettingsError(
-                "trained_in.* is for kind = 'evaluate' (a train cell trains in env.*)"
-            )
-        if agent.policy != "greedy":
-            raise SettingsError(
-                f"agent.policy {agent.policy!r} is for kind = 'evaluate'; train cells evaluate "
-                "greedily"
-            )
+        _check_train_cell(sections, agent)
     else:
-        src_flat = {
-            k: v
-            for k, v in flat.items()
-            if not k.startswith(("env.", "trained_in.", "agent.")) and k not in ("kind", "label")
-        }
-        src_flat.update({f"env.{k}": v for k, v in sections.get("trained_in", {}).items()})
-        source = resolve_cell(src_flat, seeds)
+        source = _source_cell(flat, sections, seeds)
         settings.update(agent=config_dict(agent), source=source.hash)
     label = top.get("label") or default_label(kind, algorithm, env, trained_in, agent)
     return CellSpec(

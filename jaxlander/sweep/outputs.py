@@ -228,6 +228,14 @@ def cell_origin(cell, record: dict, now: dict | None, earlier: dict | None, run:
     }
 
 
+def _origin_counts(now: dict[str, dict | None]) -> dict[str, int]:
+    """How many of a run's cells it computed, reused (copied) and found present."""
+    return {
+        kind: sum(1 for o in now.values() if o and o["origin"] == kind)
+        for kind in ("computed", "reused", "present")
+    }
+
+
 def write_provenance(
     out: Path,
     spec,
@@ -251,23 +259,19 @@ def write_provenance(
     previous = read_provenance(path)
     runs = earlier_runs(previous)
     origins_before = _earlier_origins(previous)
-    index = len(runs)
     now = {c.hash: stats.origin(c.hash, store) for c in cells}
     origins = {
-        c.hash: cell_origin(c, records[c.hash], now[c.hash], origins_before.get(c.hash), index)
+        c.hash: cell_origin(c, records[c.hash], now[c.hash], origins_before.get(c.hash), len(runs))
         for c in cells
     }
-    count = {
-        kind: sum(1 for o in now.values() if o and o["origin"] == kind)
-        for kind in ("computed", "reused", "present")
-    }
+    count = _origin_counts(now)
     if (
         "runs" in previous
         and count["present"] == len(cells)
         and set(origins) == set(origins_before)
         and previous.get("cells_missing", 0) == missing
-    ):
-        return path  # a run that found every cell already here produced nothing: no history entry
+    ):  # a run that found every cell already here produced nothing: no history entry
+        return path
     run = provenance(
         sweep_file=str(spec.path),
         seeds=list(seeds),
@@ -284,16 +288,9 @@ def write_provenance(
             c.hash: stats.cell_seconds[c.hash] for c in cells if c.hash in stats.cell_seconds
         },
     )
-    return atomic_write_json(
-        path,
-        {
-            **run,
-            "sweep": spec.name,
-            "time_by_kind": time_by_kind(cells, records),
-            "runs": [*runs, run],
-            "cell_origins": origins,
-        },
-    )
+    kinds = time_by_kind(cells, records)
+    body = {**run, "sweep": spec.name, "time_by_kind": kinds, "runs": [*runs, run]}
+    return atomic_write_json(path, {**body, "cell_origins": origins})
 
 
 def provenance_digest(prov: dict) -> dict:

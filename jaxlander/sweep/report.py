@@ -145,18 +145,7 @@ def write_report(root, names=None, out: Path | None = None) -> Path:
     missing = [n for n in (names or PAPER_SWEEPS) if n not in sweeps]  # sarsa-full is optional
     if missing:
         lines += [f"Not run yet: {', '.join(missing)}.", ""]
-    lines += [
-        "## Provenance",
-        "",
-        "| sweep | git revision | seeds | quick | wall time (s) | command |",
-        "|---|---|---|---|---|---|",
-    ]
-    for name, sw in sweeps.items():
-        p = provenance_digest(sw.provenance)
-        lines.append(
-            f"| {name} | `{p.get('git_revision', '?')}` | {p.get('seeds')} | {p.get('quick')} | "
-            f"{p.get('wall_time_s')} | `{p.get('command', '?')}` |"
-        )
+    lines += provenance_section(sweeps)
     lines += ["", "## Claims", "", *claims_table(claims)]
     lines += [
         "",
@@ -172,10 +161,39 @@ def write_report(root, names=None, out: Path | None = None) -> Path:
         "evals.csv, the labelled variants and the ablation beside the faithful cell).",
         "",
     ]
+    lines += [*misses(claims), "", VARIANTS, *training_runs_section(root)]
     lines += [
-        *misses(claims),
+        *generalist_lines(sweeps.get("robust")),
+        "## Robustness matrix: every saved agent under every condition",
         "",
-        VARIANTS,
+        *robustness_table(root),
+        "",
+    ]
+    lines += figures_section(sweeps, root) + every_cell_section(sweeps)
+    path = out or root / "REPORT.md"
+    atomic_write_text(path, "\n".join(lines) + "\n")
+    return path
+
+
+def provenance_section(sweeps: dict[str, Sweep]) -> list[str]:
+    """Each sweep's revision, seeds, budget, wall time and command."""
+    lines = [
+        "## Provenance",
+        "",
+        "| sweep | git revision | seeds | quick | wall time (s) | command |",
+        "|---|---|---|---|---|---|",
+    ]
+    for name, sw in sweeps.items():
+        p = provenance_digest(sw.provenance)
+        lines.append(
+            f"| {name} | `{p.get('git_revision', '?')}` | {p.get('seeds')} | {p.get('quick')} | "
+            f"{p.get('wall_time_s')} | `{p.get('command', '?')}` |"
+        )
+    return lines
+
+
+def training_runs_section(root: Path) -> list[str]:
+    return [
         "## Training runs outside the sweeps",
         "",
         "These `train` runs came before or beside the sweeps; each links to its provenance. Their "
@@ -183,29 +201,28 @@ def write_report(root, names=None, out: Path | None = None) -> Path:
         f"{PAPER_SARSA_EPISODES:,} episodes says reduced, and its score is not the paper's claim "
         "(the sweeps' cells are). 'Evaluated on' is read from each run's evaluation.json: runs "
         "made before the one evaluation rule played every seed's agent on eval seed 0 and were "
-        "not rerun (seed 0's score is the same under "
-        "both rules).",
+        "not rerun (seed 0's score is the same under both rules).",
         "",
         *training_runs_table(root),
         "",
-        *generalist_lines(sweeps.get("robust")),
-        "## Robustness matrix: every saved agent under every condition",
-        "",
-        *robustness_table(root),
-        "",
-        "## Figures",
-        "",
     ]
+
+
+def figures_section(sweeps: dict[str, Sweep], root: Path) -> list[str]:
+    """Every sweep's PNG figures, linked relative to the report."""
+    lines = ["## Figures", ""]
     for name, sw in sweeps.items():
         for png in sorted(sw.folder.glob("*.png")):
             rel = png.relative_to(root)
             lines += [f"### {name}: {png.stem}", "", f"![{name} {png.stem}]({rel.as_posix()})", ""]
-    lines += ["## Every cell", ""]
+    return lines
+
+
+def every_cell_section(sweeps: dict[str, Sweep]) -> list[str]:
+    lines = ["## Every cell", ""]
     for name, sw in sweeps.items():
         lines += [f"### {name}", "", *all_rows_table(sw), ""]
-    path = out or root / "REPORT.md"
-    atomic_write_text(path, "\n".join(lines) + "\n")
-    return path
+    return lines
 
 
 def training_runs_table(root: Path) -> list[str]:
