@@ -16,6 +16,7 @@ import hashlib
 import json
 from dataclasses import dataclass, field
 
+from jaxlander.sweep.cost_model import cost_figures
 from jaxlander.sweep.schema import (
     ALGORITHMS,
     KINDS,
@@ -67,34 +68,21 @@ class CellSpec:
         )
 
 
-# Cost units per seed of each part of a cell, chosen so that one unit takes about the same time
-# in every kind of cell (about 65 us on the 2-core reference machine; measured from the cells
-# of the committed paper sweep, tests/data/paper-cell-times.csv): a Sarsa training episode,
-# a random agent's (short) episode, a greedy evaluation episode. The ETA (eta.py) calibrates
-# units to seconds per kind as cells finish.
-COST_UNITS = {"sarsa_episode": 300.0, "random_episode": 15.0, "eval_episode": 450.0}
-# A DQN env step: the step itself, its share of one act call per vector step, and its share of
-# one update call every train_every vector steps (a fixed dispatch cost plus one unit per
-# gradient step of 64 samples). The `fast` preset (8 envs, an update every 2 vector steps of
-# 4 x 128) comes to 2.7 units; the `paper` preset (1 env, an update of 1 x 64 every step) to
-# 19.6, since per-call costs are not shared: it measured 5.7 ms per env step for one seed.
-DQN_STEP_UNITS = {"env_step": 1.0, "act_call": 1.6, "update_call": 16.0, "grad_step_64": 1.0}
-
-
-# A random force makes a cell dearer: a pushed lander stays awake in Box2D (each step costs
-# more) and medium and large forces make the greedy and learning episodes longer (more steps).
-# 10,000-episode Sarsa 5x4y cells, retrained under each force: 1686-1764 s under the regular
-# ones (18.4-19.6 M env steps), 2644 s under medium (25.5 M), 2315 s under large (22.6 M), against
-# 600-630 s clean (18.4 M). The regular cells and the clean ones ran in different sessions; medium,
-# large and regular_11 ran in one (1 worker, the other core busy).
-FORCE_STEP_FACTOR = 2.8
-FORCE_REGIME_FACTOR = {"medium": 2644 / 1729, "large": 2315 / 1729}  # over the regular forces' mean
+# The cost model: cost units per seed of each part of a cell (a Sarsa training episode, a random
+# agent's episode, a greedy evaluation episode, a DQN env step), chosen so that one unit takes
+# about the same time in every kind of cell, and how much a random force and a Sarsa table's envs
+# per seed change them. Its figures are data, measured from the committed cells
+# (sweeps/cost_model.json, cost_model.py); the ETA (eta.py) calibrates units to seconds per kind
+# as cells finish.
 
 
 def _force_step_factor(force: str) -> float:
+    """A pushed lander stays awake in Box2D (each step costs more), and medium and large forces
+    make the greedy and learning episodes longer (more steps)."""
     if force == "none":
         return 1.0
-    return FORCE_STEP_FACTOR * FORCE_REGIME_FACTOR.get(force, 1.0)
+    figures = cost_figures()
+    return figures.force_step_factor * figures.force_regime_factor.get(force, 1.0)
 
 
 def env_step_factor(env: dict | None) -> float:
@@ -115,24 +103,23 @@ def env_step_factor(env: dict | None) -> float:
 
 
 def dqn_step_units(config: dict, step_factor: float = 1.0) -> float:
-    """Cost units of one DQN env step per seed under `config` (DQNConfig's defaults: fast)."""
-    u = DQN_STEP_UNITS
+    """Cost units of one DQN env step per seed under `config` (DQNConfig's defaults: fast): the
+    step itself, its share of one act call per vector step, and its share of one update call
+    every train_every vector steps (a fixed dispatch cost plus one unit per gradient step of 64
+    samples)."""
+    u = cost_figures().dqn_step_units
     envs, every = config.get("envs_per_seed", 8), config.get("train_every", 2)
     grad = config.get("grad_steps", 4) * config.get("batch_size", 128) / 64
     update = (u["update_call"] + u["grad_step_64"] * grad) / (envs * every)
     return u["env_step"] * step_factor + u["act_call"] / envs + update
 
 
-# A Sarsa vector step has a fixed cost (one jitted update call and the Python around it) that
-# the envs of a seed share: 5x4y for 10,000 episodes took 4478 s with 1 env per seed against
-# 600-630 s with 16 (one cell per core; the two in different sessions), 7.3x = 1 + 15 * 0.42.
-# So at 16 envs per seed (the unit) 42% of an episode's cost is that shared part.
-SARSA_SHARED_AT_16 = 0.42
-
-
 def sarsa_env_share(envs_per_seed: int) -> float:
-    """Cost of a Sarsa episode with `envs_per_seed` envs per seed, relative to 16 envs."""
-    return 1.0 - SARSA_SHARED_AT_16 + SARSA_SHARED_AT_16 * 16 / envs_per_seed
+    """Cost of a Sarsa episode with `envs_per_seed` envs per seed, relative to 16 envs: a vector
+    step has a fixed cost (one jitted update call and the Python around it) that the envs of a
+    seed share."""
+    shared = cost_figures().sarsa_shared_at_16
+    return 1.0 - shared + shared * 16 / envs_per_seed
 
 
 def cost_parts(
@@ -145,14 +132,15 @@ def cost_parts(
 ) -> tuple[float, float]:
     """(training, final evaluation) cost units of a cell."""
     units, f = 0.0, env_step_factor(env)
+    units_of = cost_figures().cost_units
     if kind == "train":
         if algorithm == "dqn":
             units = dqn_step_units(config, f) * config.get("total_steps", 100_000)
         else:
-            units = COST_UNITS[f"{algorithm}_episode"] * config.get("episodes", 100) * f
+            units = units_of[f"{algorithm}_episode"] * config.get("episodes", 100) * f
             if algorithm == "sarsa":
                 units *= sarsa_env_share(config.get("envs_per_seed", 16))
-    return n_seeds * units, n_seeds * COST_UNITS["eval_episode"] * eval_episodes * f
+    return n_seeds * units, n_seeds * units_of["eval_episode"] * eval_episodes * f
 
 
 def cell_cost(

@@ -31,32 +31,13 @@ from __future__ import annotations
 import heapq
 from dataclasses import dataclass
 
+from jaxlander.sweep.cost_model import cost_figures
+
 # The share of a 10,000-episode Sarsa cell's training time behind it after each twentieth of its
 # episodes: its env steps so far over all of them (a Sarsa episode's cost is its steps), the
-# mean over the 17 committed paper-budget Sarsa cells (sd at most 0.03;
-# tests/data/paper_budget_cells.py).
-SARSA_TIME_AT_EPISODES = (
-    0.019,
-    0.053,
-    0.095,
-    0.142,
-    0.191,
-    0.245,
-    0.299,
-    0.354,
-    0.409,
-    0.464,
-    0.519,
-    0.574,
-    0.629,
-    0.682,
-    0.737,
-    0.789,
-    0.842,
-    0.894,
-    0.947,
-    1.0,
-)
+# mean over the 17 committed paper-budget Sarsa cells (sd at most 0.03), measured from their
+# returns.csv into sweeps/cost_model.json (cost_model.py).
+SARSA_TIME_AT_EPISODES = cost_figures().sarsa_time_at_episodes
 CURVES = {"linear": None, "sarsa": SARSA_TIME_AT_EPISODES}
 # A running cell predicts its own end once this share of its time is behind it: the Sarsa curve's
 # spread there (sd 0.005 at 1.9%) is already smaller than the 1.5-3x between cost-unit rates of
