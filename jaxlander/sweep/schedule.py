@@ -20,7 +20,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from jaxlander.sweep.display import display_path, interval_text
+from jaxlander.sweep.display import display_path, episodes_text, interval_text
 from jaxlander.sweep.executors import make_executor
 from jaxlander.sweep.run import cell_payload
 from jaxlander.sweep.store import CellStore, find_elsewhere
@@ -362,24 +362,6 @@ def _eta_text(eta) -> str:
     if left is None:
         return "ETA once a cell has finished or reported"
     return f"ETA {format_duration(left)}, {eta.work_done(now):.0%} of the work done"
-
-
-def episodes_text(record: dict) -> str:
-    """'trained 20 episodes per seed, evaluated 10 per seed' (training and evaluation apart)."""
-    seeds = max(len(record.get("seeds", ())), 1)
-    per_seed = record.get("train_episodes_per_seed")
-    train = int(record.get("train_episodes", 0))
-    evals = int(record.get("eval_episodes", 0))
-    ev = f"{evals // seeds}" if evals % seeds == 0 else f"{evals / seeds:.1f} (mean)"
-    if record.get("kind") == "evaluate" or (not train and not per_seed):
-        return f"no training (evaluates trained agents), evaluated {ev} episodes per seed"
-    if per_seed and min(per_seed) != max(per_seed):
-        tr = f"{min(per_seed)}-{max(per_seed)}"
-    elif per_seed:
-        tr = f"{per_seed[0]}"
-    else:
-        tr = f"{train // seeds}" if train % seeds == 0 else f"{train / seeds:.1f} (mean)"
-    return f"trained {tr} episodes per seed, evaluated {ev} per seed"
 
 
 def _report(job: Job, record: dict, stats: RunStats, eta, bar, log) -> None:
