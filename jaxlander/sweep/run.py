@@ -137,52 +137,65 @@ def _evals_csv(evals: dict) -> str:
     return csv_text(["seed", "episode", "return", "length"], rows)
 
 
-def run_cell(payload: dict) -> dict[str, bytes]:
-    """Train and/or evaluate one cell; its files as {relative path: bytes}."""
-    from jaxlander.analysis.outputs import evaluation_summary, returns_csv
+def _train_cell(payload: dict, start: float) -> tuple[dict, dict[str, bytes], dict]:
+    """A train cell's agents {seed: agent}, its files (returns.csv, agents/) and record fields."""
+    from jaxlander.analysis.outputs import returns_csv
     from jaxlander.sweep.cells import build_config
 
-    start, cpu_start = time.perf_counter(), time.process_time()
     settings, seeds = payload["settings"], payload["seeds"]
-    files: dict[str, bytes] = {}
+    config, _ = build_config(payload["algorithm"], settings["config"])
+    report = ProgressFile(payload["progress_file"], start) if payload.get("progress_file") else None
+    result = train(
+        payload["algorithm"],
+        config,
+        seeds,
+        EnvSettings(**settings["env"]).make_env_kwargs(),
+        settings["train_options"],
+        on_progress=report,
+    )
+    agents = {run.seed: run.agent for run in result.runs}
+    # returns.csv gets the condition columns under a mixture
+    files = {"returns.csv": returns_csv(result).encode()}
+    for seed, agent in agents.items():
+        files[f"agents/seed{seed}.npz"] = _agent_bytes(agent)
+    fields = dict(
+        train_wall_time_s=result.wall_time_s,
+        env_steps=result.env_steps,
+        train_episodes=int(sum(r.episodes.ret.size for r in result.runs)),
+        train_episodes_per_seed=[int(r.episodes.ret.size) for r in result.runs],
+        train_config=result.config,
+        backend=result.backend,
+        train_extra=result.extra,
+    )
+    return agents, files, fields
+
+
+def _source_cell_agents(payload: dict) -> dict:
+    """An evaluate cell's agents: its source cell's, wrapped in the cell's policy if it has one."""
+    settings = payload["settings"]
+    agents = {int(s): _load_agent_bytes(b) for s, b in payload["source_agents"].items()}
+    policy = POLICIES[settings["agent"]["policy"]]
+    if policy is not None:
+        wrap = load_object(policy)
+        agents = {s: wrap(a, EnvSettings(**settings["env"])) for s, a in agents.items()}
+    return agents
+
+
+def run_cell(payload: dict) -> dict[str, bytes]:
+    """Train and/or evaluate one cell; its files as {relative path: bytes}."""
+    from jaxlander.analysis.outputs import evaluation_summary
+
+    start, cpu_start = time.perf_counter(), time.process_time()
     record = {
         k: payload[k] for k in ("hash", "kind", "algorithm", "label", "point", "settings", "seeds")
     }
     if payload["kind"] == "train":
-        config, _ = build_config(payload["algorithm"], settings["config"])
-        report = (
-            ProgressFile(payload["progress_file"], start) if payload.get("progress_file") else None
-        )
-        result = train(
-            payload["algorithm"],
-            config,
-            seeds,
-            EnvSettings(**settings["env"]).make_env_kwargs(),
-            settings["train_options"],
-            on_progress=report,
-        )
-        agents = {run.seed: run.agent for run in result.runs}
-        # returns.csv gets the condition columns under a mixture
-        files["returns.csv"] = returns_csv(result).encode()
-        for seed, agent in agents.items():
-            files[f"agents/seed{seed}.npz"] = _agent_bytes(agent)
-        record.update(
-            train_wall_time_s=result.wall_time_s,
-            env_steps=result.env_steps,
-            train_episodes=int(sum(r.episodes.ret.size for r in result.runs)),
-            train_episodes_per_seed=[int(r.episodes.ret.size) for r in result.runs],
-            train_config=result.config,
-            backend=result.backend,
-            train_extra=result.extra,
-        )
+        agents, files, fields = _train_cell(payload, start)
+        record.update(fields)
     else:
-        agents = {int(s): _load_agent_bytes(b) for s, b in payload["source_agents"].items()}
-        policy = POLICIES[settings["agent"]["policy"]]
-        if policy is not None:
-            wrap = load_object(policy)
-            agents = {s: wrap(a, EnvSettings(**settings["env"])) for s, a in agents.items()}
+        agents, files = _source_cell_agents(payload), {}
         record.update(train_episodes=0, env_steps=0)
-    evals = _evaluate_all(agents, settings)
+    evals = _evaluate_all(agents, payload["settings"])
     files["evals.csv"] = _evals_csv(evals).encode()
     summary = evaluation_summary(evals)
     record.update(
