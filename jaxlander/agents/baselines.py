@@ -1,4 +1,6 @@
-"""The uniform random agent: the paper's floor (gymnasium's heuristic controller is env/heuristic.py)."""
+"""The uniform random agent: the paper's floor.
+
+gymnasium's hand-written controller, the other reference, is env/heuristic.py."""
 
 from __future__ import annotations
 

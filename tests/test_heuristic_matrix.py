@@ -5,16 +5,7 @@ from __future__ import annotations
 
 import csv
 
-import numpy as np
-
-from jaxlander.analysis.heuristic import HeuristicController, main
-
-
-def test_the_controller_gives_one_discrete_action_per_observation():
-    obs = np.zeros((3, 8), dtype=np.float32)
-    actions = HeuristicController().act(obs)
-    assert actions.shape == (3,) and actions.dtype == np.int64
-    assert set(actions.tolist()) <= {0, 1, 2, 3}
+from jaxlander.analysis.heuristic_matrix import main
 
 
 def test_a_run_writes_one_matrix_entry_per_condition_on_each_seeds_episodes(tmp_path):

@@ -1,14 +1,15 @@
 """gymnasium's hand-written LunarLander controller under every test condition: a reference row.
 
-python -m jaxlander.analysis.heuristic --out DIR [--conditions a,b] [--seeds 0-2] [--episodes 100]
+python -m jaxlander.analysis.heuristic_matrix --out DIR [--conditions a,b] [--seeds 0-2]
+    [--episodes 100]
 
-The controller (gymnasium.envs.box2d.lunar_lander.heuristic) is a PD law on the observation,
-tuned by hand for the clean env; it needs no training and sees what an agent sees (the noisy x
-where there is noise). Under a condition where this controller and every trained agent fall
-short, the shortfall says something about the condition, not only about the agents. It plays
-the evaluation protocol of the robustness matrix (evaluate_row): for each "seed" S, 100 greedy
-episodes on evaluation seed S, the episodes a trained agent of training seed S plays, so its
-entries sit beside the generalist's (seeds 0-2) episode for episode.
+The controller (env/heuristic.py: gymnasium's lunar_lander.heuristic, batched) is a PD law on
+the observation, tuned by hand for the clean env; it needs no training and sees what an agent
+sees (the noisy x where there is noise). Under a condition where this controller and every
+trained agent fall short, the shortfall says something about the condition, not only about the
+agents. It plays the evaluation protocol of the robustness matrix (evaluate_row): for each
+"seed" S, 100 greedy episodes on evaluation seed S, the episodes a trained agent of training
+seed S plays, so its entries sit beside the generalist's (seeds 0-2) episode for episode.
 """
 
 from __future__ import annotations
@@ -16,9 +17,6 @@ from __future__ import annotations
 import argparse
 import sys
 import time
-from types import SimpleNamespace
-
-import numpy as np
 
 from jaxlander.analysis.robustness import (
     ABOUT,
@@ -31,21 +29,10 @@ from jaxlander.analysis.robustness import (
 LABEL = "gymnasium heuristic controller (hand-written, no training)"
 
 
-class HeuristicController:
-    """An agent-like object for `evaluate`: one discrete action per observation."""
-
-    kind = "heuristic"
-    _env = SimpleNamespace(unwrapped=SimpleNamespace(continuous=False))  # all it reads of its env
-
-    def act(self, obs: np.ndarray) -> np.ndarray:
-        from gymnasium.envs.box2d.lunar_lander import heuristic
-
-        # (n_envs,) ints; a loop over sub-envs, since gymnasium's controller takes one state
-        return np.array([heuristic(self._env, o) for o in obs], dtype=np.int64)
-
-
 def heuristic_rows(conditions: dict[str, dict], seeds, episodes: int, log=print) -> list[dict]:
-    controller = HeuristicController()
+    from jaxlander.env.heuristic import HeuristicAgent
+
+    controller = HeuristicAgent()
     about = {**{column: "" for column in ABOUT}, "source": "controller", "path": ""}
     rows = []
     for name, condition in conditions.items():
@@ -67,7 +54,7 @@ def _seeds(text: str) -> list[int]:
 
 def parse_args(argv):
     p = argparse.ArgumentParser(
-        prog="python -m jaxlander.analysis.heuristic",
+        prog="python -m jaxlander.analysis.heuristic_matrix",
         description="Score gymnasium's hand-written controller under the robustness matrix's "
         "conditions; writes DIR/robustness.csv, robustness.png and provenance.json.",
     )
