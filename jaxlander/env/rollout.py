@@ -42,6 +42,17 @@ class Episodes(NamedTuple):
     force: np.ndarray | None = None  # (n,) str, a regime name or "none"
 
 
+class EpisodeEnd(NamedTuple):
+    """One finished episode, as the rollout logged it when it ended."""
+
+    group: int  # which population member
+    env: int  # which sub-env
+    ret: float  # undiscounted return
+    length: int  # steps
+    truncated: bool  # ended by the time limit
+    end_step: int  # the group's env steps when it ended
+
+
 class VecRollout:
     """Steps a NEXT_STEP vector env and keeps per-sub-env returns, lengths and episode logs."""
 
@@ -63,7 +74,7 @@ class VecRollout:
         self._prev_done = np.zeros(n, dtype=bool)
         self.group_steps = np.zeros(num_groups, dtype=np.int64)  # real transitions per group
         self.episodes_done = np.zeros(num_groups, dtype=np.int64)
-        self._log: list[tuple] = []  # (group, env, return, length, truncated, end_step) per episode
+        self._log: list[EpisodeEnd] = []  # per finished episode, in the order they ended
         self._conditions: list[tuple] = []  # (noise, failure, force) per episode, beside _log
 
     def step(self, actions: np.ndarray) -> Transition:
@@ -82,7 +93,7 @@ class VecRollout:
             np.add.at(self.episodes_done, groups, 1)
             for i, g in zip(idx, groups):
                 self._log.append(
-                    (g, i, self._ret[i], self._len[i], truncated[i], self.group_steps[g])
+                    EpisodeEnd(g, i, self._ret[i], self._len[i], truncated[i], self.group_steps[g])
                 )
             self._conditions.extend(_conditions(info, idx))
         self._prev_done = done
@@ -93,7 +104,9 @@ class VecRollout:
 
     def episodes(self, group: int | None = None) -> Episodes:
         rows = [
-            (*r, *c) for r, c in zip(self._log, self._conditions) if group is None or r[0] == group
+            (*r, *c)
+            for r, c in zip(self._log, self._conditions)
+            if group is None or r.group == group
         ]
         cols = list(zip(*rows)) if rows else [()] * 9
         return Episodes(
@@ -108,8 +121,17 @@ class VecRollout:
             force=np.array(cols[8], dtype=str),
         )
 
+    @property
+    def num_finished(self) -> int:
+        """Episodes finished so far, all groups together."""
+        return len(self._log)
+
+    def finished(self, start: int = 0, stop: int | None = None) -> list[EpisodeEnd]:
+        """The finished episodes start..stop (by the order they ended), one EpisodeEnd each."""
+        return self._log[start:stop]
+
     def recent_mean_return(self, window: int = 100) -> float:
-        rets = [r[2] for r in self._log[-window:]]
+        rets = [r.ret for r in self._log[-window:]]
         return float(np.mean(rets)) if rets else float("nan")
 
 

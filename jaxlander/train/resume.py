@@ -1,4 +1,5 @@
-"""Resumable training runs: checkpoint cadence, the env replay, Ctrl-C, the non-finite guard, metrics.csv.
+"""Resumable training runs: checkpoint cadence, the env replay, Ctrl-C, the non-finite guard,
+metrics.csv.
 
 Env state. Box2D worlds cannot be serialised, so a checkpoint does not hold the envs: it holds
 the actions every sub-env was given since the run started (int8, one row per vector step).
@@ -301,7 +302,8 @@ class RunDir:
                 "folder can be written"
             )
         return (
-            f"the last good checkpoint, {self.last_good}, is unchanged; once the folder can be written: "
+            f"the last good checkpoint, {self.last_good}, is unchanged; once the folder can be "
+            f"written: "
             f"{resume_hint(self.algorithm, self.path)}"
         )
 
@@ -333,21 +335,21 @@ class RunDir:
 
     def log_episodes(self, rollout, seeds, step_of_run: dict) -> None:
         """metrics.csv rows for the episodes finished since the last call. `step_of_run` holds
-        per-seed arrays (epsilon, td_loss, q_mean: (S,) or None) and run-wide steps_per_s, wall_s."""
-        log = rollout._log
+        per-seed arrays (epsilon, td_loss, q_mean: (S,) or None) and run-wide steps_per_s,
+        wall_s."""
         counts: dict[int, int] = getattr(self, "_counts", None) or {}
         if not counts:  # episode index per seed, from what is already logged
-            for g, *_ in log[: self.logged]:
-                counts[g] = counts.get(g, 0) + 1
-        for g, _env, ret, length, truncated, end_step in log[self.logged :]:
-            g = int(g)
+            for episode in rollout.finished(0, self.logged):
+                counts[int(episode.group)] = counts.get(int(episode.group), 0) + 1
+        for episode in rollout.finished(self.logged):
+            g = int(episode.group)
             row = {
                 "seed": seeds[g],
                 "episode": counts.get(g, 0),
-                "env_steps": int(end_step),
-                "return": f"{ret:.4f}",
-                "length": int(length),
-                "truncated": int(truncated),
+                "env_steps": int(episode.end_step),
+                "return": f"{episode.ret:.4f}",
+                "length": int(episode.length),
+                "truncated": int(episode.truncated),
                 "steps_per_s": f"{step_of_run['steps_per_s']:.0f}",
                 "wall_s": f"{step_of_run['wall_s']:.1f}",
             }
@@ -362,7 +364,7 @@ class RunDir:
                 self.tensorboard.write(row)
             counts[g] = counts.get(g, 0) + 1
         self._counts = counts
-        self.logged = len(log)
+        self.logged = rollout.num_finished
         if self.tensorboard is not None:
             self.tensorboard.flush()
 
