@@ -1,17 +1,20 @@
-"""The DQN trainer's progress bar: env steps per seed, each greedy evaluation as it happens, and
-why training stopped. tqdm is imported only when the bar is on; everything goes to stderr.
+"""The trainers' progress bar: Sarsa's over the population's episodes; DQN's over env steps per
+seed, each greedy evaluation as it happens, and why training stopped. tqdm is imported only
+when the bar is on; everything goes to stderr.
 
-The loop checks its budget and its evaluations every few vector steps, so a seed can step a
+The DQN loop checks its budget and its evaluations every few vector steps, so a seed can step a
 little past `total_steps`; the bar counts each seed's steps up to its stop (its solve, or the
 budget) and never past the total. When training stops the bar ends there, without an ETA,
-saying why: every seed solved, the budget reached, or which seeds did which. Evaluations after the stop (of the final parameters
-of seeds that did not solve) print plain lines below the finished bar.
+saying why: every seed solved, the budget reached, or which seeds did which. Evaluations after
+the stop (of the final parameters of seeds that did not solve) print plain lines below the
+finished bar.
 """
 
 from __future__ import annotations
 
 import math
 import sys
+import time
 
 import numpy as np
 
@@ -41,37 +44,50 @@ def stop_reason(seeds, stop_steps, total_steps: int) -> str:
     )
 
 
-class DQNProgress:
-    """A tqdm bar over env steps per seed (mean over the population), or nothing at all."""
+def counted_steps(group_steps, stop_steps, total: int) -> int:
+    """Mean over seeds of the env steps that count: up to each seed's stop, at most `total`."""
+    per_seed = [
+        min(int(n), total if t is None else int(t))
+        for n, t in zip(np.asarray(group_steps), stop_steps)
+    ]
+    return min(int(np.mean(per_seed)), total)
 
-    def __init__(self, enabled: bool, total_steps: int, label: str):
-        self.total, self.label, self.bar, self.postfix = int(total_steps), label, None, ""
+
+class Progress:
+    """A tqdm bar on stderr over a training budget (env steps, episodes), or nothing at all.
+
+    `unit` and `bar_options` (tqdm's, e.g. mininterval, smoothing) shape the bar."""
+
+    def __init__(self, enabled: bool, total: int, label: str, *, unit: str, **bar_options):
+        self.total, self.label, self.bar, self.postfix = int(total), label, None, ""
         self.enabled = enabled
+        self.started = self.shown_at = time.perf_counter()
         if enabled:
             from tqdm import tqdm
 
-            self.bar = tqdm(
-                total=self.total, unit="step", desc=label, mininterval=1.0, file=sys.stderr
-            )
+            self.bar = tqdm(total=self.total, unit=unit, desc=label, file=sys.stderr, **bar_options)
 
-    def counted(self, group_steps, stop_steps) -> int:
-        """Mean over seeds of the steps that count: up to each seed's stop, at most the total."""
-        per_seed = [
-            min(int(n), self.total if t is None else int(t))
-            for n, t in zip(np.asarray(group_steps), stop_steps)
-        ]
-        return min(int(np.mean(per_seed)), self.total)
+    def elapsed(self) -> float:
+        """Seconds since the bar was made."""
+        return time.perf_counter() - self.started
 
-    def update(self, group_steps, stop_steps, postfix: dict) -> None:
+    def due(self, every_s: float) -> bool:
+        """Whether `every_s` seconds have passed since the bar was last updated."""
+        return time.perf_counter() - self.shown_at >= every_s
+
+    def update(self, done: int, postfix: dict) -> None:
+        """The bar at `done` of its total, `postfix` (name: text) beside it."""
         if self.bar is None:
             return
-        self.bar.n = self.counted(group_steps, stop_steps)
+        self.shown_at = time.perf_counter()
+        self.bar.n = done
         self.postfix = ", ".join(f"{k}={v}" for k, v in postfix.items())
         self.bar.set_postfix_str(self.postfix, refresh=False)
         self.bar.update(0)  # redraw at most every mininterval
 
     def evaluating(self, seed: int, steps: int, episodes: int) -> None:
-        """Before a greedy evaluation: the bar (or, after the stop, a line) says what the pause is."""
+        """Before a greedy evaluation: the bar (or, after the stop, a line) says what the pause
+        is."""
         if self.bar is not None:
             self.bar.set_description_str(
                 f"{self.label}: evaluating seed {seed} ({episodes} greedy episodes)", refresh=True
@@ -98,11 +114,11 @@ class DQNProgress:
         self.bar.write(line, file=sys.stderr)
         self.bar.set_description_str(self.label, refresh=False)
 
-    def stopped(self, group_steps, stop_steps, reason: str) -> None:
-        """End the bar where training stopped: no ETA, the reason beside the counts."""
+    def stopped(self, done: int, reason: str) -> None:
+        """End the bar where training stopped (at `done`): no ETA, the reason beside the counts."""
         if self.bar is None:
             return
-        self.bar.n = self.counted(group_steps, stop_steps)
+        self.bar.n = done
         self.bar.bar_format = "{l_bar}{bar}| {n_fmt}/{total_fmt} [{elapsed}, {rate_fmt}{postfix}]"
         self.bar.set_postfix_str("; ".join(p for p in (reason, self.postfix) if p), refresh=False)
         self.close()
