@@ -15,9 +15,9 @@ one jitted call costs about as much as 4-6 env steps, so E = 16 trains faster.
 
 from __future__ import annotations
 
-import json
 import time
 from dataclasses import asdict, dataclass, field
+from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -27,6 +27,7 @@ from jaxlander.agents.discretize import get_scheme
 from jaxlander.agents.sarsa import (
     EPSILON_SCHEDULES,
     SarsaParams,
+    SarsaState,
     first_input,
     init_state,
     make_population_step,
@@ -39,14 +40,10 @@ from jaxlander.env.options import EnvOptions
 from jaxlander.env.rollout import Episodes, VecRollout
 from jaxlander.env.seeding import population_env_seeds
 from jaxlander.lander import N_ACTIONS
+from jaxlander.train.loop_checkpoints import Health, LoopCheckpoints, checked_seeds, run_meta
+from jaxlander.train.progress import Progress
 from jaxlander.train.result import SeedRun, TrainResult
-from jaxlander.train.resume import (
-    ActionLog,
-    RunDir,
-    TrainingInterrupted,
-    check_replay,
-    replay_actions,
-)
+from jaxlander.train.resume import RunDir
 from jaxlander.train.xla_threads import configure_for_env_loop, pool_threads
 
 DEFAULT_ENVS_PER_SEED = 16
@@ -104,39 +101,6 @@ def _first_episodes(log: Episodes, n: int) -> Episodes:
     return Episodes(*(col[:n] for col in log))
 
 
-class _Progress:
-    """tqdm bar over the population's episodes: mean return of the last 100, env steps/s."""
-
-    def __init__(self, enabled: bool, total: int, label: str):
-        self.bar = None
-        if enabled:
-            from tqdm import tqdm
-
-            self.bar = tqdm(total=total, unit="ep", desc=label, smoothing=0.1)
-        self.t0 = self.last = time.perf_counter()
-        self.n = 0
-
-    def update(self, rollout: VecRollout, episodes: int, env_steps: int):
-        if self.bar is None:  # nothing per step on the hot path when the bar is off
-            return
-        now = time.perf_counter()
-        done = int(np.minimum(rollout.episodes_done, episodes).sum())
-        if now - self.last < 0.5 and done < self.bar.total:
-            return
-        self.last = now
-        self.bar.update(done - self.n)
-        self.n = done
-        self.bar.set_postfix(
-            ret=f"{rollout.recent_mean_return(100):.1f}",
-            sps=f"{env_steps / (now - self.t0):.0f}",
-            refresh=False,
-        )
-
-    def close(self):
-        if self.bar is not None:
-            self.bar.close()
-
-
 def bare_steps_per_second(
     num_envs: int, env_options: dict, steps: int, seed: int = 0, backend: BackendName = "auto"
 ) -> float:
@@ -162,6 +126,31 @@ def _host_epsilon(schedule: str, episodes: np.ndarray) -> np.ndarray:
     return np.asarray(values)[np.sum(episodes[:, None] >= np.asarray(bounds), axis=1)]
 
 
+class SarsaLoop(NamedTuple):
+    """Everything the loop carries from one vector step to the next (what a checkpoint saves,
+    with the rollout's actions), updated with `_replace`."""
+
+    state: SarsaState  # the population's tables, exploration draws, counters
+    inp: np.ndarray  # the next jitted call's input, packed from the last env step (pack)
+    vec_steps: int  # vector env steps taken
+
+
+@dataclass
+class _SarsaRun:
+    """What one training run works with besides its loop state."""
+
+    config: SarsaConfig
+    seeds: tuple[int, ...]
+    backend: str  # the env backend used
+    step: object  # the population's jitted step (compiled before the loop)
+    rollout: VecRollout
+    bar: Progress
+    checkpoints: LoopCheckpoints
+    started: float  # perf_counter at the start of the run (resumed: less the time before)
+    env_s: float = 0.0  # seconds in env.step, this process's part of the loop
+    loop_s: float = 0.0  # seconds in the loop, this process's part
+
+
 def train_sarsa(
     config: SarsaConfig,
     seeds,
@@ -183,110 +172,145 @@ def train_sarsa(
     a RunDir opened with resume=True continues from its checkpoint (resume.py). `on_progress`,
     if given, is called every CHECK_EVERY vector steps with the share of the episodes behind the
     population (a sweep's ETA reads it)."""
-    seeds = tuple(int(s) for s in seeds)
-    if not seeds or len(set(seeds)) != len(seeds):
-        raise ValueError(f"seeds must be distinct ints, got {seeds!r}")
+    seeds = checked_seeds(seeds)
     if not isinstance(envs_per_seed, int) or envs_per_seed < 1:
         raise ValueError(f"envs_per_seed must be an int >= 1, got {envs_per_seed!r}")
     options = EnvOptions.build(**env_options)
     xla = configure_for_env_loop()  # process-wide, if before JAX's first computation
     num_seeds, n = len(seeds), len(seeds) * envs_per_seed
-    scheme = config.scheme_obj
     step = make_population_step(config.params())
-    state = init_state(scheme, seeds, envs_per_seed)
+    state = init_state(config.scheme_obj, seeds, envs_per_seed)
     env = make_vec_env(n, backend=backend, **env_options)
-    requested, backend = backend, getattr(env, "backend_name", "gymnasium")
-    run_meta = {
-        "config": config.as_dict(),
-        "seeds": list(seeds),
-        "envs_per_seed": envs_per_seed,
-        "env_options": options.describe(),
-        "backend": backend,
-    }
-    run_meta = json.loads(json.dumps(run_meta))  # as it reads back from a checkpoint
-    bar = _Progress(progress, total=num_seeds * config.episodes, label=f"sarsa {scheme.name}")
-    t0 = time.perf_counter()
-    loop_start, env_s = time.perf_counter(), 0.0  # this process's part of the loop
+    used = getattr(env, "backend_name", "gymnasium")
+    meta = run_meta(
+        config=config.as_dict(),
+        seeds=list(seeds),
+        envs_per_seed=envs_per_seed,
+        env_options=options.describe(),
+        backend=used,
+    )
+    label, episodes = f"sarsa {config.scheme_obj.name}", num_seeds * config.episodes
+    bar = Progress(progress, episodes, label, unit="ep", smoothing=0.1)
+    loop_start = time.perf_counter()
     try:
         rollout = VecRollout(env, population_env_seeds(seeds, envs_per_seed), num_groups=num_seeds)
-        inp = first_input(rollout.obs, num_seeds)
-        vec_steps, done_before = 0, 0.0
-        actions_log = ActionLog(n) if run_dir is not None else None
-        if run_dir is not None and run_dir.resume:
-            state, inp, vec_steps, done_before, actions_log = _restore(
-                run_dir, run_meta, state, inp, rollout, n
-            )
-        step = step.lower(state, inp).compile()  # compile outside the timed loop
-        t0 = time.perf_counter() - done_before
-        since_check = vec_steps % CHECK_EVERY
+        checkpoints = LoopCheckpoints(run_dir, meta, rollout, seeds)
+        run = _SarsaRun(config, seeds, used, step, rollout, bar, checkpoints, started=loop_start)
+        loop = _start(run, SarsaLoop(state, first_input(rollout.obs, num_seeds), 0))
         loop_start = time.perf_counter()
-        while True:
-            state, actions = step(state, inp)
-            actions = np.asarray(actions).reshape(n)
-            if (rollout.episodes_done >= config.episodes).all():
-                break
-            t_env = time.perf_counter()
-            t = rollout.step(actions)  # the env may execute another action (engine failure);
-            env_s += time.perf_counter() - t_env
-            vec_steps += 1  # the agent learns from the one it chose
-            inp = pack(t.obs, t.reward, t.terminated, t.truncated, t.reset_step, num_seeds)
-            bar.update(rollout, config.episodes, vec_steps * n)
-            if on_progress is not None and vec_steps % CHECK_EVERY == 0:
-                on_progress(
-                    float(np.minimum(rollout.episodes_done, config.episodes).mean())
-                    / config.episodes
-                )
-            if actions_log is None:
-                continue
-            actions_log.append(actions)
-            since_check += 1
-            if since_check == CHECK_EVERY:
-                since_check = 0
-                _check_point(
-                    run_dir,
-                    run_meta,
-                    config,
-                    seeds,
-                    state,
-                    inp,
-                    rollout,
-                    actions_log,
-                    vec_steps,
-                    time.perf_counter() - t0,
-                )
+        loop = _run_episodes(run, loop, on_progress)
     finally:
         loop_s = time.perf_counter() - loop_start
         bar.close()
         env.close()
-    if run_dir is not None:
-        _check_point(
-            run_dir,
-            run_meta,
-            config,
-            seeds,
-            state,
-            inp,
-            rollout,
-            actions_log,
-            vec_steps,
-            time.perf_counter() - t0,
-            final=True,
-        )
-    wall = time.perf_counter() - t0
-    q = np.asarray(jax.device_get(state.q))
-    updates = np.asarray(state.updates)
+    run.loop_s = loop_s
+    if checkpoints.enabled:
+        _check_point(run, loop, final=True)
+    wall = time.perf_counter() - run.started
+    result = _result(run, loop, options, wall=wall, xla=xla)
+    if bench_steps > 0:
+        _add_bench(result.extra, n, env_options, bench_steps, backend)
+    return result
+
+
+def _add_bench(extra: dict, num_envs: int, env_options: dict, steps: int, backend) -> None:
+    """Training vs bare env steps/s: the same vector env stepped `steps` times at random."""
+    bare = bare_steps_per_second(num_envs, env_options, steps, backend=backend)
+    extra.update(
+        bare_env_steps_per_s=bare,
+        bench_steps=steps,
+        train_vs_bare=extra["train_env_steps_per_s"] / bare,
+    )
+
+
+def _start(run: _SarsaRun, fresh: SarsaLoop) -> SarsaLoop:
+    """The first loop state: `fresh`, or, resuming, the newest good checkpoint's; the step
+    compiled outside the timed loop; the clock started (resumed: less the time before)."""
+    loop, before = fresh, 0.0
+    if run.checkpoints.resuming:
+        tree, meta = run.checkpoints.restore(lambda m: {"state": fresh.state, "inp": fresh.inp})
+        loop = SarsaLoop(tree["state"], np.asarray(tree["inp"]), int(meta["vec_steps"]))
+        before = float(meta["wall_s"])
+    run.step = run.step.lower(loop.state, loop.inp).compile()
+    run.started = time.perf_counter() - before
+    return loop
+
+
+def _run_episodes(run: _SarsaRun, loop: SarsaLoop, on_progress) -> SarsaLoop:
+    """Act, learn and step until every seed has its episodes; the check points in between."""
+    episodes, rollout, n = run.config.episodes, run.rollout, run.rollout.num_envs
+    while True:
+        state, actions = run.step(loop.state, loop.inp)
+        loop = loop._replace(state=state)
+        actions = np.asarray(actions).reshape(n)
+        if (rollout.episodes_done >= episodes).all():
+            return loop
+        loop = _env_step(run, loop, actions)
+        _show_progress(run, loop)
+        at_check = loop.vec_steps % CHECK_EVERY == 0
+        if on_progress is not None and at_check:
+            on_progress(float(np.minimum(rollout.episodes_done, episodes).mean()) / episodes)
+        run.checkpoints.record(actions)
+        if run.checkpoints.enabled and at_check:
+            _check_point(run, loop)
+
+
+def _env_step(run: _SarsaRun, loop: SarsaLoop, actions: np.ndarray) -> SarsaLoop:
+    """Step the envs with the chosen actions; the next call's input."""
+    t_env = time.perf_counter()
+    t = run.rollout.step(actions)  # the env may execute another action (engine failure);
+    run.env_s += time.perf_counter() - t_env  # the agent learns from the one it chose
+    inp = pack(t.obs, t.reward, t.terminated, t.truncated, t.reset_step, len(run.seeds))
+    return loop._replace(inp=inp, vec_steps=loop.vec_steps + 1)
+
+
+def _show_progress(run: _SarsaRun, loop: SarsaLoop) -> None:
+    """The bar over the population's episodes: mean return of the last 100, env steps/s."""
+    bar = run.bar
+    if not bar.enabled:  # nothing per step on the hot path when the bar is off
+        return
+    done = int(np.minimum(run.rollout.episodes_done, run.config.episodes).sum())
+    if not bar.due(0.5) and done < bar.total:
+        return
+    env_steps = loop.vec_steps * run.rollout.num_envs
+    ret = f"{run.rollout.recent_mean_return(100):.1f}"
+    bar.update(done, {"ret": ret, "sps": f"{env_steps / bar.elapsed():.0f}"})
+
+
+_finite_rows = jax.jit(lambda q: jnp.isfinite(q).all(axis=(1, 2)))
+
+
+def _check_point(run: _SarsaRun, loop: SarsaLoop, final: bool = False) -> None:
+    """metrics rows, the non-finite guard, then a checkpoint when due (or on Ctrl-C)."""
+    wall = time.perf_counter() - run.started
+    c = run.config
+    eps = _host_epsilon(c.epsilon_schedule, np.minimum(run.rollout.episodes_done, c.episodes))
+    sps = loop.vec_steps * run.rollout.num_envs / max(wall, 1e-9)
+    health = Health(np.asarray(_finite_rows(loop.state.q)), "Q-value", loop.vec_steps)
+    run.checkpoints.check_point(
+        {"epsilon": eps, "steps_per_s": sps},
+        health,
+        lambda: ({"state": loop.state, "inp": loop.inp}, {}),
+        wall=wall,
+        final=final,
+    )
+
+
+def _result(run: _SarsaRun, loop: SarsaLoop, options: EnvOptions, *, wall, xla) -> TrainResult:
+    c, seeds, n = run.config, run.seeds, run.rollout.num_envs
+    envs_per_seed = n // len(seeds)
+    q = np.asarray(jax.device_get(loop.state.q))
+    updates = np.asarray(loop.state.updates)
+    scheme, info = c.scheme_obj, {"episodes": c.episodes, "env_options": options.describe()}
     runs = tuple(
         SeedRun(
             seed=seed,
-            agent=SarsaAgent(
-                q[g],
-                scheme,
-                info={"seed": seed, "episodes": config.episodes, "env_options": options.describe()},
-            ),
-            episodes=_first_episodes(rollout.episodes(g), config.episodes),
+            agent=SarsaAgent(q[g], scheme, info={"seed": seed, **info}),
+            episodes=_first_episodes(run.rollout.episodes(g), c.episodes),
         )
         for g, seed in enumerate(seeds)
     )
+    vec_steps = loop.vec_steps
     extra = {
         "envs_per_seed": envs_per_seed,
         "vector_env_steps": vec_steps,
@@ -295,86 +319,18 @@ def train_sarsa(
         "learned_transitions_per_s": float(updates.sum()) / wall,
         # the share of the loop's time spent stepping the env: training steps/s over the
         # same env stepping the very same actions (no reset-rate bias, unlike bench_steps)
-        "env_step_s": env_s,
-        "env_share": env_s / max(loop_s, 1e-9),
+        "env_step_s": run.env_s,
+        "env_share": run.env_s / max(run.loop_s, 1e-9),
         **xla,
         "xla_pool_threads": pool_threads(),
     }
-    if bench_steps > 0:
-        bare = bare_steps_per_second(n, env_options, bench_steps, backend=requested)
-        extra.update(
-            bare_env_steps_per_s=bare,
-            bench_steps=bench_steps,
-            train_vs_bare=extra["train_env_steps_per_s"] / bare,
-        )
     return TrainResult(
         algorithm="sarsa",
-        config={**config.as_dict(), "envs_per_seed": envs_per_seed},
+        config={**c.as_dict(), "envs_per_seed": envs_per_seed},
         env_options=options.describe(),
         runs=runs,
         wall_time_s=wall,
         env_steps=int(updates.sum()),
-        backend=backend,
+        backend=run.backend,
         extra=extra,
-    )
-
-
-_finite_rows = jax.jit(lambda q: jnp.isfinite(q).all(axis=(1, 2)))
-
-
-def _check_point(
-    run_dir: RunDir,
-    run_meta,
-    config,
-    seeds,
-    state,
-    inp,
-    rollout,
-    actions_log,
-    vec_steps: int,
-    wall: float,
-    final: bool = False,
-) -> None:
-    """metrics rows, the non-finite guard, then a checkpoint when due (or on Ctrl-C)."""
-    eps = _host_epsilon(config.epsilon_schedule, np.minimum(rollout.episodes_done, config.episodes))
-    sps = vec_steps * rollout.num_envs / max(wall, 1e-9)
-    run_dir.log_episodes(rollout, seeds, {"epsilon": eps, "steps_per_s": sps, "wall_s": wall})
-    finite = np.asarray(_finite_rows(state.q))
-    if not finite.all():
-        bad = [seeds[g] for g in np.flatnonzero(~finite)]
-        raise run_dir.nonfinite("Q-value", bad, vec_steps)
-    total = int(rollout.episodes_done.sum())
-    if final or not run_dir.due(total):
-        return
-    meta = {
-        **run_meta,
-        "vec_steps": int(vec_steps),
-        "wall_s": wall,
-        "rollout": {
-            "group_steps": rollout.group_steps.tolist(),
-            "episodes_done": rollout.episodes_done.tolist(),
-        },
-    }
-    path = run_dir.save(
-        {"state": state, "inp": inp, "actions": actions_log.array()}, meta, episodes_total=total
-    )
-    if run_dir.interrupt.requested:
-        raise TrainingInterrupted(path, vec_steps)
-
-
-def _restore(run_dir: RunDir, run_meta: dict, state, inp, rollout, n: int):
-    """Load the newest good checkpoint's state and replay its actions through the fresh rollout."""
-    tree, meta = run_dir.restore(
-        run_meta,
-        lambda m: {"state": state, "inp": inp, "actions": np.zeros((m["vec_steps"], n), np.int8)},
-    )
-    actions = np.asarray(tree["actions"])
-    replay_actions(rollout, actions)
-    check_replay(rollout, meta, run_dir.checkpoint)
-    return (
-        tree["state"],
-        np.asarray(tree["inp"]),
-        int(meta["vec_steps"]),
-        float(meta["wall_s"]),
-        ActionLog(n, actions),
     )
