@@ -1,4 +1,5 @@
-"""DQN as pure functions: train state, TD losses, target network, Double DQN, scan-batched updates.
+"""DQN as pure functions: train state, TD losses, target network, Double DQN, scan-batched
+updates.
 
 `make_learner(spec)` closes over the static settings and returns the pure functions of one
 seed; `make_population(spec)` vmaps them over S seeds and jits each at one boundary (the
@@ -49,7 +50,8 @@ class LearnerSpec:
                 raise ValueError(f"{name} must be an int >= 1, got {v!r}")
         if not isinstance(self.target_update, int) or self.target_update < 0:
             raise ValueError(
-                f"target_update must be an int >= 0 (0 = no target network), got {self.target_update!r}"
+                f"target_update must be an int >= 0 (0 = no target network), "
+                f"got {self.target_update!r}"
             )
         if not 0.0 <= self.gamma <= 1.0:
             raise ValueError(f"gamma must be in [0, 1], got {self.gamma!r}")
@@ -89,6 +91,53 @@ def make_optimizer(spec: LearnerSpec) -> optax.GradientTransformation:
     )
 
 
+def epsilon_greedy(q, key, epsilon):
+    """(E,) int32 actions from Q-values q (E, actions): random with probability epsilon."""
+    k_explore, k_action = jax.random.split(key)
+    explore = jax.random.uniform(k_explore, q.shape[:-1]) < epsilon
+    random_action = jax.random.randint(k_action, q.shape[:-1], 0, N_ACTIONS)
+    return jnp.where(explore, random_action, jnp.argmax(q, axis=-1)).astype(jnp.int32)
+
+
+def _target_after(spec: LearnerSpec, steps, target_params, params):
+    """The target network after gradient step `steps`: a hard copy every `target_update`."""
+    if spec.target_update == 0:
+        return target_params
+    copy = steps % spec.target_update == 0
+    return jax.tree.map(lambda t, p: jnp.where(copy, p, t), target_params, params)
+
+
+def _check_chunk(batch: replay.Batch, valid) -> None:
+    """Shapes and dtypes of an update's chunk; checked while tracing (one seed's shapes under
+    vmap), so free per call."""
+    n = valid.shape[0]
+    chex.assert_shape([batch.obs, batch.next_obs], (n, OBS_DIM))
+    chex.assert_shape([batch.action, batch.reward, batch.terminated], (n,))
+    chex.assert_type([batch.obs, batch.reward], jnp.float32)
+
+
+def _td_target(net: QNetwork, spec: LearnerSpec, params, target_params, batch: replay.Batch):
+    """(B,) the TD targets of a minibatch (no gradient through them)."""
+    bootstrap_params = target_params if spec.target_update > 0 else params
+    next_q = net.apply(bootstrap_params, batch.next_obs)  # (B, actions)
+    if spec.double:
+        best = jnp.argmax(net.apply(params, batch.next_obs), axis=-1)
+        next_v = jnp.take_along_axis(next_q, best[:, None], axis=-1)[:, 0]
+    else:
+        next_v = next_q.max(axis=-1)
+    not_done = 1.0 - batch.terminated.astype(jnp.float32)
+    return jax.lax.stop_gradient(batch.reward + spec.gamma * not_done * next_v)
+
+
+def _td_loss(net: QNetwork, spec: LearnerSpec, params, target_params, batch: replay.Batch):
+    """(mean loss, mean Q(s, a)) of a minibatch; differentiable in `params`."""
+    q = net.apply(params, batch.obs)
+    q_sa = jnp.take_along_axis(q, batch.action[:, None], axis=-1)[:, 0]
+    err = q_sa - _td_target(net, spec, params, target_params, batch)
+    loss = optax.huber_loss(err, delta=1.0) if spec.loss == "huber" else jnp.square(err)
+    return loss.mean(), q_sa.mean()
+
+
 def make_learner(spec: LearnerSpec) -> Learner:
     net = QNetwork(hidden=spec.hidden)
     opt = make_optimizer(spec)
@@ -106,29 +155,10 @@ def make_learner(spec: LearnerSpec) -> Learner:
         )
 
     def act(params, obs, key, epsilon):
-        q = net.apply(params, obs)  # (E, actions)
-        k_explore, k_action = jax.random.split(key)
-        explore = jax.random.uniform(k_explore, q.shape[:-1]) < epsilon
-        random_action = jax.random.randint(k_action, q.shape[:-1], 0, N_ACTIONS)
-        return jnp.where(explore, random_action, jnp.argmax(q, axis=-1)).astype(jnp.int32)
+        return epsilon_greedy(net.apply(params, obs), key, epsilon)
 
-    def td_target(params, target_params, batch: replay.Batch):
-        bootstrap_params = target_params if spec.target_update > 0 else params
-        next_q = net.apply(bootstrap_params, batch.next_obs)  # (B, actions)
-        if spec.double:
-            best = jnp.argmax(net.apply(params, batch.next_obs), axis=-1)
-            next_v = jnp.take_along_axis(next_q, best[:, None], axis=-1)[:, 0]
-        else:
-            next_v = next_q.max(axis=-1)
-        not_done = 1.0 - batch.terminated.astype(jnp.float32)
-        return jax.lax.stop_gradient(batch.reward + spec.gamma * not_done * next_v)
-
-    def loss_fn(params, target_params, batch):
-        q = net.apply(params, batch.obs)
-        q_sa = jnp.take_along_axis(q, batch.action[:, None], axis=-1)[:, 0]
-        err = q_sa - td_target(params, target_params, batch)
-        loss = optax.huber_loss(err, delta=1.0) if spec.loss == "huber" else jnp.square(err)
-        return loss.mean(), q_sa.mean()
+    td_target = functools.partial(_td_target, net, spec)
+    loss_fn = functools.partial(_td_loss, net, spec)
 
     def sgd_step(state: DQNState, key, buffer: replay.ReplayState) -> tuple[DQNState, Metrics]:
         batch = replay.sample(buffer, key, spec.batch_size)
@@ -138,11 +168,7 @@ def make_learner(spec: LearnerSpec) -> Learner:
         updates, opt_state = opt.update(grads, state.opt_state, state.params)
         params = optax.apply_updates(state.params, updates)
         steps = state.grad_steps + 1
-        if spec.target_update > 0:
-            copy = steps % spec.target_update == 0
-            target = jax.tree.map(lambda t, p: jnp.where(copy, p, t), state.target_params, params)
-        else:
-            target = state.target_params
+        target = _target_after(spec, steps, state.target_params, params)
         return state._replace(
             params=params, target_params=target, opt_state=opt_state, grad_steps=steps
         ), Metrics(loss, q_mean)
@@ -154,11 +180,7 @@ def make_learner(spec: LearnerSpec) -> Learner:
         return state._replace(replay=replay.add(state.replay, batch, valid))
 
     def update(state: DQNState, batch: replay.Batch, valid) -> tuple[DQNState, Metrics]:
-        # Checked while tracing (one seed's shapes under vmap), so free per call.
-        n = valid.shape[0]
-        chex.assert_shape([batch.obs, batch.next_obs], (n, OBS_DIM))
-        chex.assert_shape([batch.action, batch.reward, batch.terminated], (n,))
-        chex.assert_type([batch.obs, batch.reward], jnp.float32)
+        _check_chunk(batch, valid)
         state = store(state, batch, valid)
         key, sub = jax.random.split(state.key)
         state = state._replace(key=key)

@@ -3,44 +3,40 @@ one) and the exploration schedules."""
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict, dataclass, fields, replace
 
 import numpy as np
 
-from jaxlander.agents.dqn import LOSSES, LearnerSpec
+from jaxlander.agents.dqn import LearnerSpec
 
 EPSILON_SCHEDULES = ("episode", "step", "linear")
 
 
 @dataclass(frozen=True, kw_only=True)
-class DQNConfig:
-    """One DQN training setup. See PRESETS for the paper's and the tuned values."""
+class DQNConfig(LearnerSpec):
+    """One DQN training setup: the learner's settings (LearnerSpec's fields, first, declared
+    there) and the training loop's. See PRESETS for the paper's and the tuned values.
 
-    hidden: tuple[int, ...] = (128, 128)  # hidden layer widths
-    lr: float = 1e-3  # Adam step size
-    gamma: float = 0.99  # discount
-    loss: str = "huber"  # "huber" or "mse"
-    double: bool = True  # Double DQN targets
-    target_update: int = 250  # gradient steps between target copies; 0 = no target network
-    batch_size: int = 128  # minibatch per gradient step
-    grad_steps: int = 4  # gradient steps per update call (one lax.scan)
-    max_grad_norm: float = 10.0  # gradient clipping; 0 = off
-    buffer_size: int = 100_000  # replay capacity per seed
+    The defaults are the tuned preset's ("fast"); three of them differ from a bare LearnerSpec's,
+    so they are given again here: batch_size 128 (LearnerSpec: 64), grad_steps 4 (1),
+    max_grad_norm 10.0 (0.0)."""
+
+    batch_size: int = 128  # the tuned default (see the class docstring)
+    grad_steps: int = 4  # the tuned default
+    max_grad_norm: float = 10.0  # the tuned default
     envs_per_seed: int = 8  # sub-envs per seed
     train_every: int = 2  # vector steps between update calls
     learning_starts: int = 5_000  # env steps per seed before the first gradient step
-    epsilon_schedule: str = (
-        "linear"  # "episode" (x decay per episode), "step" (per env step), "linear"
-    )
+    # "episode" (x decay per episode), "step" (per env step), "linear"
+    epsilon_schedule: str = "linear"
     epsilon_start: float = 1.0
     epsilon_end: float = 0.05
     epsilon_decay: float = 0.996  # factor per episode / env step ("episode", "step")
     epsilon_steps: int = 50_000  # env steps per seed from start to end ("linear")
     total_steps: int = 300_000  # env steps per seed
     eval_episodes: int = 100  # greedy episodes per evaluation during training (0 = none)
-    eval_threshold: float = (
-        150.0  # training mean over the last `eval_window` episodes that triggers an evaluation
-    )
+    # the training mean over the last `eval_window` episodes that triggers an evaluation
+    eval_threshold: float = 150.0
     eval_window: int = 20  # episodes in that trigger mean (the rolling-100 lags the greedy policy)
     eval_gap: int = 10_000  # least env steps between two evaluations of a seed
     solve_score: float = 200.0  # an evaluation mean at least this solves the seed
@@ -50,10 +46,9 @@ class DQNConfig:
     def __post_init__(self):
         if self.epsilon_schedule not in EPSILON_SCHEDULES:
             raise ValueError(
-                f"epsilon_schedule must be one of {EPSILON_SCHEDULES}, got {self.epsilon_schedule!r}"
+                f"epsilon_schedule must be one of {EPSILON_SCHEDULES}, "
+                f"got {self.epsilon_schedule!r}"
             )
-        if self.loss not in LOSSES:
-            raise ValueError(f"loss must be one of {LOSSES}, got {self.loss!r}")
         for name in ("envs_per_seed", "train_every", "total_steps", "epsilon_steps", "eval_window"):
             v = getattr(self, name)
             if not isinstance(v, int) or v < 1:
@@ -64,25 +59,15 @@ class DQNConfig:
                 raise ValueError(f"{name} must be an int >= 0, got {v!r}")
         if not (0 <= self.epsilon_end <= self.epsilon_start <= 1):
             raise ValueError(
-                f"need 0 <= epsilon_end <= epsilon_start <= 1, got {self.epsilon_end}, {self.epsilon_start}"
+                f"need 0 <= epsilon_end <= epsilon_start <= 1, got {self.epsilon_end}, "
+                f"{self.epsilon_start}"
             )
-        object.__setattr__(self, "hidden", tuple(self.hidden))
-        self.learner_spec  # validates the learner fields
+        super().__post_init__()  # the learner's fields
 
     @property
     def learner_spec(self) -> LearnerSpec:
-        return LearnerSpec(
-            hidden=self.hidden,
-            lr=self.lr,
-            gamma=self.gamma,
-            loss=self.loss,
-            double=self.double,
-            target_update=self.target_update,
-            batch_size=self.batch_size,
-            grad_steps=self.grad_steps,
-            max_grad_norm=self.max_grad_norm,
-            buffer_size=self.buffer_size,
-        )
+        """The learner's settings alone (what make_population compiles for)."""
+        return LearnerSpec(**{f.name: getattr(self, f.name) for f in fields(LearnerSpec)})
 
     def to_dict(self) -> dict:
         d = asdict(self)
@@ -90,45 +75,31 @@ class DQNConfig:
         return d
 
 
+# The paper's description: 8-128-128-4, Adam 1e-3, batch 64, one minibatch per env step,
+# epsilon x0.996 per episode to 0.01, gamma 0.99, replay; MSE against the previous
+# parameters (no separate target network), no Double DQN, one env.
+_PAPER = DQNConfig(
+    lr=1e-3,
+    batch_size=64,
+    grad_steps=1,
+    train_every=1,
+    envs_per_seed=1,
+    loss="mse",
+    double=False,
+    target_update=0,
+    max_grad_norm=0.0,
+    buffer_size=1_000_000,
+    learning_starts=64,
+    epsilon_schedule="episode",
+    epsilon_end=0.01,
+    epsilon_decay=0.996,
+    total_steps=300_000,
+)
+
 PRESETS: dict[str, DQNConfig] = {
-    # The paper's description: 8-128-128-4, Adam 1e-3, batch 64, one minibatch per env step,
-    # epsilon x0.996 per episode to 0.01, gamma 0.99, replay; MSE against the previous
-    # parameters (no separate target network), no Double DQN, one env.
-    "paper": DQNConfig(
-        lr=1e-3,
-        batch_size=64,
-        grad_steps=1,
-        train_every=1,
-        envs_per_seed=1,
-        loss="mse",
-        double=False,
-        target_update=0,
-        max_grad_norm=0.0,
-        buffer_size=1_000_000,
-        learning_starts=64,
-        epsilon_schedule="episode",
-        epsilon_end=0.01,
-        epsilon_decay=0.996,
-        total_steps=300_000,
-    ),
+    "paper": _PAPER,
     # What the authors' code did instead: epsilon decayed per env step, two minibatches of 32.
-    "paper-code": DQNConfig(
-        lr=1e-3,
-        batch_size=32,
-        grad_steps=2,
-        train_every=1,
-        envs_per_seed=1,
-        loss="mse",
-        double=False,
-        target_update=0,
-        max_grad_norm=0.0,
-        buffer_size=1_000_000,
-        learning_starts=64,
-        epsilon_schedule="step",
-        epsilon_end=0.01,
-        epsilon_decay=0.996,
-        total_steps=300_000,
-    ),
+    "paper-code": replace(_PAPER, batch_size=32, grad_steps=2, epsilon_schedule="step"),
     # Tuned for wall-clock to solve on a 2-core CPU (see the DQN note in results/dqn).
     "fast": DQNConfig(),
 }
