@@ -12,6 +12,8 @@ import sys
 from pathlib import Path
 
 from jaxlander.cli.errors import UsageError, refused, writable_folder
+from jaxlander.env.seeding import MAX_ENVS_PER_SEED
+from jaxlander.train.arguments import add_env_args, int_range, parse_seeds, positive_int
 from jaxlander.train.resume import (
     CHECKPOINT_NAME,
     DEFAULT_CHECKPOINT_EVERY,
@@ -31,6 +33,62 @@ ENV_DEFAULTS = {
 }
 
 
+# The end of every `train ALGO` description: the files besides the algorithm's own, and the run
+# folder while it runs.
+RUN_FOLDER_FILES = """\
+  config.json, provenance.json   the settings; the command, code revision, versions, machine
+While it runs: metrics.csv (one row per finished episode), checkpoint.npz and the one before
+it (checkpoint.prev.npz), and run.json (the settings). Ctrl-C saves a checkpoint and stops;
+`--resume OUT` continues the run exactly where it stopped (from the previous checkpoint if the
+last one is damaged)."""
+
+
+def add_train_parser(algos, name: str, summary: str, description: str, epilog: str):
+    """The parser of `train NAME` (`summary`: its line in `train --help`), with the flags every
+    algorithm starts with: --out, --seeds."""
+    import argparse
+
+    p = algos.add_parser(
+        name,
+        help=summary,
+        description=description,
+        epilog=epilog,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument(
+        "--out",
+        metavar="DIR",
+        help="the folder to write into (created if missing); required unless --resume",
+    )
+    p.add_argument(
+        "--seeds",
+        type=parse_seeds,
+        metavar="SEEDS",
+        help="one agent per seed, e.g. 0,1,2 or 0-4 (default 0)",
+    )
+    return p
+
+
+def add_eval_episodes(p) -> None:
+    """--eval-episodes, the final evaluation's episodes of every `train ALGO`."""
+    p.add_argument(
+        "--eval-episodes",
+        type=positive_int,
+        metavar="N",
+        help="episodes of the final greedy evaluation, per seed (default 100)",
+    )
+
+
+def add_envs_per_seed(p, more_help: str) -> None:
+    """--envs-per-seed; `more_help` ends its help line (its default and what it changes)."""
+    p.add_argument(
+        "--envs-per-seed",
+        type=int_range(1, MAX_ENVS_PER_SEED),
+        metavar="N",
+        help="episodes each seed plays side by side" + more_help,
+    )
+
+
 def _every(text: str) -> CheckpointEvery:
     import argparse
 
@@ -40,9 +98,12 @@ def _every(text: str) -> CheckpointEvery:
         raise argparse.ArgumentTypeError(str(exc)) from None
 
 
-def add_run_args(p, defaults: dict) -> None:
-    """--checkpoint-every, --resume; `defaults`: the settings flags' dests and real defaults
-    (the env flags are added here too)."""
+def add_run_args(p, defaults: dict, run) -> None:
+    """The flags every `train ALGO` ends with: --no-progress, the env flags, --checkpoint-every,
+    --resume, --tensorboard; `defaults`: the settings flags' dests and real defaults; `run`: the
+    command's function."""
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_env_args(p)
     g = p.add_argument_group("checkpoints and resuming")
     g.add_argument(
         "--checkpoint-every",
@@ -74,6 +135,7 @@ def add_run_args(p, defaults: dict) -> None:
     p.set_defaults(
         **{k: None for k in {**defaults, **ENV_DEFAULTS}}, _settings_defaults=dict(defaults)
     )
+    p.set_defaults(run=run)
 
 
 def _jsonable(v):
@@ -152,16 +214,26 @@ def open_run(args, algorithm: str) -> RunDir:
     )
 
 
-def train_in_run_dir(args, algorithm: str, train):
-    """Open the run folder (after the settings were filled and checked), call `train(run_dir)`,
-    and turn the ways training stops early into exit codes: (result, run_dir, None) on success,
-    (None, run_dir, exit code) otherwise. A CheckpointError (a resume that does not replay)
-    propagates: main reports it as the user's mistake."""
+def train_in_run_dir(args, algorithm: str, trainer, config, options: dict, **trainer_options):
+    """Open the run folder (after the settings were filled and checked), train with
+    `trainer(config, args.seeds, options, progress=..., backend=..., run_dir=...,
+    **trainer_options)`, and turn the ways training stops early into exit codes: (result,
+    run_dir, None) on success, (None, run_dir, exit code) otherwise. A CheckpointError (a resume
+    that does not replay) propagates: main reports it as the user's mistake."""
     from jaxlander.train.resume import NonFiniteError, TrainingInterrupted
 
     run_dir = open_run(args, algorithm)
     try:
-        return train(run_dir), run_dir, None
+        result = trainer(
+            config,
+            args.seeds,
+            options,
+            progress=not args.no_progress,
+            backend=args.backend,
+            run_dir=run_dir,
+            **trainer_options,
+        )
+        return result, run_dir, None
     except (TrainingInterrupted, NonFiniteError) as exc:
         return None, run_dir, report_stop(exc, algorithm, args.out)
     finally:
@@ -180,6 +252,24 @@ def report_stop(exc, algorithm: str, out) -> int:
         print(f"error: {exc}", file=sys.stderr)
         return 3
     raise exc
+
+
+def evaluate_and_write(args, result, run_dir: RunDir, options: dict, *, curve: str, name: str):
+    """After training: each seed's final greedy evaluation (--eval-episodes episodes on held-out
+    env seeds), the outputs written into --out, the checkpoints removed. (evaluations by seed,
+    the outputs' summary)."""
+    from jaxlander.analysis.outputs import write_training_outputs
+    from jaxlander.train.evaluate import evaluate_population
+
+    finals = evaluate_population(
+        {run.seed: run.agent for run in result.runs},
+        episodes=args.eval_episodes,
+        backend=args.backend,
+        **options,
+    )
+    summary = write_training_outputs(args.out, result, final_evals=finals, curve=curve, name=name)
+    finish_run(run_dir)
+    return finals, summary
 
 
 def finish_run(run_dir: RunDir) -> None:

@@ -6,17 +6,12 @@ defines them (it imports JAX and Flax); tests/test_cli.py checks them against PR
 
 from __future__ import annotations
 
-import argparse
 import sys
 
+from jaxlander.cli import run_args
 from jaxlander.cli.errors import checked_env, refused
-from jaxlander.cli.run_args import add_run_args, fill_settings, finish_run, train_in_run_dir
-from jaxlander.env.seeding import MAX_ENVS_PER_SEED
 from jaxlander.train.arguments import (
-    add_env_args,
-    int_range,
     parse_hidden,
-    parse_seeds,
     positive_int,
 )
 
@@ -27,7 +22,22 @@ PRESETS = {
     "paper-code": {"hidden": (128, 128), "envs_per_seed": 1, "total_steps": 300_000},
 }
 
-DESCRIPTION = """\
+# The settings flags' defaults (run_args.add_run_args: a resumed run tells the flags given
+# from these)
+SETTINGS_DEFAULTS = {
+    "preset": "fast",
+    "hidden": None,
+    "seeds": (0,),
+    "total_steps": None,
+    "envs_per_seed": None,
+    "no_stop_on_solve": False,
+    "eval_episodes": 100,
+}
+
+SUMMARY = "DQN: a neural network with experience replay"  # its line in `train --help`
+
+DESCRIPTION = (
+    """\
 Train DQN agents (a neural network with experience replay; Double DQN and a target network
 in the default preset), one per seed, all seeds at once. Whenever a seed's recent training
 returns look promising, its greedy policy is evaluated on 100 unseen episodes; a seed stops
@@ -42,17 +52,16 @@ Writes into --out:
   evaluations.csv                the evaluations made during training
   returns.csv                    the return of every training episode
   curve.png                      the training curve: mean of the last 100 episodes, over seeds
-  config.json, provenance.json   the settings; the command, code revision, versions, machine
-While it runs: metrics.csv (one row per finished episode), checkpoint.npz and the one before
-it (checkpoint.prev.npz), and run.json (the settings). Ctrl-C saves a checkpoint and stops;
-`--resume OUT` continues the run exactly where it stopped (from the previous checkpoint if the
-last one is damaged)."""
+"""
+    + run_args.RUN_FOLDER_FILES
+)
 
 EPILOG = """\
 examples:
   python -m jaxlander train dqn --seeds 0 --out results/quickstart
   python -m jaxlander train dqn --preset paper --hidden 64 --seeds 0,1,2 --out results/dqn-64
-  python -m jaxlander train dqn --failure 0.2 --out results/dqn-failure     # train under failures"""
+  python -m jaxlander train dqn --failure 0.2 --out results/dqn-failure     # train under \
+failures"""
 
 
 def _per_preset(field: str) -> str:
@@ -65,24 +74,7 @@ def _per_preset(field: str) -> str:
 
 
 def add_parser(algos) -> None:
-    p = algos.add_parser(
-        "dqn",
-        help="DQN: a neural network with experience replay",
-        description=DESCRIPTION,
-        epilog=EPILOG,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
-    p.add_argument(
-        "--out",
-        metavar="DIR",
-        help="the folder to write into (created if missing); required unless --resume",
-    )
-    p.add_argument(
-        "--seeds",
-        type=parse_seeds,
-        metavar="SEEDS",
-        help="one agent per seed, e.g. 0,1,2 or 0-4 (default 0)",
-    )
+    p = run_args.add_train_parser(algos, "dqn", SUMMARY, DESCRIPTION, EPILOG)
     p.add_argument(
         "--preset",
         choices=tuple(PRESETS),
@@ -100,47 +92,23 @@ def add_parser(algos) -> None:
         "--total-steps",
         type=positive_int,
         metavar="N",
-        help=f"stop a seed after this many env steps at most (default {_per_preset('total_steps')})",
+        help=f"stop a seed after this many env steps at most (default "
+        f"{_per_preset('total_steps')})",
     )
-    p.add_argument(
-        "--envs-per-seed",
-        type=int_range(1, MAX_ENVS_PER_SEED),
-        metavar="N",
-        help=f"episodes each seed plays side by side (default: the preset's, "
-        f"{_per_preset('envs_per_seed')})",
-    )
+    run_args.add_envs_per_seed(p, f" (default: the preset's, {_per_preset('envs_per_seed')})")
     p.add_argument(
         "--no-stop-on-solve",
         action="store_true",
         help="keep training a seed after it scores 200, to --total-steps",
     )
-    p.add_argument(
-        "--eval-episodes",
-        type=positive_int,
-        metavar="N",
-        help="episodes of the final greedy evaluation, per seed (default 100)",
-    )
+    run_args.add_eval_episodes(p)
     p.add_argument(
         "--sync-dispatch",
         action="store_true",
         help="run each JAX computation on the calling thread (JAX's CPU async dispatch "
         "off); changes speed, not results",
     )
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
-    add_env_args(p)
-    add_run_args(
-        p,
-        {
-            "preset": "fast",
-            "hidden": None,
-            "seeds": (0,),
-            "total_steps": None,
-            "envs_per_seed": None,
-            "no_stop_on_solve": False,
-            "eval_episodes": 100,
-        },
-    )
-    p.set_defaults(run=run)
+    run_args.add_run_args(p, SETTINGS_DEFAULTS, run)
 
 
 def overrides(args) -> dict:
@@ -158,10 +126,10 @@ def overrides(args) -> dict:
 
 def run(args) -> int:
     # Everything is checked before the run folder is opened, the cheap checks before JAX starts.
-    fill_settings(args, "dqn")  # defaults, or the checkpoint's on --resume; nothing written yet
-    from jaxlander.analysis.outputs import write_training_outputs
+    # The settings: defaults, or the checkpoint's on --resume; nothing written yet.
+    run_args.fill_settings(args, "dqn")
     from jaxlander.train.dqn import preset, train_dqn
-    from jaxlander.train.evaluate import DEFAULT_EVAL_ENVS, evaluate_population
+    from jaxlander.train.evaluate import DEFAULT_EVAL_ENVS
     from jaxlander.train.xla_threads import set_async_dispatch
 
     if args.sync_dispatch:
@@ -171,37 +139,20 @@ def run(args) -> int:
         args, len(args.seeds) * config.envs_per_seed, min(args.eval_episodes, DEFAULT_EVAL_ENVS)
     )
 
-    def train(run_dir):
-        return train_dqn(
-            config,
-            args.seeds,
-            options,
-            progress=not args.no_progress,
-            backend=args.backend,
-            run_dir=run_dir,
-        )
-
-    result, run_dir, code = train_in_run_dir(args, "dqn", train)
+    result, run_dir, code = run_args.train_in_run_dir(args, "dqn", train_dqn, config, options)
     if code is not None:
         return code
     if not args.no_progress:
         print(
-            f"final evaluation of seeds {list(args.seeds)}: {args.eval_episodes} greedy episodes each "
-            f"on held-out env seeds ...",
+            f"final evaluation of seeds {list(args.seeds)}: {args.eval_episodes} greedy "
+            f"episodes each on held-out env seeds ...",
             file=sys.stderr,
             flush=True,
         )
-    finals = evaluate_population(
-        {run.seed: run.agent for run in result.runs},
-        episodes=args.eval_episodes,
-        backend=args.backend,
-        **options,
-    )
     name = "dqn-" + "-".join(str(h) for h in config.hidden)
-    summary = write_training_outputs(
-        args.out, result, final_evals=finals, curve="rolling", name=name
+    finals, summary = run_args.evaluate_and_write(
+        args, result, run_dir, options, curve="rolling", name=name
     )
-    finish_run(run_dir)
     for seed, ev in sorted(finals.items()):
         solve = result.extra["solve"][str(seed)]
         when = (
@@ -211,7 +162,8 @@ def run(args) -> int:
         )
         print(f"seed {seed}: greedy {ev.score} over {ev.returns.size} episodes ({when})")
     print(
-        f"mean over seeds {summary['mean_over_seeds']:.1f}, {summary['seeds_solved']}/{len(finals)} "
-        f"solved, {result.wall_time_s:.1f} s, {result.extra['steps_per_s']:.0f} env steps/s -> {args.out}"
+        f"mean over seeds {summary['mean_over_seeds']:.1f}, "
+        f"{summary['seeds_solved']}/{len(finals)} solved, {result.wall_time_s:.1f} s, "
+        f"{result.extra['steps_per_s']:.0f} env steps/s -> {args.out}"
     )
     return 0

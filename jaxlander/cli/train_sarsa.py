@@ -6,17 +6,11 @@ define them (they import JAX); tests/test_cli.py checks each against its source.
 
 from __future__ import annotations
 
-import argparse
-
+from jaxlander.cli import run_args
 from jaxlander.cli.errors import checked_env, refused
-from jaxlander.cli.run_args import add_run_args, fill_settings, finish_run, train_in_run_dir
-from jaxlander.env.seeding import MAX_ENVS_PER_SEED
 from jaxlander.train.arguments import (
-    add_env_args,
     float_range,
-    int_range,
     nonnegative_int,
-    parse_seeds,
     positive_int,
 )
 
@@ -24,7 +18,24 @@ SCHEMES = ("5x4y", "7x5y", "3x3y", "1x1y", "naive")  # jaxlander.agents.discreti
 EPSILON_SCHEDULES = ("paper", "code")  # jaxlander.agents.sarsa.EPSILON_SCHEDULES
 ENVS_PER_SEED = 16  # jaxlander.train.sarsa.DEFAULT_ENVS_PER_SEED
 
-DESCRIPTION = """\
+# The settings flags' defaults (run_args.add_run_args: a resumed run tells the flags given
+# from these)
+SETTINGS_DEFAULTS = {
+    "scheme": "5x4y",
+    "episodes": 10_000,
+    "seeds": (0,),
+    "alpha": 0.3,
+    "gamma": 0.95,
+    "epsilon_schedule": "paper",
+    "envs_per_seed": ENVS_PER_SEED,
+    "eval_episodes": 100,
+    "bench_steps": 0,
+}
+
+SUMMARY = "tabular Sarsa over a discretised state (the paper's agent)"  # its line in `train --help`
+
+DESCRIPTION = (
+    """\
 Train tabular Sarsa agents (the paper's first agent: a Q-table over a discretised state), one
 per seed, all seeds at once; then score each greedily on --eval-episodes episodes it never
 trained on (mean with a 95% confidence interval).
@@ -34,11 +45,9 @@ Writes into --out:
   evaluation.json                the scores: per seed, and the mean over seeds with a 95% CI
   returns.csv                    the return of every training episode
   curve.png                      the training curve: means of 100-episode blocks, over seeds
-  config.json, provenance.json   the settings; the command, code revision, versions, machine
-While it runs: metrics.csv (one row per finished episode), checkpoint.npz and the one before
-it (checkpoint.prev.npz), and run.json (the settings). Ctrl-C saves a checkpoint and stops;
-`--resume OUT` continues the run exactly where it stopped (from the previous checkpoint if the
-last one is damaged)."""
+"""
+    + run_args.RUN_FOLDER_FILES
+)
 
 EPILOG = """\
 examples:
@@ -48,35 +57,7 @@ examples:
 
 
 def add_parser(algos) -> None:
-    p = algos.add_parser(
-        "sarsa",
-        help="tabular Sarsa over a discretised state (the paper's agent)",
-        description=DESCRIPTION,
-        epilog=EPILOG,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
-    d = {
-        "scheme": "5x4y",
-        "episodes": 10_000,
-        "seeds": (0,),
-        "alpha": 0.3,
-        "gamma": 0.95,
-        "epsilon_schedule": "paper",
-        "envs_per_seed": ENVS_PER_SEED,
-        "eval_episodes": 100,
-        "bench_steps": 0,
-    }
-    p.add_argument(
-        "--out",
-        metavar="DIR",
-        help="the folder to write into (created if missing); required unless --resume",
-    )
-    p.add_argument(
-        "--seeds",
-        type=parse_seeds,
-        metavar="SEEDS",
-        help="one agent per seed, e.g. 0,1,2 or 0-4 (default 0)",
-    )
+    p = run_args.add_train_parser(algos, "sarsa", SUMMARY, DESCRIPTION, EPILOG)
     p.add_argument(
         "--episodes",
         type=positive_int,
@@ -107,19 +88,12 @@ def add_parser(algos) -> None:
         help="how exploration falls over the episodes: 'paper' (as the paper describes; "
         "the default) or 'code' (as the authors' code did)",
     )
-    p.add_argument(
-        "--envs-per-seed",
-        type=int_range(1, MAX_ENVS_PER_SEED),
-        metavar="N",
-        help=f"episodes each seed plays side by side, all updating its one table (default "
-        f"{ENVS_PER_SEED}: faster; 1 is the paper's one-episode-at-a-time Sarsa exactly)",
+    run_args.add_envs_per_seed(
+        p,
+        f", all updating its one table (default {ENVS_PER_SEED}: faster; 1 is the paper's "
+        f"one-episode-at-a-time Sarsa exactly)",
     )
-    p.add_argument(
-        "--eval-episodes",
-        type=positive_int,
-        metavar="N",
-        help="episodes of the final greedy evaluation, per seed (default 100)",
-    )
+    run_args.add_eval_episodes(p)
     p.add_argument(
         "--bench-steps",
         type=nonnegative_int,
@@ -128,57 +102,37 @@ def add_parser(algos) -> None:
         "random actions and record training vs bare env steps/s in provenance.json "
         "(default 0: off)",
     )
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
-    add_env_args(p)
-    add_run_args(p, d)
-    p.set_defaults(run=run)
+    run_args.add_run_args(p, SETTINGS_DEFAULTS, run)
 
 
 def run(args) -> int:
-    from jaxlander.train.evaluate import DEFAULT_EVAL_ENVS, evaluate_population
+    from jaxlander.train.evaluate import DEFAULT_EVAL_ENVS
 
     # Everything is checked before the run folder is opened, the cheap checks before JAX starts.
-    fill_settings(args, "sarsa")  # defaults, or the checkpoint's on --resume; nothing written yet
+    # The settings: defaults, or the checkpoint's on --resume; nothing written yet.
+    run_args.fill_settings(args, "sarsa")
     options = checked_env(
         args, len(args.seeds) * args.envs_per_seed, min(args.eval_episodes, DEFAULT_EVAL_ENVS)
     )
-    from jaxlander.analysis.outputs import write_training_outputs
     from jaxlander.train.sarsa import SarsaConfig, train_sarsa
 
-    config = refused(
-        SarsaConfig,
-        scheme=args.scheme,
-        episodes=args.episodes,
-        alpha=args.alpha,
-        gamma=args.gamma,
-        epsilon_schedule=args.epsilon_schedule,
+    fields = ("scheme", "episodes", "alpha", "gamma", "epsilon_schedule")  # flags of one name
+    config = refused(SarsaConfig, **{field: getattr(args, field) for field in fields})
+
+    result, run_dir, code = run_args.train_in_run_dir(
+        args,
+        "sarsa",
+        train_sarsa,
+        config,
+        options,
+        envs_per_seed=args.envs_per_seed,
+        bench_steps=args.bench_steps,
     )
-
-    def train(run_dir):
-        return train_sarsa(
-            config,
-            args.seeds,
-            options,
-            progress=not args.no_progress,
-            envs_per_seed=args.envs_per_seed,
-            bench_steps=args.bench_steps,
-            backend=args.backend,
-            run_dir=run_dir,
-        )
-
-    result, run_dir, code = train_in_run_dir(args, "sarsa", train)
     if code is not None:
         return code
-    final = evaluate_population(
-        {run.seed: run.agent for run in result.runs},
-        episodes=args.eval_episodes,
-        backend=args.backend,
-        **options,
+    final, summary = run_args.evaluate_and_write(
+        args, result, run_dir, options, curve="blocks", name=f"sarsa-{args.scheme}"
     )
-    summary = write_training_outputs(
-        args.out, result, final_evals=final, curve="blocks", name=f"sarsa-{args.scheme}"
-    )
-    finish_run(run_dir)
     for seed, ev in sorted(final.items()):
         print(f"seed {seed}: greedy {ev.score}")
     print(
