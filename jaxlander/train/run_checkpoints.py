@@ -118,7 +118,8 @@ def _differences(want: dict, got) -> str:
 
 
 def set_aside(path: Path) -> Path:
-    """Move a checkpoint that failed to FOLDER/checkpoint.damaged-<UTC time>[-k].npz; its new path."""
+    """Move a checkpoint that failed to FOLDER/checkpoint.damaged-<UTC time>[-k].npz; its new
+    path."""
     stamp = time.strftime("%Y%m%dT%H%M%SZ", time.gmtime())
     aside, k = path.parent / f"checkpoint.damaged-{stamp}.npz", 1
     while aside.exists():

@@ -5,10 +5,10 @@ one thread per core this process may run on when JAX creates its CPU client. A S
 a few microseconds of work in ~18 kernels; between steps the pool threads fall asleep, and
 waking them costs more than the work. One pool thread made 10,000 Sarsa episodes on
 gymnasium_mp 4-26% faster over five A/B runs, with the same table (python -m jaxlander.bench
-e2e sarsa --xla-pool all,one; results/bench/README.md). JAX has no setting for the pool size, and its maintainers
-point to the CPU affinity mask (jax-ml/jax#1539), so `one_pool_thread` narrows the mask to one
-core while the client is created, then restores it: the process still runs on every core, and
-only the pool is smaller.
+e2e sarsa --xla-pool all,one; results/bench/README.md). JAX has no setting for the pool size,
+and its maintainers point to the CPU affinity mask (jax-ml/jax#1539), so `one_pool_thread`
+narrows the mask to one core while the client is created, then restores it: the process still
+runs on every core, and only the pool is smaller.
 
 Both settings here act once per process, before its first JAX computation; later calls leave an
 existing client alone (and say so).
@@ -26,7 +26,8 @@ POOL_SETTINGS = ("one", "all")
 
 
 def client_exists() -> bool:
-    """Whether JAX has created its backends in this process (after which these settings are fixed)."""
+    """Whether JAX has created its backends in this process (after which these settings are
+    fixed)."""
     from jax._src import xla_bridge  # no public API says this
 
     check = getattr(xla_bridge, "backends_are_initialized", None)
