@@ -289,14 +289,19 @@ def _check_point(run: DQNRun, loop: DQNLoop, eps) -> None:
         "q_mean": None if losses is None else losses.q_mean,
         "steps_per_s": run.rollout.group_steps.sum() / max(wall, 1e-9),
     }
-    finite, what = finite_by_seed(loop.actor), "network parameters"
+    health = _health(run, loop.actor, losses)
+    run.checkpoints.check_point(metrics, health, lambda: bundle(run, loop), wall=wall)
+
+
+def _health(run: DQNRun, actor, losses) -> Health:
+    """What the guard checks: the acting parameters, and the losses once there are any."""
+    finite, what = finite_by_seed(actor), "network parameters"
     if losses is not None:
         ok = np.isfinite(losses.td_loss) & np.isfinite(losses.q_mean)
         if not ok.all():
             what = "TD loss or Q-value"
         finite = finite & ok
-    health = Health(finite, what, run.rollout.group_steps, unit="env step (per seed)")
-    run.checkpoints.check_point(metrics, health, lambda: bundle(run, loop), wall=wall)
+    return Health(finite, what, run.rollout.group_steps, unit="env step (per seed)")
 
 
 def _clip_episodes(ep: Episodes, stop_step: int | None) -> Episodes:

@@ -106,11 +106,15 @@ class LoopCheckpoints:
         """metrics rows (`metrics`: RunDir.log_episodes' besides wall_s), the non-finite guard,
         then, when due (or on Ctrl-C) and not `final`, a checkpoint of `bundle()`'s tree and
         meta entries; TrainingInterrupted once it is saved on Ctrl-C."""
-        run_dir = self.run_dir
-        run_dir.log_episodes(self.rollout, self.seeds, {**metrics, "wall_s": wall})
+        self.run_dir.log_episodes(self.rollout, self.seeds, {**metrics, "wall_s": wall})
         self._guard(health)
-        total = int(self.rollout.episodes_done.sum())
-        if final or not run_dir.due(total):
+        if not final:
+            self._save_if_due(bundle, wall)
+
+    def _save_if_due(self, bundle: Callable[[], tuple[dict, dict]], wall: float) -> None:
+        """A checkpoint of `bundle()` when due (or on Ctrl-C, then TrainingInterrupted)."""
+        run_dir, total = self.run_dir, int(self.rollout.episodes_done.sum())
+        if not run_dir.due(total):
             return
         tree, entries = bundle()
         vec_steps = int(self.actions.t)
@@ -127,6 +131,7 @@ class LoopCheckpoints:
             raise TrainingInterrupted(path, vec_steps)
 
     def _guard(self, health: Health) -> None:
+        """NonFiniteError naming the seeds and the step where `health` found a non-finite value."""
         bad = np.flatnonzero(~np.asarray(health.finite))
         if bad.size:
             step = np.broadcast_to(health.step, np.shape(health.finite))[bad[0]]
