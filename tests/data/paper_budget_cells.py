@@ -7,7 +7,7 @@ evaluations): its settings as the cost model reads them, its measured wall time,
 training cell with a fixed budget, how its time is spread over its progress. That spread comes
 from returns.csv: the share of the cell's env steps behind it after each twentieth of its
 training episodes (mean over seeds), taken as the share of its training time (a Sarsa episode's
-cost is its steps). tests/test_eta.py replays these cells through the ETA.
+cost is its steps). tests/sweep/test_eta.py replays these cells through the ETA.
 """
 
 from __future__ import annotations

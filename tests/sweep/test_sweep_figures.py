@@ -13,7 +13,7 @@ from jaxlander.sweep import cli as sweep
 from jaxlander.sweep.config import SweepConfigError, load_sweep
 from jaxlander.sweep.figures import QUICK_TITLE, check_figures, check_paper_names, figure_cells
 
-REPO = Path(__file__).resolve().parent.parent
+REPO = Path(__file__).resolve().parents[2]
 
 TINY = (
     TINY_GRID

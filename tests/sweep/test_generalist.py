@@ -81,7 +81,7 @@ def test_the_generalist_figure_draws_the_attempt_the_report_picks():
 
     from jaxlander.sweep.config import load_sweep
 
-    root = Path(__file__).resolve().parents[1]
+    root = Path(__file__).resolve().parents[2]
     with (root / "results" / "robust" / "summary.csv").open(newline="") as f:
         rows = list(csv.DictReader(f))
     figure = next(

@@ -30,7 +30,7 @@ from jaxlander.sweep.schedule import collect_jobs, run_jobs
 from jaxlander.sweep.schema import SettingsError
 from jaxlander.sweep.store import CellStore
 
-REPO = Path(__file__).resolve().parent.parent
+REPO = Path(__file__).resolve().parents[2]
 PY = sys.executable
 
 # Real but tiny: Sarsa 4 episodes per seed, the random agent, 4 greedy evaluation episodes.

@@ -18,7 +18,7 @@ from jaxlander.env.rollout import VecRollout
 from jaxlander.train.dqn import DQNConfig, train_dqn
 from jaxlander.train.resume import CheckpointEvery, NonFiniteError, RunDir, TrainingInterrupted
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 SARSA = [
     "train",
     "sarsa",
@@ -93,7 +93,7 @@ def _start_and_signal(out: Path, sig):
     return proc.returncode, err
 
 
-# SIGKILL at random moments, resumed each time: tests/test_soak.py.
+# SIGKILL at random moments, resumed each time: tests/bench/test_soak.py.
 @pytest.mark.parametrize("sig", [signal.SIGINT])
 def test_interrupted_sarsa_cli_resumes_to_the_same_run(tmp_path, reference, sig):
     out = tmp_path / "run"

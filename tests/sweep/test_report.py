@@ -305,7 +305,7 @@ def test_dqn_claims_judge_the_paper_preset_on_its_rolling_mean_and_label_the_tun
     )
 
 
-RESULTS = Path(__file__).resolve().parent.parent / "results"
+RESULTS = Path(__file__).resolve().parents[2] / "results"
 
 
 @pytest.mark.skipif(

@@ -15,7 +15,7 @@ import pytest
 from jaxlander.sweep.cells import cell_cost, cost_parts
 from jaxlander.sweep.eta import Eta, EtaCell, eta_group, format_duration, progress_curve
 
-DATA = Path(__file__).resolve().parent / "data"
+DATA = Path(__file__).resolve().parents[1] / "data"
 
 
 def run_order(cells: dict[str, EtaCell]) -> list[str]:

@@ -67,7 +67,7 @@ def test_read_meta_reads_the_header_without_jax(tmp_path):
         capture_output=True,
         text=True,
         timeout=120,
-        cwd=Path(__file__).resolve().parents[1],
+        cwd=Path(__file__).resolve().parents[2],
     )
     assert proc.stdout.split() == ["7", "False"], proc.stderr
 

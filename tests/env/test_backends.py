@@ -22,7 +22,7 @@ UNCERTAINTIES = [
     {"force": "regular_11"},
     {"noise": 0.05, "failure": 0.2, "force": "large"},
 ]
-# A condition drawn per episode (tests/test_mixture.py compares lean with gymnasium under it)
+# A condition drawn per episode (tests/env/test_mixture.py compares lean with gymnasium under it)
 MIXTURE = [
     {"weight": 2, "force": "large"},
     {"noise": [0.0, 0.1], "failure": [0.0, 0.3], "force": ["none", "medium"]},

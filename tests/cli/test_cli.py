@@ -14,7 +14,7 @@ import pytest
 from jaxlander.agents.saved import save_agent_object
 from jaxlander.cli.main import build_parser, main
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 @pytest.fixture(scope="module")

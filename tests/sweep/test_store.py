@@ -18,7 +18,7 @@ from jaxlander.sweep import store as store_module
 from jaxlander.sweep.config import load_sweep
 from jaxlander.sweep.store import DAMAGED_DIR, MANIFEST_KEY, CellStore, manifest
 
-REPO = Path(__file__).resolve().parent.parent
+REPO = Path(__file__).resolve().parents[2]
 
 
 @pytest.fixture(scope="module")
