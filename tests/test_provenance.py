@@ -1,4 +1,5 @@
-"""provenance.json records the command as the user typed it, and no result names the machine's folders."""
+"""provenance.json records the command as the user typed it, and no result names the machine's
+folders."""
 
 import json
 import os
@@ -174,7 +175,10 @@ def test_no_committed_result_names_an_absolute_path():
 def test_the_cpu_model_and_its_vector_extensions_are_read_from_cpuinfo():
     from jaxlander.provenance import cpu_description
 
-    x86 = "processor\t: 0\nmodel name\t: AMD EPYC 7B13\nflags\t\t: fpu sse4_2 avx avx2 fma\n\nprocessor\t: 1\n"
+    x86 = (
+        "processor\t: 0\nmodel name\t: AMD EPYC 7B13\nflags\t\t: fpu sse4_2 avx avx2 fma\n\n"
+        "processor\t: 1\n"
+    )
     assert cpu_description(x86) == {
         "cpu_model": "AMD EPYC 7B13",
         "vector_extensions": ["sse4_2", "avx", "avx2", "fma"],

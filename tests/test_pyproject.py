@@ -1,9 +1,13 @@
 """Packaging metadata that pip and setuptools read."""
 
+import json
+import re
 import tomllib
 from pathlib import Path
 
 PYPROJECT = Path(__file__).resolve().parents[1] / "pyproject.toml"
+ROOT = PYPROJECT.parent
+CONSTRAINTS = ROOT / "constraints.txt"
 
 
 def test_license_is_an_spdx_expression_and_the_build_backend_reads_it():
@@ -15,12 +19,6 @@ def test_license_is_an_spdx_expression_and_the_build_backend_reads_it():
 
 
 # --- Pinned installs: constraints.txt names the versions behind the committed results ---
-
-import json
-import re
-
-ROOT = PYPROJECT.parent
-CONSTRAINTS = ROOT / "constraints.txt"
 
 
 def _pins() -> dict[str, str]:
@@ -55,7 +53,8 @@ def test_the_committed_results_were_produced_by_the_pinned_versions():
         packages = json.loads(path.read_text(encoding="utf-8")).get("packages") or {}
         for name, version in packages.items():
             assert pins.get(name.lower()) == version, (
-                f"{path.relative_to(ROOT)} records {name} {version}, constraints.txt pins {pins.get(name.lower())}"
+                f"{path.relative_to(ROOT)} records {name} {version}, "
+                f"constraints.txt pins {pins.get(name.lower())}"
             )
             recorded += 1
     assert recorded > 0  # the committed results do record their versions

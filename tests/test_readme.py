@@ -36,7 +36,10 @@ def _targets(text: str) -> list[str]:
 
 
 def test_the_link_finder_sees_links_and_images():
-    text = '[a](x/y.md) ![b](p.png "t") <img src="g.gif" width="3"> [c](https://e.org) [d](#s) [e](z.md#s)'
+    text = (
+        '[a](x/y.md) ![b](p.png "t") <img src="g.gif" width="3"> [c](https://e.org) [d](#s) '
+        "[e](z.md#s)"
+    )
     assert _targets(text) == ["x/y.md", "p.png", "z.md", "g.gif"]
 
 

@@ -26,7 +26,10 @@ random.num_envs = 2
 eval.episodes = 4
 eval.num_envs = 2
 [grid]
-agent = [{ label = "sarsa", algorithm = "sarsa", sarsa.scheme = "1x1y" }, { label = "random", algorithm = "random" }]
+agent = [
+  { label = "sarsa", algorithm = "sarsa", sarsa.scheme = "1x1y" },
+  { label = "random", algorithm = "random" },
+]
 "env.failure" = [0.0, 0.2]
 """
 

@@ -63,7 +63,8 @@ def test_scheme_matches_hand_written_reference(name, ref):
     want = np.array([ref(o) for o in obs])
     bad = np.flatnonzero(got != want)
     assert bad.size == 0, (
-        f"{name}: {bad.size} mismatches, e.g. obs {obs[bad[0]]} got {got[bad[0]]} want {want[bad[0]]}"
+        f"{name}: {bad.size} mismatches, e.g. obs {obs[bad[0]]} "
+        f"got {got[bad[0]]} want {want[bad[0]]}"
     )
 
 

@@ -122,7 +122,8 @@ def plain_ring_add(ring, ptr, size, batch, valid):
 @pytest.mark.parametrize("seeds", [1, 3])
 @pytest.mark.parametrize("chunk", [1, 4, 9])
 def test_jitted_vmapped_donated_add_and_sample_match_a_plain_ring(seeds, chunk):
-    """As the DQN population uses them (jit, vmap over seeds, donated ring); chunk 9 > capacity 7."""
+    """As the DQN population uses them (jit, vmap over seeds, donated ring); chunk 9 > capacity
+    7."""
     cap, rng = 7, np.random.default_rng(chunk)
     add = jax.jit(jax.vmap(replay.add), donate_argnums=0)
     sample = jax.jit(jax.vmap(lambda s, k: replay.sample(s, k, 5)))

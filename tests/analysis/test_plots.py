@@ -94,7 +94,7 @@ def test_curve_png_shows_the_evaluations_with_cis_beside_the_training_mean(tmp_p
     x, y = bars[0].lines[0].get_data()
     assert list(x) == [413, 424] and list(y) == [194.2, 238.2]
     assert ax.get_ylim()[1] > 249.5  # the CIs are inside the axes
-    in_errorbars = [l for c in ax.containers for l in (c.lines[0], *c.lines[1])]
+    in_errorbars = [line for c in ax.containers for line in (c.lines[0], *c.lines[1])]
     for line in ax.lines:  # every line has a legend entry (an errorbar's is its container's)
         assert line in in_errorbars or line.get_label() in texts
     assert_legend_outside(fig, ax)
@@ -125,7 +125,7 @@ def test_short_sarsa_run_draws_what_there_is_and_says_so(tmp_path, figures, n, b
             finals=[{"x": n, "mean": 1.0, "ci_low": 0.0, "ci_high": 2.0}],
         )
     ax = figures[-2].axes[0]
-    curve = [l for l in ax.lines if l.get_label().startswith("training return")][0]
+    curve = [line for line in ax.lines if line.get_label().startswith("training return")][0]
     x, _ = curve.get_data()
     assert len(x) == n // block and x[0] == block
     assert note in ax.get_title() and ax.get_ylabel() == what
@@ -162,7 +162,7 @@ def test_reference_lines_take_their_curves_colour_and_are_labelled(tmp_path, fig
     )
     fig = figures[-1]
     ax = fig.axes[0]
-    by_label = {l.get_label(): l for l in ax.lines}
+    by_label = {line.get_label(): line for line in ax.lines}
     assert by_label["paper (authors' log): 128 units, 205"].get_ydata()[0] == 205
     assert (
         by_label["paper (authors' log): 128 units, 205"].get_color()
@@ -314,7 +314,8 @@ def test_seed_curves_name_the_diverged_seed_and_put_the_papers_line_in_its_panel
     assert texts[0] == "128 units (each seed one line)"
     diverged = texts[1]
     # a straight fall of 1300/299 per episode: its first 100 average -415, its last 100 -1285; the
-    # rolling mean over the first i+1 episodes, -200 - 2.17 i, passes -400 at episode 93 (94,000 steps)
+    # rolling mean over the first i+1 episodes, -200 - 2.17 i, passes -400 at episode 93
+    # (94,000 steps)
     assert diverged == (
         "128 units, seed 0: diverged (first 100 episodes -415, last 100 -1285); "
         "below the axis from 94k env steps, down to -1285"

@@ -59,7 +59,8 @@ def assert_one_line_error(code, err, *needles):
         assert needle in err, (needle, err)
 
 
-# (argv with {agent}/{bad}/... placeholders, the words the line must hold: the bad value and what is allowed)
+# (argv with {agent}/{bad}/... placeholders, the words the line must hold: the bad value and what
+# is allowed)
 MISTAKES = {
     "evaluate a missing file": (
         ["evaluate", "{missing}"],
@@ -263,10 +264,18 @@ for argv in json.loads(sys.argv[1]):
             except SystemExit as exc:
                 assert exc.code == want, (argv, extra, exc.code)
 parser = build_parser()
-parser.parse_args(["train", "sarsa", "--episodes", "3", "--seeds", "0-2", "--noise", "0.05", "--out", "x"])
-parser.parse_args(["train", "dqn", "--hidden", "64", "--failure", "0.2", "--force", "large", "--out", "x"])
-parser.parse_args(["robustness", "--agents", "a.npz", "--out", "x", "--conditions", "clean,wind_15"])
-heavy = {"jax", "jaxlib", "flax", "optax", "chex", "matplotlib", "ray", "gymnasium", "Box2D", "pygame"}
+parser.parse_args(
+    ["train", "sarsa", "--episodes", "3", "--seeds", "0-2", "--noise", "0.05", "--out", "x"]
+)
+parser.parse_args(
+    ["train", "dqn", "--hidden", "64", "--failure", "0.2", "--force", "large", "--out", "x"]
+)
+parser.parse_args(
+    ["robustness", "--agents", "a.npz", "--out", "x", "--conditions", "clean,wind_15"]
+)
+heavy = {
+    "jax", "jaxlib", "flax", "optax", "chex", "matplotlib", "ray", "gymnasium", "Box2D", "pygame"
+}
 print(json.dumps(sorted(m for m in sys.modules if m.split(".")[0] in heavy)))
 """
 

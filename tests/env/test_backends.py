@@ -1,4 +1,5 @@
-"""Fast env backends: bit-identical to the gymnasium backend, NEXT_STEP autoreset, selection rules."""
+"""Fast env backends: bit-identical to the gymnasium backend, NEXT_STEP autoreset, selection
+rules."""
 
 from __future__ import annotations
 

@@ -188,7 +188,8 @@ def test_a_mixture_is_deterministic_under_a_seed_and_the_seed_matters(backend):
 
 
 def test_the_first_reset_and_the_physics_stream_ignore_the_draws():
-    """Without noise the first reset observation is the plain env's, whatever condition was drawn."""
+    """Without noise the first reset observation is the plain env's, whatever condition was
+    drawn."""
     plain, _ = jl.make_vec_env(4, backend="gymnasium").reset(seed=[10, 11, 12, 13])
     obs, info = jl.make_vec_env(
         4, backend="gymnasium", mixture=[{"force": ["none", "large"], "failure": 0.3}]

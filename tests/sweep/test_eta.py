@@ -98,10 +98,11 @@ def committed_paper_sweep():
 
 
 def paper_budget_cells(revision: str | None = None, sweep: str | None = None):
-    """Committed cells of the paper's sweeps at the paper's budgets (tests/data/paper_budget_cells.py),
-    those computed at `revision` for `sweep` if given: their costs under today's cost model, the seconds each
-    took, and for each fixed-budget training cell the fraction of its budget it would report after
-    t seconds (from its own returns.csv: its env steps so far taken as its training time so far)."""
+    """Committed cells of the paper's sweeps at the paper's budgets
+    (tests/data/paper_budget_cells.py), those computed at `revision` for `sweep` if given: their
+    costs under today's cost model, the seconds each took, and for each fixed-budget training cell
+    the fraction of its budget it would report after t seconds (from its own returns.csv: its env
+    steps so far taken as its training time so far)."""
     cells, took, reports = {}, {}, {}
     with (DATA / "paper-budget-cells.csv").open(newline="") as f:
         for row in csv.DictReader(f):

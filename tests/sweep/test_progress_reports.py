@@ -47,7 +47,8 @@ def test_dqn_reports_the_share_of_its_env_step_budget():
         target_update=5,
     )
     train_dqn(config, [0], {}, progress=False, on_progress=shares.append)
-    # a check point every 64 chunks of 2 env steps per seed (about 128 of 400), the last at the budget
+    # a check point every 64 chunks of 2 env steps per seed (about 128 of 400), the last at the
+    # budget
     assert len(shares) == 4 and shares == sorted(shares)
     assert shares[0] == pytest.approx(128 / 400, abs=0.01) and shares[-1] == 1.0
 

@@ -1,4 +1,5 @@
-"""python -m jaxlander.sweep.publish: a train cell's agent as a file of its own, its origin in the header."""
+"""python -m jaxlander.sweep.publish: a train cell's agent as a file of its own, its origin in the
+header."""
 
 import json
 import subprocess

@@ -79,7 +79,8 @@ def test_report_puts_claims_beside_numbers_and_embeds_figures(tmp_path: Path):
     assert "not run" not in rows[0] and rows[0].endswith(
         ("| reproduced |", "| **not reproduced** |")
     )  # measured
-    # 3 training episodes give no 100-episode block: the paper's Sarsa measure is not measured, not judged
+    # 3 training episodes give no 100-episode block: the paper's Sarsa measure is not measured,
+    # not judged
     (row,) = [line for line in text.splitlines() if line.startswith("| Sarsa 5x4y reaches 170+ |")]
     assert "no curve of 100 episodes" in row and row.endswith("| not measured |")
     assert "Verdicts: *reproduced* when" in text  # the one sentence that explains the vocabulary
@@ -110,14 +111,15 @@ def test_report_lists_full_budget_runs_and_the_robustness_matrix(tmp_path: Path)
     assert cli_main(["report", "--root", str(root)]) == 0
     text = (root / "REPORT.md").read_text()
     assert (
-        "| [sarsa/5x4y](sarsa/5x4y/provenance.json) | sarsa | [0, 1] | 155.0 [91.5, 218.5] | 150.0, 160.0 | `abc123` |"
-        in text
+        "| [sarsa/5x4y](sarsa/5x4y/provenance.json) | sarsa | [0, 1] | 155.0 [91.5, 218.5] "
+        "| 150.0, 160.0 | `abc123` |" in text
     )
     assert "| agent | clean | noise_0.05 |" in text and "| sarsa-5x4y | 160.7 | 108.4 |" in text
 
 
 def row(mean, **match):
-    """A summary.csv row as the report reads it: +-40 CIs, three seeds, no curve unless `hash` has one."""
+    """A summary.csv row as the report reads it: +-40 CIs, three seeds, no curve unless `hash` has
+    one."""
     return {
         "hash": "none",
         **match,
@@ -266,8 +268,9 @@ def write_curve(
 def test_dqn_claims_judge_the_paper_preset_on_its_rolling_mean_and_label_the_tuned_one(
     tmp_path: Path,
 ):
-    """The paper preset's rolling-100 training mean carries the claim; the tuned preset, whose greedy
-    score is high but whose training stops early, is a labelled variant judged on the same measure."""
+    """The paper preset's rolling-100 training mean carries the claim; the tuned preset, whose
+    greedy score is high but whose training stops early, is a labelled variant judged on the same
+    measure."""
     from jaxlander.sweep.claims import FAST_DQN, Verdict, paper_claims
     from jaxlander.sweep.measures import Sweep
 
@@ -368,7 +371,8 @@ def test_level_off_names_the_env_steps_of_each_seeds_best_rolling_mean(tmp_path:
     sweep = Sweep("hidden", tmp_path / "hidden", [], {})
     text = level_off(sweep, {"hash": "abc"})
     assert "best reached after 2,500 env steps" in text  # (2,000 + 3,000) / 2
-    # at 75% of 3,000 steps (episode 224): episodes 124-223, 76 of them at 200 for seed 0, 24 for seed 1
+    # at 75% of 3,000 steps (episode 224): episodes 124-223, 76 of them at 200 for seed 0, 24 for
+    # seed 1
     assert "rolling-100 100.0 at 75% of the budget, 100.0 at its end (3,000 env steps)" in text
     assert level_off(sweep, {"hash": "missing"}) == ""
 

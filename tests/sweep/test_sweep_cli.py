@@ -130,7 +130,8 @@ def installed_or_source(cwd: Path) -> tuple[dict, Path]:
         [
             PY,
             "-c",
-            "import jaxlander, pathlib; print(pathlib.Path(jaxlander.__file__).resolve().parents[1])",
+            "import jaxlander, pathlib; "
+            "print(pathlib.Path(jaxlander.__file__).resolve().parents[1])",
         ],
         cwd=cwd,
         env=env,

@@ -122,7 +122,7 @@ def wait_for(condition, timeout=180.0, what="condition"):
     raise AssertionError(f"timed out waiting for {what}")
 
 
-def test_a_second_sweep_on_a_busy_folder_exits_2_naming_the_first_and_takes_over_its_lock_once_killed(
+def test_a_second_sweep_on_a_busy_folder_exits_2_naming_the_first_and_takes_over_its_lock_once_killed(  # noqa: E501 (the test's name)
     tmp_path, capsys
 ):
     out = tmp_path / "out"
@@ -141,8 +141,8 @@ def test_a_second_sweep_on_a_busy_folder_exits_2_naming_the_first_and_takes_over
     assert run_cli(tmp_path, out) == 0
     err = capsys.readouterr().err
     assert (
-        f"taking over the stale lock {lock} left by a sweep that is no longer running (pid {first.pid}"
-        in err
+        f"taking over the stale lock {lock} left by a sweep that is no longer running "
+        f"(pid {first.pid}" in err
     )
     assert not lock.exists()  # released
 

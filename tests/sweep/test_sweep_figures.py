@@ -85,11 +85,11 @@ def test_papers_values_are_drawn_on_the_sweeps_figures_and_quick_titles_say_so(t
     } <= set(texts)
     marks = next(c for c in ax.collections if c.get_label() == "paper (authors' table)")
     assert sorted(marks.get_offsets()[:, 1].tolist()) == [-170, 150]
-    line = next(l for l in ax.lines if l.get_label() == "paper: 100+")
+    line = next(ln for ln in ax.lines if ln.get_label() == "paper: 100+")
     assert list(line.get_ydata()) == [100, 100]
     cax = figures["tiny-curves"].axes[0]
-    ref = next(l for l in cax.lines if l.get_label() == "paper (abstract): 170+")
-    curve = next(l for l in cax.lines if l.get_label().startswith("sarsa / 0.0 (n=2"))
+    ref = next(ln for ln in cax.lines if ln.get_label() == "paper (abstract): 170+")
+    curve = next(ln for ln in cax.lines if ln.get_label().startswith("sarsa / 0.0 (n=2"))
     assert ref.get_color() == curve.get_color()
     # the same cells under --quick (this file has no [quick] table: they are reused)
     assert sweep.main(args + ["--quick"]) == 0
@@ -242,8 +242,8 @@ def test_two_cells_on_one_spot_are_refused_with_the_figure_and_cells_named(tmp_p
             check_figures(spec, spec.cells((0,), quick=quick), quick=quick)
         message = str(info.value)
         assert (
-            "figures[0] (two-on-one) draws 2 cells on one spot (x '0'): 'sarsa / 0.0', 'random / 0.0'"
-            in message
+            "figures[0] (two-on-one) draws 2 cells on one spot (x '0'): "
+            "'sarsa / 0.0', 'random / 0.0'" in message
         )
         assert "one mark must be one result" in message
     out = tmp_path / "out"  # the CLI refuses it before anything trains, under --quick too

@@ -69,7 +69,8 @@ def test_cells_are_reused_only_from_the_projects_sweep_folders_and_the_log_says_
     )
     assert err.count(f") from {source}") == 3
     origins = strict_json(tmp_path / "c" / "provenance.json")["cell_origins"].values()
-    # provenance.json names the store as a result does (relative to the repository, else <outside>/NAME)
+    # provenance.json names the store as a result does (relative to the repository, else
+    # <outside>/NAME)
     assert {(o["origin"], o.get("from")) for o in origins} == {("reused", recorded_path(source))}
 
 

@@ -71,7 +71,8 @@ def test_without_a_cpu_backend_it_changes_nothing():
     env = dict(os.environ, PYTHONPATH=ROOT, JAX_PLATFORMS="tpu")
     code = (
         "from jaxlander.train.xla_threads import one_pool_thread; import os; "
-        "before = os.sched_getaffinity(0); print(one_pool_thread(), os.sched_getaffinity(0) == before)"
+        "before = os.sched_getaffinity(0); "
+        "print(one_pool_thread(), os.sched_getaffinity(0) == before)"
     )
     out = subprocess.run(
         [sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=120
