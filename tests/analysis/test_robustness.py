@@ -31,7 +31,7 @@ def agents(tmp_path):
     return [a, b]
 
 
-def test_conditions_cover_the_issue():
+def test_conditions_cover_the_papers_uncertainties_and_wind():
     assert list(CONDITIONS)[:4] == ["clean", "noise_0.05", "noise_0.1", "failure_0.2"]
     assert sum(name.startswith("force_") for name in CONDITIONS) == 6
     assert CONDITIONS["combined"] == {"noise": 0.05, "failure": 0.2, "force": "regular_11"}

@@ -1,4 +1,4 @@
-"""The kill soak (issue 24), small: a sweep and training runs SIGKILLed at seeded random moments
+"""The kill soak, small: a sweep and training runs SIGKILLed at seeded random moments
 (and at commits), resumed each time, end bit-identical to an uninterrupted run; the comparison
 itself tells a changed result from a changed timing. (These replace the single-kill tests of a
 sweep and of `train sarsa`; `python -m jaxlander.bench soak` runs the same with N >= 30.)"""

@@ -204,7 +204,7 @@ def test_no_claim_is_stated_twice_and_a_repeat_is_refused(tmp_path: Path, monkey
     claims = module.paper_claims(force_sweeps(tmp_path))
     rows = [(c.statement, c.variant) for c in claims]
     assert len(set(rows)) == len(rows) and len({c.id for c in claims}) == len(claims)
-    # each of the three doubled claims is one row of the paper's setting (variants apart)
+    # each of the three claims once stated twice is one row of the paper's setting (variants apart)
     for statement in (
         "Sarsa 5x4y reaches 170+",
         "Noise sd 0.05: POMDP > vanilla > retrained (Sarsa)",

@@ -1,4 +1,4 @@
-"""The cell store under faults (issue 24): a cell is finished only when it verifies against the
+"""The cell store under faults: a cell is finished only when it verifies against the
 file list in its cell.json; a damaged one is named, moved aside and computed again; a full disk
 while a cell is committed leaves the store as it was; committed results all verify."""
 

@@ -203,7 +203,7 @@ def test_dqn_nonfinite_guard(tmp_path, monkeypatch):
     rd.close()
 
 
-# --- damaged checkpoints, a full disk (issue 24) --------------------------------------------
+# --- damaged checkpoints, a full disk -------------------------------------------------------
 
 SMALL = [
     "train",
