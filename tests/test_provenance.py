@@ -9,6 +9,8 @@ import zipfile
 from pathlib import Path
 from types import SimpleNamespace
 
+import pytest
+
 import jaxlander
 from jaxlander.provenance import command_line, provenance, recorded_path
 
@@ -39,6 +41,7 @@ def test_python_m_is_recorded_as_the_module_not_its_file():
     )
 
 
+@pytest.mark.slow
 def test_without_a_spec_a_package_main_path_still_maps_to_its_module():
     """A process started by multiprocessing keeps the parent's argv but not its __main__ spec."""
     argv = [str(PACKAGE / "sweep" / "__main__.py"), "paper"]

@@ -36,6 +36,7 @@ def random_batch(n=32, seed=0):
     )
 
 
+@pytest.mark.slow
 def test_scan_of_k_updates_equals_k_sequential_steps():
     spec = LearnerSpec(grad_steps=3, batch_size=8, target_update=2, **SMALL)
     learner = make_learner(spec)
@@ -58,6 +59,7 @@ def test_scan_of_k_updates_equals_k_sequential_steps():
     )
 
 
+@pytest.mark.slow
 def test_paper_shaped_population_update_writes_the_ring_in_place_and_matches_the_learner():
     """One seed, one row stored and one gradient step per call (the paper preset's shape): the
     jitted, vmapped, donating update must not copy the ring (XLA did, every call, so its cost
@@ -145,12 +147,14 @@ def probe(obs, next_obs, reward, terminated):
     )
 
 
+@pytest.mark.slow
 def test_probe_one_step_reward_gives_q_one():
     obs = np.zeros((8, 8))
     q = train_probe(probe(obs, obs + 1, np.ones(8), np.ones(8, bool)), gamma=0.99)
     np.testing.assert_allclose(q(obs[:1]), 1.0, atol=0.05)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("loss", ["mse", "huber"])
 def test_probe_two_step_discounting(loss):
     s0, s1, end = np.zeros(8), np.ones(8), np.full(8, 2.0)
@@ -166,6 +170,7 @@ def test_probe_two_step_discounting(loss):
     np.testing.assert_allclose(q(s0[None]), 0.5, atol=0.05)
 
 
+@pytest.mark.slow
 def test_probe_truncation_bootstraps():
     """A state that loops on itself with reward 1, never terminated: Q = 1 / (1 - gamma)."""
     obs = np.zeros((8, 8))
@@ -206,6 +211,7 @@ TINY = DQNConfig(
 )
 
 
+@pytest.mark.slow
 def test_training_is_deterministic_and_population_slices_match():
     a = train_dqn(TINY, [3], {}, progress=False)
     b = train_dqn(TINY, [3], {}, progress=False)
@@ -222,6 +228,7 @@ def test_training_is_deterministic_and_population_slices_match():
     assert a.env_steps >= 300 and a.extra["gradient_steps_per_seed"] > 0
 
 
+@pytest.mark.slow
 def test_overlap_and_eval_paths_run():
     c = replace(
         TINY,
@@ -242,6 +249,7 @@ def _bar_frames(err: str) -> list[str]:
     return [f for f in re.split(r"[\r\n]", err) if f.startswith("dqn x1")]
 
 
+@pytest.mark.slow
 def test_progress_bar_shows_evaluations_and_ends_at_the_budget(capsys):
     """The loop checks its budget every 512 env steps here, so it steps past total_steps; the
     bar never counts past the total, shows each evaluation with its CI, and says why it ended."""
@@ -270,6 +278,7 @@ def test_progress_bar_shows_evaluations_and_ends_at_the_budget(capsys):
     assert len(lines) == len(r.runs[0].evaluations) >= 2  # during training and at its end
 
 
+@pytest.mark.slow
 def test_progress_bar_ends_at_the_solve_with_the_reason(capsys):
     c = replace(TINY, eval_episodes=2, eval_threshold=-1e9, solve_score=-1e9, total_steps=5000)
     r = train_dqn(c, [0], {}, progress=True)
@@ -280,6 +289,7 @@ def test_progress_bar_ends_at_the_solve_with_the_reason(capsys):
     assert "-> solved" in err
 
 
+@pytest.mark.slow
 def test_progress_off_prints_nothing(capsys):
     train_dqn(replace(TINY, eval_episodes=2, eval_threshold=-1e9), [0], {}, progress=False)
     assert capsys.readouterr().err == ""
@@ -307,6 +317,7 @@ def test_saved_agent_round_trip_and_corrupt_file(tmp_path):
         load_agent(tmp_path / "missing.npz")
 
 
+@pytest.mark.slow
 def test_cli_tiny_run_writes_files(tmp_path):
     from jaxlander.cli.main import main
 

@@ -207,6 +207,7 @@ def test_bench_replay_table_has_a_row_per_capacity():
     ]
 
 
+@pytest.mark.slow
 def test_bench_replay_tiny_run_writes_json(tmp_path, capsys):
     import json
 

@@ -143,6 +143,7 @@ def tables(result):
     return [run.agent.q for run in result.runs]
 
 
+@pytest.mark.slow
 def test_determinism_and_seeds_differ():
     a, b, c = tiny([3]), tiny([3]), tiny([4])
     np.testing.assert_array_equal(tables(a)[0], tables(b)[0])
@@ -150,6 +151,7 @@ def test_determinism_and_seeds_differ():
     assert not np.array_equal(tables(a)[0], tables(c)[0])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("envs_per_seed", [1, 2])
 def test_population_slice_equals_single_seed(envs_per_seed):
     pop = tiny([0, 1, 2], episodes=5, envs_per_seed=envs_per_seed)
@@ -166,6 +168,7 @@ def test_population_slice_equals_single_seed(envs_per_seed):
     assert pop.env_steps == sum(int(r.episodes.length.sum()) for r in pop.runs) or envs_per_seed > 1
 
 
+@pytest.mark.slow
 def test_speed_figures_are_consistent():
     x = tiny([0, 1], episodes=4, envs_per_seed=2, bench_steps=50).extra
     assert x["sub_env_steps"] == x["vector_env_steps"] * 4
@@ -176,6 +179,7 @@ def test_speed_figures_are_consistent():
     )
 
 
+@pytest.mark.slow
 def test_learns_from_intended_action_under_engine_failure():
     result = tiny([0], episodes=3, env={"failure": 1.0})  # every executed action is no-op
     q = tables(result)[0]
@@ -211,6 +215,7 @@ def test_config_errors():
         SarsaConfig(alpha=0.0)
 
 
+@pytest.mark.slow
 def test_cli_tiny(tmp_path, capsys):
     from jaxlander.cli.main import main
 
@@ -261,6 +266,7 @@ def test_cli_tiny(tmp_path, capsys):
     assert "seed 1: greedy" in capsys.readouterr().out
 
 
+@pytest.mark.slow
 def test_cli_backend_flag_is_recorded_and_does_not_change_results(tmp_path):
     from jaxlander.cli.main import main
 

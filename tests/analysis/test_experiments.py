@@ -44,6 +44,7 @@ def train_dir(tmp_path_factory):
     return root
 
 
+@pytest.mark.slow
 def test_study_fills_cells_resumes_and_draws(tmp_path, train_dir):
     study = {
         "sarsa": [

@@ -2,6 +2,7 @@ import csv
 import json
 
 import numpy as np
+import pytest
 
 import jaxlander as jl
 from jaxlander.agents.baselines import RandomAgent
@@ -69,6 +70,7 @@ def test_training_outputs_are_written_and_consistent(tmp_path):
     assert not list(tmp_path.rglob("*.tmp"))  # atomic writes leave no temporaries
 
 
+@pytest.mark.slow
 def test_trainers_record_the_backend_that_ran(tmp_path):
     from jaxlander.train.dqn import preset, train_dqn
 

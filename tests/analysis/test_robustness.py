@@ -40,6 +40,7 @@ def test_conditions_cover_the_papers_uncertainties_and_wind():
         select_conditions(["clean", "hail"])
 
 
+@pytest.mark.slow
 def test_cli_writes_csv_heatmap_and_provenance(tmp_path, agents, capsys, monkeypatch):
     monkeypatch.chdir(
         tmp_path
@@ -350,6 +351,7 @@ def test_budget_words_name_sarsa_episodes_and_dqn_env_steps_per_seed():
     assert budget(dqn) == "250,000 env steps/seed, stops on solving"
 
 
+@pytest.mark.slow
 def test_a_killed_matrix_resumes_from_the_entries_it_wrote(tmp_path, monkeypatch):
     """The CSV is rewritten after each entry: a run killed in its second entry leaves the first,
     which --resume keeps."""

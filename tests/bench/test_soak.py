@@ -8,6 +8,7 @@ from __future__ import annotations
 import json
 
 import numpy as np
+import pytest
 from tiny_sweeps import TINY_GRID, write
 
 from jaxlander.bench.compare import compare
@@ -19,6 +20,7 @@ def _clean(report):
     assert report.runs_compared >= 1 and report.files_compared > 0
 
 
+@pytest.mark.slow
 def test_a_sweep_killed_at_random_moments_and_commits_ends_as_an_uninterrupted_one(tmp_path):
     path = write(
         tmp_path,
@@ -38,6 +40,7 @@ def test_a_sweep_killed_at_random_moments_and_commits_ends_as_an_uninterrupted_o
     )  # summary.csv, curves.png, 4 cells x 5 files
 
 
+@pytest.mark.slow
 def test_train_sarsa_killed_at_random_moments_and_checkpoints_ends_bit_identical(tmp_path):
     settings = (
         "--scheme",

@@ -280,6 +280,7 @@ print(json.dumps(sorted(m for m in sys.modules if m.split(".")[0] in heavy)))
 """
 
 
+@pytest.mark.slow
 def test_help_and_argument_errors_import_no_jax():
     """`--help` of every command, an unknown flag for each, and parsing real command lines, in a
     fresh process: no JAX (nor Flax, matplotlib, Ray, gymnasium) gets imported."""
@@ -295,6 +296,7 @@ def test_help_and_argument_errors_import_no_jax():
     assert json.loads(proc.stdout) == []
 
 
+@pytest.mark.slow
 def test_python_m_jaxlander_help_runs():
     proc = subprocess.run(
         [sys.executable, "-m", "jaxlander", "--help"],
@@ -379,6 +381,7 @@ def test_the_parsers_lists_match_what_they_name():
     )
 
 
+@pytest.mark.slow
 def test_a_real_run_records_the_command_typed_and_benchmarks_nothing_by_default(tmp_path):
     """provenance.json says `python -m jaxlander train sarsa ...` (not .../jaxlander/__main__.py)
     and names no machine folder, and Sarsa's speed benchmark (--bench-steps, a developer's

@@ -102,6 +102,7 @@ def test_lean_time_limit_truncates_like_gymnasium():
     assert truncations == 1
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "one, two, opts",
     [
@@ -135,6 +136,7 @@ def test_two_process_backend_equals_its_one_process_twin_including_info(one, two
     assert b.closed
 
 
+@pytest.mark.slow
 def test_lean_mp_matches_gymnasium():
     _assert_same_trajectory(
         {"force": "regular_01"}, n=3, steps=150, heuristic=False, seeds=[1, 2, 3], backend="lean_mp"
@@ -270,6 +272,7 @@ def test_bench_argument_errors(capsys):
         assert needle in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_bench_env_tiny_run(capsys):
     from jaxlander.bench.cli import main
 
@@ -303,6 +306,7 @@ def test_bench_env_tiny_run(capsys):
     }
 
 
+@pytest.mark.slow
 def test_bench_e2e_sarsa_same_tables_on_bit_identical_backends(tmp_path, capsys):
     from jaxlander.bench.cli import main
 
@@ -333,6 +337,7 @@ def test_bench_e2e_sarsa_same_tables_on_bit_identical_backends(tmp_path, capsys)
     assert "speed-up" in capsys.readouterr().out
 
 
+@pytest.mark.slow
 def test_bench_e2e_sarsa_runs_each_xla_pool_setting_in_a_process_of_its_own(tmp_path):
     import os
 

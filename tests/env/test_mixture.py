@@ -209,6 +209,7 @@ def test_lean_equals_gymnasium_under_a_mixture_conditions_included(n):
     assert any(0 < x < 0.1 and x != 0.05 for step in cw for x in step[0])  # and ranged noise
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("backend", ["lean_mp", "gymnasium_mp"])
 def test_two_process_backends_equal_gymnasium_under_a_mixture(backend):
     seeds = [1, 2, 3]
@@ -305,6 +306,7 @@ def test_returns_csv_has_the_condition_columns_under_a_mixture_only(tmp_path):
     assert plain.splitlines()[0] == ",".join(RETURNS_COLUMNS)
 
 
+@pytest.mark.slow
 def test_train_dqn_over_a_mixture_records_the_conditions():
     from jaxlander.analysis.outputs import returns_csv
     from jaxlander.train.dqn import preset, train_dqn

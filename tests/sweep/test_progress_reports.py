@@ -16,6 +16,7 @@ from jaxlander.train.dqn_config import DQNConfig
 from jaxlander.train.sarsa import SarsaConfig, train_sarsa
 
 
+@pytest.mark.slow
 def test_sarsa_reports_the_share_of_its_episodes_as_it_trains():
     shares = []
     train_sarsa(
@@ -31,6 +32,7 @@ def test_sarsa_reports_the_share_of_its_episodes_as_it_trains():
     assert shares == sorted(shares) and 0.0 <= shares[0] and shares[-1] < 1.0
 
 
+@pytest.mark.slow
 def test_dqn_reports_the_share_of_its_env_step_budget():
     shares = []
     config = DQNConfig(

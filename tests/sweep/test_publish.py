@@ -7,6 +7,7 @@ import sys
 
 import jax
 import numpy as np
+import pytest
 
 from jaxlander.agents.dqn_agent import DQNAgent
 from jaxlander.agents.qnetwork import QNetwork, init_params
@@ -52,6 +53,7 @@ def test_the_published_agent_acts_as_the_cells_and_its_header_says_what_it_train
     assert np.array_equal(load_agent(out).act(obs), agent.act(obs))
 
 
+@pytest.mark.slow
 def test_a_cell_that_cannot_be_published_is_one_line_and_exit_2(tmp_path):
     cell, _ = _cell(tmp_path)
     for bad, why in [

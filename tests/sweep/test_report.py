@@ -44,6 +44,7 @@ variant = [{ label = "vanilla", kind = "evaluate" }, { label = "retrained", kind
 """
 
 
+@pytest.mark.slow
 def test_report_puts_claims_beside_numbers_and_embeds_figures(tmp_path: Path):
     root = tmp_path / "results"
     for name, text in (("discretization", DISCRETIZATION), ("failure", FAILURE)):

@@ -84,6 +84,7 @@ def test_a_committed_cell_lists_its_files_with_sizes_and_sha256(clean):
         assert store.check(cell.hash).state == "finished"
 
 
+@pytest.mark.slow
 def test_damaged_cells_are_named_on_one_line_moved_aside_and_computed_again(
     clean, tmp_path, capsys
 ):
@@ -172,6 +173,7 @@ def test_a_full_disk_during_a_commit_leaves_the_store_as_it_was(
     assert _snapshot(store.root) == before and not list(store.root.glob(".tmp-*"))
 
 
+@pytest.mark.slow
 def test_a_full_disk_is_one_line_exit_2_and_the_next_run_resumes(
     clean, tmp_path, monkeypatch, capsys
 ):
@@ -235,6 +237,7 @@ def test_every_committed_cell_verifies_against_its_file_list():
     }
 
 
+@pytest.mark.slow
 def test_a_damaged_cell_in_another_sweeps_store_is_passed_over_not_moved(clean, tmp_path):
     from jaxlander.sweep.schedule import collect_jobs, run_jobs
 

@@ -18,6 +18,7 @@ from jaxlander.sweep.config import load_sweep
 # --- CLI ----------------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_unknown_sweep_exits_2_listing_names():
     r = subprocess.run(
         [PY, "-m", "jaxlander.sweep", "nosuch"],
@@ -40,6 +41,7 @@ def test_help_lists_the_sweeps(capsys):
         assert name in out
 
 
+@pytest.mark.slow
 def test_a_sweep_file_path_is_accepted_and_bad_names_and_paths_are_told_apart(tmp_path, capsys):
     def error(*argv):
         with pytest.raises(SystemExit) as info:
@@ -144,6 +146,7 @@ def installed_or_source(cwd: Path) -> tuple[dict, Path]:
     return dict(env, PYTHONPATH=str(REPO)), REPO
 
 
+@pytest.mark.slow
 def test_shipped_sweeps_are_found_by_name_from_another_directory(tmp_path):
     env, root = installed_or_source(tmp_path)
     code = textwrap.dedent("""
@@ -174,6 +177,7 @@ def test_shipped_sweeps_are_found_by_name_from_another_directory(tmp_path):
     assert "5x4y" in r.stdout and "results/discretization/" in r.stdout
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["failure"])
 def test_quick_shipped_sweep_smoke(tmp_path, name):
     """A shipped sweep's --quick variant end to end (both algorithms, vanilla and retrained), run

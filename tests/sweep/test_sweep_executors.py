@@ -21,6 +21,7 @@ from jaxlander.sweep.store import CellStore
 # --- executors ----------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_local_pool_and_ray_give_identical_results(tmp_path):
     """The Ray side runs as users run it, `--executor ray` in a process of its own. Starting a
     local Ray from this process instead (where earlier tests have started JAX) forks a
@@ -70,6 +71,7 @@ def test_worker_core_policy():
     assert worker_core(0, 3, [0, 1]) is None  # more workers than cores: leave them to the OS
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(
     not hasattr(os, "sched_getaffinity") or len(os.sched_getaffinity(0)) < 2,
     reason="needs Linux affinity and 2 cores",
@@ -122,6 +124,7 @@ def wait_for(condition, timeout=180.0, what="condition"):
     raise AssertionError(f"timed out waiting for {what}")
 
 
+@pytest.mark.slow
 def test_a_second_sweep_on_a_busy_folder_exits_2_naming_the_first_and_takes_over_its_lock_once_killed(  # noqa: E501 (the test's name)
     tmp_path, capsys
 ):
@@ -174,6 +177,7 @@ def _pool_workers(parent: int) -> list[int]:
     return found
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="reads /proc (Linux)")
 def test_pool_workers_exit_within_seconds_when_their_sweep_is_killed(tmp_path):
     out = tmp_path / "out"
@@ -196,6 +200,7 @@ def test_pool_workers_exit_within_seconds_when_their_sweep_is_killed(tmp_path):
                 os.kill(w, signal.SIGKILL)
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="reads /proc (Linux)")
 def test_a_worker_without_pdeathsig_exits_by_its_watchdog_when_its_parent_dies(tmp_path):
     """The fallback where PR_SET_PDEATHSIG is not there (or not armed): a thread polling the

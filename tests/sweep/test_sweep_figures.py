@@ -65,6 +65,7 @@ def legend_texts(ax) -> list[str]:
     return [t.get_text() for t in ax.get_legend().get_texts()]
 
 
+@pytest.mark.slow
 def test_papers_values_are_drawn_on_the_sweeps_figures_and_quick_titles_say_so(tmp_path, figures):
     path, out = write(tmp_path, TINY), tmp_path / "out"
     args = [str(path), "--out", str(out), "--executor", "inline", "--seeds", "0,1", "--no-progress"]

@@ -16,6 +16,7 @@ from jaxlander.sweep.config import load_sweep
 # --- summary, figures and provenance ------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_cli_writes_summary_figures_and_provenance(tmp_path):
     out = tmp_path / "out"
     assert (
@@ -64,6 +65,7 @@ def test_cli_writes_summary_figures_and_provenance(tmp_path):
 # --- the run history in provenance.json ---------------------------------------------------
 
 
+@pytest.mark.slow
 def test_a_run_that_computes_nothing_leaves_the_provenance_as_it_was(tmp_path):
     """Reading the results must not dirty a checkout: the history belongs to runs that produce."""
     out = tmp_path / "out"
@@ -73,6 +75,7 @@ def test_a_run_that_computes_nothing_leaves_the_provenance_as_it_was(tmp_path):
     assert {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()} == before
 
 
+@pytest.mark.slow
 def test_a_rerun_keeps_the_earlier_runs_provenance(tmp_path):
     out = tmp_path / "out"
     assert run_cli(tmp_path, out) == 0
@@ -94,6 +97,7 @@ def test_a_rerun_keeps_the_earlier_runs_provenance(tmp_path):
         strict_json(cell / "cell.json")  # one seed: an undefined CI is null
 
 
+@pytest.mark.slow
 def test_a_provenance_file_from_before_run_histories_is_kept_as_the_first_run(tmp_path):
     from jaxlander.sweep.outputs import earlier_runs
 
@@ -145,6 +149,7 @@ def test_the_report_names_the_runs_that_computed_the_cells_not_a_rerun():
 # --- outputs of a partial store; what git ignores -----------------------------------------
 
 
+@pytest.mark.slow
 def test_outputs_only_writes_what_is_finished_and_says_what_is_missing(tmp_path):
     """--outputs-only computes nothing: with one of the four cells removed after a full run, it
     writes the three finished rows, records one missing cell, leaves the cell store alone and
@@ -166,6 +171,7 @@ def test_outputs_only_writes_what_is_finished_and_says_what_is_missing(tmp_path)
     assert prov["cells"] == len(cells) - 1 and prov["cells_missing"] == 1
 
 
+@pytest.mark.slow
 def test_quick_outputs_and_the_readme_gif_are_git_ignored():
     if not (REPO / ".git").exists():
         pytest.skip("not a git checkout")

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import shutil
 
+import pytest
 from tiny_sweeps import REPO, TINY_EVAL, run_cli, run_spec, scores, strict_json
 
 from jaxlander.provenance import recorded_path
@@ -17,6 +18,7 @@ from jaxlander.sweep.store import CellStore
 # --- resume -------------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_resume_skips_finished_cells_and_rerun_recomputes(tmp_path):
     cells, store, stats = run_spec(TINY_EVAL, tmp_path, executor="inline")
     assert stats.computed == 3  # the retrained cell, the clean source and the vanilla evaluation
@@ -51,6 +53,7 @@ def test_cells_finished_before_the_package_moved_are_reused_after_it(tmp_path):
     assert all(CellStore(tmp_path / "cells").done(h) for h in jobs)
 
 
+@pytest.mark.slow
 def test_cells_are_reused_only_from_the_projects_sweep_folders_and_the_log_says_from_where(
     tmp_path, capsys
 ):
@@ -86,6 +89,7 @@ def test_project_stores_are_the_shipped_sweeps_folders_only(tmp_path):
 # --- counts -------------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_one_count_grid_plus_sources_equals_computed_plus_reused_with_episodes_apart(
     tmp_path, capsys
 ):

@@ -52,6 +52,7 @@ def test_mismatched_structure_or_shape_is_refused(tmp_path):
     assert "pickle" not in str(exc.value)  # np.load would have advised unpickling a text file
 
 
+@pytest.mark.slow
 def test_read_meta_reads_the_header_without_jax(tmp_path):
     """`train --resume` reads the checkpoint's settings before JAX starts."""
     import subprocess

@@ -94,6 +94,7 @@ def _start_and_signal(out: Path, sig):
 
 
 # SIGKILL at random moments, resumed each time: tests/bench/test_soak.py.
+@pytest.mark.slow
 @pytest.mark.parametrize("sig", [signal.SIGINT])
 def test_interrupted_sarsa_cli_resumes_to_the_same_run(tmp_path, reference, sig):
     out = tmp_path / "run"
@@ -107,6 +108,7 @@ def test_interrupted_sarsa_cli_resumes_to_the_same_run(tmp_path, reference, sig)
     _same_run(reference, out)
 
 
+@pytest.mark.slow
 def test_resume_refuses_conflicting_flags_and_fresh_run_over_checkpoint(tmp_path, capsys):
     out = tmp_path / "run"
     rc, _ = _start_and_signal(out, signal.SIGKILL)
@@ -144,6 +146,7 @@ def _dqn_outcome(r):
     return params, rets, evals
 
 
+@pytest.mark.slow
 def test_dqn_interrupted_and_resumed_equals_uninterrupted(tmp_path, monkeypatch):
     want = _dqn_outcome(train_dqn(TINY, [0, 1], {}, progress=False))
     checks = {"n": 0}
@@ -185,6 +188,7 @@ def _poison_rewards(monkeypatch, after: int):
     monkeypatch.setattr(VecRollout, "step", step)
 
 
+@pytest.mark.slow
 def test_sarsa_nonfinite_guard_names_step_seed_and_checkpoint(tmp_path, monkeypatch, capsys):
     _poison_rewards(monkeypatch, 600)
     rc = main(SARSA + ["--out", str(tmp_path / "run"), "--checkpoint-every", "1ep"])
@@ -193,6 +197,7 @@ def test_sarsa_nonfinite_guard_names_step_seed_and_checkpoint(tmp_path, monkeypa
     assert "vector step 768" in err and str(tmp_path / "run" / "checkpoint.npz") in err
 
 
+@pytest.mark.slow
 def test_dqn_nonfinite_guard(tmp_path, monkeypatch):
     _poison_rewards(monkeypatch, 100)
     rd = RunDir(tmp_path, CheckpointEvery.parse("off"), algorithm="dqn")
@@ -292,6 +297,7 @@ def test_the_last_two_checkpoints_are_kept_and_run_json_holds_the_settings(crash
     ]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("damage", ["truncated", "mismatched", "another run's"])
 def test_a_damaged_checkpoint_falls_back_to_the_previous_one(
     small_reference, crashed, tmp_path, capsys, damage
@@ -339,6 +345,7 @@ def test_no_good_checkpoint_is_one_line_exit_2_and_the_files_are_left_as_they_ar
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before
 
 
+@pytest.mark.slow
 def test_a_full_disk_while_checkpointing_is_one_line_exit_2_and_the_run_resumes(
     small_reference, tmp_path, monkeypatch, capsys
 ):

@@ -63,6 +63,7 @@ def hide_tensorboardx(monkeypatch):
     )  # `import tensorboardX` raises ImportError
 
 
+@pytest.mark.slow
 def test_sarsa_scalars_read_back_equal_metrics_csv(tmp_path):
     pytest.importorskip("tensorboardX")
     out, tb = tmp_path / "run", tmp_path / "tb"
@@ -84,6 +85,7 @@ def test_sarsa_scalars_read_back_equal_metrics_csv(tmp_path):
         } <= set(scalars)
 
 
+@pytest.mark.slow
 def test_dqn_run_logs_td_loss_and_q_values(tmp_path):
     pytest.importorskip("tensorboardX")
     from jaxlander.train.dqn import DQNConfig, train_dqn
@@ -118,6 +120,7 @@ def test_dqn_run_logs_td_loss_and_q_values(tmp_path):
     assert len(scalars["charts/episodic_return"]) == len(rows)
 
 
+@pytest.mark.slow
 def test_resumed_run_purges_the_steps_logged_after_its_checkpoint(tmp_path, monkeypatch):
     """Checkpoint at the 2nd check point, crash at the 4th: the rows of the 3rd and 4th are
     logged again on resume; metrics.csv is truncated back, TensorBoard purges them. Both runs
@@ -194,6 +197,7 @@ def test_flag_without_tensorboardx_exits_2_in_one_line_before_writing(
         assert not out.exists() and not tb.exists()
 
 
+@pytest.mark.slow
 def test_run_without_the_flag_is_unchanged_when_tensorboardx_is_missing(tmp_path, monkeypatch):
     have = tmp_path / "with"
     if "tensorboardX" in sys.modules or _importable("tensorboardX"):

@@ -10,6 +10,7 @@ from pathlib import Path
 import pytest
 
 ROOT = str(Path(__file__).resolve().parents[2])  # the repository
+pytestmark = pytest.mark.slow  # every case runs in a fresh interpreter
 
 PROBE = """
 import json, os
