@@ -20,6 +20,14 @@ def read_csv(path) -> list[dict]:
         return list(csv.DictReader(f))
 
 
+TINY_BUDGET = ("--episodes", "2", "--num-envs", "2")  # 2 evaluation episodes on 2 envs
+
+
+def robustness(*argv) -> int:
+    """The exit code of `python -m jaxlander robustness ARGV` (paths as they print)."""
+    return main(["robustness", *map(str, argv)])
+
+
 @pytest.fixture
 def agents(tmp_path):
     scheme = SCHEMES["5x4y"]
@@ -46,20 +54,8 @@ def test_cli_writes_csv_heatmap_and_provenance(tmp_path, agents, capsys, monkeyp
         tmp_path
     )  # the agents are recorded relative to it, so --resume finds their rows
     out = tmp_path / "rob"
-    rc = main(
-        [
-            "robustness",
-            "--agents",
-            *map(str, agents),
-            "--out",
-            str(out),
-            "--conditions",
-            "wind_15,clean",
-            "--episodes",
-            "2",
-            "--num-envs",
-            "2",
-        ]
+    rc = robustness(
+        "--agents", *agents, "--out", out, "--conditions", "wind_15,clean", *TINY_BUDGET
     )
     assert rc == 0
     rows = read_csv(out / "robustness.csv")
@@ -87,22 +83,10 @@ def test_cli_writes_csv_heatmap_and_provenance(tmp_path, agents, capsys, monkeyp
     assert "4 entries" in capsys.readouterr().out
     # resume: the existing cells are kept as they are, only the new condition is evaluated
     before = (out / "robustness.csv").read_text().splitlines()
+    conditions = "wind_15,clean,failure_0.2"
     assert (
-        main(
-            [
-                "robustness",
-                "--agents",
-                *map(str, agents),
-                "--out",
-                str(out),
-                "--resume",
-                "--conditions",
-                "wind_15,clean,failure_0.2",
-                "--episodes",
-                "2",
-                "--num-envs",
-                "2",
-            ]
+        robustness(
+            "--agents", *agents, "--out", out, "--resume", "--conditions", conditions, *TINY_BUDGET
         )
         == 0
     )
@@ -207,23 +191,10 @@ def test_a_cell_is_one_row_each_seed_on_its_own_eval_seed_mean_and_ci_over_seeds
     monkeypatch.chdir(tmp_path)
     cell = make_cell(tmp_path / "results" / "tiny" / "cells" / "abc123")
     out = tmp_path / "rob"
+    cells = ("--cells", "results/tiny/cells/abc123")
     assert (
-        main(
-            [
-                "robustness",
-                "--cells",
-                "results/tiny/cells/abc123",
-                "--agents",
-                str(agents[0]),
-                "--out",
-                str(out),
-                "--conditions",
-                "clean",
-                "--episodes",
-                "2",
-                "--num-envs",
-                "2",
-            ]
+        robustness(
+            *cells, "--agents", agents[0], "--out", out, "--conditions", "clean", *TINY_BUDGET
         )
         == 0
     )
@@ -262,26 +233,8 @@ def test_a_cell_is_one_row_each_seed_on_its_own_eval_seed_mean_and_ci_over_seeds
         "1": "results/tiny/cells/abc123/agents/seed1.npz",
     }
     # --seeds 1: that seed's agent alone, its CI over its episodes
-    assert (
-        main(
-            [
-                "robustness",
-                "--cells",
-                str(cell),
-                "--seeds",
-                "1",
-                "--out",
-                str(out),
-                "--conditions",
-                "clean",
-                "--episodes",
-                "2",
-                "--num-envs",
-                "2",
-            ]
-        )
-        == 0
-    )
+    one_seed = ("--cells", cell, "--seeds", "1")
+    assert robustness(*one_seed, "--out", out, "--conditions", "clean", *TINY_BUDGET) == 0
     (one,) = read_csv(out / "robustness.csv")
     assert (one["seeds"], one["eval_seeds"], one["ci_over"]) == ("1", "1", "episodes")
     assert float(one["mean"]) == pytest.approx(own[1], abs=1e-4)
