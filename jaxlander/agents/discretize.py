@@ -199,7 +199,8 @@ def scheme_from_dict(spec: dict, name: str | None = None) -> Scheme:
             )
         if not isinstance(fields_, dict) or not set(fields_) <= allowed:
             raise ValueError(
-                f"scheme {name!r} variable {var!r} must be a table of {sorted(allowed)}, got {fields_!r}"
+                f"scheme {name!r} variable {var!r} must be a table of {sorted(allowed)}, "
+                f"got {fields_!r}"
             )
         bins[var] = replace(bins[var], **fields_)
     return Scheme(name=name, bins=tuple(bins[v] for v in VARIABLES))

@@ -197,9 +197,10 @@ def make_population_step(params: SarsaParams):
             params.alpha,
             params.gamma,
         )
-        keep = lambda new, old: jnp.where(
-            active.reshape(active.shape + (1,) * (new.ndim - 1)), new, old
-        )  # noqa: E731
+
+        def keep(new, old):
+            return jnp.where(active.reshape(active.shape + (1,) * (new.ndim - 1)), new, old)
+
         return SarsaState(
             q=q,
             key=key,

@@ -97,7 +97,8 @@ def read_agent_file(path) -> tuple[str, dict[str, np.ndarray], dict]:
         raise AgentFileError(f"{path}: header format is not {FORMAT!r}")
     if header.get("version") != VERSION:
         raise AgentFileError(
-            f"{path}: agent format version {header.get('version')!r}; this jaxlander reads {VERSION}"
+            f"{path}: agent format version {header.get('version')!r}; "
+            f"this jaxlander reads {VERSION}"
         )
     kind = header.get("kind")
     if kind not in AGENT_KINDS:

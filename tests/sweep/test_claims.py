@@ -1,4 +1,6 @@
-"""python -m jaxlander report: claims beside our numbers, from real (tiny) sweep outputs."""
+"""The paper's claims beside our numbers (jaxlander.sweep.claims), and the measures and reasons
+they are judged by (measures, reasons): from summary rows and returns.csv curves written here, and
+from the committed results."""
 
 from __future__ import annotations
 
@@ -6,139 +8,10 @@ from pathlib import Path
 
 import pytest
 
-from jaxlander.cli.main import main as cli_main
-from jaxlander.sweep import cli as sweep
-
-# The discretization and failure sweeps' shapes, at tiny budgets (real training).
-DISCRETIZATION = """
-[base]
-algorithm = "sarsa"
-sarsa.episodes = 3
-random.episodes = 3
-random.num_envs = 2
-eval.episodes = 3
-eval.num_envs = 3
-[grid]
-agent = [
-  { label = "5x4y", sarsa.scheme = "5x4y" },
-  { label = "naive", sarsa.scheme = "naive" },
-  { label = "random", algorithm = "random" },
-]
-[[figures]]
-name = "scores"
-type = "scores"
-x = "agent"
-"""
-
-FAILURE = """
-[base]
-algorithm = "sarsa"
-sarsa.scheme = "5x4y"
-sarsa.episodes = 3
-eval.episodes = 3
-eval.num_envs = 3
-env.failure = 0.2
-[grid]
-agent = [{ label = "sarsa", algorithm = "sarsa" }]
-variant = [{ label = "vanilla", kind = "evaluate" }, { label = "retrained", kind = "train" }]
-"""
-
-
-def test_report_puts_claims_beside_numbers_and_embeds_figures(tmp_path: Path):
-    root = tmp_path / "results"
-    for name, text in (("discretization", DISCRETIZATION), ("failure", FAILURE)):
-        path = tmp_path / f"{name}.toml"
-        path.write_text(text)
-        assert (
-            sweep.main(
-                [
-                    str(path),
-                    "--out",
-                    str(root / name),
-                    "--executor",
-                    "inline",
-                    "--seeds",
-                    "0,1",
-                    "--no-progress",
-                ]
-            )
-            == 0
-        )
-    assert cli_main(["report", "--root", str(root)]) == 0
-    text = (root / "REPORT.md").read_text()
-    assert "Sarsa 5x4y reaches 170+" in text and "Naive discretisation barely beats random" in text
-    assert "Vanilla Sarsa >= 100 under engine failure" in text
-    assert "n=2 seeds: 0,1" in text  # our numbers carry their seeds
-    assert "![discretization scores](discretization/scores.png)" in text
-    assert "Not run yet: hidden, forces, noise, combined" in text
-    assert (
-        "## What did not reproduce, and why" in text and "## Faithful and improved variants" in text
-    )
-    rows = [line for line in text.splitlines() if line.startswith("| Vanilla Sarsa >= 100")]
-    assert len(rows) == 1  # one row per claim
-    assert "not run" not in rows[0] and rows[0].endswith(
-        ("| reproduced |", "| **not reproduced** |")
-    )  # measured
-    # 3 training episodes give no 100-episode block: the paper's Sarsa measure is not measured, not judged
-    (row,) = [line for line in text.splitlines() if line.startswith("| Sarsa 5x4y reaches 170+ |")]
-    assert "no curve of 100 episodes" in row and row.endswith("| not measured |")
-    assert "Verdicts: *reproduced* when" in text  # the one sentence that explains the vocabulary
-
-
-def write_training_run(run: Path, config: dict, eval_seeds: list[int]) -> None:
-    """A `train` output folder as the report reads it: two seeds, means 150 and 160."""
-    import json
-
-    run.mkdir(parents=True)
-    per_seed = {str(s): {"eval_seed": e} for s, e in enumerate(eval_seeds)}
-    (run / "evaluation.json").write_text(
-        json.dumps(
-            {
-                "seed_means": [150.0, 160.0],
-                "mean_over_seeds": 155.0,
-                "ci_low_over_seeds": 91.5,
-                "ci_high_over_seeds": 218.5,
-                "per_seed": per_seed,
-            }
-        )
-    )
-    (run / "config.json").write_text(json.dumps(config))
-    (run / "provenance.json").write_text(json.dumps({"seeds": [0, 1], "git_revision": "abc123"}))
-
-
-def test_report_lists_training_runs_and_the_robustness_matrix(tmp_path: Path):
-    root = tmp_path / "results"
-    sarsa = {"algorithm": "sarsa", "config": {"episodes": 10_000}}
-    write_training_run(root / "sarsa" / "5x4y", sarsa, eval_seeds=[0, 1])
-    (root / "robustness").mkdir()
-    (root / "robustness" / "robustness.csv").write_text(
-        "agent,condition,mean\nsarsa-5x4y,clean,160.7\nsarsa-5x4y,noise_0.05,108.4\n"
-    )
-    assert cli_main(["report", "--root", str(root)]) == 0
-    text = (root / "REPORT.md").read_text()
-    assert (
-        "| [sarsa/5x4y](sarsa/5x4y/provenance.json) | sarsa | 10,000 episodes | [0, 1] | "
-        "155.0 [91.5, 218.5] | 150.0, 160.0 | own seed's held-out episodes | `abc123` |" in text
-    )
-    assert "| agent | clean | noise_0.05 |" in text and "| sarsa-5x4y | 160.7 | 108.4 |" in text
-
-
-def test_training_runs_say_a_reduced_budget_and_an_earlier_evaluation_rule(tmp_path: Path):
-    root = tmp_path / "results"
-    short = {"algorithm": "sarsa", "config": {"episodes": 4_000}}
-    write_training_run(root / "uncertainty" / "sarsa-clean", short, eval_seeds=[0, 1])
-    dqn = {"algorithm": "dqn", "config": {"episodes": None, "total_steps": 200_000}}
-    write_training_run(root / "dqn" / "hidden-128", dqn, eval_seeds=[0, 0])
-    assert cli_main(["report", "--root", str(root)]) == 0
-    text = (root / "REPORT.md").read_text()
-    assert "| sarsa | 4,000 episodes (reduced) | [0, 1] |" in text
-    assert "| dqn | 200,000 env steps | [0, 1] |" in text
-    assert "| earlier rule: eval seeds 0, 0 |" in text
-    assert text.count("own seed's held-out episodes |") == 1
-
 
 def row(mean, **match):
-    """A summary.csv row as the report reads it: +-40 CIs, three seeds, no curve unless `hash` has one."""
+    """A summary.csv row as the report reads it: +-40 CIs, three seeds, no curve unless `hash` has
+    one."""
     return {
         "hash": "none",
         **match,
@@ -223,7 +96,7 @@ def test_no_claim_is_stated_twice_and_a_repeat_is_refused(tmp_path: Path, monkey
     claims = module.paper_claims(force_sweeps(tmp_path))
     rows = [(c.statement, c.variant) for c in claims]
     assert len(set(rows)) == len(rows) and len({c.id for c in claims}) == len(claims)
-    # each of the issue's three doubled claims is one row of the paper's setting (variants apart)
+    # each of the three claims once stated twice is one row of the paper's setting (variants apart)
     for statement in (
         "Sarsa 5x4y reaches 170+",
         "Noise sd 0.05: POMDP > vanilla > retrained (Sarsa)",
@@ -287,8 +160,9 @@ def write_curve(
 def test_dqn_claims_judge_the_paper_preset_on_its_rolling_mean_and_label_the_tuned_one(
     tmp_path: Path,
 ):
-    """The paper preset's rolling-100 training mean carries the claim; the tuned preset, whose greedy
-    score is high but whose training stops early, is a labelled variant judged on the same measure."""
+    """The paper preset's rolling-100 training mean carries the claim; the tuned preset, whose
+    greedy score is high but whose training stops early, is a labelled variant judged on the same
+    measure."""
     from jaxlander.sweep.claims import FAST_DQN, Verdict, paper_claims
     from jaxlander.sweep.measures import Sweep
 
@@ -326,7 +200,7 @@ def test_dqn_claims_judge_the_paper_preset_on_its_rolling_mean_and_label_the_tun
     )
 
 
-RESULTS = Path(__file__).resolve().parent.parent / "results"
+RESULTS = Path(__file__).resolve().parents[2] / "results"
 
 
 @pytest.mark.skipif(
@@ -389,7 +263,8 @@ def test_level_off_names_the_env_steps_of_each_seeds_best_rolling_mean(tmp_path:
     sweep = Sweep("hidden", tmp_path / "hidden", [], {})
     text = level_off(sweep, {"hash": "abc"})
     assert "best reached after 2,500 env steps" in text  # (2,000 + 3,000) / 2
-    # at 75% of 3,000 steps (episode 224): episodes 124-223, 76 of them at 200 for seed 0, 24 for seed 1
+    # at 75% of 3,000 steps (episode 224): episodes 124-223, 76 of them at 200 for seed 0, 24 for
+    # seed 1
     assert "rolling-100 100.0 at 75% of the budget, 100.0 at its end (3,000 env steps)" in text
     assert level_off(sweep, {"hash": "missing"}) == ""
 
@@ -445,21 +320,3 @@ def test_target_network_ablation_reads_the_pair_and_says_when_it_has_not_run(tmp
         == "the target-network cell of sweep dqn-ablation has not run yet"
     )
     assert "has not run yet" in target_network_ablation(None)
-
-
-def test_the_robustness_note_says_what_an_entry_is_from_the_matrix_itself():
-    from jaxlander.sweep.report import robustness_note
-
-    cell = {"ci_over": "seeds", "episodes": "100"}
-    assert robustness_note([cell]).startswith(
-        "Each row is a sweep cell's agents: the mean over its seeds"
-    )
-    assert "95% CIs over seed means" in robustness_note([cell])
-    mixed = robustness_note([cell, {"ci_over": "episodes", "episodes": "100"}])
-    assert (
-        mixed.startswith("A row is a sweep cell's agents")
-        and "over episodes or seed means" in mixed
-    )
-    assert robustness_note([{"agent": "x"}]).startswith(
-        "One agent per row; 100 held-out episodes"
-    )  # an older CSV

@@ -188,7 +188,8 @@ def test_a_mixture_is_deterministic_under_a_seed_and_the_seed_matters(backend):
 
 
 def test_the_first_reset_and_the_physics_stream_ignore_the_draws():
-    """Without noise the first reset observation is the plain env's, whatever condition was drawn."""
+    """Without noise the first reset observation is the plain env's, whatever condition was
+    drawn."""
     plain, _ = jl.make_vec_env(4, backend="gymnasium").reset(seed=[10, 11, 12, 13])
     obs, info = jl.make_vec_env(
         4, backend="gymnasium", mixture=[{"force": ["none", "large"], "failure": 0.3}]
@@ -208,6 +209,7 @@ def test_lean_equals_gymnasium_under_a_mixture_conditions_included(n):
     assert any(0 < x < 0.1 and x != 0.05 for step in cw for x in step[0])  # and ranged noise
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("backend", ["lean_mp", "gymnasium_mp"])
 def test_two_process_backends_equal_gymnasium_under_a_mixture(backend):
     seeds = [1, 2, 3]
@@ -304,6 +306,7 @@ def test_returns_csv_has_the_condition_columns_under_a_mixture_only(tmp_path):
     assert plain.splitlines()[0] == ",".join(RETURNS_COLUMNS)
 
 
+@pytest.mark.slow
 def test_train_dqn_over_a_mixture_records_the_conditions():
     from jaxlander.analysis.outputs import returns_csv
     from jaxlander.train.dqn import preset, train_dqn

@@ -5,10 +5,12 @@ import json
 import os
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+ROOT = str(Path(__file__).resolve().parents[2])  # the repository
+pytestmark = pytest.mark.slow  # every case runs in a fresh interpreter
 
 PROBE = """
 import json, os
@@ -70,7 +72,8 @@ def test_without_a_cpu_backend_it_changes_nothing():
     env = dict(os.environ, PYTHONPATH=ROOT, JAX_PLATFORMS="tpu")
     code = (
         "from jaxlander.train.xla_threads import one_pool_thread; import os; "
-        "before = os.sched_getaffinity(0); print(one_pool_thread(), os.sched_getaffinity(0) == before)"
+        "before = os.sched_getaffinity(0); "
+        "print(one_pool_thread(), os.sched_getaffinity(0) == before)"
     )
     out = subprocess.run(
         [sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=120

@@ -1,4 +1,5 @@
-"""Fast env backends: bit-identical to the gymnasium backend, NEXT_STEP autoreset, selection rules."""
+"""Fast env backends: bit-identical to the gymnasium backend, NEXT_STEP autoreset, selection
+rules."""
 
 from __future__ import annotations
 
@@ -22,7 +23,7 @@ UNCERTAINTIES = [
     {"force": "regular_11"},
     {"noise": 0.05, "failure": 0.2, "force": "large"},
 ]
-# A condition drawn per episode (tests/test_mixture.py compares lean with gymnasium under it)
+# A condition drawn per episode (tests/env/test_mixture.py compares lean with gymnasium under it)
 MIXTURE = [
     {"weight": 2, "force": "large"},
     {"noise": [0.0, 0.1], "failure": [0.0, 0.3], "force": ["none", "medium"]},
@@ -101,6 +102,7 @@ def test_lean_time_limit_truncates_like_gymnasium():
     assert truncations == 1
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "one, two, opts",
     [
@@ -134,6 +136,7 @@ def test_two_process_backend_equals_its_one_process_twin_including_info(one, two
     assert b.closed
 
 
+@pytest.mark.slow
 def test_lean_mp_matches_gymnasium():
     _assert_same_trajectory(
         {"force": "regular_01"}, n=3, steps=150, heuristic=False, seeds=[1, 2, 3], backend="lean_mp"
@@ -269,6 +272,7 @@ def test_bench_argument_errors(capsys):
         assert needle in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_bench_env_tiny_run(capsys):
     from jaxlander.bench.cli import main
 
@@ -302,6 +306,7 @@ def test_bench_env_tiny_run(capsys):
     }
 
 
+@pytest.mark.slow
 def test_bench_e2e_sarsa_same_tables_on_bit_identical_backends(tmp_path, capsys):
     from jaxlander.bench.cli import main
 
@@ -332,6 +337,7 @@ def test_bench_e2e_sarsa_same_tables_on_bit_identical_backends(tmp_path, capsys)
     assert "speed-up" in capsys.readouterr().out
 
 
+@pytest.mark.slow
 def test_bench_e2e_sarsa_runs_each_xla_pool_setting_in_a_process_of_its_own(tmp_path):
     import os
 

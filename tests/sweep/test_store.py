@@ -1,4 +1,4 @@
-"""The cell store under faults (issue 24): a cell is finished only when it verifies against the
+"""The cell store under faults: a cell is finished only when it verifies against the
 file list in its cell.json; a damaged one is named, moved aside and computed again; a full disk
 while a cell is committed leaves the store as it was; committed results all verify."""
 
@@ -18,7 +18,7 @@ from jaxlander.sweep import store as store_module
 from jaxlander.sweep.config import load_sweep
 from jaxlander.sweep.store import DAMAGED_DIR, MANIFEST_KEY, CellStore, manifest
 
-REPO = Path(__file__).resolve().parent.parent
+REPO = Path(__file__).resolve().parents[2]
 
 
 @pytest.fixture(scope="module")
@@ -84,6 +84,7 @@ def test_a_committed_cell_lists_its_files_with_sizes_and_sha256(clean):
         assert store.check(cell.hash).state == "finished"
 
 
+@pytest.mark.slow
 def test_damaged_cells_are_named_on_one_line_moved_aside_and_computed_again(
     clean, tmp_path, capsys
 ):
@@ -172,6 +173,7 @@ def test_a_full_disk_during_a_commit_leaves_the_store_as_it_was(
     assert _snapshot(store.root) == before and not list(store.root.glob(".tmp-*"))
 
 
+@pytest.mark.slow
 def test_a_full_disk_is_one_line_exit_2_and_the_next_run_resumes(
     clean, tmp_path, monkeypatch, capsys
 ):
@@ -235,6 +237,7 @@ def test_every_committed_cell_verifies_against_its_file_list():
     }
 
 
+@pytest.mark.slow
 def test_a_damaged_cell_in_another_sweeps_store_is_passed_over_not_moved(clean, tmp_path):
     from jaxlander.sweep.schedule import collect_jobs, run_jobs
 
