@@ -27,8 +27,8 @@ _API = {
     "ForceSpec": "jaxlander.env.forces",
     "load_agent": "jaxlander.agents.saved",
     "save_agent_object": "jaxlander.agents.saved",
-    "evaluate": "jaxlander.train.evaluate",
-    "EvalResult": "jaxlander.train.evaluate",
+    "evaluate": "jaxlander.train.eval_protocol",
+    "EvalResult": "jaxlander.train.eval_protocol",
 }
 __all__ = sorted(_API)
 

@@ -133,5 +133,31 @@ def test_every_subpackage_says_what_lives_there_and_what_it_may_import():
 
 def test_layer_test_catches_an_upward_import(tmp_path):
     """The rule itself: agents importing train would be reported."""
-    assert LAYERS[part("jaxlander.train.sarsa")] > LAYERS[part("jaxlander.agents.sarsa")]
-    assert {part("jaxlander.env.make"), part("jaxlander.agents.dqn")} in SEPARATE
+    assert (
+        LAYERS[part("jaxlander.train.sarsa_trainer")]
+        > LAYERS[part("jaxlander.agents.sarsa_learner")]
+    )
+    assert {part("jaxlander.env.make"), part("jaxlander.agents.dqn_learner")} in SEPARATE
+
+
+# `python -m` entry points whose commands the committed results record (results/*/README.md):
+# renaming one would leave those commands pointing nowhere, so they keep their names.
+RECORDED_ENTRY_POINTS = {
+    "jaxlander.sweep.publish": "results/robust/README.md",
+    "jaxlander.analysis.uncertainty.publish": "results/uncertainty/README.md",
+}
+
+
+def test_no_two_modules_share_a_basename():
+    """A traceback line names a module by its file name: "dqn.py" must say which one."""
+    by_basename: dict[str, list[str]] = {}
+    for module, path in MODULES.items():
+        if path.name not in ("__init__.py", "__main__.py") and module not in RECORDED_ENTRY_POINTS:
+            by_basename.setdefault(path.name, []).append(module)
+    assert {name: mods for name, mods in by_basename.items() if len(mods) > 1} == {}
+
+
+def test_the_basenames_kept_twice_are_recorded_commands():
+    for module, readme in RECORDED_ENTRY_POINTS.items():
+        text = (PACKAGE.parent / readme).read_text(encoding="utf-8")
+        assert f"python -m {module}" in text, (module, readme)

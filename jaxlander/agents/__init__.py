@@ -1,8 +1,8 @@
 """The agents: pure learners over arrays, and the greedy agents they produce.
 
   discretize              the paper's aXbY state schemes (pure jnp)
-  sarsa, sarsa_agent      the jitted, vmapped population Sarsa step; the greedy table agent
-  qnetwork, replay, dqn   Flax MLP; JAX ring buffer; scan-batched (Double) DQN updates
+  sarsa_learner, sarsa_agent  the jitted, vmapped population Sarsa step; the greedy table agent
+  qnetwork, replay, dqn_learner  Flax MLP; JAX ring buffer; scan-batched (Double) DQN updates
   dqn_agent               the greedy Q-network agent
   belief, filter          QMDP belief over x bins; a Kalman filter on x
   belief_agents           agents acting on a belief over x (the paper's POMDP agent and beyond)

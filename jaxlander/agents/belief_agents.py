@@ -9,7 +9,7 @@
   DQNFilterAgent   "dqn-filter"    the clean DQN fed the filtered mean m in place of x.
 The filtered agents are stateful: `act` must be called once per env step with the new
 observation, and `reset(mask)` forgets the sub-envs where mask is True (all when None), as
-evaluate.py does on gymnasium's autoreset step. Each carries its noise sd (and process
+eval_protocol.py does on gymnasium's autoreset step. Each carries its noise sd (and process
 variance) in its saved file. `pomdp_policy` / `filter_policy` wrap a plain trained agent for
 an env condition (the sweep's policy hook: fn(agent, env_settings) -> agent).
 """

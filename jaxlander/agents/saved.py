@@ -4,16 +4,17 @@
 jaxlander agent, or is corrupt, raises `AgentFileError` naming the file, what is wrong and what
 an agent file is (a file that is not a zip archive at all is refused before np.load, which
 would take it for a pickle and suggest unpickling it).
-Each agent kind is rebuilt by a loader named in AGENT_KINDS ("module:function"), called as
-loader(arrays: dict[str, np.ndarray], meta: dict) -> agent.
+Each agent kind is rebuilt by its loader, called as loader(arrays: dict[str, np.ndarray],
+meta: dict) -> agent. AGENT_KINDS maps the kind to a function that imports that loader (so
+reading a header imports no JAX), as plain imports a reader and the layout test can follow.
 """
 
 from __future__ import annotations
 
-import importlib
 import json
 import zipfile
 import zlib
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -28,13 +29,51 @@ WHAT_AN_AGENT_FILE_IS = (
     "`python -m jaxlander train` writes into OUT/agents/"
 )
 
-AGENT_KINDS: dict[str, str] = {
-    "random": "jaxlander.agents.baselines:random_from_saved",
-    "sarsa": "jaxlander.agents.sarsa_agent:from_saved",
-    "dqn": "jaxlander.agents.dqn_agent:from_saved",
-    "sarsa-pomdp": "jaxlander.agents.belief_agents:sarsa_pomdp_from_saved",
-    "sarsa-filter": "jaxlander.agents.belief_agents:sarsa_filter_from_saved",
-    "dqn-filter": "jaxlander.agents.belief_agents:dqn_filter_from_saved",
+
+def _random_loader():
+    from jaxlander.agents.baselines import random_from_saved
+
+    return random_from_saved
+
+
+def _sarsa_loader():
+    from jaxlander.agents.sarsa_agent import from_saved
+
+    return from_saved
+
+
+def _dqn_loader():
+    from jaxlander.agents.dqn_agent import from_saved
+
+    return from_saved
+
+
+def _sarsa_pomdp_loader():
+    from jaxlander.agents.belief_agents import sarsa_pomdp_from_saved
+
+    return sarsa_pomdp_from_saved
+
+
+def _sarsa_filter_loader():
+    from jaxlander.agents.belief_agents import sarsa_filter_from_saved
+
+    return sarsa_filter_from_saved
+
+
+def _dqn_filter_loader():
+    from jaxlander.agents.belief_agents import dqn_filter_from_saved
+
+    return dqn_filter_from_saved
+
+
+# The agent kind a file's header names -> the function that imports its loader.
+AGENT_KINDS: dict[str, Callable[[], Callable]] = {
+    "random": _random_loader,
+    "sarsa": _sarsa_loader,
+    "dqn": _dqn_loader,
+    "sarsa-pomdp": _sarsa_pomdp_loader,
+    "sarsa-filter": _sarsa_filter_loader,
+    "dqn-filter": _dqn_filter_loader,
 }
 
 
@@ -109,8 +148,7 @@ def read_agent_file(path) -> tuple[str, dict[str, np.ndarray], dict]:
 def load_agent(path):
     """The saved agent at `path`, with `act(obs (B, 8)) -> (B,)` and, if stateful, `reset(mask)`."""
     kind, arrays, meta = read_agent_file(path)
-    module_name, func_name = AGENT_KINDS[kind].split(":")
-    loader = getattr(importlib.import_module(module_name), func_name)
+    loader = AGENT_KINDS[kind]()
     try:
         return loader(arrays, meta)
     except (KeyError, ValueError, TypeError) as exc:

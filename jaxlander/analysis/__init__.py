@@ -1,12 +1,12 @@
 """Analysis: what is made from trained agents and finished runs.
 
-  outputs          what `train` writes under --out (CSV, JSON, curve.png, agents)
+  train_outputs    what `train` writes under --out (CSV, JSON, curve.png, agents)
   plots            figures (matplotlib imported inside the functions, headless)
   curves           training curves as numbers: the paper's smoothings, mean and 95% band
   score_bars       a scores figure's bars: CI, seeds as dots, what lies off a clipped axis
   seed_curves      training curves with one thin line per seed, in panels, outliers named
-  robustness       every saved agent under every condition: CSV + heatmap
-  render           headless GIFs of greedy episodes
+  robustness_matrix  every saved agent under every condition: CSV + heatmap
+  episode_gifs     headless GIFs of greedy episodes
   uncertainty/     the uncertainty study (belief agents, noise, failure, forces)
   sarsa_results, dqn_results   the deliverables under results/sarsa and results/dqn
 

@@ -15,7 +15,7 @@ import argparse
 import json
 from pathlib import Path
 
-from jaxlander.analysis.outputs import read_returns
+from jaxlander.analysis.train_outputs import read_returns
 from jaxlander.io import atomic_write_bytes, atomic_write_json
 from jaxlander.provenance import provenance
 

@@ -18,7 +18,7 @@ import argparse
 import sys
 import time
 
-from jaxlander.analysis.robustness import (
+from jaxlander.analysis.robustness_matrix import (
     ABOUT,
     CONDITIONS,
     evaluate_row,

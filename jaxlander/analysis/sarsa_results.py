@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from jaxlander.analysis.outputs import csv_text, read_returns, returns_csv
+from jaxlander.analysis.train_outputs import csv_text, read_returns, returns_csv
 from jaxlander.io import atomic_write_json, atomic_write_text
 from jaxlander.provenance import provenance
 

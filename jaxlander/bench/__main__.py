@@ -1,5 +1,5 @@
 import sys
 
-from jaxlander.bench.cli import main
+from jaxlander.bench.bench_cli import main
 
 sys.exit(main())

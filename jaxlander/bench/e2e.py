@@ -102,8 +102,8 @@ def _sarsa_row(
     config, seeds, options: dict, envs: int, backend: str, xla_pool: str, eval_episodes: int
 ):
     """One training run and its held-out evaluation: (Q-tables, row, printable scores)."""
-    from jaxlander.train.evaluate import evaluate_population
-    from jaxlander.train.sarsa import train_sarsa
+    from jaxlander.train.eval_protocol import evaluate_population
+    from jaxlander.train.sarsa_trainer import train_sarsa
     from jaxlander.train.xla_threads import POOL_ENV
 
     os.environ[POOL_ENV] = xla_pool
@@ -126,7 +126,7 @@ def _sarsa_row(
 
 
 def bench_sarsa(args, options: dict) -> list[dict]:
-    from jaxlander.train.sarsa import DEFAULT_ENVS_PER_SEED, SarsaConfig
+    from jaxlander.train.sarsa_trainer import DEFAULT_ENVS_PER_SEED, SarsaConfig
 
     config = SarsaConfig(scheme=args.scheme, episodes=args.episodes)
     envs = args.envs_per_seed or DEFAULT_ENVS_PER_SEED
@@ -151,8 +151,8 @@ def bench_sarsa(args, options: dict) -> list[dict]:
 
 
 def bench_dqn(args, options: dict) -> list[dict]:
-    from jaxlander.bench.dqn import median_seconds_to_solve, solve_fields
-    from jaxlander.train.dqn import preset, train_dqn
+    from jaxlander.bench.dqn_solve import median_seconds_to_solve, solve_fields
+    from jaxlander.train.dqn_trainer import preset, train_dqn
 
     config = replace(
         preset("fast"),

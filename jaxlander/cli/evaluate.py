@@ -54,7 +54,7 @@ def add_parser(sub) -> None:
 
 def run(args) -> int:
     from jaxlander.agents.saved import load_agent
-    from jaxlander.train.evaluate import DEFAULT_EVAL_ENVS, evaluate
+    from jaxlander.train.eval_protocol import DEFAULT_EVAL_ENVS, evaluate
 
     options = checked_env(args, min(args.episodes, DEFAULT_EVAL_ENVS))
     agent = load_agent(args.path)

@@ -63,7 +63,7 @@ def add_parser(sub) -> None:
 
 def run(args) -> int:
     from jaxlander.agents.saved import load_agent
-    from jaxlander.analysis.render import render_gif
+    from jaxlander.analysis.episode_gifs import render_gif
 
     writable_file(args.out)
     options = checked_env(args)

@@ -6,7 +6,7 @@ from __future__ import annotations
 import argparse
 import textwrap
 
-from jaxlander.analysis.robustness import CONDITIONS
+from jaxlander.analysis.robustness_matrix import CONDITIONS
 from jaxlander.arguments import parse_seeds, positive_int, seed_int
 from jaxlander.cli.errors import UsageError, refused, writable_folder
 
@@ -132,7 +132,7 @@ def _add_evaluation_args(p: argparse.ArgumentParser) -> None:
 def sources(args) -> list:
     """The rows asked for: the cells, then the agent files; UsageError (one line) for a folder
     that is not a finished train cell, a seed a cell lacks, or repeated file names."""
-    from jaxlander.analysis.robustness import AgentSource, check_labels, file_sources
+    from jaxlander.analysis.robustness_matrix import AgentSource, check_labels, file_sources
     from jaxlander.sweep.cell_agents import cell_sources
 
     if not args.cells and not args.agents:
@@ -160,7 +160,7 @@ def sources(args) -> list:
 
 
 def run(args) -> int:
-    from jaxlander.analysis.robustness import run_robustness
+    from jaxlander.analysis.robustness_matrix import run_robustness
 
     writable_folder(args.out)
     rows = run_robustness(

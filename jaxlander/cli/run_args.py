@@ -259,8 +259,8 @@ def evaluate_and_write(args, result, run_dir: RunDir, options: dict, *, curve: s
     """After training: each seed's final greedy evaluation (--eval-episodes episodes on held-out
     env seeds), the outputs written into --out, the checkpoints removed. (evaluations by seed,
     the outputs' summary)."""
-    from jaxlander.analysis.outputs import write_training_outputs
-    from jaxlander.train.evaluate import evaluate_population
+    from jaxlander.analysis.train_outputs import write_training_outputs
+    from jaxlander.train.eval_protocol import evaluate_population
 
     finals = evaluate_population(
         {run.seed: run.agent for run in result.runs},

@@ -128,8 +128,8 @@ def run(args) -> int:
     # Everything is checked before the run folder is opened, the cheap checks before JAX starts.
     # The settings: defaults, or the checkpoint's on --resume; nothing written yet.
     run_args.fill_settings(args, "dqn")
-    from jaxlander.train.dqn import preset, train_dqn
-    from jaxlander.train.evaluate import DEFAULT_EVAL_ENVS
+    from jaxlander.train.dqn_trainer import preset, train_dqn
+    from jaxlander.train.eval_protocol import DEFAULT_EVAL_ENVS
     from jaxlander.train.xla_threads import set_async_dispatch
 
     if args.sync_dispatch:

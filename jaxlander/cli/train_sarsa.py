@@ -15,8 +15,8 @@ from jaxlander.cli import run_args
 from jaxlander.cli.errors import checked_env, refused
 
 SCHEMES = ("5x4y", "7x5y", "3x3y", "1x1y", "naive")  # jaxlander.agents.discretize.SCHEMES
-EPSILON_SCHEDULES = ("paper", "code")  # jaxlander.agents.sarsa.EPSILON_SCHEDULES
-ENVS_PER_SEED = 16  # jaxlander.train.sarsa.DEFAULT_ENVS_PER_SEED
+EPSILON_SCHEDULES = ("paper", "code")  # jaxlander.agents.sarsa_learner.EPSILON_SCHEDULES
+ENVS_PER_SEED = 16  # jaxlander.train.sarsa_trainer.DEFAULT_ENVS_PER_SEED
 
 # The settings flags' defaults (run_args.add_run_args: a resumed run tells the flags given
 # from these)
@@ -106,7 +106,7 @@ def add_parser(algos) -> None:
 
 
 def run(args) -> int:
-    from jaxlander.train.evaluate import DEFAULT_EVAL_ENVS
+    from jaxlander.train.eval_protocol import DEFAULT_EVAL_ENVS
 
     # Everything is checked before the run folder is opened, the cheap checks before JAX starts.
     # The settings: defaults, or the checkpoint's on --resume; nothing written yet.
@@ -114,7 +114,7 @@ def run(args) -> int:
     options = checked_env(
         args, len(args.seeds) * args.envs_per_seed, min(args.eval_episodes, DEFAULT_EVAL_ENVS)
     )
-    from jaxlander.train.sarsa import SarsaConfig, train_sarsa
+    from jaxlander.train.sarsa_trainer import SarsaConfig, train_sarsa
 
     fields = ("scheme", "episodes", "alpha", "gamma", "epsilon_schedule")  # flags of one name
     config = refused(SarsaConfig, **{field: getattr(args, field) for field in fields})

@@ -14,18 +14,18 @@
   schedule    the longest-first scheduler: reuse, submit, commit, one count of what it did
   driver      one command's sweeps: plans, locks, one run of every cell, each sweep's outputs
   eta         the remaining time, from each cell's cost calibrated on the finished ones
-  outputs     summary.csv, provenance.json (every run kept, each cell's origin)
+  sweep_outputs  summary.csv, provenance.json (every run kept, each cell's origin)
   figures     curves.png and the [[figures]]: one mark per result, the paper's values beside
   measures    what the report reads of a sweep's outputs: scores and the paper's training measures
   claims      each paper claim as one record: its measure, our value, verdict and reason
   verdicts    the claim record and its verdict vocabulary and rules
   paper_values  the paper's own figures the claims are judged against
   reasons     why a claim missed, measured from the cells' own files
-  report      results/REPORT.md: the claims rendered beside the force table, runs and figures
+  paper_report  results/REPORT.md: the claims rendered beside the force table, runs and figures
   cell_agents a finished train cell's agents, one per seed, as a row of the robustness matrix
   describe    NAME --help: a sweep's grid, budgets and output folder
   display     how a log line or the report shows a path, an interval, a cell's episodes
-  cli         the command line: argparse -> driver.SweepOptions
+  sweep_cli   the command line: argparse -> driver.SweepOptions
 
 May import: jaxlander.analysis, jaxlander.train, jaxlander.agents, jaxlander.env and the shared
 top-level modules. Never bench or cli.

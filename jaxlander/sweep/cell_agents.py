@@ -14,7 +14,7 @@ import csv
 import json
 from pathlib import Path
 
-from jaxlander.analysis.robustness import AgentSource
+from jaxlander.analysis.robustness_matrix import AgentSource
 from jaxlander.sweep.run import CELL_FILE
 
 

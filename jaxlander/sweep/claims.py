@@ -5,7 +5,7 @@ results/ (measures.py), its verdict one word of the fixed vocabulary (Verdict), 
 measured from the same cells (reasons.py), is a field of the record: it travels with the claim,
 whatever the claim's words. A labelled variant of a claim (another preset, gamma or agent) is a
 row of its own whose `variant` says what differs; the paper's own setting has none. The report
-(report.py) only renders these records.
+(paper_report.py) only renders these records.
 """
 
 from __future__ import annotations

@@ -117,7 +117,7 @@ def write_outputs(plan: SweepPlan, stats: RunStats, options: SweepOptions, wall:
     """summary.csv, the figures and provenance.json of one sweep from the cells it has; the
     number of its grid cells missing (none unless --outputs-only)."""
     from jaxlander.sweep.figures import write_figures
-    from jaxlander.sweep.outputs import write_provenance, write_summary
+    from jaxlander.sweep.sweep_outputs import write_provenance, write_summary
 
     spec, out, store = plan.spec, plan.out, plan.store
     grid = len(plan.cells)

@@ -1,4 +1,4 @@
-"""A sweep file's [[figures]], drawn from its finished cells (outputs.py writes the rest).
+"""A sweep file's [[figures]], drawn from its finished cells (sweep_outputs.py writes the rest).
 
   curves.png       learning curves of the train cells, mean over seeds with a 95% CI band
   FIGURE.png       each [[figures]] entry ("curves" or "scores"), with the paper's values from its
@@ -14,7 +14,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from jaxlander.sweep.outputs import cell_view, fmt, read_returns
+from jaxlander.sweep.sweep_outputs import cell_view, fmt, read_returns
 
 QUICK_TITLE = "\n(quick budget: not the paper's)"
 

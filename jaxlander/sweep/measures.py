@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from jaxlander.analysis.outputs import read_returns_columns
+from jaxlander.analysis.train_outputs import read_returns_columns
 from jaxlander.stats import block_means, ends_below_start, mean_ci, rolling_mean
 
 

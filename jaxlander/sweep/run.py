@@ -115,7 +115,7 @@ def _load_agent_bytes(blob: bytes):
 
 
 def _evaluate_all(agents: dict[int, object], settings: dict) -> dict:
-    from jaxlander.train.evaluate import evaluate_population
+    from jaxlander.train.eval_protocol import evaluate_population
 
     ev = settings["eval"]
     return evaluate_population(
@@ -127,7 +127,7 @@ def _evaluate_all(agents: dict[int, object], settings: dict) -> dict:
 
 
 def _evals_csv(evals: dict) -> str:
-    from jaxlander.analysis.outputs import csv_text
+    from jaxlander.analysis.train_outputs import csv_text
 
     rows = (
         (seed, i, f"{r:.4f}", int(n))
@@ -139,7 +139,7 @@ def _evals_csv(evals: dict) -> str:
 
 def _train_cell(payload: dict, start: float) -> tuple[dict, dict[str, bytes], dict]:
     """A train cell's agents {seed: agent}, its files (returns.csv, agents/) and record fields."""
-    from jaxlander.analysis.outputs import returns_csv
+    from jaxlander.analysis.train_outputs import returns_csv
     from jaxlander.sweep.cells import build_config
 
     settings, seeds = payload["settings"], payload["seeds"]
@@ -183,7 +183,7 @@ def _source_cell_agents(payload: dict) -> dict:
 
 def run_cell(payload: dict) -> dict[str, bytes]:
     """Train and/or evaluate one cell; its files as {relative path: bytes}."""
-    from jaxlander.analysis.outputs import evaluation_summary
+    from jaxlander.analysis.train_outputs import evaluation_summary
 
     start, cpu_start = time.perf_counter(), time.process_time()
     record = {

@@ -20,13 +20,13 @@ ALGORITHMS = ("sarsa", "dqn", "random")
 
 
 def _sarsa_config():
-    from jaxlander.train.sarsa import SarsaConfig
+    from jaxlander.train.sarsa_trainer import SarsaConfig
 
     return SarsaConfig
 
 
 def _sarsa_trainer():
-    from jaxlander.train.sarsa import train_sarsa
+    from jaxlander.train.sarsa_trainer import train_sarsa
 
     return train_sarsa
 
@@ -38,7 +38,7 @@ def _dqn_config():
 
 
 def _dqn_trainer():
-    from jaxlander.train.dqn import train_dqn
+    from jaxlander.train.dqn_trainer import train_dqn
 
     return train_dqn
 

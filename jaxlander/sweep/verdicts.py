@@ -1,6 +1,6 @@
 """A claim's record and its verdict: the fixed vocabulary, and the two rules most claims use.
 
-claims.py builds one Claim per paper claim from the cells' measures; report.py renders them.
+claims.py builds one Claim per paper claim from the cells' measures; paper_report.py renders them.
 """
 
 from __future__ import annotations

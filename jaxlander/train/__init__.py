@@ -1,10 +1,10 @@
 """Training: the Python env loop around a learner, and what a run needs to survive.
 
-  sarsa, dqn       the trainers: one Python loop, one jitted call per vector-env step
+  sarsa_trainer, dqn_trainer  the trainers: one Python loop, one jitted call per vector-env step
   dqn_loop         the DQN loop's state (one named tree) and what a checkpoint saves of it
   dqn_config       DQNConfig and the presets (paper, paper-code, fast), epsilon schedules
   progress         the trainers' progress bar
-  evaluate         the evaluation protocol (greedy, held-out seeds, 95% CI); DQN stops on it
+  eval_protocol    the evaluation protocol (greedy, held-out seeds, 95% CI); DQN stops on it
   result           TrainResult / SeedRun: what every trainer returns
   checkpoint       any pytree as .npz + JSON, no pickle
   loop_checkpoints the trainers' one checkpoint-and-resume path (each supplies its tree)

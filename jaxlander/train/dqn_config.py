@@ -7,7 +7,7 @@ from dataclasses import asdict, dataclass, fields, replace
 
 import numpy as np
 
-from jaxlander.agents.dqn import LearnerSpec
+from jaxlander.agents.dqn_learner import LearnerSpec
 
 EPSILON_SCHEDULES = ("episode", "step", "linear")
 

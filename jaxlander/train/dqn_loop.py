@@ -1,7 +1,8 @@
 """The DQN loop's state: DQNLoop, the one tree it carries (and a checkpoint saves), and
 DQNRun, what a run works with besides it (the population's functions, the envs, the staging of
 chunks, the per-seed evaluation logs, the phase clock, the bar and the checkpoints). The loop
-itself is train/dqn.py; `bundle` and `unbundle` are the loop state as a checkpoint holds it."""
+itself is train/dqn_trainer.py; `bundle` and `unbundle` are the loop state as a checkpoint holds
+it."""
 
 from __future__ import annotations
 
@@ -13,7 +14,7 @@ import jax
 import numpy as np
 
 from jaxlander.agents import replay
-from jaxlander.agents.dqn import DQNState, Metrics, Population
+from jaxlander.agents.dqn_learner import DQNState, Metrics, Population
 from jaxlander.env.rollout import VecRollout
 from jaxlander.lander import OBS_DIM
 from jaxlander.train.dqn_config import DQNConfig

@@ -19,7 +19,7 @@ from jaxlander.agents.filter import KalmanFilter
 from jaxlander.agents.qnetwork import QNetwork, init_params
 from jaxlander.agents.sarsa_agent import SarsaAgent
 from jaxlander.agents.saved import load_agent, save_agent_object
-from jaxlander.train.evaluate import evaluate
+from jaxlander.train.eval_protocol import evaluate
 
 SCHEME = SCHEMES["5x4y"]
 

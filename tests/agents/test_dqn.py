@@ -12,10 +12,10 @@ import numpy as np
 import pytest
 
 from jaxlander.agents import replay
-from jaxlander.agents.dqn import LearnerSpec, make_learner
 from jaxlander.agents.dqn_agent import DQNAgent
+from jaxlander.agents.dqn_learner import LearnerSpec, make_learner
 from jaxlander.agents.saved import AgentFileError, load_agent, save_agent_object
-from jaxlander.train.dqn import DQNConfig, epsilon, preset, train_dqn
+from jaxlander.train.dqn_trainer import DQNConfig, epsilon, preset, train_dqn
 
 SMALL = dict(hidden=(16, 16), buffer_size=256)
 
@@ -64,8 +64,8 @@ def test_paper_shaped_population_update_writes_the_ring_in_place_and_matches_the
     """One seed, one row stored and one gradient step per call (the paper preset's shape): the
     jitted, vmapped, donating update must not copy the ring (XLA did, every call, so its cost
     grew with capacity) and gives what the plain learner gives, ring and parameters."""
-    from jaxlander.agents.dqn import make_population
-    from jaxlander.bench.replay import ring_copies
+    from jaxlander.agents.dqn_learner import make_population
+    from jaxlander.bench.replay_timing import ring_copies
 
     spec = LearnerSpec(
         hidden=(16, 16), buffer_size=5, batch_size=8, target_update=0, double=False, loss="mse"

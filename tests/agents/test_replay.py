@@ -152,8 +152,8 @@ def test_jitted_vmapped_donated_add_and_sample_match_a_plain_ring(seeds, chunk):
 
 
 def test_bench_replay_arguments():
-    from jaxlander.bench.cli import main
-    from jaxlander.bench.replay import build_parser, settings
+    from jaxlander.bench.bench_cli import main
+    from jaxlander.bench.replay_timing import build_parser, settings
 
     args = build_parser().parse_args([])
     assert args.capacities == (100_000, 1_000_000) and args.seeds == 1
@@ -184,7 +184,7 @@ def test_bench_replay_arguments():
 
 
 def test_bench_replay_table_has_a_row_per_capacity():
-    from jaxlander.bench.replay import table
+    from jaxlander.bench.replay_timing import table
 
     lines = table(
         [
@@ -211,7 +211,7 @@ def test_bench_replay_table_has_a_row_per_capacity():
 def test_bench_replay_tiny_run_writes_json(tmp_path, capsys):
     import json
 
-    from jaxlander.bench.cli import main
+    from jaxlander.bench.bench_cli import main
 
     assert (
         main(

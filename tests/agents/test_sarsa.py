@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 
 from jaxlander.agents.discretize import SCHEMES, scheme_from_dict
-from jaxlander.agents.sarsa import (
+from jaxlander.agents.sarsa_agent import SarsaAgent
+from jaxlander.agents.sarsa_learner import (
     SarsaParams,
     epsilon,
     first_input,
@@ -19,9 +20,8 @@ from jaxlander.agents.sarsa import (
     pack,
     sarsa_update,
 )
-from jaxlander.agents.sarsa_agent import SarsaAgent
 from jaxlander.agents.saved import AgentFileError, load_agent, save_agent_object
-from jaxlander.train.sarsa import SarsaConfig, train_sarsa
+from jaxlander.train.sarsa_trainer import SarsaConfig, train_sarsa
 
 
 def numpy_update(q, prev_s, prev_a, reward, terminated, valid, s, a, alpha, gamma):

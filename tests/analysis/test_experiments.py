@@ -4,7 +4,6 @@ import json
 
 import pytest
 
-from jaxlander.analysis.uncertainty.figures import write_figures
 from jaxlander.analysis.uncertainty.study import (
     best_process_var,
     clean_tracks,
@@ -12,6 +11,7 @@ from jaxlander.analysis.uncertainty.study import (
     run_study,
     variant,
 )
+from jaxlander.analysis.uncertainty.study_figures import write_figures
 from jaxlander.cli.main import main
 from jaxlander.env.heuristic import HeuristicAgent
 

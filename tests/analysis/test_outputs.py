@@ -7,10 +7,10 @@ import pytest
 import jaxlander as jl
 from jaxlander.agents.baselines import RandomAgent
 from jaxlander.agents.saved import load_agent
-from jaxlander.analysis.outputs import write_training_outputs
+from jaxlander.analysis.train_outputs import write_training_outputs
 from jaxlander.env.rollout import VecRollout
 from jaxlander.env.seeding import population_env_seeds
-from jaxlander.train.evaluate import evaluate
+from jaxlander.train.eval_protocol import evaluate
 from jaxlander.train.result import SeedRun, TrainResult
 
 
@@ -72,7 +72,7 @@ def test_training_outputs_are_written_and_consistent(tmp_path):
 
 @pytest.mark.slow
 def test_trainers_record_the_backend_that_ran(tmp_path):
-    from jaxlander.train.dqn import preset, train_dqn
+    from jaxlander.train.dqn_trainer import preset, train_dqn
 
     config = preset("fast", total_steps=600, learning_starts=200, eval_episodes=0, envs_per_seed=2)
     result = train_dqn(config, (0,), {}, progress=False)

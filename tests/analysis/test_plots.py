@@ -9,9 +9,9 @@ import pytest
 import jaxlander.analysis.plots as plots
 import jaxlander.analysis.seed_curves as seed_curves
 from jaxlander.agents.baselines import RandomAgent
-from jaxlander.analysis.outputs import write_training_outputs
+from jaxlander.analysis.train_outputs import write_training_outputs
 from jaxlander.env.rollout import Episodes
-from jaxlander.train.evaluate import EvalResult
+from jaxlander.train.eval_protocol import EvalResult
 from jaxlander.train.result import SeedRun, TrainResult
 
 

@@ -4,10 +4,10 @@ import pytest
 
 from jaxlander.agents.baselines import RandomAgent
 from jaxlander.agents.saved import save_agent_object
-from jaxlander.analysis.render import render_gif
+from jaxlander.analysis.episode_gifs import render_gif
 from jaxlander.cli.main import main
 from jaxlander.env.heuristic import HeuristicAgent
-from jaxlander.train.evaluate import evaluate
+from jaxlander.train.eval_protocol import evaluate
 
 
 def test_gif_shows_the_same_episode_the_evaluation_scores(tmp_path):

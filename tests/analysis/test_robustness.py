@@ -11,7 +11,7 @@ from jaxlander.agents.baselines import RandomAgent
 from jaxlander.agents.belief_agents import SarsaFilterAgent
 from jaxlander.agents.discretize import SCHEMES
 from jaxlander.agents.saved import save_agent_object
-from jaxlander.analysis.robustness import COLUMNS, CONDITIONS, matrix, select_conditions
+from jaxlander.analysis.robustness_matrix import COLUMNS, CONDITIONS, matrix, select_conditions
 from jaxlander.cli.main import main
 
 
@@ -97,7 +97,7 @@ def test_cli_writes_csv_heatmap_and_provenance(tmp_path, agents, capsys, monkeyp
 
 def test_an_agent_outside_the_repository_and_working_directory_is_never_reused(tmp_path, agents):
     """Its recorded path is `<outside>/NAME`, which another folder's agent can share."""
-    from jaxlander.analysis.robustness import file_sources, robustness_rows
+    from jaxlander.analysis.robustness_matrix import file_sources, robustness_rows
 
     clean = {"clean": CONDITIONS["clean"]}
     first = robustness_rows(file_sources(agents[:1]), clean, episodes=2, num_envs=2, log=None)
@@ -128,7 +128,7 @@ def test_cli_rejects_an_unknown_condition(tmp_path, agents, capsys):
 
 
 def test_repeated_file_names_are_labelled_by_their_run_folder():
-    from jaxlander.analysis.robustness import agent_labels
+    from jaxlander.analysis.robustness_matrix import agent_labels
 
     paths = [
         "t/sarsa-clean/agents/s-seed0.npz",
@@ -186,7 +186,7 @@ def test_a_cell_is_one_row_each_seed_on_its_own_eval_seed_mean_and_ci_over_seeds
 ):
     from jaxlander.agents.saved import load_agent
     from jaxlander.stats import mean_ci
-    from jaxlander.train.evaluate import evaluate
+    from jaxlander.train.eval_protocol import evaluate
 
     monkeypatch.chdir(tmp_path)
     cell = make_cell(tmp_path / "results" / "tiny" / "cells" / "abc123")
@@ -308,7 +308,7 @@ def test_budget_words_name_sarsa_episodes_and_dqn_env_steps_per_seed():
 def test_a_killed_matrix_resumes_from_the_entries_it_wrote(tmp_path, monkeypatch):
     """The CSV is rewritten after each entry: a run killed in its second entry leaves the first,
     which --resume keeps."""
-    from jaxlander.analysis import robustness
+    from jaxlander.analysis import robustness_matrix as robustness
 
     monkeypatch.chdir(tmp_path)
     make_cell(tmp_path / "results" / "tiny" / "cells" / "abc123")
@@ -345,7 +345,7 @@ def test_a_killed_matrix_resumes_from_the_entries_it_wrote(tmp_path, monkeypatch
 
 
 def test_a_matrix_of_the_earlier_layout_is_not_reused(tmp_path):
-    from jaxlander.analysis.robustness import read_rows
+    from jaxlander.analysis.robustness_matrix import read_rows
 
     old = tmp_path / "robustness.csv"
     old.write_text(

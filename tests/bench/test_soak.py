@@ -105,7 +105,7 @@ def test_the_comparison_ignores_timings_and_nothing_else(tmp_path):
 def test_the_bench_command_takes_its_kinds_and_refuses_others(capsys):
     import pytest
 
-    from jaxlander.bench.cli import main
+    from jaxlander.bench.bench_cli import main
     from jaxlander.bench.soak import build_parser
 
     assert build_parser().parse_args([]).kinds == [] and build_parser().parse_args(

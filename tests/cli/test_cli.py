@@ -131,10 +131,10 @@ def test_train_help_says_what_it_writes(path):
 def test_the_parsers_lists_match_what_they_name():
     """The parsers quote these without importing their (JAX) sources; they must agree."""
     from jaxlander.agents.discretize import SCHEMES
-    from jaxlander.agents.sarsa import EPSILON_SCHEDULES
+    from jaxlander.agents.sarsa_learner import EPSILON_SCHEDULES
     from jaxlander.cli import train_dqn, train_sarsa
     from jaxlander.train.dqn_config import PRESETS
-    from jaxlander.train.sarsa import DEFAULT_ENVS_PER_SEED, SarsaConfig
+    from jaxlander.train.sarsa_trainer import DEFAULT_ENVS_PER_SEED, SarsaConfig
 
     assert set(train_sarsa.SCHEMES) == set(SCHEMES)
     assert set(train_sarsa.EPSILON_SCHEDULES) == set(EPSILON_SCHEDULES)

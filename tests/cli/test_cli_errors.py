@@ -222,12 +222,12 @@ def test_argparse_mistakes_name_the_command_and_point_to_its_help(capsys):
 
 def test_a_bug_keeps_its_traceback(files, monkeypatch):
     """Only the user's mistakes are turned into one line: anything else raises as it is."""
-    import jaxlander.train.evaluate
+    import jaxlander.train.eval_protocol
 
     def broken(*args, **kwargs):
         raise ValueError("a bug in the evaluation")
 
-    monkeypatch.setattr(jaxlander.train.evaluate, "evaluate", broken)
+    monkeypatch.setattr(jaxlander.train.eval_protocol, "evaluate", broken)
     with pytest.raises(ValueError, match="a bug in the evaluation"):
         main(["evaluate", files["agent"], "--episodes", "1"])
 

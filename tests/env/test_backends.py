@@ -255,7 +255,7 @@ def test_unknown_backend_and_bad_actions():
 
 
 def test_bench_argument_errors(capsys):
-    from jaxlander.bench.cli import main
+    from jaxlander.bench.bench_cli import main
 
     for argv, needle in [
         (["env", "--envs", "0"], "integers >= 1"),
@@ -274,7 +274,7 @@ def test_bench_argument_errors(capsys):
 
 @pytest.mark.slow
 def test_bench_env_tiny_run(capsys):
-    from jaxlander.bench.cli import main
+    from jaxlander.bench.bench_cli import main
 
     assert (
         main(
@@ -308,7 +308,7 @@ def test_bench_env_tiny_run(capsys):
 
 @pytest.mark.slow
 def test_bench_e2e_sarsa_same_tables_on_bit_identical_backends(tmp_path, capsys):
-    from jaxlander.bench.cli import main
+    from jaxlander.bench.bench_cli import main
 
     assert (
         main(
@@ -341,7 +341,7 @@ def test_bench_e2e_sarsa_same_tables_on_bit_identical_backends(tmp_path, capsys)
 def test_bench_e2e_sarsa_runs_each_xla_pool_setting_in_a_process_of_its_own(tmp_path):
     import os
 
-    from jaxlander.bench.cli import main
+    from jaxlander.bench.bench_cli import main
 
     assert (
         main(
@@ -371,7 +371,7 @@ def test_bench_e2e_sarsa_runs_each_xla_pool_setting_in_a_process_of_its_own(tmp_
 
 
 def test_bench_e2e_rejects_unknown_backend(capsys):
-    from jaxlander.bench.cli import main
+    from jaxlander.bench.bench_cli import main
 
     with pytest.raises(SystemExit) as exc:
         main(["e2e", "sarsa", "--backends", "gymnasium,warp"])
@@ -380,7 +380,7 @@ def test_bench_e2e_rejects_unknown_backend(capsys):
 
 
 def test_bench_e2e_rejects_unknown_xla_pool(capsys):
-    from jaxlander.bench.cli import main
+    from jaxlander.bench.bench_cli import main
 
     with pytest.raises(SystemExit) as exc:
         main(["e2e", "sarsa", "--xla-pool", "one,two"])

@@ -289,8 +289,8 @@ def _result(mixture):
 
 
 def test_returns_csv_has_the_condition_columns_under_a_mixture_only(tmp_path):
-    from jaxlander.analysis.outputs import RETURNS_COLUMNS, returns_csv
-    from jaxlander.sweep.outputs import read_returns
+    from jaxlander.analysis.train_outputs import RETURNS_COLUMNS, returns_csv
+    from jaxlander.sweep.sweep_outputs import read_returns
 
     result = _result(MIX)
     rows = list(csv.DictReader(io.StringIO(returns_csv(result))))
@@ -308,8 +308,8 @@ def test_returns_csv_has_the_condition_columns_under_a_mixture_only(tmp_path):
 
 @pytest.mark.slow
 def test_train_dqn_over_a_mixture_records_the_conditions():
-    from jaxlander.analysis.outputs import returns_csv
-    from jaxlander.train.dqn import preset, train_dqn
+    from jaxlander.analysis.train_outputs import returns_csv
+    from jaxlander.train.dqn_trainer import preset, train_dqn
 
     config = preset("fast", total_steps=600, learning_starts=200, eval_episodes=0, envs_per_seed=2)
     result = train_dqn(config, (0,), {"mixture": MIX}, progress=False)

@@ -131,7 +131,7 @@ def test_force_claims_compare_each_regular_regime_with_the_authors_table(tmp_pat
 def test_a_claims_reason_travels_with_its_record_not_its_words(tmp_path: Path):
     import dataclasses
 
-    from jaxlander.sweep import report
+    from jaxlander.sweep import paper_report as report
     from jaxlander.sweep.claims import paper_claims
 
     table = next(c for c in paper_claims(force_sweeps(tmp_path)) if c.id == "forces-table")

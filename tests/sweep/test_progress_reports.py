@@ -11,9 +11,9 @@ import pytest
 
 from jaxlander.sweep.eta import Eta, EtaCell
 from jaxlander.sweep.run import ProgressFile, read_progress
-from jaxlander.train.dqn import train_dqn
 from jaxlander.train.dqn_config import DQNConfig
-from jaxlander.train.sarsa import SarsaConfig, train_sarsa
+from jaxlander.train.dqn_trainer import train_dqn
+from jaxlander.train.sarsa_trainer import SarsaConfig, train_sarsa
 
 
 @pytest.mark.slow

@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 from jaxlander.cli.main import main as cli_main
-from jaxlander.sweep import cli as sweep
+from jaxlander.sweep import sweep_cli as sweep
 
 # The discretization and failure sweeps' shapes, at tiny budgets (real training).
 DISCRETIZATION = """
@@ -140,7 +140,7 @@ def test_training_runs_say_a_reduced_budget_and_an_earlier_evaluation_rule(tmp_p
 
 
 def test_the_robustness_note_says_what_an_entry_is_from_the_matrix_itself():
-    from jaxlander.sweep.report import robustness_note
+    from jaxlander.sweep.paper_report import robustness_note
 
     cell = {"ci_over": "seeds", "episodes": "100"}
     assert robustness_note([cell]).startswith(

@@ -10,7 +10,7 @@ import subprocess
 import pytest
 from tiny_sweeps import REPO, TINY, read_csv, run_cli, strict_json, write
 
-from jaxlander.sweep import cli as sweep
+from jaxlander.sweep import sweep_cli as sweep
 from jaxlander.sweep.config import load_sweep
 
 # --- summary, figures and provenance ------------------------------------------------------
@@ -99,7 +99,7 @@ def test_a_rerun_keeps_the_earlier_runs_provenance(tmp_path):
 
 @pytest.mark.slow
 def test_a_provenance_file_from_before_run_histories_is_kept_as_the_first_run(tmp_path):
-    from jaxlander.sweep.outputs import earlier_runs
+    from jaxlander.sweep.sweep_outputs import earlier_runs
 
     # results/discretization/provenance.json was such a file until its paper-budget run; its
     # history now starts with that legacy run (57 cells computed at f6ee5e9).
@@ -126,7 +126,7 @@ def test_a_provenance_file_from_before_run_histories_is_kept_as_the_first_run(tm
 
 
 def test_the_report_names_the_runs_that_computed_the_cells_not_a_rerun():
-    from jaxlander.sweep.outputs import provenance_digest
+    from jaxlander.sweep.sweep_outputs import provenance_digest
 
     prov = {
         "command": "rerun",

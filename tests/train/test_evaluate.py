@@ -6,7 +6,7 @@ from jaxlander.agents.baselines import RandomAgent
 from jaxlander.env.heuristic import HeuristicAgent
 from jaxlander.env.seeding import DURING_TRAINING_EVAL_SEED, eval_env_seeds, final_eval_seed
 from jaxlander.stats import block_means, mean_ci, rolling_mean
-from jaxlander.train.evaluate import evaluate, evaluate_population
+from jaxlander.train.eval_protocol import evaluate, evaluate_population
 
 
 def test_evaluation_counts_exactly_the_requested_episodes_and_is_deterministic():
@@ -103,8 +103,8 @@ def test_one_final_evaluation_rule_each_agent_on_its_own_training_seed():
 
 def test_dqn_seeds_stay_below_the_evaluations_during_training():
     """A final evaluation never plays the episodes that chose the agent's parameters."""
-    from jaxlander.train.dqn import train_dqn
     from jaxlander.train.dqn_config import DQNConfig
+    from jaxlander.train.dqn_trainer import train_dqn
 
     with pytest.raises(
         ValueError, match=f"DQN seeds must be in \\[0, {DURING_TRAINING_EVAL_SEED}\\)"

@@ -15,7 +15,7 @@ import pytest
 
 from jaxlander.cli.main import main
 from jaxlander.env.rollout import VecRollout
-from jaxlander.train.dqn import DQNConfig, train_dqn
+from jaxlander.train.dqn_trainer import DQNConfig, train_dqn
 from jaxlander.train.resume import CheckpointEvery, NonFiniteError, RunDir, TrainingInterrupted
 
 ROOT = Path(__file__).resolve().parents[2]

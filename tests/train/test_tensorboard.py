@@ -88,7 +88,7 @@ def test_sarsa_scalars_read_back_equal_metrics_csv(tmp_path):
 @pytest.mark.slow
 def test_dqn_run_logs_td_loss_and_q_values(tmp_path):
     pytest.importorskip("tensorboardX")
-    from jaxlander.train.dqn import DQNConfig, train_dqn
+    from jaxlander.train.dqn_trainer import DQNConfig, train_dqn
     from jaxlander.train.resume import CheckpointEvery, RunDir
 
     config = DQNConfig(
@@ -129,7 +129,7 @@ def test_resumed_run_purges_the_steps_logged_after_its_checkpoint(tmp_path, monk
     pytest.importorskip("tensorboardX")
     import tensorboardX.event_file_writer as event_file_writer
 
-    from jaxlander.train.dqn import DQNConfig, train_dqn
+    from jaxlander.train.dqn_trainer import DQNConfig, train_dqn
     from jaxlander.train.resume import CheckpointEvery, RunDir
 
     config = DQNConfig(

@@ -11,8 +11,8 @@ def main(argv=None) -> int:
     import time
     from pathlib import Path
 
-    from jaxlander.analysis.uncertainty.figures import write_figures
     from jaxlander.analysis.uncertainty.study import TRAIN_DIR, run_study
+    from jaxlander.analysis.uncertainty.study_figures import write_figures
     from jaxlander.io import atomic_write_json
     from jaxlander.provenance import provenance
 

@@ -87,7 +87,7 @@ def evaluate_agents(
     and the retrained runs' own evaluations meet the same episodes): per-seed figures and
     returns, and the mean over seeds with its 95% CI (over the per-seed means)."""
     from jaxlander.stats import mean_ci
-    from jaxlander.train.evaluate import evaluate_population
+    from jaxlander.train.eval_protocol import evaluate_population
 
     per_seed, returns = {}, {}
     results = evaluate_population(
@@ -233,7 +233,7 @@ def run_study(
     import time
     from pathlib import Path
 
-    from jaxlander.analysis.robustness import CONDITIONS
+    from jaxlander.analysis.robustness_matrix import CONDITIONS
     from jaxlander.io import atomic_write_json
     from jaxlander.provenance import recorded_path
 

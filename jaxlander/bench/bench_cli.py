@@ -1,9 +1,9 @@
 """Benchmarks: `python -m jaxlander.bench {env,dqn,e2e,replay,soak} ...`.
 
 env  env steps/s of every backend beside the plain gymnasium reference (jaxlander/bench/env.py)
-dqn  DQN learner timings (jaxlander/bench/dqn.py; its own arguments follow `dqn`)
+dqn  DQN learner timings (jaxlander/bench/dqn_solve.py; its own arguments follow `dqn`)
 e2e  one Sarsa or DQN training run per env backend, side by side (jaxlander/bench/e2e.py)
-replay  us per DQN update and store call, per replay capacity (jaxlander/bench/replay.py)
+replay  us per DQN update and store call, per replay capacity (jaxlander/bench/replay_timing.py)
 soak  SIGKILL a sweep / training run at random moments, resume, compare (jaxlander/bench/soak.py)
 """
 
@@ -56,10 +56,11 @@ def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv[:1] == ["dqn"]:
         try:
-            from jaxlander.bench import dqn as bench_dqn
+            from jaxlander.bench import dqn_solve as bench_dqn
         except ImportError as err:
             print(
-                f"python -m jaxlander.bench dqn: jaxlander.bench.dqn is not available ({err})",
+                "python -m jaxlander.bench dqn: jaxlander.bench.dqn_solve is not available "
+                f"({err})",
                 file=sys.stderr,
             )
             return 2
@@ -73,7 +74,7 @@ def main(argv: list[str] | None = None) -> int:
 
         return bench_soak.main(argv[1:])
     if argv[:1] == ["replay"]:
-        from jaxlander.bench import replay as bench_replay
+        from jaxlander.bench import replay_timing as bench_replay
 
         return bench_replay.main(argv[1:]) or 0
     args = build_parser().parse_args(argv)

@@ -147,7 +147,7 @@ def build(capacity: int, s: dict, start) -> dict:
     import jax
 
     from jaxlander.agents import replay
-    from jaxlander.agents.dqn import make_population
+    from jaxlander.agents.dqn_learner import make_population
 
     pop = make_population(spec_for(s, capacity))
     ring = jax.vmap(lambda _: replay.init(capacity))(np.arange(s["seeds"]))
@@ -234,7 +234,7 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     import jax
 
-    from jaxlander.agents.dqn import make_population
+    from jaxlander.agents.dqn_learner import make_population
     from jaxlander.provenance import git_revision
 
     s = settings(args)

@@ -19,8 +19,8 @@ from jaxlander.io import atomic_write_text
 from jaxlander.sweep.claims import VARIANT_AGENT, paper_claims
 from jaxlander.sweep.display import interval_text
 from jaxlander.sweep.measures import PAPER_SARSA_EPISODES, Sweep, load_sweeps, score
-from jaxlander.sweep.outputs import provenance_digest
 from jaxlander.sweep.paper_values import AUTHORS_FORCE
+from jaxlander.sweep.sweep_outputs import provenance_digest
 from jaxlander.sweep.verdicts import VOCABULARY, Claim, Verdict
 
 

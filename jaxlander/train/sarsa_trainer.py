@@ -1,7 +1,7 @@
 """Train a population of tabular Sarsa agents on the gymnasium vector env.
 
 S seeds x E envs per seed run as one SyncVectorEnv of S * E sub-envs (seed-major); each env
-step is one `env.step` and one jitted Sarsa call for the whole population (sarsa.py). A seed
+step is one `env.step` and one jitted Sarsa call for the whole population (sarsa_learner.py). A seed
 stops learning after `config.episodes` episodes while the others finish; its later episodes
 are dropped from its log.
 
@@ -24,7 +24,8 @@ import jax.numpy as jnp
 import numpy as np
 
 from jaxlander.agents.discretize import get_scheme
-from jaxlander.agents.sarsa import (
+from jaxlander.agents.sarsa_agent import SarsaAgent
+from jaxlander.agents.sarsa_learner import (
     EPSILON_SCHEDULES,
     SarsaParams,
     SarsaState,
@@ -33,7 +34,6 @@ from jaxlander.agents.sarsa import (
     make_population_step,
     pack,
 )
-from jaxlander.agents.sarsa_agent import SarsaAgent
 from jaxlander.env.backends import BackendName
 from jaxlander.env.make import make_vec_env
 from jaxlander.env.options import EnvOptions

@@ -24,8 +24,8 @@ import time
 import jax
 import numpy as np
 
-from jaxlander.agents.dqn import make_population
 from jaxlander.agents.dqn_agent import DQNAgent
+from jaxlander.agents.dqn_learner import make_population
 from jaxlander.env.backends import BackendName
 from jaxlander.env.make import make_vec_env
 from jaxlander.env.options import EnvOptions
@@ -56,7 +56,7 @@ from jaxlander.train.dqn_loop import (
     seed_slice,
     unbundle,
 )
-from jaxlander.train.evaluate import evaluate
+from jaxlander.train.eval_protocol import evaluate
 from jaxlander.train.loop_checkpoints import Health, LoopCheckpoints, checked_seeds, run_meta
 from jaxlander.train.progress import Progress, stop_reason
 from jaxlander.train.result import SeedRun, TrainResult

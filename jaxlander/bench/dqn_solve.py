@@ -21,7 +21,7 @@ from jaxlander.env.flags import add_env_args, env_options
 
 def build_parser() -> argparse.ArgumentParser:
     from jaxlander.arguments import parse_hidden
-    from jaxlander.train.dqn import PRESETS
+    from jaxlander.train.dqn_trainer import PRESETS
 
     p = argparse.ArgumentParser(prog="python -m jaxlander.bench dqn", description=__doc__)
     p.add_argument("--preset", choices=sorted(PRESETS), default="fast")
@@ -66,7 +66,7 @@ def micro(config, repeats: int = 200) -> dict:
     import jax
 
     from jaxlander.agents import replay
-    from jaxlander.agents.dqn import make_population
+    from jaxlander.agents.dqn_learner import make_population
 
     def timed(fn, n):
         fn()
@@ -136,7 +136,7 @@ def _config(args, base):
 
 def _train_seed(config, seed: int, options: dict, backend: str) -> dict:
     """Train one seed alone until it solves (or runs out of steps); its row, printed in one line."""
-    from jaxlander.train.dqn import train_dqn
+    from jaxlander.train.dqn_trainer import train_dqn
 
     r = train_dqn(config, [seed], options, progress=False, backend=backend)
     solve = r.extra["solve"][str(seed)]
@@ -187,7 +187,7 @@ def _summary(rows: list[dict]) -> dict:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    from jaxlander.train.dqn import preset
+    from jaxlander.train.dqn_trainer import preset
     from jaxlander.train.xla_threads import set_async_dispatch
 
     if args.sync_dispatch:

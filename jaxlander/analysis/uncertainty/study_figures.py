@@ -107,8 +107,8 @@ def bars_figure(
 
 def training_curves_figure(path, algorithm: str, runs: dict[str, Path]):
     """Training curves of the populations in runs {label: `train` output folder}."""
-    from jaxlander.analysis.outputs import read_returns
     from jaxlander.analysis.plots import compare_curves_figure
+    from jaxlander.analysis.train_outputs import read_returns
 
     groups = {}
     for label, folder in runs.items():
@@ -155,7 +155,7 @@ def paired_difference(cache: dict, cell: dict):
 
 
 def summary_csv(path, cache: dict):
-    from jaxlander.analysis.outputs import csv_text
+    from jaxlander.analysis.train_outputs import csv_text
 
     rows = []
     for cell in cache.values():
@@ -183,7 +183,7 @@ def summary_csv(path, cache: dict):
 
 def summary_markdown(path, cache: dict):
     """One table per algorithm: conditions x variants, mean over seeds [95% CI]."""
-    from jaxlander.analysis.robustness import CONDITIONS
+    from jaxlander.analysis.robustness_matrix import CONDITIONS
 
     lines = [
         "# Issue-5 study: greedy return, mean over training seeds 0-2 [95% CI over seeds]",

@@ -1,7 +1,7 @@
 """The robustness matrix: trained agents under every test condition -> CSV + heatmap.
 
 A row is an AgentSource: a saved agent file, or a sweep cell's agents, one per training seed
-(built by jaxlander.sweep.cell_agents). Each entry is the evaluation protocol (evaluate.py:
+(built by jaxlander.sweep.cell_agents). Each entry is the evaluation protocol (eval_protocol.py:
 greedy, held-out env seeds), applied by the one rule of evaluate_population: each seed's agent
 on its own evaluation seed; the entry is the mean over seeds with a 95% t-interval over the seed
 means, or, for a row of one agent, the mean with a 95% t-interval over its episodes. Stateful
@@ -122,7 +122,7 @@ def evaluate_row(
     """The evaluation protocol for one row and condition: each seed's agent on its own held-out
     evaluation seed (evaluate_population); the mean over seeds with a 95% CI over the seed
     means, or with one seed its mean with a 95% CI over its episodes (`ci_over` says which)."""
-    from jaxlander.train.evaluate import evaluate_population
+    from jaxlander.train.eval_protocol import evaluate_population
 
     t0 = time.perf_counter()
     evals = evaluate_population(agents, episodes=episodes, num_envs=num_envs, **condition)
@@ -241,7 +241,7 @@ def robustness_rows(
 
 
 def rows_csv(rows: list[dict]) -> str:
-    from jaxlander.analysis.outputs import csv_text
+    from jaxlander.analysis.train_outputs import csv_text
 
     def fmt(v):
         return f"{v:.4f}" if isinstance(v, float) else v
