@@ -6,5 +6,5 @@ robustness, report), each exposing `add_parser(subparsers)`; `main` builds the p
 
 May import anything below it: sweep, analysis, bench, train, agents, env, shared modules.
 Heavy libraries (JAX, Flax, matplotlib, Ray, gymnasium) only inside the commands' `run`: building
-the parser and parsing import none of them (tests/test_cli.py checks).
+the parser and parsing import none of them (tests/cli/test_cli.py checks).
 """

@@ -2,7 +2,7 @@
 
 Each subcommand lives in its own module exposing `add_parser(subparsers)`, which registers
 the subcommand with `set_defaults(run=...)`. Building the parser and parsing import no JAX,
-Flax, matplotlib or Ray: the commands import them in `run` (tests/test_cli.py checks).
+Flax, matplotlib or Ray: the commands import them in `run` (tests/cli/test_cli.py checks).
 A user's mistake ends in one line on stderr and exit code 2 (jaxlander/cli/errors.py).
 """
 

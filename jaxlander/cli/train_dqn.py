@@ -1,7 +1,7 @@
 """python -m jaxlander train dqn: train a population of DQN seeds, evaluate and save them.
 
 The parser names the presets and their defaults below without importing the module that
-defines them (it imports JAX and Flax); tests/test_cli.py checks them against PRESETS.
+defines them (it imports JAX and Flax); tests/cli/test_cli.py checks them against PRESETS.
 """
 
 from __future__ import annotations

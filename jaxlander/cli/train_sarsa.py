@@ -1,7 +1,7 @@
 """python -m jaxlander train sarsa: a population of tabular Sarsa agents (the paper's first agent).
 
 The parser names the schemes, schedules and defaults below without importing the modules that
-define them (they import JAX); tests/test_cli.py checks each against its source.
+define them (they import JAX); tests/cli/test_cli.py checks each against its source.
 """
 
 from __future__ import annotations

@@ -6,7 +6,7 @@ A cell's cost (cells.py) and its progress curve (eta.py) rest on figures measure
 of the committed paper sweeps. They live in the JSON file, not in code:
   calibration  the cost units per seed of each part of a cell and the DQN step units, fitted by
                hand to the committed cells' wall times (tests/data/paper-cell-times.csv) and
-               checked by tests/test_eta.py; kept as they are when the command runs.
+               checked by tests/sweep/test_eta.py; kept as they are when the command runs.
   cells        which committed cells each measured figure is read from (by hash, per role).
   measured     what the command reads from those cells under RESULTS: their wall times in
                whole seconds (cell.json), the share of the Sarsa cells' env steps behind them

@@ -10,7 +10,7 @@ still to run are then laid out on the workers the way the scheduler runs them (f
 first served in the order submitted; an evaluate cell only once its source has finished; a
 running cell has its elapsed time behind it), and the ETA is when the last one ends.
 
-How close that gets depends on how much the cells of a group vary (tests/test_eta.py replays
+How close that gets depends on how much the cells of a group vary (tests/sweep/test_eta.py replays
 committed sweeps' cell times, and synthetic sweeps with that spread): once 10% of the work is
 done the error is typically under 10% and rarely past 25%. A sweep of a few long cells
 (sarsa-full: 4) cannot be predicted that well from its first one, unless they report (below).

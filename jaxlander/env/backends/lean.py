@@ -1,7 +1,7 @@
 """The `lean` backend: gymnasium's LunarLander-v3 + jaxlander's wrappers in one batched vector env.
 
 Same seed and actions give bit-identical observations, rewards, terminations and truncations to
-`make_vec_env(..., backend="gymnasium")` (tests/test_backends.py checks this step by step):
+`make_vec_env(..., backend="gymnasium")` (tests/env/test_backends.py checks this step by step):
   * the physics is gymnasium 1.4's, rebuilt in lander_physics.py;
   * every random stream is the one gymnasium and wrappers.py use (the env's np_random seeded by
     `gymnasium.utils.seeding.np_random(seed)`, and one generator per perturbation from

@@ -3,7 +3,7 @@
 Each sub-env owns one `np.random.Generator` per stream (the env's own `np_random`, and one per
 perturbation, seeded as jaxlander/env/wrappers.py seeds them). Drawing `random(k)` or
 `normal(size=k)` in one call yields the same numbers as k single draws from the same generator
-(numpy draws each double from the bit generator in turn; tests/test_backends.py checks it), so a
+(numpy draws each double from the bit generator in turn; tests/env/test_backends.py checks it), so a
 block read ahead and consumed in order gives the gymnasium wrappers' exact sequence while costing
 one numpy call per block instead of one per value.
 """
