@@ -1,4 +1,5 @@
-"""The command-line vocabulary every command shares: bounded numbers, seeds, hidden sizes.
+"""The command-line vocabulary every command shares: bounded numbers, seeds, hidden sizes, and
+the parsers whose description and epilog are printed as written (line breaks kept).
 
 Each `type=` function here refuses a bad value while argparse parses it, so a mistake is
 reported (one line naming the value and what is allowed, exit 2) before anything is imported,
@@ -112,4 +113,28 @@ def add_agent_path(parser: argparse.ArgumentParser) -> None:
         "path",
         metavar="AGENT.npz",
         help="a saved agent: OUT/agents/*.npz of `python -m jaxlander train`",
+    )
+
+
+def documented_parser(prog: str, description: str, **options) -> argparse.ArgumentParser:
+    """A command's parser that prints its description (and any epilog) as written."""
+    return argparse.ArgumentParser(
+        prog=prog,
+        description=description,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        **options,
+    )
+
+
+def add_documented_command(
+    subparsers, name: str, summary: str, description: str, epilog: str | None = None
+) -> argparse.ArgumentParser:
+    """Subcommand `name` (`summary`: its line in the parent's --help), printing its description
+    and epilog as written."""
+    return subparsers.add_parser(
+        name,
+        help=summary,
+        description=description,
+        epilog=epilog,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )

@@ -10,7 +10,6 @@ Runs live under results/sarsa/<scheme>/ (written by `python -m jaxlander train s
 
 from __future__ import annotations
 
-import argparse
 import json
 import shutil
 from pathlib import Path
@@ -18,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from jaxlander.analysis.train_outputs import csv_text, read_returns, returns_csv
+from jaxlander.arguments import documented_parser
 from jaxlander.io import atomic_write_json, atomic_write_text
 from jaxlander.provenance import provenance
 
@@ -182,11 +182,7 @@ def main(argv=None) -> int:
 
     pin_revision()  # the code this command started with, whatever HEAD is when it finishes
 
-    p = argparse.ArgumentParser(
-        prog="python -m jaxlander.analysis.sarsa_results",
-        description=__doc__,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
+    p = documented_parser("python -m jaxlander.analysis.sarsa_results", __doc__)
     sub = p.add_subparsers(dest="what", required=True)
     r = sub.add_parser("random")
     r.add_argument("--episodes", type=int, default=10_000)

@@ -24,7 +24,7 @@ from multiprocessing import get_context
 
 import numpy as np
 
-from jaxlander.arguments import parse_seeds
+from jaxlander.arguments import documented_parser, parse_seeds
 from jaxlander.env.flags import add_env_args, env_options
 
 
@@ -52,11 +52,7 @@ def _pools(text: str) -> tuple[str, ...]:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
-        prog="python -m jaxlander.bench e2e",
-        description=__doc__,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
+    p = documented_parser("python -m jaxlander.bench e2e", __doc__)
     p.add_argument("algorithm", choices=("sarsa", "dqn"))
     p.add_argument(
         "--backends",

@@ -17,6 +17,8 @@ from dataclasses import replace
 
 import numpy as np
 
+from jaxlander.arguments import documented_parser
+
 
 def _positive_int(text: str) -> int:
     try:
@@ -38,11 +40,7 @@ def _capacities(text: str) -> tuple[int, ...]:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
-        prog="python -m jaxlander.bench replay",
-        description=__doc__,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
+    p = documented_parser("python -m jaxlander.bench replay", __doc__)
     _add_learner_args(p)
     _add_timing_args(p)
     return p

@@ -37,6 +37,7 @@ from pathlib import Path
 
 import numpy as np
 
+from jaxlander.arguments import documented_parser
 from jaxlander.bench.compare import compare
 from jaxlander.bench.soak_targets import (
     BUILTIN_SWEEP,
@@ -217,11 +218,7 @@ def _kind(text: str) -> str:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
-        prog="python -m jaxlander.bench soak",
-        description=__doc__,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
+    p = documented_parser("python -m jaxlander.bench soak", __doc__)
     p.add_argument(
         "kinds",
         nargs="*",

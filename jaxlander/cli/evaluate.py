@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-import argparse
-
-from jaxlander.arguments import add_agent_path, positive_int, seed_int
+from jaxlander.arguments import add_agent_path, add_documented_command, positive_int, seed_int
 from jaxlander.cli.errors import checked_env
 from jaxlander.env.flags import add_env_args
 
+SUMMARY = "score a saved agent: mean return over 100 unseen episodes, 95%% CI"
 DESCRIPTION = """\
 Score a saved agent: play --episodes episodes with its greedy policy, on env seeds that no
 training run uses, and print the mean return with a 95% confidence interval and the share of
@@ -21,13 +20,7 @@ examples:
 
 
 def add_parser(sub) -> None:
-    p = sub.add_parser(
-        "evaluate",
-        help="score a saved agent: mean return over 100 unseen episodes, 95%% CI",
-        description=DESCRIPTION,
-        epilog=EPILOG,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
+    p = add_documented_command(sub, "evaluate", SUMMARY, DESCRIPTION, EPILOG)
     add_agent_path(p)
     p.add_argument(
         "--episodes",

@@ -2,12 +2,17 @@
 
 from __future__ import annotations
 
-import argparse
-
-from jaxlander.arguments import add_agent_path, int_range, positive_int, seed_int
+from jaxlander.arguments import (
+    add_agent_path,
+    add_documented_command,
+    int_range,
+    positive_int,
+    seed_int,
+)
 from jaxlander.cli.errors import checked_env, writable_file
 from jaxlander.env.flags import add_env_args
 
+SUMMARY = "make a GIF of a saved agent landing (no display needed)"
 DESCRIPTION = """\
 Make an animated GIF of a saved agent playing greedy episodes, each frame showing the step and
 the return so far; no display is needed. They are episodes that `evaluate` with the same --seed
@@ -19,13 +24,7 @@ example:
 
 
 def add_parser(sub) -> None:
-    p = sub.add_parser(
-        "render",
-        help="make a GIF of a saved agent landing (no display needed)",
-        description=DESCRIPTION,
-        epilog=EPILOG,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
+    p = add_documented_command(sub, "render", SUMMARY, DESCRIPTION, EPILOG)
     add_agent_path(p)
     p.add_argument(
         "--out", required=True, metavar="FILE.gif", help="the GIF to write (folders are created)"

@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
-import argparse
 from pathlib import Path
 
+from jaxlander.arguments import add_documented_command
 from jaxlander.cli.errors import UsageError
 
+SUMMARY = "write results/REPORT.md: the paper's claims beside our sweep results"
 DESCRIPTION = """\
 Write a Markdown report of the paper's claims beside this project's numbers, with a verdict
 for each, from the outputs of the paper's sweeps (python -m jaxlander.sweep paper) under
@@ -15,12 +16,7 @@ provenance.json and writes one file, ROOT/REPORT.md unless --out says otherwise.
 
 
 def add_parser(sub) -> None:
-    p = sub.add_parser(
-        "report",
-        help="write results/REPORT.md: the paper's claims beside our sweep results",
-        description=DESCRIPTION,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
+    p = add_documented_command(sub, "report", SUMMARY, DESCRIPTION)
     p.add_argument(
         "--root",
         type=Path,

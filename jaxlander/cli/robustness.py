@@ -7,9 +7,10 @@ import argparse
 import textwrap
 
 from jaxlander.analysis.robustness_matrix import CONDITIONS
-from jaxlander.arguments import parse_seeds, positive_int, seed_int
+from jaxlander.arguments import add_documented_command, parse_seeds, positive_int, seed_int
 from jaxlander.cli.errors import UsageError, refused, writable_folder
 
+SUMMARY = "score saved agents under every test condition: a CSV and a heatmap"
 DESCRIPTION = f"""\
 Score trained agents under every test condition, as `evaluate` does (greedy, unseen
 episodes), and write into --out:
@@ -48,13 +49,7 @@ def _conditions(text: str) -> list[str]:
 
 
 def add_parser(sub) -> None:
-    p = sub.add_parser(
-        "robustness",
-        help="score saved agents under every test condition: a CSV and a heatmap",
-        description=DESCRIPTION,
-        epilog=EPILOG,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
+    p = add_documented_command(sub, "robustness", SUMMARY, DESCRIPTION, EPILOG)
     _add_source_args(p)
     _add_evaluation_args(p)
     p.set_defaults(run=run)

@@ -11,7 +11,7 @@ import json
 import sys
 from pathlib import Path
 
-from jaxlander.arguments import int_range, parse_seeds, positive_int
+from jaxlander.arguments import add_documented_command, int_range, parse_seeds, positive_int
 from jaxlander.cli.errors import UsageError, refused, writable_folder
 from jaxlander.env.flags import add_env_args
 from jaxlander.env.seeding import MAX_ENVS_PER_SEED
@@ -47,15 +47,7 @@ last one is damaged)."""
 def add_train_parser(algos, name: str, summary: str, description: str, epilog: str):
     """The parser of `train NAME` (`summary`: its line in `train --help`), with the flags every
     algorithm starts with: --out, --seeds."""
-    import argparse
-
-    p = algos.add_parser(
-        name,
-        help=summary,
-        description=description,
-        epilog=epilog,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
+    p = add_documented_command(algos, name, summary, description, epilog)
     p.add_argument(
         "--out",
         metavar="DIR",

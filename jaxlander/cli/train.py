@@ -5,14 +5,16 @@ An algorithm module exposes `add_parser(algo_subparsers)` and sets `run=` on its
 
 from __future__ import annotations
 
-import argparse
 import importlib
+
+from jaxlander.arguments import add_documented_command
 
 ALGORITHM_MODULES = (
     "jaxlander.cli.train_sarsa",
     "jaxlander.cli.train_dqn",
 )
 
+SUMMARY = "train agents (one per seed), score them and save them"
 DESCRIPTION = """\
 Train agents, one per seed (all seeds at once, in one process), score each greedily on
 episodes it never trained on, and save everything into --out: the trained agents, every
@@ -30,13 +32,7 @@ examples:
 
 
 def add_parser(sub) -> None:
-    p = sub.add_parser(
-        "train",
-        help="train agents (one per seed), score them and save them",
-        description=DESCRIPTION,
-        epilog=EPILOG,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
+    p = add_documented_command(sub, "train", SUMMARY, DESCRIPTION, EPILOG)
     algos = p.add_subparsers(dest="algorithm", metavar="ALGO", required=True)
     for name in ALGORITHM_MODULES:
         try:

@@ -143,15 +143,9 @@ def cost_parts(
     return n_seeds * units, n_seeds * units_of["eval_episode"] * eval_episodes * f
 
 
-def cell_cost(
-    kind: str,
-    algorithm: str,
-    config: dict,
-    eval_episodes: int,
-    n_seeds: int,
-    env: dict | None = None,
-) -> float:
-    return sum(cost_parts(kind, algorithm, config, eval_episodes, n_seeds, env))
+def cell_cost(*cell, **env) -> float:
+    """A cell's whole cost in units: the sum of cost_parts (which takes the same arguments)."""
+    return sum(cost_parts(*cell, **env))
 
 
 def _hashed(settings: dict) -> dict:

@@ -196,25 +196,28 @@ def _table_label(flat: dict) -> str:
     return ", ".join(f"{k}={_value_label(v)}" for k, v in flat.items())
 
 
+def _check_keys(where: str, table: dict, allowed: dict, numbers: tuple[str, ...] = ()) -> None:
+    """Each key of a [[figures]] table is one of `allowed` and holds a value of its type(s); a key
+    in `numbers` holds an int or a float (not a bool)."""
+    for key, value in table.items():
+        if key not in allowed:
+            raise SweepConfigError(f"{where}: unknown key {key!r}; allowed: {', '.join(allowed)}")
+        if key in numbers and not _is_number(value):
+            raise SweepConfigError(f"{where}.{key} must be a number, got {value!r}")
+        kinds = allowed[key] if isinstance(allowed[key], tuple) else (allowed[key],)
+        if key not in numbers and not isinstance(value, kinds):
+            raise SweepConfigError(
+                f"{where}.{key} must be {' or '.join(k.__name__ for k in kinds)}, got {value!r}"
+            )
+
+
 def _check_figures(path, figures) -> tuple[dict, ...]:
     if not isinstance(figures, list):
         raise SweepConfigError(f"{path}: figures must be an array of tables ([[figures]])")
     for i, fig in enumerate(figures):
         if not isinstance(fig, dict):
             raise SweepConfigError(f"{path}: figures[{i}] must be a table")
-        for key, value in fig.items():
-            if key not in FIGURE_KEYS:
-                raise SweepConfigError(
-                    f"{path}: figures[{i}]: unknown key {key!r}; allowed: {', '.join(FIGURE_KEYS)}"
-                )
-            if not isinstance(value, FIGURE_KEYS[key]):
-                kinds = (
-                    FIGURE_KEYS[key] if isinstance(FIGURE_KEYS[key], tuple) else (FIGURE_KEYS[key],)
-                )
-                raise SweepConfigError(
-                    f"{path}: figures[{i}].{key} must be {' or '.join(k.__name__ for k in kinds)}, "
-                    f"got {value!r}"
-                )
+        _check_keys(f"{path}: figures[{i}]", fig, FIGURE_KEYS)
         if fig.get("type") not in FIGURE_TYPES or "name" not in fig:
             raise SweepConfigError(
                 f"{path}: figures[{i}] needs name and type (one of {list(FIGURE_TYPES)})"
@@ -268,17 +271,7 @@ def _check_paper_entry(where: str, entry, figure_type: str) -> None:
     """One [[figures.paper]] table: a label and either a line (y) or markers (values)."""
     if not isinstance(entry, dict):
         raise SweepConfigError(f"{where} must be a table with label and y or values")
-    for key, value in entry.items():
-        if key not in PAPER_KEYS:
-            raise SweepConfigError(
-                f"{where}: unknown key {key!r}; allowed: {', '.join(PAPER_KEYS)}"
-            )
-        if key == "y" and not _is_number(value):
-            raise SweepConfigError(f"{where}.y must be a number, got {value!r}")
-        if key != "y" and not isinstance(value, PAPER_KEYS[key]):
-            raise SweepConfigError(
-                f"{where}.{key} must be {PAPER_KEYS[key].__name__}, got {value!r}"
-            )
+    _check_keys(where, entry, PAPER_KEYS, numbers=("y",))
     if not entry.get("label"):
         raise SweepConfigError(
             f'{where} needs a label (the legend entry, e.g. "paper (authors\' table)")'

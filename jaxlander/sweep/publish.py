@@ -9,9 +9,10 @@ A sidecar FILE.json holds the provenance of the publishing command.
 
 from __future__ import annotations
 
-import argparse
 import json
 from pathlib import Path
+
+from jaxlander.arguments import documented_parser
 
 
 class PublishError(ValueError):
@@ -68,11 +69,7 @@ def main(argv=None) -> int:
     from jaxlander.io import atomic_write_json
     from jaxlander.provenance import provenance
 
-    p = argparse.ArgumentParser(
-        prog="python -m jaxlander.sweep.publish",
-        description=__doc__,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
+    p = documented_parser("python -m jaxlander.sweep.publish", __doc__)
     p.add_argument(
         "cell", type=Path, help="a finished train cell's folder, e.g. results/robust/cells/HASH"
     )

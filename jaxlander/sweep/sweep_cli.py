@@ -16,7 +16,7 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from jaxlander.arguments import parse_seeds
+from jaxlander.arguments import documented_parser, parse_seeds
 from jaxlander.sweep.catalog import (
     FILE_SWEEPS,
     SWEEP_HELP,
@@ -36,10 +36,9 @@ PROG = "python -m jaxlander.sweep"
 
 def build_parser() -> argparse.ArgumentParser:
     listing = "\n".join(f"  {name:<15} {text}" for name, text in SWEEP_HELP.items())
-    p = argparse.ArgumentParser(
-        prog=PROG,
-        description=__doc__,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
+    p = documented_parser(
+        PROG,
+        __doc__,
         epilog=f"sweeps:\n{listing}\n\nA path to a .toml sweep file is accepted as NAME too "
         f"(write your own grid).\n{PROG} NAME --help shows that sweep's grid, budgets and "
         f"output folder.",

@@ -8,9 +8,10 @@ every row and the chosen value to OUT (default results/uncertainty/filter_proces
 
 from __future__ import annotations
 
-import argparse
 import time
 from pathlib import Path
+
+from jaxlander.arguments import documented_parser
 
 
 def main(argv=None) -> int:
@@ -24,11 +25,7 @@ def main(argv=None) -> int:
     from jaxlander.io import atomic_write_json
     from jaxlander.provenance import provenance
 
-    p = argparse.ArgumentParser(
-        prog="python -m jaxlander.analysis.uncertainty.process_var",
-        description=__doc__,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
+    p = documented_parser("python -m jaxlander.analysis.uncertainty.process_var", __doc__)
     p.add_argument("--out", type=Path, default=Path("results/uncertainty/filter_process_var.json"))
     args = p.parse_args(argv)
     t0 = time.time()

@@ -8,8 +8,9 @@ paper's noise sd 0.05 and the filter's measured process variance.
 
 from __future__ import annotations
 
-import argparse
 from pathlib import Path
+
+from jaxlander.arguments import documented_parser
 
 NOISE_SD = 0.05  # the paper's
 BASES = {
@@ -43,11 +44,7 @@ def main(argv=None) -> int:
     from jaxlander.io import atomic_write_json
     from jaxlander.provenance import provenance
 
-    p = argparse.ArgumentParser(
-        prog="python -m jaxlander.analysis.uncertainty.publish",
-        description=__doc__,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
+    p = documented_parser("python -m jaxlander.analysis.uncertainty.publish", __doc__)
     p.add_argument(
         "--results", type=Path, default=Path("results"), help="results folder (default results)"
     )
