@@ -6,10 +6,11 @@ from __future__ import annotations
 import argparse
 import textwrap
 
-from jaxlander.analysis.robustness import CONDITIONS
-from jaxlander.arguments import parse_seeds, positive_int, seed_int
+from jaxlander.analysis.robustness_matrix import CONDITIONS
+from jaxlander.arguments import add_documented_command, parse_seeds, positive_int, seed_int
 from jaxlander.cli.errors import UsageError, refused, writable_folder
 
+SUMMARY = "score saved agents under every test condition: a CSV and a heatmap"
 DESCRIPTION = f"""\
 Score trained agents under every test condition, as `evaluate` does (greedy, unseen
 episodes), and write into --out:
@@ -48,13 +49,7 @@ def _conditions(text: str) -> list[str]:
 
 
 def add_parser(sub) -> None:
-    p = sub.add_parser(
-        "robustness",
-        help="score saved agents under every test condition: a CSV and a heatmap",
-        description=DESCRIPTION,
-        epilog=EPILOG,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
+    p = add_documented_command(sub, "robustness", SUMMARY, DESCRIPTION, EPILOG)
     _add_source_args(p)
     _add_evaluation_args(p)
     p.set_defaults(run=run)
@@ -132,7 +127,7 @@ def _add_evaluation_args(p: argparse.ArgumentParser) -> None:
 def sources(args) -> list:
     """The rows asked for: the cells, then the agent files; UsageError (one line) for a folder
     that is not a finished train cell, a seed a cell lacks, or repeated file names."""
-    from jaxlander.analysis.robustness import AgentSource, check_labels, file_sources
+    from jaxlander.analysis.robustness_matrix import AgentSource, check_labels, file_sources
     from jaxlander.sweep.cell_agents import cell_sources
 
     if not args.cells and not args.agents:
@@ -160,7 +155,7 @@ def sources(args) -> list:
 
 
 def run(args) -> int:
-    from jaxlander.analysis.robustness import run_robustness
+    from jaxlander.analysis.robustness_matrix import run_robustness
 
     writable_folder(args.out)
     rows = run_robustness(

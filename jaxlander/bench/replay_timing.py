@@ -17,6 +17,8 @@ from dataclasses import replace
 
 import numpy as np
 
+from jaxlander.arguments import documented_parser
+
 
 def _positive_int(text: str) -> int:
     try:
@@ -38,11 +40,7 @@ def _capacities(text: str) -> tuple[int, ...]:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
-        prog="python -m jaxlander.bench replay",
-        description=__doc__,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
+    p = documented_parser("python -m jaxlander.bench replay", __doc__)
     _add_learner_args(p)
     _add_timing_args(p)
     return p
@@ -147,7 +145,7 @@ def build(capacity: int, s: dict, start) -> dict:
     import jax
 
     from jaxlander.agents import replay
-    from jaxlander.agents.dqn import make_population
+    from jaxlander.agents.dqn_learner import make_population
 
     pop = make_population(spec_for(s, capacity))
     ring = jax.vmap(lambda _: replay.init(capacity))(np.arange(s["seeds"]))
@@ -234,7 +232,7 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     import jax
 
-    from jaxlander.agents.dqn import make_population
+    from jaxlander.agents.dqn_learner import make_population
     from jaxlander.provenance import git_revision
 
     s = settings(args)
