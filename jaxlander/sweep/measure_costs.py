@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from jaxlander.io import atomic_write_text
 from jaxlander.sweep.catalog import PAPER_SWEEPS
 from jaxlander.sweep.cost_model import COST_MODEL
 
@@ -76,14 +77,27 @@ def write(results: Path, path: Path = COST_MODEL) -> Path:
     """Rewrite the measured part of the cost model from the cells it names."""
     model = json.loads(Path(path).read_text(encoding="utf-8"))
     model["measured"] = measure(results, model["cells"])
-    Path(path).write_text(json.dumps(model, indent=2) + "\n", encoding="utf-8")
-    return Path(path)
+    return atomic_write_text(path, json.dumps(model, indent=2) + "\n")
 
 
 def main(argv: list[str] | None = None) -> int:
-    argv = sys.argv[1:] if argv is None else argv
-    results = Path(argv[0]) if argv else Path("results")
-    print(f"cost model -> {write(results)}", file=sys.stderr)
+    from jaxlander.arguments import documented_parser
+
+    parser = documented_parser("python -m jaxlander.sweep.measure_costs", __doc__)
+    parser.add_argument(
+        "results", nargs="?", type=Path, default=Path("results"), help="(default results)"
+    )
+    results = parser.parse_args(argv).results
+    try:
+        path = write(results)
+    except KeyError as exc:  # a cell the model names is not among the sweeps under RESULTS
+        print(
+            f"error: cell {exc.args[0]} of {COST_MODEL.name} is in no paper sweep under "
+            f"{results}; give the results folder that holds the committed cells",
+            file=sys.stderr,
+        )
+        return 2
+    print(f"cost model -> {path}", file=sys.stderr)
     return 0
 
 
