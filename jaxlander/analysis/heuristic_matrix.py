@@ -17,6 +17,7 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from pathlib import Path
 
 from jaxlander.analysis.robustness_matrix import (
     ABOUT,
@@ -25,6 +26,7 @@ from jaxlander.analysis.robustness_matrix import (
     select_conditions,
     write_robustness,
 )
+from jaxlander.io import WriteError
 
 LABEL = "gymnasium heuristic controller (hand-written, no training)"
 
@@ -78,16 +80,25 @@ def main(argv=None) -> int:
     except ValueError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
+    try:
+        Path(args.out).mkdir(parents=True, exist_ok=True)  # before the minutes of episodes
+    except OSError as exc:
+        print(f"error: cannot write {args.out}: {exc.strerror or exc}", file=sys.stderr)
+        return 2
     t0 = time.perf_counter()
     rows = heuristic_rows(conditions, args.seeds, args.episodes)
-    write_robustness(
-        args.out,
-        rows,
-        conditions,
-        seeds=args.seeds,
-        episodes=args.episodes,
-        wall_time_s=round(time.perf_counter() - t0, 1),
-    )
+    try:
+        write_robustness(
+            args.out,
+            rows,
+            conditions,
+            seeds=args.seeds,
+            episodes=args.episodes,
+            wall_time_s=round(time.perf_counter() - t0, 1),
+        )
+    except WriteError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
     print(f"heuristic -> {args.out}/robustness.csv")
     return 0
 

@@ -25,3 +25,11 @@ def test_an_unknown_condition_is_refused_on_one_line(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "bogus" in err[0] and "force_large" in err[0]
     assert not (tmp_path / "robustness.csv").exists()
+
+
+def test_an_unwritable_folder_is_refused_on_one_line_before_any_episode(tmp_path, capsys):
+    blocker = tmp_path / "a-file"
+    blocker.write_text("")
+    assert main(["--out", str(blocker / "out"), "--conditions", "clean", "--episodes", "1"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and str(blocker / "out") in err[0]
