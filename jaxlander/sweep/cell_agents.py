@@ -62,6 +62,17 @@ def budget(record: dict) -> str:
     return "untrained"
 
 
+def _row_name(record: dict, label: str, trained_in: str) -> str:
+    """What a row is and where it trained. A mixture is named by its width and component count
+    (its components would fill the line twice over: the CSV's trained_in column spells them)."""
+    mixture = record["settings"]["env"].get("mixture")
+    if mixture:
+        width = "-".join(map(str, record["settings"]["config"].get("hidden") or ()))
+        return f"{record['algorithm']} {width} trained over a mixture of {len(mixture)}"
+    named = label if record["algorithm"] in label else f"{record['algorithm']} {label}"
+    return f"{named}; trained {trained_in}"
+
+
 def cell_source(folder) -> AgentSource:
     """The AgentSource of a finished train cell; CellSourceError (one line) for a folder that is
     missing, not a cell, an evaluate cell, or a cell without an agent for each of its seeds."""
@@ -86,9 +97,8 @@ def cell_source(folder) -> AgentSource:
     words = budget(record)
     steps = record.get("env_steps")
     where = f"{sweep}/{cell_hash}" if sweep else cell_hash
-    named = label if record["algorithm"] in label else f"{record['algorithm']} {label}"
     return AgentSource(
-        label=f"{named}; trained {trained_in}; {words} [{where}]",
+        label=f"{_row_name(record, label, trained_in)}; {words} [{where}]",
         agents=agents,
         path=folder,
         about={

@@ -353,3 +353,21 @@ def test_a_matrix_of_the_earlier_layout_is_not_reused(tmp_path):
         "x,dqn,clean,1.0,0.0,2.0,100,0.0,100.0,0,1.0,x.npz\n"
     )
     assert read_rows(old) == []
+
+
+def test_a_mixture_row_is_named_by_width_and_component_count_not_its_components():
+    from jaxlander.sweep.cell_agents import _row_name
+
+    mixed = {
+        "algorithm": "dqn",
+        "settings": {"env": {"mixture": [{}, {}, {}]}, "config": {"hidden": [256, 256]}},
+    }
+    spelled = "mixture of 3: clean (weight 1); noise 0-0.1 ..."
+    assert _row_name(mixed, "dqn trained+evaluated " + spelled, spelled) == (
+        "dqn 256-256 trained over a mixture of 3"
+    )
+    plain = {"algorithm": "sarsa", "settings": {"env": {}, "config": {}}}
+    assert _row_name(plain, "5x4y", "clean") == "sarsa 5x4y; trained clean"
+    assert _row_name({**plain, "algorithm": "dqn"}, "dqn / retrained", "failure 0.2") == (
+        "dqn / retrained; trained failure 0.2"
+    )
