@@ -26,6 +26,7 @@ from jaxlander.analysis.robustness_matrix import (
     select_conditions,
     write_robustness,
 )
+from jaxlander.arguments import parse_seeds, positive_int
 from jaxlander.io import WriteError
 
 LABEL = "gymnasium heuristic controller (hand-written, no training)"
@@ -48,12 +49,6 @@ def heuristic_rows(conditions: dict[str, dict], seeds, episodes: int, log=print)
     return rows
 
 
-def _seeds(text: str) -> list[int]:
-    from jaxlander.arguments import parse_seeds
-
-    return list(parse_seeds(text))
-
-
 def parse_args(argv):
     p = argparse.ArgumentParser(
         prog="python -m jaxlander.analysis.heuristic_matrix",
@@ -66,16 +61,18 @@ def parse_args(argv):
         default=",".join(CONDITIONS),
         help=f"comma-separated, from: {', '.join(CONDITIONS)} (default all)",
     )
-    p.add_argument("--seeds", type=_seeds, default=[0, 1, 2], help="evaluation seeds (default 0-2)")
-    p.add_argument("--episodes", type=int, default=100, help="episodes per seed (default 100)")
+    p.add_argument(
+        "--seeds", type=parse_seeds, default=(0, 1, 2), help="evaluation seeds (default 0-2)"
+    )
+    p.add_argument(
+        "--episodes", type=positive_int, default=100, help="episodes per seed (default 100)"
+    )
     return p.parse_args(argv)
 
 
 def main(argv=None) -> int:
     args = parse_args(sys.argv[1:] if argv is None else argv)
     try:
-        if args.episodes < 1:
-            raise ValueError(f"--episodes must be >= 1, got {args.episodes}")
         conditions = select_conditions([c.strip() for c in args.conditions.split(",")])
     except ValueError as e:
         print(f"error: {e}", file=sys.stderr)

@@ -14,7 +14,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from jaxlander.sweep.sweep_outputs import cell_view, fmt, read_returns
+from jaxlander.analysis.train_outputs import read_returns
+from jaxlander.sweep.sweep_outputs import cell_view, fmt
 
 QUICK_TITLE = "\n(quick budget: not the paper's)"
 

@@ -14,7 +14,7 @@ import time
 from pathlib import Path
 
 from jaxlander.io import atomic_write_text, json_text
-from jaxlander.sweep.schema import ALGORITHM_TRAINERS, POLICIES, EnvSettings, load_object
+from jaxlander.sweep.schema import ALGORITHM_TRAINERS, POLICIES, EnvSettings
 
 CELL_FILE = "cell.json"
 
@@ -93,7 +93,7 @@ def train(algorithm: str, config, seeds, env_options: dict, options: dict, on_pr
             env_options=env_options,
             on_progress=on_progress,
         )
-    return load_object(spec)(
+    return spec()(
         config, tuple(seeds), env_options, progress=False, on_progress=on_progress, **options
     )
 
@@ -176,7 +176,7 @@ def _source_cell_agents(payload: dict) -> dict:
     agents = {int(s): _load_agent_bytes(b) for s, b in payload["source_agents"].items()}
     policy = POLICIES[settings["agent"]["policy"]]
     if policy is not None:
-        wrap = load_object(policy)
+        wrap = policy()
         agents = {s: wrap(a, EnvSettings(**settings["env"])) for s, a in agents.items()}
     return agents
 

@@ -72,7 +72,7 @@ def _filter_policy():
 
 
 # The registries: each entry is a function that imports its object when a cell first needs it
-# (so reading a sweep file does not import JAX), resolved by load_object.
+# (so reading a sweep file does not import JAX): call the entry to get the object.
 # Each section's config class:
 ALGORITHM_CONFIGS = {"sarsa": _sarsa_config, "dqn": _dqn_config, "random": _random_config}
 # The trainers; their keyword-only options (envs_per_seed, ...) are settable in the same
@@ -169,11 +169,11 @@ class AgentSettings:
             raise ValueError(f"policy must be one of {sorted(POLICIES)}, got {self.policy!r}")
         if POLICIES[self.policy] is not None:
             try:
-                load_object(POLICIES[self.policy])
+                POLICIES[self.policy]()
             except (ModuleNotFoundError, AttributeError) as exc:
                 raise ValueError(
-                    f"policy {self.policy!r} needs {POLICIES[self.policy]}, which is not available "
-                    f"({exc})"
+                    f"policy {self.policy!r} needs {exc.name or 'a module'}, which is not "
+                    f"available ({exc})"
                 ) from None
 
 
@@ -199,14 +199,9 @@ SECTIONS = {
 }
 
 
-def load_object(entry):
-    """The object a registry entry (ALGORITHM_CONFIGS, ALGORITHM_TRAINERS, POLICIES) imports."""
-    return entry()
-
-
 def algorithm_config_class(algorithm: str):
     try:
-        return load_object(ALGORITHM_CONFIGS[algorithm])
+        return ALGORITHM_CONFIGS[algorithm]()
     except ModuleNotFoundError as exc:
         raise SettingsError(
             f"algorithm {algorithm!r} needs {exc.name}, which is not available ({exc})"
@@ -218,7 +213,7 @@ def trainer_options(algorithm: str) -> dict[str, tuple[object, object]]:
     entry = ALGORITHM_TRAINERS[algorithm]
     if entry is None:
         return {}
-    fn = load_object(entry)
+    fn = entry()
     hints = typing.get_type_hints(fn)
     return {
         name: (hints.get(name, object), p.default)
@@ -242,9 +237,7 @@ def build_algorithm_config(algorithm: str, values: dict):
         )
     base = None
     if "preset" in values:
-        presets = (
-            load_object(ALGORITHM_PRESETS[algorithm]) if algorithm in ALGORITHM_PRESETS else None
-        )
+        presets = ALGORITHM_PRESETS[algorithm]() if algorithm in ALGORITHM_PRESETS else None
         name = values.pop("preset")
         if not presets:
             raise SettingsError(f"{algorithm}.preset: {algorithm} has no presets")

@@ -12,9 +12,7 @@ import json
 import math
 from pathlib import Path
 
-# read_returns: re-exported for sweep.figures, which reads the cells' curves with it
 from jaxlander.analysis.train_outputs import csv_text
-from jaxlander.analysis.train_outputs import read_returns as read_returns
 from jaxlander.io import atomic_write_json, atomic_write_text
 from jaxlander.provenance import provenance, recorded_path
 

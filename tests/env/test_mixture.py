@@ -289,8 +289,7 @@ def _result(mixture):
 
 
 def test_returns_csv_has_the_condition_columns_under_a_mixture_only(tmp_path):
-    from jaxlander.analysis.train_outputs import RETURNS_COLUMNS, returns_csv
-    from jaxlander.sweep.sweep_outputs import read_returns
+    from jaxlander.analysis.train_outputs import RETURNS_COLUMNS, read_returns, returns_csv
 
     result = _result(MIX)
     rows = list(csv.DictReader(io.StringIO(returns_csv(result))))
