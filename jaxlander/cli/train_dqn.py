@@ -31,6 +31,7 @@ SETTINGS_DEFAULTS = {
     "total_steps": None,
     "envs_per_seed": None,
     "no_stop_on_solve": False,
+    "n_step": None,
     "eval_episodes": 100,
 }
 
@@ -101,6 +102,13 @@ def add_parser(algos) -> None:
         action="store_true",
         help="keep training a seed after it scores 200, to --total-steps",
     )
+    p.add_argument(
+        "--n-step",
+        type=positive_int,
+        metavar="N",
+        help="TD targets over N env steps (n-step returns: N discounted rewards, then the "
+        "bootstrap); default 1, the one-step target of every preset",
+    )
     run_args.add_eval_episodes(p)
     p.add_argument(
         "--sync-dispatch",
@@ -121,6 +129,8 @@ def overrides(args) -> dict:
         o["envs_per_seed"] = args.envs_per_seed
     if args.no_stop_on_solve:
         o["stop_on_solve"] = False
+    if args.n_step is not None:
+        o["n_step"] = args.n_step
     return o
 
 

@@ -58,6 +58,7 @@ from jaxlander.train.dqn_loop import (
 )
 from jaxlander.train.eval_protocol import evaluate
 from jaxlander.train.loop_checkpoints import Health, LoopCheckpoints, checked_seeds, run_meta
+from jaxlander.train.nstep import NStepWindows
 from jaxlander.train.progress import Progress, stop_reason
 from jaxlander.train.result import SeedRun, TrainResult
 from jaxlander.train.resume import RunDir
@@ -141,7 +142,7 @@ def _start(config: DQNConfig, seeds, env_options: dict, options, *, progress, ba
         pop=pop,
         env=env,
         rollout=rollout,
-        stager=Stager(c.train_every, num_seeds, envs),
+        stager=Stager(c.train_every, num_seeds, envs, _windows(c, num_seeds * envs)),
         logs=[SeedLog(s) for s in seeds],
         done=np.zeros(num_seeds, bool),
         timer=Timer(),
@@ -151,6 +152,11 @@ def _start(config: DQNConfig, seeds, env_options: dict, options, *, progress, ba
         start=start,
     )
     return run, loop
+
+
+def _windows(c: DQNConfig, num_envs: int) -> NStepWindows | None:
+    """The n-step windows of every sub-env, or None for one-step transitions."""
+    return NStepWindows(c.n_step, c.gamma, num_envs) if c.n_step > 1 else None
 
 
 def _train(run: DQNRun, loop: DQNLoop, on_progress) -> DQNLoop:

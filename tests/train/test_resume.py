@@ -147,8 +147,10 @@ def _dqn_outcome(r):
 
 
 @pytest.mark.slow
-def test_dqn_interrupted_and_resumed_equals_uninterrupted(tmp_path, monkeypatch):
-    want = _dqn_outcome(train_dqn(TINY, [0, 1], {}, progress=False))
+@pytest.mark.parametrize("n_step", [1, 3])  # 3: the n-step windows' waiting starts resume too
+def test_dqn_interrupted_and_resumed_equals_uninterrupted(tmp_path, monkeypatch, n_step):
+    config = replace(TINY, n_step=n_step)
+    want = _dqn_outcome(train_dqn(config, [0, 1], {}, progress=False))
     checks = {"n": 0}
     real_due = RunDir.due
 
@@ -161,11 +163,11 @@ def test_dqn_interrupted_and_resumed_equals_uninterrupted(tmp_path, monkeypatch)
     monkeypatch.setattr(RunDir, "due", due)
     rd = RunDir(tmp_path, CheckpointEvery.parse("off"), algorithm="dqn")
     with pytest.raises(TrainingInterrupted):
-        train_dqn(TINY, [0, 1], {}, progress=False, run_dir=rd)
+        train_dqn(config, [0, 1], {}, progress=False, run_dir=rd)
     rd.close()
     monkeypatch.setattr(RunDir, "due", real_due)
     rd = RunDir(tmp_path, CheckpointEvery.parse("off"), algorithm="dqn", resume=True)
-    got = _dqn_outcome(train_dqn(TINY, [0, 1], {}, progress=False, run_dir=rd))
+    got = _dqn_outcome(train_dqn(config, [0, 1], {}, progress=False, run_dir=rd))
     rd.close()
     chex.assert_trees_all_equal(got[0], want[0])  # every parameter, bit for bit
     chex.assert_trees_all_equal(got[1], want[1])
