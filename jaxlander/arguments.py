@@ -72,6 +72,34 @@ noise_sd = float_range(0.0, what="a standard deviation")
 probability = float_range(0.0, 1.0, what="a probability")
 
 
+positive_float = float_range(0.0, low_open=True)
+
+
+def names_from(allowed, what: str):
+    """An argparse type: a comma-separated list of distinct names from `allowed`."""
+
+    def parse(text: str) -> tuple[str, ...]:
+        names = tuple(t.strip() for t in text.split(",") if t.strip())
+        bad = [n for n in names if n not in allowed]
+        if not names or bad or len(set(names)) != len(names):
+            raise argparse.ArgumentTypeError(
+                f"{what} must be distinct names from {list(allowed)}, got {text!r}"
+            )
+        return names
+
+    return parse
+
+
+def positive_ints(text: str) -> tuple[int, ...]:
+    """An argparse type: comma-separated ints >= 1, e.g. '8,16,32'."""
+    try:
+        return tuple(positive_int(t) for t in text.split(","))
+    except argparse.ArgumentTypeError:
+        raise argparse.ArgumentTypeError(
+            f"must be comma-separated ints >= 1, got {text!r}"
+        ) from None
+
+
 def parse_seeds(text: str) -> tuple[int, ...]:
     """'0,1,2' or '0-4' -> (0, 1, 2[, 3, 4])."""
     seeds: list[int] = []

@@ -23,7 +23,7 @@ previous state-action stay frozen, so a population's slice equals that seed trai
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import NamedTuple
 
 import chex
@@ -62,21 +62,40 @@ class SarsaState(NamedTuple):
 
 
 @dataclass(frozen=True, kw_only=True)
-class SarsaParams:
+class SarsaSettings:
+    """The learning settings a Sarsa run and its jitted step share (defaults: the paper's),
+    declared once: SarsaParams adds the built scheme, train's SarsaConfig the scheme's name."""
+
+    episodes: int = 10_000  # a seed stops learning after this many finished episodes
+    alpha: float = 0.3  # constant step size
+    gamma: float = 0.95  # discount
+    epsilon_schedule: str = "paper"  # "paper" or "code" (NOTES.md)
+
+    def __post_init__(self):
+        name = type(self).__name__
+        episodes = self.episodes
+        if not isinstance(episodes, int) or isinstance(episodes, bool) or episodes < 1:
+            raise ValueError(f"{name}.episodes must be an int >= 1, got {episodes!r}")
+        if not 0 < self.alpha <= 1:
+            raise ValueError(f"{name}.alpha must be in (0, 1], got {self.alpha!r}")
+        if not 0 <= self.gamma <= 1:
+            raise ValueError(f"{name}.gamma must be in [0, 1], got {self.gamma!r}")
+        if self.epsilon_schedule not in EPSILON_SCHEDULES:
+            raise ValueError(
+                f"{name}.epsilon_schedule must be one of {sorted(EPSILON_SCHEDULES)}, "
+                f"got {self.epsilon_schedule!r}"
+            )
+
+    def settings(self) -> dict:
+        """The shared fields' values, to build the other kind from."""
+        return {f.name: getattr(self, f.name) for f in fields(SarsaSettings)}
+
+
+@dataclass(frozen=True, kw_only=True)
+class SarsaParams(SarsaSettings):
     """The static settings of the jitted step (closed over; changing them recompiles)."""
 
     scheme: Scheme
-    episodes: int  # a seed stops learning after this many finished episodes
-    alpha: float = 0.3
-    gamma: float = 0.95
-    epsilon_schedule: str = "paper"
-
-    def __post_init__(self):
-        if self.epsilon_schedule not in EPSILON_SCHEDULES:
-            raise ValueError(
-                f"epsilon_schedule must be one of {sorted(EPSILON_SCHEDULES)}, "
-                f"got {self.epsilon_schedule!r}"
-            )
 
 
 def init_state(scheme: Scheme, seeds, envs_per_seed: int) -> SarsaState:

@@ -24,31 +24,20 @@ from multiprocessing import get_context
 
 import numpy as np
 
-from jaxlander.arguments import documented_parser, parse_seeds
+from jaxlander.arguments import documented_parser, names_from, parse_seeds, positive_int
 from jaxlander.env.flags import add_env_args, env_options
-
-
-def _names(text: str, allowed, what: str) -> tuple[str, ...]:
-    """A comma-separated list of distinct names from `allowed`, for argparse."""
-    names = tuple(t.strip() for t in text.split(",") if t.strip())
-    bad = [n for n in names if n not in allowed]
-    if not names or bad or len(set(names)) != len(names):
-        raise argparse.ArgumentTypeError(
-            f"{what} must be distinct names from {list(allowed)}, got {text!r}"
-        )
-    return names
 
 
 def _backends(text: str) -> tuple[str, ...]:
     from jaxlander.env.backends import BACKEND_NAMES
 
-    return _names(text, BACKEND_NAMES, "backends")
+    return names_from(BACKEND_NAMES, "backends")(text)
 
 
 def _pools(text: str) -> tuple[str, ...]:
     from jaxlander.train.xla_threads import POOL_SETTINGS
 
-    return _names(text, POOL_SETTINGS, "xla pools")
+    return names_from(POOL_SETTINGS, "xla pools")(text)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -61,19 +50,27 @@ def build_parser() -> argparse.ArgumentParser:
         help="comma-separated; the first is the baseline (default gymnasium,lean)",
     )
     p.add_argument("--seeds", type=parse_seeds, default=(0,), help="default 0")
-    p.add_argument("--episodes", type=int, default=10_000, help="sarsa: training episodes per seed")
+    p.add_argument(
+        "--episodes", type=positive_int, default=10_000, help="sarsa: training episodes per seed"
+    )
     p.add_argument("--scheme", default="5x4y", help="sarsa: discretisation scheme")
     p.add_argument(
         "--envs-per-seed",
-        type=int,
+        type=positive_int,
         default=None,
         help="sarsa: sub-envs per seed (default: train_sarsa's)",
     )
     p.add_argument(
-        "--total-steps", type=int, default=None, help="dqn: give up after this many env steps"
+        "--total-steps",
+        type=positive_int,
+        default=None,
+        help="dqn: give up after this many env steps",
     )
     p.add_argument(
-        "--eval-episodes", type=int, default=100, help="sarsa: held-out greedy episodes per seed"
+        "--eval-episodes",
+        type=positive_int,
+        default=100,
+        help="sarsa: held-out greedy episodes per seed",
     )
     p.add_argument(
         "--xla-pool",

@@ -20,6 +20,8 @@ import time
 
 import numpy as np
 
+from jaxlander.arguments import names_from, positive_float, positive_ints
+
 UNCERTAINTIES = {
     "clean": {},
     "noise": {"noise": 0.05},
@@ -29,37 +31,6 @@ UNCERTAINTIES = {
 }
 BACKEND_CHOICES = ("gymnasium", "lean", "lean_mp", "gymnasium_mp", "envpool")
 CORES = {"reference": 1, "gymnasium": 1, "lean": 1, "lean_mp": 2, "gymnasium_mp": 2, "envpool": 1}
-
-
-def _positive_ints(text: str) -> tuple[int, ...]:
-    try:
-        values = tuple(int(v) for v in text.split(","))
-    except ValueError:
-        values = ()
-    if not values or any(v < 1 for v in values):
-        raise argparse.ArgumentTypeError(f"expected comma-separated integers >= 1, got {text!r}")
-    return values
-
-
-def _positive_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        value = -1.0
-    if not value > 0:
-        raise argparse.ArgumentTypeError(f"expected a number > 0, got {text!r}")
-    return value
-
-
-def _names(choices):
-    def parse(text: str) -> tuple[str, ...]:
-        names = tuple(text.split(","))
-        bad = [n for n in names if n not in choices]
-        if bad:
-            raise argparse.ArgumentTypeError(f"unknown {bad}; allowed: {','.join(choices)}")
-        return names
-
-    return parse
 
 
 def add_rounds_arg(parser: argparse.ArgumentParser) -> None:
@@ -77,23 +48,23 @@ def add_rounds_arg(parser: argparse.ArgumentParser) -> None:
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--envs",
-        type=_positive_ints,
+        type=positive_ints,
         default=(1, 8, 32),
         help="numbers of sub-envs (default 1,8,32)",
     )
     parser.add_argument(
-        "--duration", type=_positive_float, default=0.4, help="seconds per timing (default 0.4)"
+        "--duration", type=positive_float, default=0.4, help="seconds per timing (default 0.4)"
     )
     add_rounds_arg(parser)
     parser.add_argument(
         "--backends",
-        type=_names(BACKEND_CHOICES),
+        type=names_from(BACKEND_CHOICES, "backends"),
         default=BACKEND_CHOICES,
         help="backends to time beside the reference (default all; envpool only if installed)",
     )
     parser.add_argument(
         "--uncertainties",
-        type=_names(tuple(UNCERTAINTIES)),
+        type=names_from(tuple(UNCERTAINTIES), "uncertainties"),
         default=tuple(UNCERTAINTIES),
         help="option sets (default clean,noise,failure,force,combined)",
     )

@@ -17,26 +17,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from jaxlander.arguments import documented_parser
-
-
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        value = 0
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text!r}")
-    return value
-
-
-def _capacities(text: str) -> tuple[int, ...]:
-    try:
-        return tuple(_positive_int(t) for t in text.split(","))
-    except argparse.ArgumentTypeError:
-        raise argparse.ArgumentTypeError(
-            f"expected comma-separated integers >= 1, got {text!r}"
-        ) from None
+from jaxlander.arguments import documented_parser, positive_int, positive_ints
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -59,7 +40,7 @@ def _add_learner_args(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--capacities",
-        type=_capacities,
+        type=positive_ints,
         default=(100_000, 1_000_000),
         help="replay capacities per seed, comma-separated (default 100000,1000000)",
     )
@@ -70,23 +51,23 @@ def _add_learner_args(p: argparse.ArgumentParser) -> None:
         help="hidden widths, e.g. 128 (default: the preset's)",
     )
     p.add_argument(
-        "--batch-size", type=_positive_int, default=None, help="minibatch (default: the preset's)"
+        "--batch-size", type=positive_int, default=None, help="minibatch (default: the preset's)"
     )
     p.add_argument(
         "--grad-steps",
-        type=_positive_int,
+        type=positive_int,
         default=None,
         help="gradient steps per update call (default: the preset's)",
     )
     p.add_argument(
         "--chunk",
-        type=_positive_int,
+        type=positive_int,
         default=None,
         help="transitions stored per call (default: the preset's envs_per_seed x train_every)",
     )
     p.add_argument(
         "--seeds",
-        type=_positive_int,
+        type=positive_int,
         default=1,
         help="population size: seeds vmapped together (default 1)",
     )
@@ -97,7 +78,7 @@ def _add_timing_args(p: argparse.ArgumentParser) -> None:
     from jaxlander.bench.env import add_rounds_arg
 
     p.add_argument(
-        "--repeats", type=_positive_int, default=200, help="calls per timing (default 200)"
+        "--repeats", type=positive_int, default=200, help="calls per timing (default 200)"
     )
     add_rounds_arg(p)
     p.add_argument("--out", default=None, help="write bench.json (+ provenance) here")

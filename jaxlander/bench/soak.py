@@ -37,7 +37,7 @@ from pathlib import Path
 
 import numpy as np
 
-from jaxlander.arguments import documented_parser
+from jaxlander.arguments import documented_parser, positive_int, probability, seed_int
 from jaxlander.bench.compare import compare
 from jaxlander.bench.soak_targets import (
     BUILTIN_SWEEP,
@@ -227,14 +227,14 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="KIND",
         help="sweep, sarsa and/or dqn (default all three)",
     )
-    p.add_argument("--kills", type=int, default=30, help="kills of the sweep (default 30)")
+    p.add_argument("--kills", type=positive_int, default=30, help="kills of the sweep (default 30)")
     p.add_argument(
-        "--train-kills", type=int, default=10, help="kills of each training run (default 10)"
+        "--train-kills", type=positive_int, default=10, help="kills per training run (default 10)"
     )
-    p.add_argument("--seed", type=int, default=0, help="seeds the kill moments (default 0)")
+    p.add_argument("--seed", type=seed_int, default=0, help="seeds the kill moments (default 0)")
     p.add_argument(
         "--at-commit",
-        type=float,
+        type=probability,
         default=0.3,
         help="share of the kills that wait for a commit to begin (default 0.3)",
     )
@@ -244,7 +244,7 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="a sweep file (default: a built-in grid of six cells)",
     )
-    p.add_argument("--workers", type=int, default=2, help="the sweep's pool workers (default 2)")
+    p.add_argument("--workers", type=positive_int, default=2, help="sweep workers (default 2)")
     p.add_argument(
         "--workdir",
         type=Path,

@@ -49,6 +49,10 @@ class Condition(NamedTuple):
     force: str  # a regime name or "none"
 
 
+# A vector env's info keys for the episode's condition: condition_noise, _failure and _force.
+CONDITION_INFO_KEYS = tuple(f"condition_{name}" for name in Condition._fields)
+
+
 def _number(value) -> bool:
     return isinstance(value, Real) and not isinstance(value, bool) and math.isfinite(value)
 

@@ -14,6 +14,8 @@ from typing import NamedTuple
 
 import numpy as np
 
+from jaxlander.env.mixture import CONDITION_INFO_KEYS
+
 
 class Transition(NamedTuple):
     """What one vector-env step returned, as numpy arrays over the N sub-envs."""
@@ -140,7 +142,5 @@ def _conditions(info: dict, idx: np.ndarray) -> list[tuple]:
     ended, since NEXT_STEP autoreset draws the next condition only on the following step."""
     if "condition_force" not in info:
         return [(np.nan, np.nan, "")] * len(idx)
-    noise, failure, force = (
-        info[k][idx].tolist() for k in ("condition_noise", "condition_failure", "condition_force")
-    )
+    noise, failure, force = (info[k][idx].tolist() for k in CONDITION_INFO_KEYS)
     return list(zip(noise, failure, force))

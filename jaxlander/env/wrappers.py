@@ -14,7 +14,7 @@ import gymnasium as gym
 import numpy as np
 
 from jaxlander.env.forces import FORCE_REGIMES, ForceSpec
-from jaxlander.env.mixture import NO_FORCE, Condition, ConditionMixture
+from jaxlander.env.mixture import CONDITION_INFO_KEYS, NO_FORCE, Condition, ConditionMixture
 
 # Distinct spawn keys keep the perturbation streams and the mixture's draws independent.
 _NOISE_STREAM, _FAILURE_STREAM, _FORCE_STREAM, MIXTURE_STREAM = 1, 2, 3, 4
@@ -157,12 +157,8 @@ class ConditionMixtureWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         return obs, reward, terminated, truncated, dict(info, **self._info())
 
     def _info(self) -> dict:
-        c = self.condition
-        return {
-            "condition_noise": c.noise,
-            "condition_failure": c.failure,
-            "condition_force": c.force,
-        }
+        """The episode's condition in the info (CONDITION_INFO_KEYS)."""
+        return dict(zip(CONDITION_INFO_KEYS, self.condition))
 
 
 def wrap_mixture(env: gym.Env, mixture: ConditionMixture) -> gym.Env:

@@ -12,7 +12,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from jaxlander.arguments import documented_parser
+from jaxlander.arguments import documented_parser, seed_int
 
 
 class PublishError(ValueError):
@@ -73,12 +73,9 @@ def main(argv=None) -> int:
     p.add_argument(
         "cell", type=Path, help="a finished train cell's folder, e.g. results/robust/cells/HASH"
     )
-    p.add_argument("--seed", type=int, default=0, help="whose agent to publish (default 0)")
+    p.add_argument("--seed", type=seed_int, default=0, help="whose agent to publish (default 0)")
     p.add_argument(
-        "--out",
-        type=Path,
-        required=True,
-        help="the agent file to write, e.g. results/agents/dqn-robust.npz",
+        "--out", type=Path, required=True, help="the agent file to write, e.g. results/agents/X.npz"
     )
     args = p.parse_args(argv)
     try:

@@ -28,6 +28,7 @@ from jaxlander.agents.sarsa_agent import SarsaAgent
 from jaxlander.agents.sarsa_learner import (
     EPSILON_SCHEDULES,
     SarsaParams,
+    SarsaSettings,
     SarsaState,
     first_input,
     init_state,
@@ -50,46 +51,23 @@ DEFAULT_ENVS_PER_SEED = 16
 
 
 @dataclass(frozen=True, kw_only=True)
-class SarsaConfig:
-    """Tabular Sarsa settings (defaults: the paper's)."""
+class SarsaConfig(SarsaSettings):
+    """Tabular Sarsa settings (defaults: the paper's): SarsaSettings' learning fields, declared
+    there, and the scheme by name."""
 
     scheme: str | dict = "5x4y"  # a name in discretize.SCHEMES or a dict (scheme_from_dict)
-    episodes: int = 10_000  # training episodes per seed
-    alpha: float = 0.3  # constant step size
-    gamma: float = 0.95  # discount
-    epsilon_schedule: str = "paper"  # "paper" or "code" (NOTES.md)
     extra: dict = field(default_factory=dict)  # free-form labels carried into the outputs
 
     def __post_init__(self):
         get_scheme(self.scheme)  # raises for an unknown scheme
-        if (
-            not isinstance(self.episodes, int)
-            or isinstance(self.episodes, bool)
-            or self.episodes < 1
-        ):
-            raise ValueError(f"SarsaConfig.episodes must be an int >= 1, got {self.episodes!r}")
-        if not 0 < self.alpha <= 1:
-            raise ValueError(f"SarsaConfig.alpha must be in (0, 1], got {self.alpha!r}")
-        if not 0 <= self.gamma <= 1:
-            raise ValueError(f"SarsaConfig.gamma must be in [0, 1], got {self.gamma!r}")
-        if self.epsilon_schedule not in EPSILON_SCHEDULES:
-            raise ValueError(
-                f"SarsaConfig.epsilon_schedule must be one of {sorted(EPSILON_SCHEDULES)}, "
-                f"got {self.epsilon_schedule!r}"
-            )
+        super().__post_init__()
 
     @property
     def scheme_obj(self):
         return get_scheme(self.scheme)
 
     def params(self) -> SarsaParams:
-        return SarsaParams(
-            scheme=self.scheme_obj,
-            episodes=self.episodes,
-            alpha=self.alpha,
-            gamma=self.gamma,
-            epsilon_schedule=self.epsilon_schedule,
-        )
+        return SarsaParams(scheme=self.scheme_obj, **self.settings())
 
     def as_dict(self) -> dict:
         d = asdict(self)

@@ -258,11 +258,12 @@ def test_bench_argument_errors(capsys):
     from jaxlander.bench.bench_cli import main
 
     for argv, needle in [
-        (["env", "--envs", "0"], "integers >= 1"),
-        (["env", "--envs", "a,b"], "integers >= 1"),
-        (["env", "--duration", "-1"], "number > 0"),
-        (["env", "--backends", "lean,warp"], "unknown ['warp']"),
-        (["env", "--uncertainties", "wind"], "unknown ['wind']"),
+        (["env", "--envs", "0"], "must be comma-separated ints >= 1, got '0'"),
+        (["env", "--envs", "a,b"], "ints >= 1, got 'a,b'"),
+        (["env", "--duration", "-1"], "must be a number > 0, got '-1'"),
+        (["env", "--backends", "lean,warp"], "distinct names from ['gymnasium', 'lean', "),
+        (["env", "--backends", "lean,lean"], "got 'lean,lean'"),
+        (["env", "--uncertainties", "wind"], "distinct names from ['clean', "),
         (["gpu"], "invalid choice"),
         ([], "required"),
     ]:

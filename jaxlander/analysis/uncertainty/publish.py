@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from jaxlander.arguments import documented_parser
+from jaxlander.arguments import documented_parser, noise_sd
 
 NOISE_SD = 0.05  # the paper's
 BASES = {
@@ -49,10 +49,7 @@ def main(argv=None) -> int:
         "--results", type=Path, default=Path("results"), help="results folder (default results)"
     )
     p.add_argument(
-        "--noise",
-        type=float,
-        default=NOISE_SD,
-        help="noise sd the belief agents assume (default 0.05)",
+        "--noise", type=noise_sd, default=NOISE_SD, help="assumed noise sd (default %(default)s)"
     )
     args = p.parse_args(argv)
     made = belief_agents(args.results, args.noise)

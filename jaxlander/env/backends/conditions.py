@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from jaxlander.env.forces import FORCE_REGIMES
-from jaxlander.env.mixture import NO_FORCE
+from jaxlander.env.mixture import CONDITION_INFO_KEYS, NO_FORCE
 from jaxlander.env.wrappers import MIXTURE_STREAM, _own_rng
 
 
@@ -74,12 +74,8 @@ class EpisodeConditions:
         without a mixture."""
         if self.mixture is None:
             return {}
-        n = len(self.p)
-        return {
-            "condition_noise": self.noise_sd[:, 0].copy(),
-            "_condition_noise": np.ones(n, dtype=bool),
-            "condition_failure": self.p.copy(),
-            "_condition_failure": np.ones(n, dtype=bool),
-            "condition_force": self.force_name.copy(),
-            "_condition_force": np.ones(n, dtype=bool),
-        }
+        values = (self.noise_sd[:, 0].copy(), self.p.copy(), self.force_name.copy())
+        info = {}
+        for key, value in zip(CONDITION_INFO_KEYS, values):
+            info[key], info["_" + key] = value, np.ones(len(value), dtype=bool)
+        return info

@@ -23,6 +23,7 @@ import numpy as np
 from gymnasium.vector import AutoresetMode
 
 from jaxlander.env.backends.lean import LeanLunarLanderVec
+from jaxlander.env.mixture import CONDITION_INFO_KEYS
 
 HALF_KINDS = ("lean", "gymnasium")  # what each process steps; the backend is KIND + "_mp"
 
@@ -74,22 +75,23 @@ def read_byte(fd: int, spin_s: float = SPIN_S) -> bytes:
 
 
 def _fields(n: int) -> list[tuple[str, str, tuple]]:
+    """The shared file's arrays for n sub-envs, in file order: (name, dtype, shape)."""
+    one = (n,)  # one value per sub-env
+    # fmt: off
     return [
-        ("actions", "i8", (n,)),
-        ("seeds", "i8", (n,)),
-        ("seeded", "u1", (n,)),
-        ("obs", "f4", (n, 8)),
-        ("reward", "f8", (n,)),
-        ("terminated", "u1", (n,)),
-        ("truncated", "u1", (n,)),
-        ("executed", "i8", (n,)),
-        ("failed", "u1", (n,)),
-        ("applied", "f8", (n, 2)),
-        ("stepped", "u1", (n,)),
-        ("cond_noise", "f8", (n,)),
-        ("cond_failure", "f8", (n,)),
-        ("cond_force", "i8", (n,)),
+        # to the worker: the actions, and the seeds of the resets that come with them
+        ("actions", "i8", one), ("seeds", "i8", one), ("seeded", "u1", one),
+        # back: the step
+        ("obs", "f4", (n, 8)), ("reward", "f8", one),
+        ("terminated", "u1", one), ("truncated", "u1", one),
+        # back: the wrappers' info (the action executed, a failed engine, the force applied,
+        # and which sub-envs the wrappers stepped)
+        ("executed", "i8", one), ("failed", "u1", one),
+        ("applied", "f8", (n, 2)), ("stepped", "u1", one),
+        # back: the episode's condition under a mixture (the force as its index in force_names)
+        ("cond_noise", "f8", one), ("cond_failure", "f8", one), ("cond_force", "i8", one),
     ]
+    # fmt: on
 
 
 def shared_arrays(path: str, n: int, create: bool) -> dict[str, np.ndarray]:
@@ -140,9 +142,6 @@ def options_from_json(text: str):
     )
 
 
-CONDITION_KEYS = ("condition_noise", "condition_failure", "condition_force")
-
-
 def write_conditions(sh: dict, info: dict, force_names: tuple[str, ...]) -> None:
     """A half env's episode conditions (its info under a mixture) into the shared file; the
     force as its index in the mixture's force_names."""
@@ -156,7 +155,7 @@ def read_conditions(here: dict, sh: dict, force_names: tuple[str, ...]) -> dict:
     far_force = np.array([force_names[i] for i in sh["cond_force"].tolist()], dtype=object)
     out = {}
     for key, far in zip(
-        CONDITION_KEYS, (sh["cond_noise"].copy(), sh["cond_failure"].copy(), far_force)
+        CONDITION_INFO_KEYS, (sh["cond_noise"].copy(), sh["cond_failure"].copy(), far_force)
     ):
         out[key] = np.concatenate([np.asarray(here[key], dtype=far.dtype), far])
         out["_" + key] = np.ones(len(out[key]), dtype=bool)
