@@ -161,20 +161,26 @@ def training(folder: Path, rows: list[dict], attempt: str) -> dict | None:
         return None
 
 
+def _acts_on(rows: list[dict], attempt: str) -> str:
+    """What the attempt's agent acts on: the observation, or the Kalman-filtered belief of x
+    (the evaluate cells' agent.policy "filter", for the condition's noise sd)."""
+    policy = next((r.get("agent.policy") for r in rows if r["variant"] == attempt), None)
+    return "filtered belief of x" if policy == "filter" else "observation"
+
+
 def training_rows(folder: Path, rows: list[dict]) -> list[str]:
     """One line per attempt: its width, budget, the mixture it trained over, its cost."""
     from jaxlander.env.mixture import ConditionMixture
 
     lines = [
-        "| attempt | hidden | env steps per seed | episodes per seed | train wall time (s, all "
-        "seeds) | "
-        "training mixture | train cell |",
-        "|---|---|---|---|---|---|---|",
+        "| attempt | hidden | TD target | acts on | env steps per seed | episodes per seed | "
+        "train wall time (s, all seeds) | training mixture | train cell |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for attempt in attempts(rows):
         cell = training(folder, rows, attempt)
         if cell is None:
-            lines.append(f"| {attempt} | not run | | | | | |")
+            lines.append(f"| {attempt} | not run | | | | | | | |")
             continue
         config, env = cell["settings"]["config"], cell["settings"]["env"]
         episodes = "-".join(
@@ -184,8 +190,9 @@ def training_rows(folder: Path, rows: list[dict]) -> list[str]:
             )
         )
         lines.append(
-            f"| {attempt} | {'-'.join(map(str, config['hidden']))} | {config['total_steps']:,} | "
-            f"{episodes} | {cell['train_wall_time_s']:.0f} | "
+            f"| {attempt} | {'-'.join(map(str, config['hidden']))} | "
+            f"{config.get('n_step', 1)}-step | {_acts_on(rows, attempt)} | "
+            f"{config['total_steps']:,} | {episodes} | {cell['train_wall_time_s']:.0f} | "
             f"{ConditionMixture.build(list(env['mixture'])).describe()} | `{cell['hash']}` |"
         )
     return lines
