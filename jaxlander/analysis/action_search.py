@@ -2,6 +2,7 @@
 
 python -m jaxlander.analysis.action_search --out DIR [--conditions large,medium,failure_0.2]
     [--episodes 10] [--first-seed 0] [--candidates 16] [--replan 25] [--horizon 100]
+    [--base AGENT.npz]
 
 Every random draw of an episode (terrain, the start push, the random force, engine failure) comes
 from streams seeded at reset and drawn whatever the actions are, so the episode replays exactly
@@ -10,12 +11,14 @@ sub-envs of lean (gymnasium's physics, bit for bit) to the episode's seed, repla
 chosen so far, lets each sub-env try its own continuation for `replan + horizon` steps, and keeps
 the first `replan` actions of the one that collected the most reward (model-predictive control
 by random shooting, with a simulator that also knows the future forces). The continuations are
-the previous best plan, engines off throughout, and gymnasium's hand-written controller with
-random actions mixed in at rates from 0 to 1 (each held for 4 steps).
+the previous best plan, engines off throughout, and a base policy with random actions mixed in at
+rates from 0 to 1 (each held for 4 steps): gymnasium's hand-written controller, or a saved agent
+(`--base`, e.g. results/agents/dqn-robust.npz, acting greedily), which lands where the
+controller crashes (under engine failure).
 
 Knowing the future is more than any agent can, so a score the search cannot reach is out of
 reach for every policy that this kind of search would find; a score it reaches is not a proof
-that an agent can. The controller alone plays the same episodes as the baseline, in the same run.
+that an agent can. The base policy alone plays the same episodes as the baseline, in the same run.
 """
 
 from __future__ import annotations
@@ -77,12 +80,22 @@ def play(condition: dict, seed: int, actions) -> Episode:
     return Episode(seed, ret, len(actions), "unfinished")
 
 
-def controller_episode(condition: dict, seed: int) -> Episode:
-    """gymnasium's controller alone, on the same episode (the baseline)."""
-    from jaxlander.env.heuristic import HeuristicAgent
+def base_policy(path: Path | None):
+    """The continuations' policy: gymnasium's controller, or the saved agent at `path`."""
+    if path is None:
+        from jaxlander.env.heuristic import HeuristicAgent
+
+        return HeuristicAgent()
+    from jaxlander.agents.saved import load_agent
+
+    return load_agent(path)
+
+
+def base_episode(condition: dict, seed: int, agent) -> Episode:
+    """The base policy alone, on the same episode (the baseline)."""
     from jaxlander.env.make import make_vec_env
 
-    env, agent, actions = make_vec_env(1, backend="lean", **condition), HeuristicAgent(), []
+    env, actions = make_vec_env(1, backend="lean", **condition), []
     obs, _ = env.reset(seed=[seed])
     for _ in range(MAX_STEPS):
         actions.append(int(agent.act(obs)[0]))
@@ -92,22 +105,19 @@ def controller_episode(condition: dict, seed: int) -> Episode:
     return play(condition, seed, actions)
 
 
-def _continuations(env, obs, steps: int, plan: list[int], rng) -> tuple[np.ndarray, np.ndarray]:
+def _continuations(env, obs, steps: int, plan: list[int], rng, base) -> tuple[np.ndarray, ...]:
     """(reward sums (K,), actions (K, steps)) of K continuations from K copies of one state:
-    sub-env 0 follows `plan` (then the controller), sub-env 1 leaves the engines off (the
-    fastest way down), sub-env k > 1 mixes random actions into the controller's at rate
+    sub-env 0 follows `plan` (then the base policy), sub-env 1 leaves the engines off (the
+    fastest way down), sub-env k > 1 mixes random actions into the base policy's at rate
     k / (K - 1)."""
-    from jaxlander.env.heuristic import HeuristicAgent
-
     k = len(obs)
     rate = np.linspace(0.0, 1.0, k)
     random_actions = rng.integers(0, 4, (steps // HOLD + 1, k)).repeat(HOLD, axis=0)
     take_random = rng.random((steps // HOLD + 1, k)).repeat(HOLD, axis=0) < rate
     total, alive = np.zeros(k), np.ones(k, bool)
     actions = np.zeros((k, steps), np.int64)
-    controller = HeuristicAgent()
     for t in range(steps):
-        a = np.where(take_random[t], random_actions[t], controller.act(obs))
+        a = np.where(take_random[t], random_actions[t], np.asarray(base.act(obs)))
         if t < len(plan):
             a[0] = plan[t]
         a[1:2] = 0
@@ -120,7 +130,7 @@ def _continuations(env, obs, steps: int, plan: list[int], rng) -> tuple[np.ndarr
     return total, actions
 
 
-def search_episode(condition: dict, seed: int, config: SearchConfig, rng) -> Episode:
+def search_episode(condition: dict, seed: int, config: SearchConfig, rng, base) -> Episode:
     """The search's episode: every `replan` steps, K continuations from the replayed prefix."""
     from jaxlander.env.make import make_vec_env
 
@@ -138,7 +148,7 @@ def search_episode(condition: dict, seed: int, config: SearchConfig, rng) -> Epi
         if ended:
             break
         steps = min(config.replan + config.horizon, MAX_STEPS - len(committed))
-        totals, actions = _continuations(env, obs, steps, plan, rng)
+        totals, actions = _continuations(env, obs, steps, plan, rng, base)
         best = actions[int(np.argmax(totals))]
         committed += best[: config.replan].tolist()
         plan = best[config.replan :].tolist()
@@ -180,6 +190,13 @@ def parse_args(argv):
     p.add_argument("--candidates", type=positive_int, default=d.candidates, help="K (default 16)")
     p.add_argument("--replan", type=positive_int, default=d.replan, help="(default 25)")
     p.add_argument("--horizon", type=positive_int, default=d.horizon, help="(default 100)")
+    p.add_argument(
+        "--base",
+        type=Path,
+        default=None,
+        metavar="AGENT",
+        help="a saved agent (.npz) as the base policy (default gymnasium's controller)",
+    )
     return p.parse_args(argv)
 
 
@@ -203,6 +220,12 @@ def main(argv=None) -> int:
     args = parse_args(sys.argv[1:] if argv is None else argv)
     config = SearchConfig(args.candidates, args.replan, args.horizon)
     try:
+        base = base_policy(args.base)
+    except (OSError, ValueError) as exc:
+        print(f"error: --base: {exc}", file=sys.stderr)
+        return 2
+    label = "controller" if args.base is None else "agent"
+    try:
         args.out.mkdir(parents=True, exist_ok=True)  # before the minutes of search
     except OSError as exc:
         print(f"error: cannot write {args.out}: {exc.strerror or exc}", file=sys.stderr)
@@ -211,9 +234,10 @@ def main(argv=None) -> int:
     rows, summaries, t0 = [], [], time.perf_counter()
     for name in args.conditions:
         condition, rng = CONDITIONS[name], np.random.default_rng(args.first_seed)
+        searched = [_logged(name, search_episode(condition, s, config, rng, base)) for s in seeds]
         for method, episodes in (
-            ("controller", [controller_episode(condition, s) for s in seeds]),
-            ("search", [_logged(name, search_episode(condition, s, config, rng)) for s in seeds]),
+            (label, [base_episode(condition, s, base) for s in seeds]),
+            (f"search over the {label}", searched),
         ):
             rows += _rows(name, method, episodes)
             summaries.append({"condition": name, "method": method, **summary(episodes)})
@@ -225,6 +249,7 @@ def main(argv=None) -> int:
             args.out / "provenance.json",
             provenance(
                 search=asdict(config),
+                base="gymnasium's controller" if args.base is None else str(args.base),
                 episode_seeds=list(seeds),
                 wall_time_s=round(time.perf_counter() - t0, 1),
             ),

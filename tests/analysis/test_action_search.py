@@ -8,7 +8,8 @@ from jaxlander.analysis.action_search import (
     Episode,
     SearchConfig,
     _outcome,
-    controller_episode,
+    base_episode,
+    base_policy,
     main,
     play,
     search_episode,
@@ -32,11 +33,11 @@ def test_the_outcome_reads_gymnasiums_terminal_reward():
 
 
 def test_the_controller_lands_a_clean_episode_and_the_search_keeps_a_landing():
-    base = controller_episode({}, 0)
+    controller = base_policy(None)
+    base = base_episode({}, 0, controller)
     assert base.outcome == "landed" and base.ret > 200
-    found = search_episode(
-        {}, 0, SearchConfig(candidates=4, replan=25, horizon=50), np.random.default_rng(0)
-    )
+    small = SearchConfig(candidates=4, replan=25, horizon=50)
+    found = search_episode({}, 0, small, np.random.default_rng(0), controller)
     assert found.outcome == "landed" and found.ret > 200 and found.length < 1000
 
 
@@ -78,6 +79,27 @@ def test_the_command_writes_episodes_summary_and_provenance(tmp_path):
     )
     lines = (tmp_path / "summary.csv").read_text().splitlines()
     assert lines[0].startswith("condition,method,mean,ci_low,ci_high,episodes")
-    assert [ln.split(",")[:2] for ln in lines[1:]] == [["clean", "controller"], ["clean", "search"]]
+    assert [ln.split(",")[:2] for ln in lines[1:]] == [
+        ["clean", "controller"],
+        ["clean", "search over the controller"],
+    ]
     assert len((tmp_path / "episodes.csv").read_text().splitlines()) == 5
     assert (tmp_path / "provenance.json").exists()
+
+
+def test_a_saved_agent_can_be_the_base_and_a_bad_file_is_one_line(tmp_path, capsys):
+    import jax
+
+    from jaxlander.agents.dqn_agent import DQNAgent
+    from jaxlander.agents.qnetwork import QNetwork, init_params
+    from jaxlander.agents.saved import save_agent_object
+
+    params = init_params(QNetwork(hidden=(8,)), jax.random.key(0))
+    path = save_agent_object(tmp_path / "tiny.npz", DQNAgent(params, (8,)))
+    agent = base_policy(path)
+    episode = base_episode({"force": "large"}, 0, agent)
+    again = base_episode({"force": "large"}, 0, base_policy(path))
+    assert episode == again and episode.length >= 1
+    assert main(["--out", str(tmp_path / "o"), "--base", str(tmp_path / "missing.npz")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: --base: ") and "missing.npz" in err and err.count("\n") == 1
