@@ -89,6 +89,9 @@ def main(argv=None) -> int:
             args.out,
             rows,
             conditions,
+            title=f"gymnasium's hand-written controller (no training), greedy: mean over the "
+            f"episodes of evaluation seeds {','.join(map(str, args.seeds))}\n({args.episodes} "
+            "per seed, the episodes the trained agents of those seeds play)",
             seeds=args.seeds,
             episodes=args.episodes,
             wall_time_s=round(time.perf_counter() - t0, 1),

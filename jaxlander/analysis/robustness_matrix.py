@@ -286,13 +286,16 @@ def heatmap_figure(path, rows: list[dict], title: str | None = None):
     plt.close(fig)
 
 
-def write_robustness(out_dir, rows: list[dict], conditions: dict[str, dict], **settings) -> Path:
-    """robustness.csv, robustness.png and provenance.json under out_dir."""
+def write_robustness(
+    out_dir, rows: list[dict], conditions: dict[str, dict], title: str | None = None, **settings
+) -> Path:
+    """robustness.csv, robustness.png (titled `title`, else the matrix's protocol) and
+    provenance.json under out_dir."""
     from jaxlander.provenance import provenance
 
     out = Path(out_dir)
     atomic_write_text(out / "robustness.csv", rows_csv(rows))
-    heatmap_figure(out / "robustness.png", rows)
+    heatmap_figure(out / "robustness.png", rows, title)
     atomic_write_json(out / "provenance.json", provenance(conditions=conditions, **settings))
     return out
 
