@@ -198,6 +198,18 @@ def training_rows(folder: Path, rows: list[dict]) -> list[str]:
     return lines
 
 
+def _filter_note(rows: list[dict], generalist: str) -> str:
+    """A sentence for a generalist that acts on the filtered belief: what the filter is told."""
+    if _acts_on(rows, generalist) == "observation":
+        return ""
+    return (
+        " It acts on the Kalman-filtered belief of x, the filter told each condition's noise sd "
+        "(as the paper's POMDP agent is told 0.05; with no noise x passes through unchanged), so "
+        "it is not blind to the condition's noise level; its train cell and its agents are those "
+        "of the attempt without the filter, whose row is beside it."
+    )
+
+
 def section(rows: list[dict], folder: Path | None = None) -> list[str]:
     """The Markdown lines of REPORT.md's generalist section (nothing when sweep robust has no
     rows)."""
@@ -211,7 +223,7 @@ def section(rows: list[dict], folder: Path | None = None) -> list[str]:
         "the fast DQN 128 trained clean and the one retrained in that condition (sweeps forces, "
         "noise, failure, combined and hidden, and robust itself for the three conditions outside "
         "the mixture, which only that specialist trained in). Greedy, 100 held-out episodes per "
-        f"seed, mean over seeds [95% CI].",
+        f"seed, mean over seeds [95% CI].{_filter_note(rows, generalist)}",
         "",
         "| condition | generalist | best specialist | margin | verdict |",
         "|---|---|---|---|---|",
@@ -230,7 +242,8 @@ def section(rows: list[dict], folder: Path | None = None) -> list[str]:
         lines += [
             "",
             "The attempts' training (one cell each, every seed at once in one process; wall times "
-            "on this project's 2-core machine while 3-5 other jobs shared it, so pessimistic):",
+            "on this project's 2-core machine while 1-5 other jobs shared it, so pessimistic; "
+            "results/robust/README.md says what ran beside each):",
             "",
             *training_rows(folder, rows),
         ]

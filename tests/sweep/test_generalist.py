@@ -91,3 +91,21 @@ def test_the_generalist_figure_draws_the_attempt_the_report_picks():
     )
     drawn = [v for v in figure["where"]["variant"] if v.startswith("generalist")]
     assert drawn == [chosen(rows)]
+
+
+def test_a_generalist_acting_on_the_filtered_belief_says_what_the_filter_is_told():
+    filtered = [
+        dict(r, **{"agent.policy": "filter"}) for r in ROWS if r["variant"] == "generalist 256"
+    ]
+    plain = [dict(r, **{"agent.policy": "greedy"}) for r in ROWS]
+    text = "\n".join(section(plain))
+    assert "Kalman-filtered" not in text
+    renamed = [dict(r, variant="generalist 256, filtered") for r in filtered]
+    text = "\n".join(section(plain + renamed))
+    assert "**generalist 256, filtered**" not in text  # a tie: the first attempt stays chosen
+    bumped = [dict(r, mean=str(float(r["mean"]) + 1)) for r in renamed]
+    text = "\n".join(section(plain + bumped))
+    assert (
+        "**generalist 256, filtered**" in text
+        and "the filter told each condition's noise sd" in text
+    )
