@@ -16,6 +16,7 @@ import math
 import os
 import re
 import shutil
+import sys
 import tempfile
 from pathlib import Path
 
@@ -179,3 +180,25 @@ def atomic_write_figure(path: str | os.PathLike, fig) -> Path:
     buffer = io.BytesIO()
     fig.savefig(buffer, format=Path(path).suffix.lstrip(".") or "png", dpi=120, bbox_inches="tight")
     return atomic_write_bytes(path, buffer.getvalue())
+
+
+def folder_error(path) -> str | None:
+    """None once `path` is a folder (made with its parents), else the one-line reason it cannot
+    be: a command asks before its minutes of work, so a bad --out costs nothing."""
+    try:
+        Path(path).mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        return f"cannot write {path}: {exc.strerror or exc}"
+    return None
+
+
+def written(write, done: str) -> int:
+    """A command's exit status for its last step, `write()`: 0 after printing `done`, or 2 after
+    one line naming what could not be written (a WriteError)."""
+    try:
+        write()
+    except WriteError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    print(done)
+    return 0

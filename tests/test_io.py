@@ -95,3 +95,22 @@ def test_previous_keeps_the_file_a_write_replaces(tmp_path):
     atomic_write_bytes(path, b"3", previous=prev)
     assert (path.read_bytes(), prev.read_bytes()) == (b"3", b"2")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["c.npz", "c.prev.npz"]
+
+
+def test_folder_error_and_written_give_a_command_its_one_line_and_exit_status(tmp_path, capsys):
+    from jaxlander.io import folder_error, written
+
+    assert folder_error(tmp_path / "a" / "b") is None and (tmp_path / "a" / "b").is_dir()
+    (tmp_path / "file").write_text("x")
+    why = folder_error(tmp_path / "file" / "out")
+    assert why.startswith(f"cannot write {tmp_path / 'file' / 'out'}: ")
+
+    def full():
+        raise WriteError(tmp_path / "x.csv", OSError(errno.ENOSPC, os.strerror(errno.ENOSPC)))
+
+    assert written(lambda: None, "done -> here") == 0
+    assert capsys.readouterr().out == "done -> here\n"
+    assert written(full, "never printed") == 2
+    out, err = capsys.readouterr()
+    assert out == "" and err.startswith(f"error: cannot write {tmp_path / 'x.csv'}")
+    assert err.count("\n") == 1

@@ -214,7 +214,7 @@ def _rows(condition: str, method: str, episodes: list[Episode]) -> list[dict]:
 
 
 def main(argv=None) -> int:
-    from jaxlander.io import WriteError, atomic_write_json, atomic_write_text
+    from jaxlander.io import atomic_write_json, atomic_write_text, folder_error, written
     from jaxlander.provenance import provenance
 
     args = parse_args(sys.argv[1:] if argv is None else argv)
@@ -225,10 +225,9 @@ def main(argv=None) -> int:
         print(f"error: --base: {exc}", file=sys.stderr)
         return 2
     label = "controller" if args.base is None else "agent"
-    try:
-        args.out.mkdir(parents=True, exist_ok=True)  # before the minutes of search
-    except OSError as exc:
-        print(f"error: cannot write {args.out}: {exc.strerror or exc}", file=sys.stderr)
+    why = folder_error(args.out)
+    if why:
+        print(f"error: {why}", file=sys.stderr)
         return 2
     seeds = range(args.first_seed, args.first_seed + args.episodes)
     rows, summaries, t0 = [], [], time.perf_counter()
@@ -242,23 +241,19 @@ def main(argv=None) -> int:
             rows += _rows(name, method, episodes)
             summaries.append({"condition": name, "method": method, **summary(episodes)})
             _print_summary(summaries[-1])
-    try:
+    about = provenance(
+        search=asdict(config),
+        base="gymnasium's controller" if args.base is None else str(args.base),
+        episode_seeds=list(seeds),
+        wall_time_s=round(time.perf_counter() - t0, 1),
+    )
+
+    def write():
         atomic_write_text(args.out / "episodes.csv", _csv(rows))
         atomic_write_text(args.out / "summary.csv", _csv(summaries))
-        atomic_write_json(
-            args.out / "provenance.json",
-            provenance(
-                search=asdict(config),
-                base="gymnasium's controller" if args.base is None else str(args.base),
-                episode_seeds=list(seeds),
-                wall_time_s=round(time.perf_counter() - t0, 1),
-            ),
-        )
-    except WriteError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    print(f"action search -> {args.out}/summary.csv")
-    return 0
+        atomic_write_json(args.out / "provenance.json", about)
+
+    return written(write, f"action search -> {args.out}/summary.csv")
 
 
 def _logged(condition: str, episode: Episode) -> Episode:

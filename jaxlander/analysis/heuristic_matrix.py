@@ -17,7 +17,6 @@ from __future__ import annotations
 import argparse
 import sys
 import time
-from pathlib import Path
 
 from jaxlander.analysis.robustness_matrix import (
     ABOUT,
@@ -27,7 +26,7 @@ from jaxlander.analysis.robustness_matrix import (
     write_robustness,
 )
 from jaxlander.arguments import parse_seeds, positive_int
-from jaxlander.io import WriteError
+from jaxlander.io import folder_error, written
 
 LABEL = "gymnasium heuristic controller (hand-written, no training)"
 
@@ -77,30 +76,29 @@ def main(argv=None) -> int:
     except ValueError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
-    try:
-        Path(args.out).mkdir(parents=True, exist_ok=True)  # before the minutes of episodes
-    except OSError as exc:
-        print(f"error: cannot write {args.out}: {exc.strerror or exc}", file=sys.stderr)
+    why = folder_error(args.out)
+    if why:
+        print(f"error: {why}", file=sys.stderr)
         return 2
     t0 = time.perf_counter()
     rows = heuristic_rows(conditions, args.seeds, args.episodes)
-    try:
-        write_robustness(
+    title = (
+        f"gymnasium's hand-written controller (no training), greedy: mean over the episodes of "
+        f"evaluation seeds {','.join(map(str, args.seeds))}\n({args.episodes} per seed, the "
+        "episodes the trained agents of those seeds play)"
+    )
+    return written(
+        lambda: write_robustness(
             args.out,
             rows,
             conditions,
-            title=f"gymnasium's hand-written controller (no training), greedy: mean over the "
-            f"episodes of evaluation seeds {','.join(map(str, args.seeds))}\n({args.episodes} "
-            "per seed, the episodes the trained agents of those seeds play)",
+            title=title,
             seeds=args.seeds,
             episodes=args.episodes,
             wall_time_s=round(time.perf_counter() - t0, 1),
-        )
-    except WriteError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    print(f"heuristic -> {args.out}/robustness.csv")
-    return 0
+        ),
+        f"heuristic -> {args.out}/robustness.csv",
+    )
 
 
 if __name__ == "__main__":
