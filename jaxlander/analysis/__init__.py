@@ -6,6 +6,8 @@
   score_bars       a scores figure's bars: CI, seeds as dots, what lies off a clipped axis
   seed_curves      training curves with one thin line per seed, in panels, outliers named
   robustness_matrix  every saved agent under every condition: CSV + heatmap
+  heuristic_matrix   gymnasium's hand-written controller under the same conditions
+  action_search    a clairvoyant search over action sequences: what a condition allows
   episode_gifs     headless GIFs of greedy episodes
   uncertainty/     the uncertainty study (belief agents, noise, failure, forces)
   sarsa_results, dqn_results   the deliverables under results/sarsa and results/dqn
