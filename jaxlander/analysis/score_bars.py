@@ -31,6 +31,18 @@ def refuse_two_bars_on_one_spot(bars: list[Bar], title: str) -> None:
         )
 
 
+def hue_color(j: int, n: int):
+    """The colour of hue j of n: matplotlib's 10-colour cycle, or tab20 past 10 hues (the cycle
+    repeats after 10, and two hues of one colour would read as one)."""
+    if n <= 10:
+        return f"C{j}"
+    if n > 20:
+        raise ValueError(f"a figure of {n} hues: at most 20 can each have a colour of their own")
+    from matplotlib import colormaps
+
+    return colormaps["tab20"](j)
+
+
 def draw_bars(ax, bars: list[Bar], *, hues, words, position, width: float, ylim) -> None:
     """Each bar with its CI at position(x, hue), its seeds as dots, and with `ylim` what lies
     outside it (_off_axis); each legend entry (a hue's words, "each seed", an off-axis seed)
@@ -38,6 +50,7 @@ def draw_bars(ax, bars: list[Bar], *, hues, words, position, width: float, ylim)
     labelled = set()
     for b in bars:
         j = hues.index(b.hue)
+        color = hue_color(j, len(hues))
         pos = position(b.x, b.hue)
         err = None if np.isnan(b.low) else [[b.mean - b.low], [b.high - b.mean]]
         ax.bar(
@@ -46,7 +59,7 @@ def draw_bars(ax, bars: list[Bar], *, hues, words, position, width: float, ylim)
             width * 0.9,
             yerr=err,
             capsize=3,
-            color=f"C{j}",
+            color=color,
             label=words[b.hue] if b.hue not in labelled else None,
         )
         labelled.add(b.hue)

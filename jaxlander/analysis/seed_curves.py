@@ -16,6 +16,7 @@ import numpy as np
 
 from jaxlander.analysis.curves import WINDOW, smooth
 from jaxlander.analysis.plots import SOLVED, _pyplot
+from jaxlander.analysis.score_bars import hue_color
 from jaxlander.io import atomic_write_figure
 from jaxlander.stats import ends_below_start
 
@@ -77,7 +78,7 @@ def draw(
     plt = _pyplot()
     panels = list(dict.fromkeys(c.panel for c in curves))
     hues = list(dict.fromkeys(c.hue for c in curves))
-    colors = {h: f"C{j}" for j, h in enumerate(hues)}
+    colors = {h: hue_color(j, len(hues)) for j, h in enumerate(hues)}
     fig, axes = plt.subplots(
         1, len(panels), sharey=True, squeeze=False, figsize=(1.5 + 5 * len(panels), 4.4)
     )

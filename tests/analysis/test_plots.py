@@ -324,3 +324,15 @@ def test_seed_curves_name_the_diverged_seed_and_put_the_papers_line_in_its_panel
         len([c for c in paper.collections if np.asarray(c.get_offsets())[0, 1] == -400]) == 1
     )  # where it leaves
     assert seeds[0].get_linestyle() == "-." and seeds[1].get_linestyle() == "-"
+
+
+def test_each_hue_keeps_a_colour_of_its_own_past_the_ten_colour_cycle():
+    from matplotlib.colors import to_rgba
+
+    from jaxlander.analysis.score_bars import hue_color
+
+    assert [hue_color(j, 3) for j in range(3)] == ["C0", "C1", "C2"]
+    twelve = {to_rgba(hue_color(j, 12)) for j in range(12)}
+    assert len(twelve) == 12  # the default cycle would repeat C0 and C1
+    with pytest.raises(ValueError, match="21 hues"):
+        hue_color(0, 21)
