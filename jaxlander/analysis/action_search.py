@@ -200,20 +200,12 @@ def parse_args(argv):
     return p.parse_args(argv)
 
 
-def _csv(rows: list[dict]) -> str:
-    from jaxlander.analysis.train_outputs import csv_text
-
-    def fmt(v):
-        return f"{v:.4f}" if isinstance(v, float) else v
-
-    return csv_text(list(rows[0]), ([fmt(v) for v in r.values()] for r in rows))
-
-
 def _rows(condition: str, method: str, episodes: list[Episode]) -> list[dict]:
     return [{"condition": condition, "method": method, **asdict(e)} for e in episodes]
 
 
 def main(argv=None) -> int:
+    from jaxlander.analysis.train_outputs import dict_rows_csv
     from jaxlander.io import atomic_write_json, atomic_write_text, folder_error, written
     from jaxlander.provenance import provenance
 
@@ -249,8 +241,8 @@ def main(argv=None) -> int:
     )
 
     def write():
-        atomic_write_text(args.out / "episodes.csv", _csv(rows))
-        atomic_write_text(args.out / "summary.csv", _csv(summaries))
+        atomic_write_text(args.out / "episodes.csv", dict_rows_csv(rows, rows[0]))
+        atomic_write_text(args.out / "summary.csv", dict_rows_csv(summaries, summaries[0]))
         atomic_write_json(args.out / "provenance.json", about)
 
     return written(write, f"action search -> {args.out}/summary.csv")

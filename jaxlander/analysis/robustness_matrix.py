@@ -241,12 +241,9 @@ def robustness_rows(
 
 
 def rows_csv(rows: list[dict]) -> str:
-    from jaxlander.analysis.train_outputs import csv_text
+    from jaxlander.analysis.train_outputs import dict_rows_csv
 
-    def fmt(v):
-        return f"{v:.4f}" if isinstance(v, float) else v
-
-    return csv_text(list(COLUMNS), ([fmt(r[c]) for c in COLUMNS] for r in rows))
+    return dict_rows_csv(rows, COLUMNS)
 
 
 def matrix(rows: list[dict]):

@@ -38,6 +38,15 @@ def csv_text(header: list[str], rows) -> str:
     return buffer.getvalue()
 
 
+def dict_rows_csv(rows: list[dict], columns) -> str:
+    """`columns` of each row as CSV, floats to 4 decimals."""
+
+    def fmt(v):
+        return f"{v:.4f}" if isinstance(v, float) else v
+
+    return csv_text(list(columns), ([fmt(r[c]) for c in columns] for r in rows))
+
+
 RETURNS_COLUMNS = ["seed", "episode", "return", "length", "truncated", "env_steps"]
 CONDITION_COLUMNS = ["noise", "failure", "force"]  # under a mixture: the episode's condition
 
