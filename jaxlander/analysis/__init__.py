@@ -4,6 +4,7 @@
   plots            figures (matplotlib imported inside the functions, headless)
   curves           training curves as numbers: the paper's smoothings, mean and 95% band
   score_bars       a scores figure's bars: CI, seeds as dots, what lies off a clipped axis
+  colors           one colour per hue (the 10-colour cycle, tab20 past ten)
   seed_curves      training curves with one thin line per seed, in panels, outliers named
   robustness_matrix  every saved agent under every condition: CSV + heatmap
   heuristic_matrix   gymnasium's hand-written controller under the same conditions

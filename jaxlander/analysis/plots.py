@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from jaxlander.analysis.colors import hue_color
 from jaxlander.analysis.curves import BLOCK, WINDOW, band, block_for
 from jaxlander.analysis.score_bars import Bar, draw_bars, refuse_two_bars_on_one_spot
 from jaxlander.io import atomic_write_figure
@@ -135,7 +136,8 @@ def _draw_groups(ax, groups, *, curve: str, block: int, named: bool) -> tuple[di
     when it has 2 seeds or more; `named`: each label says what the curve is (the y axis then
     says only "return"). Returns ({group: its line's colour}, whether a band was drawn)."""
     colors, banded = {}, False
-    for label, per_seed in groups.items():
+    many = len(groups) > 10  # the axes' 10-colour cycle would repeat: a tab20 colour each
+    for j, (label, per_seed) in enumerate(groups.items()):
         per_seed = [
             np.asarray(r) for r in per_seed if len(r) >= (block if curve == "blocks" else 1)
         ]
@@ -144,7 +146,14 @@ def _draw_groups(ax, groups, *, curve: str, block: int, named: bool) -> tuple[di
         x, mean, lo, hi = band(per_seed, curve, block)
         seeds = "seed" if len(per_seed) == 1 else "seeds"
         what = f": {_ylabel(curve, block)}" if named else ""
-        (line,) = ax.plot(x, mean, label=f"{label}{what} (n={len(per_seed)} {seeds})", lw=1.4)
+        style = {"color": hue_color(j, len(groups))} if many else {}
+        (line,) = ax.plot(
+            x,
+            mean,
+            label=f"{label}{what} (n={len(per_seed)} {seeds})",
+            lw=1.4,
+            **style,
+        )
         colors[label] = line.get_color()
         if len(per_seed) > 1:
             ax.fill_between(x, lo, hi, color=line.get_color(), alpha=0.2, lw=0)

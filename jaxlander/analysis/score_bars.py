@@ -8,6 +8,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from jaxlander.analysis.colors import hue_color
+
 
 @dataclass(frozen=True)
 class Bar:
@@ -29,18 +31,6 @@ def refuse_two_bars_on_one_spot(bars: list[Bar], title: str) -> None:
         raise ValueError(
             f"{title!r}: two or more bars on one (x, hue): {twice}; one bar must be one result"
         )
-
-
-def hue_color(j: int, n: int):
-    """The colour of hue j of n: matplotlib's 10-colour cycle, or tab20 past 10 hues (the cycle
-    repeats after 10, and two hues of one colour would read as one)."""
-    if n <= 10:
-        return f"C{j}"
-    if n > 20:
-        raise ValueError(f"a figure of {n} hues: at most 20 can each have a colour of their own")
-    from matplotlib import colormaps
-
-    return colormaps["tab20"](j)
 
 
 def draw_bars(ax, bars: list[Bar], *, hues, words, position, width: float, ylim) -> None:

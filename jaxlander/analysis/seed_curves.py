@@ -14,9 +14,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from jaxlander.analysis.colors import hue_color
 from jaxlander.analysis.curves import WINDOW, smooth
 from jaxlander.analysis.plots import SOLVED, _pyplot
-from jaxlander.analysis.score_bars import hue_color
 from jaxlander.io import atomic_write_figure
 from jaxlander.stats import ends_below_start
 

@@ -329,10 +329,20 @@ def test_seed_curves_name_the_diverged_seed_and_put_the_papers_line_in_its_panel
 def test_each_hue_keeps_a_colour_of_its_own_past_the_ten_colour_cycle():
     from matplotlib.colors import to_rgba
 
-    from jaxlander.analysis.score_bars import hue_color
+    from jaxlander.analysis.colors import hue_color
 
     assert [hue_color(j, 3) for j in range(3)] == ["C0", "C1", "C2"]
     twelve = {to_rgba(hue_color(j, 12)) for j in range(12)}
     assert len(twelve) == 12  # the default cycle would repeat C0 and C1
     with pytest.raises(ValueError, match="21 hues"):
         hue_color(0, 21)
+
+
+def test_a_curves_figure_of_twelve_groups_draws_twelve_colours(tmp_path, figures):
+    from matplotlib.colors import to_rgba
+
+    groups = {f"g{i}": [np.full(150, float(i)), np.full(150, i + 1.0)] for i in range(12)}
+    plots.compare_curves_figure(tmp_path / "c.png", groups, curve="rolling", title="t")
+    lines = [ln for ln in figures[-1].axes[0].lines if ln.get_label().startswith("g")]
+    assert len(lines) == 12
+    assert len({to_rgba(ln.get_color()) for ln in lines}) == 12
