@@ -233,6 +233,20 @@ class ConditionMixture:
     def may_force(self) -> bool:
         return any(f != NO_FORCE for c in self.components for f in c.force)
 
+    def covers(self, condition: Condition) -> bool:
+        """Whether some component can draw `condition` (its noise and failure inside the
+        component's ranges, its force among the component's names)."""
+
+        def within(value, span):  # a slack for ranges written in decimals
+            return span[0] - 1e-9 <= value <= span[1] + 1e-9
+
+        return any(
+            within(condition.noise, c.noise)
+            and within(condition.failure, c.failure)
+            and condition.force in c.force
+            for c in self.components
+        )
+
     def draw(self, rng) -> Condition:
         """One episode's condition from `rng` (a numpy Generator): always DRAWS_PER_EPISODE
         uniforms."""

@@ -5,6 +5,9 @@ Reads sweep robust's summary rows (one per condition x variant: the generalist a
 trained clean, the DQN retrained in the condition) and says, per condition, whether the chosen
 generalist wins, lies inside the best specialist's 95% CI, or loses, and by how much; then the
 issue's targets, each met or not with the measured figure; then every attempt.
+
+Which conditions lie outside an attempt's training mixture is read from its train cell (the
+mixture's `covers`), not from the condition's label: attempts differ in what they trained on.
 """
 
 from __future__ import annotations
@@ -13,9 +16,11 @@ import json
 from dataclasses import dataclass
 from pathlib import Path
 
+from jaxlander.env.mixture import Condition
+
 SPECIALISTS = {"vanilla": "trained clean", "retrained": "retrained in the condition"}
 GENERALIST_PREFIX = "generalist"
-OUTSIDE = "(never trained on)"  # the conditions outside the training mixture say so in their label
+Outside = dict[str, set[str]]  # per attempt, the conditions its training mixture cannot draw
 # The issue's targets: at least this greedy mean in these conditions.
 FLOORS = {
     **{
@@ -87,16 +92,59 @@ def attempts(rows: list[dict]) -> list[str]:
     )
 
 
-def chosen(rows: list[dict]) -> str | None:
-    """The attempt with the highest mean over the conditions inside the training mixture."""
+def _evaluated(row: dict) -> Condition | None:
+    """The condition a row evaluates in, or None where no mixture can draw it (wind)."""
+    if float(row.get("env.wind") or 0) > 0:
+        return None
+    return Condition(
+        noise=float(row.get("env.noise") or 0),
+        failure=float(row.get("env.failure") or 0),
+        force=row.get("env.force") or "none",
+    )
+
+
+def outside_of(folder: Path, rows: list[dict]) -> Outside:
+    """Per attempt, the conditions outside the mixture its train cell trained over."""
+    from jaxlander.env.mixture import ConditionMixture
+
+    out = {}
+    for attempt in attempts(rows):
+        cell = training(folder, rows, attempt)
+        if cell is None:
+            continue
+        mixture = ConditionMixture.build(list(cell["settings"]["env"]["mixture"]))
+        out[attempt] = {
+            r["condition"]
+            for r in rows
+            if r["variant"] == attempt and ((c := _evaluated(r)) is None or not mixture.covers(c))
+        }
+    return out
+
+
+def _common(rows: list[dict], outside: Outside) -> list[str]:
+    """The conditions inside every attempt's mixture (the robustness matrix's), in row order."""
+    beyond = set().union(*outside.values())
+    return [c for c in _by_condition(rows) if c not in beyond]
+
+
+def mean_inside(rows: list[dict], outside: Outside, attempt: str) -> float:
+    """The attempt's mean over the conditions inside every attempt's mixture."""
     table = _by_condition(rows)
-    inside = [c for c in table if OUTSIDE not in c]
+    common = _common(rows, outside)
+    means = [float(table[c][attempt]["mean"]) for c in common if attempt in table[c]]
+    return sum(means) / len(means) if means else float("-inf")
 
-    def mean_inside(variant):
-        means = [float(table[c][variant]["mean"]) for c in inside if variant in table[c]]
-        return sum(means) / len(means) if means else float("-inf")
 
-    return max(attempts(rows), key=mean_inside, default=None)
+def chosen(rows: list[dict], outside: Outside | None = None) -> str | None:
+    """The attempt that misses the fewest of the issue's targets; among those, the one with the
+    highest mean over the conditions inside every attempt's mixture (the first on a tie)."""
+    outside = outside or {}
+
+    def rank(attempt):
+        missed = sum(not ok for _, ok, _ in targets(rows, attempt, outside))
+        return (missed, -mean_inside(rows, outside, attempt))
+
+    return min(attempts(rows), key=rank, default=None)
 
 
 def versus(rows: list[dict], generalist: str) -> list[Versus]:
@@ -110,8 +158,13 @@ def versus(rows: list[dict], generalist: str) -> list[Versus]:
     return out
 
 
-def targets(rows: list[dict], generalist: str) -> list[tuple[str, bool, str]]:
-    """(target, met?, the measured figure) for each of the issue's targets."""
+def targets(
+    rows: list[dict], generalist: str, outside: Outside | None = None
+) -> list[tuple[str, bool, str]]:
+    """(target, met?, the measured figure) for each of the issue's targets; the last ones are
+    the conditions outside the generalist's mixture (`outside`), against the agent trained
+    clean."""
+    beyond = (outside or {}).get(generalist, set())
     table = _by_condition(rows)
     mean = {c: float(v[generalist]["mean"]) for c, v in table.items() if generalist in v}
     out = []
@@ -135,12 +188,12 @@ def targets(rows: list[dict], generalist: str) -> list[tuple[str, bool, str]]:
         )
     )
     for condition in (
-        c for c in table if OUTSIDE in c and generalist in table[c] and "vanilla" in table[c]
+        c for c in table if c in beyond and generalist in table[c] and "vanilla" in table[c]
     ):
         clean = float(table[condition]["vanilla"]["mean"])
         out.append(
             (
-                f"above the agent trained clean under {condition}",
+                f"above the agent trained clean under {condition} (outside the mixture)",
                 mean[condition] > clean,
                 f"{mean[condition]:.1f} against {clean:.1f}",
             )
@@ -210,34 +263,43 @@ def _filter_note(rows: list[dict], generalist: str) -> str:
     )
 
 
+def _outside_note(condition: str, attempt: str, outside: Outside) -> str:
+    return " (outside its mixture)" if condition in outside.get(attempt, ()) else ""
+
+
 def section(rows: list[dict], folder: Path | None = None) -> list[str]:
     """The Markdown lines of REPORT.md's generalist section (nothing when sweep robust has no
-    rows)."""
-    generalist = chosen(rows)
+    rows). Without `folder` (the sweep's results folder, for the train cells) every condition
+    counts as inside every mixture."""
+    outside = outside_of(folder, rows) if folder is not None else {}
+    generalist = chosen(rows, outside)
     if generalist is None:
         return []
-    table = _by_condition(rows)
+    common = _common(rows, outside)
     lines = [
-        "The generalist is the attempt with the highest mean over the conditions inside its "
-        f"training mixture: **{generalist}**. Each condition's best specialist is the better of "
-        "the fast DQN 128 trained clean and the one retrained in that condition (sweeps forces, "
-        "noise, failure, combined and hidden, and robust itself for the three conditions outside "
-        "the mixture, which only that specialist trained in). Greedy, 100 held-out episodes per "
-        f"seed, mean over seeds [95% CI].{_filter_note(rows, generalist)}",
+        "The generalist is the attempt that misses the fewest of the issue's targets; among "
+        f"those, the one with the highest mean over the {len(common)} conditions inside every "
+        f"attempt's training mixture: **{generalist}**. Each condition's best specialist is the "
+        "better of the fast DQN 128 trained clean and the one retrained in that condition "
+        "(sweeps forces, noise, failure, combined and hidden, and robust itself for the three "
+        "conditions past the robustness matrix, which only that specialist trained in). Greedy, "
+        "100 held-out episodes per seed, mean over seeds [95% CI]."
+        + _filter_note(rows, generalist),
         "",
         "| condition | generalist | best specialist | margin | verdict |",
         "|---|---|---|---|---|",
     ]
     for v in versus(rows, generalist):
         lines.append(
-            f"| {v.condition} | {v.generalist.text()} | {SPECIALISTS[v.specialist]}: "
+            f"| {v.condition}{_outside_note(v.condition, generalist, outside)} | "
+            f"{v.generalist.text()} | {SPECIALISTS[v.specialist]}: "
             f"{v.best.text()} | {v.margin:+.1f} | {v.verdict} |"
         )
     lines += ["", "| target | met | measured |", "|---|---|---|"]
     lines += [
-        f"| {t} | {'yes' if ok else '**no**'} | {fig} |" for t, ok, fig in targets(rows, generalist)
+        f"| {t} | {'yes' if ok else '**no**'} | {fig} |"
+        for t, ok, fig in targets(rows, generalist, outside)
     ]
-    names = attempts(rows)
     if folder is not None:
         lines += [
             "",
@@ -247,14 +309,34 @@ def section(rows: list[dict], folder: Path | None = None) -> list[str]:
             "",
             *training_rows(folder, rows),
         ]
-    lines += [
+    return lines + _attempts_table(rows, outside)
+
+
+def _attempts_table(rows: list[dict], outside: Outside) -> list[str]:
+    """Every attempt side by side: targets missed, the mean inside every mixture, and each
+    condition's score (+ where the condition lies outside that attempt's mixture)."""
+    names = attempts(rows)
+    lines = [
         "",
-        "Every attempt (greedy mean over seeds per condition):",
+        "Every attempt: targets missed, the mean over the conditions inside every mixture, and "
+        "the greedy mean over seeds per condition (+ marks a condition outside that attempt's "
+        "mixture):",
         "",
         "| condition | " + " | ".join(names) + " |",
         "|---|" + "---|" * len(names),
+        "| targets missed | "
+        + " | ".join(str(sum(not ok for _, ok, _ in targets(rows, n, outside))) for n in names)
+        + " |",
+        "| mean inside every mixture | "
+        + " | ".join(f"{mean_inside(rows, outside, n):.1f}" for n in names)
+        + " |",
     ]
-    for condition, by_variant in table.items():
-        cells = [Score.of(by_variant[n]).text() if n in by_variant else "not run" for n in names]
+    for condition, by_variant in _by_condition(rows).items():
+        cells = [
+            Score.of(by_variant[n]).text() + ("+" if condition in outside.get(n, ()) else "")
+            if n in by_variant
+            else "not run"
+            for n in names
+        ]
         lines.append(f"| {condition} | " + " | ".join(cells) + " |")
     return lines

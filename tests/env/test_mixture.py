@@ -119,6 +119,19 @@ def test_draws_follow_the_weights_ranges_and_choices():
     assert all(abs(c - 1 / 3) < 0.02 for c in counts.values()), counts
 
 
+def test_covers_says_which_conditions_a_draw_can_give():
+    from jaxlander.env.mixture import Condition
+
+    m = ConditionMixture.build(MIX)
+    assert m.covers(Condition(0.0, 0.0, "large")) and m.covers(Condition(0.05, 0.2, "none"))
+    assert m.covers(Condition(0.1, 0.3, "medium"))  # the ranges' ends are inside
+    assert not m.covers(Condition(0.15, 0.0, "none"))  # noise past every range
+    assert not m.covers(Condition(0.0, 0.0, "regular_00"))  # a force no component names
+    assert not m.covers(Condition(0.05, 0.2, "large"))  # large is drawn only without perturbations
+    rng = np.random.default_rng(1)
+    assert all(m.covers(m.draw(rng)) for _ in range(200))
+
+
 def test_every_draw_takes_the_same_four_uniforms():
     for spec in (MIX, [{"noise": 0.05}]):
         a, b = np.random.default_rng(3), np.random.default_rng(3)

@@ -1,6 +1,14 @@
 """REPORT.md's generalist section: per condition, the generalist beside the best specialist."""
 
-from jaxlander.sweep.generalist import attempts, chosen, section, targets, versus
+from jaxlander.sweep.generalist import (
+    attempts,
+    chosen,
+    mean_inside,
+    outside_of,
+    section,
+    targets,
+    versus,
+)
 
 
 def row(condition, variant, mean, low, high):
@@ -25,14 +33,33 @@ ROWS = [
     row("large", "retrained", 150, 130, 170),
     row("medium", "generalist 256", 171, 160, 180),
     row("medium", "vanilla", 175, 165, 185),
-    row("wind 15 (never trained on)", "generalist 256", 150, 120, 180),
-    row("wind 15 (never trained on)", "vanilla", 115, 90, 140),
+    row("wind 15", "generalist 256", 150, 120, 180),
+    row("wind 15", "vanilla", 115, 90, 140),
 ]
 
 
-def test_the_generalist_is_the_attempt_with_the_best_mean_inside_its_training_mixture():
+OUTSIDE = {"generalist 128": {"wind 15"}, "generalist 256": {"wind 15"}}
+
+
+def test_the_generalist_misses_the_fewest_targets_then_has_the_best_mean_inside_every_mixture():
     assert attempts(ROWS) == ["generalist 128", "generalist 256"]
-    assert chosen(ROWS) == "generalist 256"  # 177.0 inside, against 165.0; wind 15 not counted
+    # generalist 256 misses one target (it loses under large), 128 misses two (>= 110 under
+    # large, and it loses there)
+    assert chosen(ROWS, OUTSIDE) == "generalist 256"
+    # a tie on targets missed goes to the higher mean over the conditions inside every mixture
+    tied = [r for r in ROWS if r["condition"] != "medium"] + [
+        row("clean", "generalist 300", 240, 230, 250),
+        row("large", "generalist 300", 120, 100, 140),
+        row("wind 15", "generalist 300", 100, 90, 110),
+    ]
+    outside = {**OUTSIDE, "generalist 300": set()}  # it trained on wind: wind 15 counts nowhere
+    assert chosen(tied, outside) == "generalist 256"  # 180 against 180: the first stays
+    assert mean_inside(tied, outside, "generalist 300") == 180.0
+    fewer = [
+        dict(r, mean="260") if r["variant"] == "generalist 300" and r["condition"] == "clean" else r
+        for r in tied
+    ]
+    assert chosen(fewer, outside) == "generalist 300"  # 190 inside, the same targets missed
 
 
 def test_each_condition_names_its_best_specialist_and_the_verdict():
@@ -44,12 +71,12 @@ def test_each_condition_names_its_best_specialist_and_the_verdict():
         "clean": ("vanilla", 5.0, "wins"),
         "large": ("retrained", -30.0, "loses"),
         "medium": ("vanilla", -4.0, "inside the specialist's CI"),
-        "wind 15 (never trained on)": ("vanilla", 35.0, "wins"),
+        "wind 15": ("vanilla", 35.0, "wins"),
     }
 
 
 def test_the_targets_are_judged_on_the_measured_means():
-    met = {t: (ok, fig) for t, ok, fig in targets(ROWS, "generalist 256")}
+    met = {t: (ok, fig) for t, ok, fig in targets(ROWS, "generalist 256", OUTSIDE)}
     assert met[">= 200 under clean"] == (True, "240.0")
     assert met[">= 170 under medium"] == (True, "171.0") and met[">= 110 under large"] == (
         True,
@@ -59,10 +86,12 @@ def test_the_targets_are_judged_on_the_measured_means():
         False,
         "lost in large (-30.0)",
     )
-    assert met["above the agent trained clean under wind 15 (never trained on)"] == (
+    assert met["above the agent trained clean under wind 15 (outside the mixture)"] == (
         True,
         "150.0 against 115.0",
     )
+    inside = {t for t, _, _ in targets(ROWS, "generalist 256", {"generalist 256": set()})}
+    assert not any("outside" in t for t in inside)  # a condition it trained on is no such target
 
 
 def test_the_section_lists_every_attempt_and_nothing_without_rows():
@@ -73,6 +102,44 @@ def test_the_section_lists_every_attempt_and_nothing_without_rows():
     )
     assert "| medium | not run | 171.0 [160.0, 180.0] |" in text
     assert section([row("clean", "vanilla", 1, 0, 2)]) == []
+
+
+def test_what_lies_outside_an_attempt_is_read_from_its_train_cell(tmp_path):
+    import json
+
+    def cell(name, settings, **record):
+        (tmp_path / "cells" / name).mkdir(parents=True)
+        text = json.dumps({"settings": settings, "hash": name, **record})
+        (tmp_path / "cells" / name / "cell.json").write_text(text)
+
+    for name, failure in (("train-a", 0.3), ("train-b", 0.2)):
+        mixture = [{"noise": [0.0, 0.1], "failure": [0.0, failure]}]
+        config = {"hidden": [128, 128], "total_steps": 1000}
+        cell(
+            name,
+            {"env": {"mixture": mixture}, "config": config},
+            train_episodes_per_seed=[5],
+            train_wall_time_s=1.0,
+        )
+    rows = []
+    for attempt, train in (("generalist a", "train-a"), ("generalist b", "train-b")):
+        for condition, env in (
+            ("clean", {}),
+            ("failure 0.3", {"env.failure": "0.3"}),
+            ("noise 0.15", {"env.noise": "0.15"}),
+            ("wind 15", {"env.wind": "15"}),
+            ("large", {"env.force": "large"}),
+        ):
+            r = dict(row(condition, attempt, 100, 90, 110), **env)
+            cell(r["hash"], {"source": train})
+            rows.append(r)
+    assert outside_of(tmp_path, rows) == {
+        "generalist a": {"noise 0.15", "wind 15", "large"},
+        "generalist b": {"failure 0.3", "noise 0.15", "wind 15", "large"},
+    }
+    text = "\n".join(section(rows, tmp_path))
+    assert "mean over the 1 conditions inside every attempt's training mixture" in text
+    assert "| failure 0.3 | 100.0 [90.0, 110.0] | 100.0 [90.0, 110.0]+ |" in text
 
 
 def test_the_generalist_figure_draws_the_attempt_the_report_picks():
@@ -90,7 +157,7 @@ def test_the_generalist_figure_draws_the_attempt_the_report_picks():
         if f["name"] == "fig-generalist"
     )
     drawn = [v for v in figure["where"]["variant"] if v.startswith("generalist")]
-    assert drawn == [chosen(rows)]
+    assert drawn == [chosen(rows, outside_of(root / "results" / "robust", rows))]
 
 
 def test_a_generalist_acting_on_the_filtered_belief_says_what_the_filter_is_told():
