@@ -16,7 +16,7 @@ import json
 from dataclasses import dataclass
 from pathlib import Path
 
-from jaxlander.env.mixture import Condition
+from jaxlander.env.mixture import Condition, ConditionMixture
 
 SPECIALISTS = {"vanilla": "trained clean", "retrained": "retrained in the condition"}
 GENERALIST_PREFIX = "generalist"
@@ -105,8 +105,6 @@ def _evaluated(row: dict) -> Condition | None:
 
 def outside_of(folder: Path, rows: list[dict]) -> Outside:
     """Per attempt, the conditions outside the mixture its train cell trained over."""
-    from jaxlander.env.mixture import ConditionMixture
-
     out = {}
     for attempt in attempts(rows):
         cell = training(folder, rows, attempt)
@@ -141,8 +139,7 @@ def chosen(rows: list[dict], outside: Outside | None = None) -> str | None:
     outside = outside or {}
 
     def rank(attempt):
-        missed = sum(not ok for _, ok, _ in targets(rows, attempt, outside))
-        return (missed, -mean_inside(rows, outside, attempt))
+        return (missed(rows, attempt, outside), -mean_inside(rows, outside, attempt))
 
     return min(attempts(rows), key=rank, default=None)
 
@@ -223,8 +220,6 @@ def _acts_on(rows: list[dict], attempt: str) -> str:
 
 def training_rows(folder: Path, rows: list[dict]) -> list[str]:
     """One line per attempt: its width, budget, the mixture it trained over, its cost."""
-    from jaxlander.env.mixture import ConditionMixture
-
     lines = [
         "| attempt | hidden | TD target | acts on | env steps per seed | episodes per seed | "
         "train wall time (s, all seeds) | training mixture | train cell |",
@@ -261,6 +256,11 @@ def _filter_note(rows: list[dict], generalist: str) -> str:
         "it is not blind to the condition's noise level; its train cell and its agents are those "
         "of the attempt without the filter, whose row is beside it."
     )
+
+
+def missed(rows: list[dict], generalist: str, outside: Outside) -> int:
+    """How many of the issue's targets the attempt misses."""
+    return sum(not ok for _, ok, _ in targets(rows, generalist, outside))
 
 
 def _outside_note(condition: str, attempt: str, outside: Outside) -> str:
@@ -324,9 +324,7 @@ def _attempts_table(rows: list[dict], outside: Outside) -> list[str]:
         "",
         "| condition | " + " | ".join(names) + " |",
         "|---|" + "---|" * len(names),
-        "| targets missed | "
-        + " | ".join(str(sum(not ok for _, ok, _ in targets(rows, n, outside))) for n in names)
-        + " |",
+        "| targets missed | " + " | ".join(str(missed(rows, n, outside)) for n in names) + " |",
         "| mean inside every mixture | "
         + " | ".join(f"{mean_inside(rows, outside, n):.1f}" for n in names)
         + " |",
