@@ -16,7 +16,7 @@ import json
 from dataclasses import dataclass
 from pathlib import Path
 
-from jaxlander.env.mixture import Condition, ConditionMixture
+from jaxlander.env.mixture import NO_FORCE, Condition, ConditionMixture
 
 SPECIALISTS = {"vanilla": "trained clean", "retrained": "retrained in the condition"}
 GENERALIST_PREFIX = "generalist"
@@ -99,7 +99,7 @@ def _evaluated(row: dict) -> Condition | None:
     return Condition(
         noise=float(row.get("env.noise") or 0),
         failure=float(row.get("env.failure") or 0),
-        force=row.get("env.force") or "none",
+        force=row.get("env.force") or NO_FORCE,
     )
 
 
