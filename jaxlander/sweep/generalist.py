@@ -221,14 +221,14 @@ def _acts_on(rows: list[dict], attempt: str) -> str:
 def training_rows(folder: Path, rows: list[dict]) -> list[str]:
     """One line per attempt: its width, budget, the mixture it trained over, its cost."""
     lines = [
-        "| attempt | hidden | TD target | acts on | env steps per seed | episodes per seed | "
-        "train wall time (s, all seeds) | training mixture | train cell |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| attempt | hidden | TD target | gamma | acts on | env steps per seed | "
+        "episodes per seed | train wall time (s, all seeds) | training mixture | train cell |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for attempt in attempts(rows):
         cell = training(folder, rows, attempt)
         if cell is None:
-            lines.append(f"| {attempt} | not run | | | | | | | |")
+            lines.append(f"| {attempt} | not run | | | | | | | | |")
             continue
         config, env = cell["settings"]["config"], cell["settings"]["env"]
         episodes = "-".join(
@@ -239,7 +239,7 @@ def training_rows(folder: Path, rows: list[dict]) -> list[str]:
         )
         lines.append(
             f"| {attempt} | {'-'.join(map(str, config['hidden']))} | "
-            f"{config.get('n_step', 1)}-step | {_acts_on(rows, attempt)} | "
+            f"{config.get('n_step', 1)}-step | {config['gamma']} | {_acts_on(rows, attempt)} | "
             f"{config['total_steps']:,} | {episodes} | {cell['train_wall_time_s']:.0f} | "
             f"{ConditionMixture.build(list(env['mixture'])).describe()} | `{cell['hash']}` |"
         )

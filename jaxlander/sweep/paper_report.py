@@ -113,9 +113,18 @@ paper: a
 
 def generalist_lines(robust: Sweep | None) -> list[str]:
     """The section on sweep robust (beyond the paper), when it ran."""
-    from jaxlander.sweep.generalist import section
+    from jaxlander.sweep import generalist_seeds
+    from jaxlander.sweep.generalist import outside_of, section
 
     body = section(robust.rows, robust.folder) if robust is not None else []
+    again = generalist_seeds.read_rows(robust.folder) if body else []
+    if again:
+        outside = outside_of(robust.folder, robust.rows)
+        body += [
+            "",
+            "### Attempts trained again on other seeds",
+            *generalist_seeds.lines(robust.rows, again, outside),
+        ]
     return (
         [
             "## Beyond the paper: one generalist DQN for every condition (sweep robust)",

@@ -114,7 +114,7 @@ def test_what_lies_outside_an_attempt_is_read_from_its_train_cell(tmp_path):
 
     for name, failure in (("train-a", 0.3), ("train-b", 0.2)):
         mixture = [{"noise": [0.0, 0.1], "failure": [0.0, failure]}]
-        config = {"hidden": [128, 128], "total_steps": 1000}
+        config = {"hidden": [128, 128], "total_steps": 1000, "gamma": 0.99}
         cell(
             name,
             {"env": {"mixture": mixture}, "config": config},
@@ -140,6 +140,7 @@ def test_what_lies_outside_an_attempt_is_read_from_its_train_cell(tmp_path):
     text = "\n".join(section(rows, tmp_path))
     assert "mean over the 1 conditions inside every attempt's training mixture" in text
     assert "| failure 0.3 | 100.0 [90.0, 110.0] | 100.0 [90.0, 110.0]+ |" in text
+    assert "| generalist a | 128-128 | 1-step | 0.99 | observation | 1,000 |" in text
 
 
 def test_the_generalist_figure_draws_the_attempt_the_report_picks():
