@@ -47,7 +47,7 @@ class EvalResult:
         }
 
 
-def _quotas(episodes: int, num_envs: int) -> np.ndarray:
+def episode_quotas(episodes: int, num_envs: int) -> np.ndarray:
     quota = np.full(num_envs, episodes // num_envs)
     quota[: episodes % num_envs] += 1
     return quota
@@ -63,7 +63,7 @@ def evaluate(
     env = make_vec_env(num_envs, **env_options)
     try:
         rollout = VecRollout(env, eval_env_seeds(seed, num_envs))
-        quota = _quotas(episodes, num_envs)
+        quota = episode_quotas(episodes, num_envs)
         done_per_env = np.zeros(num_envs, dtype=np.int64)
         reset = getattr(agent, "reset", None)
         if reset is not None:
