@@ -42,9 +42,13 @@ class LearnerSpec:
     # TD targets over n env steps (n-step returns, the loop sums the rewards); 1 = one-step.
     # Left out of a config's dict at 1, so the cells hashed before it existed keep their hash.
     n_step: int = field(default=1, metadata={"omit_default": True})
+    # value and advantage heads on the last hidden layer (qnetwork.py); left out at False too
+    dueling: bool = field(default=False, metadata={"omit_default": True})
 
     def __post_init__(self):
         object.__setattr__(self, "hidden", check_hidden(self.hidden))
+        if not isinstance(self.dueling, bool):
+            raise ValueError(f"dueling must be true or false, got {self.dueling!r}")
         if self.loss not in LOSSES:
             raise ValueError(f"loss must be one of {LOSSES}, got {self.loss!r}")
         for name in ("batch_size", "grad_steps", "buffer_size", "n_step"):
@@ -145,7 +149,7 @@ def _td_loss(net: QNetwork, spec: LearnerSpec, params, target_params, batch: rep
 
 
 def make_learner(spec: LearnerSpec) -> Learner:
-    net = QNetwork(hidden=spec.hidden)
+    net = QNetwork(hidden=spec.hidden, dueling=spec.dueling)
     opt = make_optimizer(spec)
 
     def init(key: jax.Array) -> DQNState:

@@ -32,6 +32,7 @@ SETTINGS_DEFAULTS = {
     "envs_per_seed": None,
     "no_stop_on_solve": False,
     "n_step": None,
+    "dueling": False,
     "eval_episodes": 100,
 }
 
@@ -109,6 +110,12 @@ def add_parser(algos) -> None:
         help="TD targets over N env steps (n-step returns: N discounted rewards, then the "
         "bootstrap); default 1, the one-step target of every preset",
     )
+    p.add_argument(
+        "--dueling",
+        action="store_true",
+        help="a dueling Q-network: the last hidden layer feeds a state-value head and an "
+        "advantage head, Q = V + A - mean(A) (default: one linear head, as every preset)",
+    )
     run_args.add_eval_episodes(p)
     p.add_argument(
         "--sync-dispatch",
@@ -131,6 +138,8 @@ def overrides(args) -> dict:
         o["stop_on_solve"] = False
     if args.n_step is not None:
         o["n_step"] = args.n_step
+    if args.dueling:
+        o["dueling"] = True
     return o
 
 

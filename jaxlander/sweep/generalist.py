@@ -238,7 +238,8 @@ def training_rows(folder: Path, rows: list[dict]) -> list[str]:
             )
         )
         lines.append(
-            f"| {attempt} | {'-'.join(map(str, config['hidden']))} | "
+            f"| {attempt} | {'-'.join(map(str, config['hidden']))}"
+            f"{', dueling' if config.get('dueling') else ''} | "
             f"{config.get('n_step', 1)}-step | {config['gamma']} | {_acts_on(rows, attempt)} | "
             f"{config['total_steps']:,} | {episodes} | {cell['train_wall_time_s']:.0f} | "
             f"{ConditionMixture.build(list(env['mixture'])).describe()} | `{cell['hash']}` |"

@@ -224,7 +224,7 @@ def _evaluate_seed(run: DQNRun, loop: DQNLoop, g: int, *, env_steps: int, episod
     run.bar.evaluating(log.seed, env_steps, c.eval_episodes)
     index = len(log.evaluations)
     ev = evaluate(
-        DQNAgent(params, c.hidden),
+        DQNAgent(params, c.hidden, dueling=c.dueling),
         episodes=c.eval_episodes,
         seed=during_training_eval_seed(index),
         **run.eval_options,
@@ -326,7 +326,9 @@ def _seed_run(run: DQNRun, g: int, params) -> SeedRun:
         info = {"params_from": "best evaluation during training", "evaluation": log.best.record}
     else:
         chosen, info = seed_slice(params, g), {"params_from": "end of training"}
-    agent = DQNAgent(chosen, run.config.hidden, info={"seed": log.seed, **info})
+    agent = DQNAgent(
+        chosen, run.config.hidden, info={"seed": log.seed, **info}, dueling=run.config.dueling
+    )
     episodes = _clip_episodes(run.rollout.episodes(g), log.stop_step)
     return SeedRun(
         seed=log.seed, agent=agent, episodes=episodes, evaluations=tuple(log.evaluations)
