@@ -41,8 +41,11 @@ def test_the_pooled_score_is_over_every_seed_mean_of_both_runs():
 
 
 def test_the_targets_are_judged_again_on_the_pooled_means():
-    text = "\n".join(lines(FIRST, AGAIN, {}))
-    assert "**generalist a**, trained and evaluated again on training seeds 3, 4, 5" in text
+    text = "\n".join(lines(FIRST, [("reseed", AGAIN)], {}))
+    assert (
+        "**generalist a**, trained and evaluated again on training seeds 3, 4, 5 (`reseed/`)"
+        in text
+    )
     assert "| large | 120.0 [95.2, 144.8] | 90.0 [65.2, 114.8] | 105.0" in text
     # on seeds 0-2 alone large (120) meets >= 110; pooled (105) it does not, clean (210) does
     assert "| >= 110 under large | **no** | 105.0 |" in text
@@ -50,5 +53,25 @@ def test_the_targets_are_judged_again_on_the_pooled_means():
     assert lines(FIRST, [], {}) == []
 
 
-def test_no_reseed_folder_means_no_rows(tmp_path):
+def test_every_reseed_folder_is_a_column_and_all_pool(tmp_path):
+    import csv
+
+    third = [
+        row("clean", "generalist a", {6: 210.0, 7: 210.0, 8: 210.0}),
+        row("large", "generalist a", {6: 105.0, 7: 105.0, 8: 105.0}),
+    ]
     assert read_rows(tmp_path) == []
+    for name, rows in (("reseed", AGAIN), ("reseed-6-8", third)):
+        (tmp_path / name).mkdir()
+        with (tmp_path / name / "summary.csv").open("w", newline="") as f:
+            w = csv.DictWriter(f, fieldnames=sorted({k for r in rows for k in r}))
+            w.writeheader()
+            w.writerows(rows)
+    sets = read_rows(tmp_path)
+    assert [(name, len(s)) for name, s in sets] == [("reseed", 2), ("reseed-6-8", 2)]
+    text = "\n".join(lines(FIRST, sets, {}))
+    assert (
+        "| condition | seeds 0, 1, 2 | seeds 3, 4, 5 | seeds 6, 7, 8 | all seeds pooled |" in text
+    )
+    assert "| >= 110 under large | **no** | 105.0 |" in text  # (120 + 90 + 105) / 3
+    assert "| >= 200 under clean | yes | 210.0 |" in text
