@@ -120,6 +120,14 @@ def generalist_lines(robust: Sweep | None) -> list[str]:
     again = generalist_seeds.read_rows(robust.folder) if body else []
     if again:
         outside = outside_of(robust.folder, robust.rows)
+        body = [
+            "**Read with the last part of this section**: every figure before it is on the "
+            'training seeds every attempt has; "Attempts trained again on other seeds" gives '
+            "an attempt's scores on each further seed set, and judges the targets again on all "
+            "of its seeds pooled.",
+            "",
+            *body,
+        ]
         body += [
             "",
             "### Attempts trained again on other seeds",
