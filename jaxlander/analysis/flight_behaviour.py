@@ -69,7 +69,7 @@ def play(agent, condition: dict, *, episodes: int, seed: int, num_envs: int = 20
     from jaxlander.env.make import make_vec_env
     from jaxlander.env.rollout import VecRollout
     from jaxlander.env.seeding import eval_env_seeds
-    from jaxlander.train.eval_protocol import episode_quotas
+    from jaxlander.train.eval_protocol import episode_quotas, greedy_steps
 
     num_envs = min(episodes, num_envs)
     quota = episode_quotas(episodes, num_envs)
@@ -79,12 +79,7 @@ def play(agent, condition: dict, *, episodes: int, seed: int, num_envs: int = 20
         rollout = VecRollout(env, eval_env_seeds(seed, num_envs))
         steps = [([], [], 0.0) for _ in range(num_envs)]  # per sub-env: actions, obs, return
         seen = np.zeros(num_envs, dtype=np.int64)
-        reset = getattr(agent, "reset", None)
-        if reset is not None:
-            reset(None)
-        while (seen < quota).any():
-            actions = np.asarray(agent.act(rollout.obs.astype(np.float32)))
-            t = rollout.step(actions)
+        for actions, t in greedy_steps(agent, rollout, quota):
             for i in np.flatnonzero(~t.reset_step):
                 acts, obs, ret = steps[i]
                 acts.append(int(actions[i]))
@@ -96,8 +91,6 @@ def play(agent, condition: dict, *, episodes: int, seed: int, num_envs: int = 20
                         out.append({"return": steps[i][2], "length": len(acts), **stats})
                     seen[i] += 1
                     steps[i] = ([], [], 0.0)
-            if reset is not None and t.reset_step.any():
-                reset(t.reset_step)
     finally:
         env.close()
     return out

@@ -53,6 +53,23 @@ def episode_quotas(episodes: int, num_envs: int) -> np.ndarray:
     return quota
 
 
+def greedy_steps(agent, rollout: VecRollout, quota: np.ndarray):
+    """Steps `rollout` with the agent's actions until every sub-env has ended `quota[i]`
+    episodes, yielding (actions, transition) per step; a stateful agent's memory is cleared at
+    the start and wherever a new episode starts."""
+    ended = np.zeros(rollout.num_envs, dtype=np.int64)
+    reset = getattr(agent, "reset", None)
+    if reset is not None:
+        reset(None)
+    while (ended < quota).any():
+        actions = np.asarray(agent.act(rollout.obs.astype(np.float32)))
+        step = rollout.step(actions)
+        ended += step.terminated | step.truncated
+        yield actions, step
+        if reset is not None and step.reset_step.any():
+            reset(step.reset_step)  # new episodes start on the autoreset step
+
+
 def evaluate(
     agent, episodes: int = 100, seed: int = 0, num_envs: int | None = None, **env_options
 ) -> EvalResult:
@@ -64,17 +81,8 @@ def evaluate(
     try:
         rollout = VecRollout(env, eval_env_seeds(seed, num_envs))
         quota = episode_quotas(episodes, num_envs)
-        done_per_env = np.zeros(num_envs, dtype=np.int64)
-        reset = getattr(agent, "reset", None)
-        if reset is not None:
-            reset(None)
-        while (done_per_env < quota).any():
-            actions = np.asarray(agent.act(rollout.obs.astype(np.float32)))
-            step = rollout.step(actions)
-            ended = step.terminated | step.truncated
-            done_per_env += ended
-            if reset is not None and step.reset_step.any():
-                reset(step.reset_step)  # new episodes start on the autoreset step
+        for _ in greedy_steps(agent, rollout, quota):
+            pass
     finally:
         env.close()
     log = rollout.episodes()
