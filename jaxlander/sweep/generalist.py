@@ -268,11 +268,15 @@ def _outside_note(condition: str, attempt: str, outside: Outside) -> str:
     return " (outside its mixture)" if condition in outside.get(attempt, ()) else ""
 
 
-def section(rows: list[dict], folder: Path | None = None) -> list[str]:
+def section(
+    rows: list[dict], folder: Path | None = None, outside: Outside | None = None
+) -> list[str]:
     """The Markdown lines of REPORT.md's generalist section (nothing when sweep robust has no
     rows). Without `folder` (the sweep's results folder, for the train cells) every condition
-    counts as inside every mixture."""
-    outside = outside_of(folder, rows) if folder is not None else {}
+    counts as inside every mixture; `outside`, when given, is outside_of(folder, rows) read
+    already."""
+    if outside is None:
+        outside = outside_of(folder, rows) if folder is not None else {}
     generalist = chosen(rows, outside)
     if generalist is None:
         return []

@@ -116,10 +116,12 @@ def generalist_lines(robust: Sweep | None) -> list[str]:
     from jaxlander.sweep import generalist_seeds
     from jaxlander.sweep.generalist import outside_of, section
 
-    body = section(robust.rows, robust.folder) if robust is not None else []
+    if robust is None:
+        return []
+    outside = outside_of(robust.folder, robust.rows)  # read once: both parts judge with it
+    body = section(robust.rows, robust.folder, outside)
     again = generalist_seeds.read_rows(robust.folder) if body else []
     if again:
-        outside = outside_of(robust.folder, robust.rows)
         body = [
             "**Read with the last part of this section**: every figure before it is on the "
             'training seeds every attempt has; "Attempts trained again on other seeds" gives '
