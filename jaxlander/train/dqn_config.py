@@ -3,7 +3,7 @@ one) and the exploration schedules."""
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, fields, replace
+from dataclasses import asdict, dataclass, field, fields, replace
 
 import numpy as np
 
@@ -42,6 +42,9 @@ class DQNConfig(LearnerSpec):
     solve_score: float = 200.0  # an evaluation mean at least this solves the seed
     stop_on_solve: bool = True  # a seed stops (and keeps those parameters) once solved
     overlap: bool = True  # act with the previous update's parameters (update runs meanwhile)
+    # gymnasium's controller's episodes collected before training, for demo_share of every
+    # minibatch (train/demonstrations.py); 0 = none, left out of the dict at 0
+    demo_episodes: int = field(default=0, metadata={"omit_default": True})
 
     def __post_init__(self):
         if self.epsilon_schedule not in EPSILON_SCHEDULES:
@@ -53,7 +56,7 @@ class DQNConfig(LearnerSpec):
             v = getattr(self, name)
             if not isinstance(v, int) or v < 1:
                 raise ValueError(f"{name} must be an int >= 1, got {v!r}")
-        for name in ("learning_starts", "eval_episodes", "eval_gap"):
+        for name in ("learning_starts", "eval_episodes", "eval_gap", "demo_episodes"):
             v = getattr(self, name)
             if not isinstance(v, int) or v < 0:
                 raise ValueError(f"{name} must be an int >= 0, got {v!r}")
@@ -61,6 +64,12 @@ class DQNConfig(LearnerSpec):
             raise ValueError(
                 f"need 0 <= epsilon_end <= epsilon_start <= 1, got {self.epsilon_end}, "
                 f"{self.epsilon_start}"
+            )
+        if (self.demo_episodes > 0) != (self.demo_share > 0):
+            raise ValueError(
+                f"demonstrations need both demo_episodes > 0 (the controller's episodes) and "
+                f"demo_share > 0 (their share of each minibatch); got demo_episodes "
+                f"{self.demo_episodes!r}, demo_share {self.demo_share!r}"
             )
         super().__post_init__()  # the learner's fields
 

@@ -1,0 +1,97 @@
+"""Demonstrations: gymnasium's hand-written controller's own episodes, as transitions a DQN
+learns from beside its replay (DQfD, Hester et al. 2018: a share of every minibatch, with a
+large-margin loss toward the demonstrated action; agents/dqn_learner.py).
+
+Why the controller: under the medium and large forces it holds a still, centred hover that no
+DQN we trained learns (results/robust/README.md, behaviour/). It plays the training env's own
+conditions with observation noise and engine failure turned off, in every mixture component
+too: it acts on the true x, and it expects its engines to fire (under failure 0.2 it scores
+about 33), so those episodes would demonstrate crashes. One set serves every seed of a run; its
+episodes play their own env seeds (seeding.demonstration_env_seeds), disjoint from training's
+and evaluation's, so a seed's run does not depend on the other seeds beside it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+
+from jaxlander.agents import replay
+from jaxlander.env.heuristic import HeuristicAgent
+from jaxlander.env.make import make_vec_env
+from jaxlander.env.mixture import ConditionMixture
+from jaxlander.env.rollout import VecRollout
+from jaxlander.env.seeding import DEMONSTRATION_SEED_BASE, demonstration_env_seeds
+from jaxlander.train.eval_protocol import episode_quotas, greedy_steps
+
+DEMONSTRATION_ENVS = 16  # sub-envs the controller plays at once
+
+
+def demonstration_options(env_options: dict) -> dict:
+    """The training env's options with observation noise and engine failure off (module
+    docstring); forces, wind and every other option as they are."""
+    options = {**env_options, "noise": 0.0, "failure": 0.0}
+    mixture = options.get("mixture")
+    if mixture is not None:
+        components = ConditionMixture.build(mixture).components
+        options["mixture"] = [
+            replace(c, noise=(0.0, 0.0), failure=(0.0, 0.0)).to_dict() for c in components
+        ]
+    return options
+
+
+def collect_demonstrations(
+    episodes: int, env_options: dict, *, backend="auto", num_envs: int | None = None
+) -> tuple[replay.Batch, dict]:
+    """(the transitions of `episodes` controller episodes under demonstration_options, as numpy
+    arrays; a summary for the run's record). Autoreset steps are left out, and so is every step
+    of a sub-env past its share of the episodes; a time-limit step bootstraps, as in replay."""
+    if not isinstance(episodes, int) or isinstance(episodes, bool) or episodes < 1:
+        raise ValueError(f"demonstration episodes must be an int >= 1, got {episodes!r}")
+    num_envs = min(episodes, num_envs or DEMONSTRATION_ENVS)
+    options = demonstration_options(env_options)
+    env = make_vec_env(num_envs, backend=backend, **options)
+    columns: dict[str, list] = {k: [] for k in replay.Batch._fields[:5]}
+    try:
+        rollout = VecRollout(env, demonstration_env_seeds(num_envs))
+        quota = episode_quotas(episodes, num_envs)
+        ended = np.zeros(num_envs, dtype=np.int64)
+        obs = rollout.obs.astype(np.float32)
+        for actions, step in greedy_steps(HeuristicAgent(), rollout, quota):
+            keep = ~step.reset_step & (ended < quota)
+            for name, value in (
+                ("obs", obs),
+                ("action", actions),
+                ("reward", step.reward),
+                ("next_obs", step.obs),
+                ("terminated", step.terminated),
+            ):
+                columns[name].append(np.asarray(value)[keep])
+            ended += step.terminated | step.truncated
+            obs = step.obs.astype(np.float32)
+    finally:
+        env.close()
+    batch = replay.Batch(
+        obs=np.concatenate(columns["obs"]).astype(np.float32),
+        action=np.concatenate(columns["action"]).astype(np.int32),
+        reward=np.concatenate(columns["reward"]).astype(np.float32),
+        next_obs=np.concatenate(columns["next_obs"]).astype(np.float32),
+        terminated=np.concatenate(columns["terminated"]).astype(bool),
+    )
+    returns = _first_returns(rollout, quota)
+    summary = {
+        "episodes": episodes,
+        "transitions": int(batch.action.size),
+        "mean_return": round(float(returns.mean()), 3),
+        "env_seeds_from": DEMONSTRATION_SEED_BASE,
+        "env_options": {k: v for k, v in options.items() if k != "backend"},
+    }
+    return batch, summary
+
+
+def _first_returns(rollout: VecRollout, quota: np.ndarray) -> np.ndarray:
+    """The returns of each sub-env's first quota[e] episodes (the ones kept)."""
+    log = rollout.episodes()
+    kept = [log.ret[log.env == e][: quota[e]] for e in range(len(quota))]
+    return np.concatenate(kept)
