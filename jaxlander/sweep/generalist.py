@@ -218,17 +218,29 @@ def _acts_on(rows: list[dict], attempt: str) -> str:
     return "filtered belief of x" if policy == "filter" else "observation"
 
 
+def _demonstrations(cell: dict) -> str:
+    """What the attempt learnt from besides its own episodes (train/demonstrations.py)."""
+    record = cell.get("train_extra", {}).get("demonstrations")
+    if record is None:
+        return "none"
+    share = cell["settings"]["config"]["demo_share"]
+    return (
+        f"{record['episodes']} controller episodes ({record['transitions']:,} transitions, mean "
+        f"{record['mean_return']:.1f}), {share:g} of each minibatch"
+    )
+
+
 def training_rows(folder: Path, rows: list[dict]) -> list[str]:
     """One line per attempt: its width, budget, the mixture it trained over, its cost."""
     lines = [
-        "| attempt | hidden | TD target | gamma | acts on | env steps per seed | "
+        "| attempt | hidden | TD target | gamma | acts on | demonstrations | env steps per seed | "
         "episodes per seed | train wall time (s, all seeds) | training mixture | train cell |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for attempt in attempts(rows):
         cell = training(folder, rows, attempt)
         if cell is None:
-            lines.append(f"| {attempt} | not run | | | | | | | | |")
+            lines.append(f"| {attempt} | not run | | | | | | | | | |")
             continue
         config, env = cell["settings"]["config"], cell["settings"]["env"]
         episodes = "-".join(
@@ -241,7 +253,8 @@ def training_rows(folder: Path, rows: list[dict]) -> list[str]:
             f"| {attempt} | {'-'.join(map(str, config['hidden']))}"
             f"{', dueling' if config.get('dueling') else ''} | "
             f"{config.get('n_step', 1)}-step | {config['gamma']} | {_acts_on(rows, attempt)} | "
-            f"{config['total_steps']:,} | {episodes} | {cell['train_wall_time_s']:.0f} | "
+            f"{_demonstrations(cell)} | {config['total_steps']:,} | {episodes} | "
+            f"{cell['train_wall_time_s']:.0f} | "
             f"{ConditionMixture.build(list(env['mixture'])).describe()} | `{cell['hash']}` |"
         )
     return lines

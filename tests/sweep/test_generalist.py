@@ -112,14 +112,18 @@ def test_what_lies_outside_an_attempt_is_read_from_its_train_cell(tmp_path):
         text = json.dumps({"settings": settings, "hash": name, **record})
         (tmp_path / "cells" / name / "cell.json").write_text(text)
 
-    for name, failure in (("train-a", 0.3), ("train-b", 0.2)):
+    demos = {"episodes": 50, "transitions": 12345, "mean_return": 187.14}
+    for name, failure, extra in (("train-a", 0.3, {}), ("train-b", 0.2, {"demonstrations": demos})):
         mixture = [{"noise": [0.0, 0.1], "failure": [0.0, failure]}]
         config = {"hidden": [128, 128], "total_steps": 1000, "gamma": 0.99}
+        if extra:
+            config.update(demo_episodes=50, demo_share=0.25)
         cell(
             name,
             {"env": {"mixture": mixture}, "config": config},
             train_episodes_per_seed=[5],
             train_wall_time_s=1.0,
+            train_extra=extra,
         )
     rows = []
     for attempt, train in (("generalist a", "train-a"), ("generalist b", "train-b")):
@@ -140,7 +144,11 @@ def test_what_lies_outside_an_attempt_is_read_from_its_train_cell(tmp_path):
     text = "\n".join(section(rows, tmp_path))
     assert "mean over the 1 conditions inside every attempt's training mixture" in text
     assert "| failure 0.3 | 100.0 [90.0, 110.0] | 100.0 [90.0, 110.0]+ |" in text
-    assert "| generalist a | 128-128 | 1-step | 0.99 | observation | 1,000 |" in text
+    assert "| generalist a | 128-128 | 1-step | 0.99 | observation | none | 1,000 |" in text
+    assert (
+        "| generalist b | 128-128 | 1-step | 0.99 | observation | 50 controller episodes (12,345 "
+        "transitions, mean 187.1), 0.25 of each minibatch | 1,000 |"
+    ) in text
 
 
 def test_the_generalist_figure_draws_the_attempt_the_report_picks():
