@@ -49,6 +49,9 @@ class LearnerSpec:
     demo_share: float = field(default=0.0, metadata={"omit_default": True})
     demo_margin: float = field(default=0.8, metadata={"omit_default": True})
     demo_weight: float = field(default=1.0, metadata={"omit_default": True})
+    # gradient steps over which that weight falls linearly to 0 (0 = it stays): imitation as a
+    # start that TD learning takes over from; the demonstrations' rows stay in the minibatch
+    demo_decay: int = field(default=0, metadata={"omit_default": True})
 
     def __post_init__(self):
         object.__setattr__(self, "hidden", check_hidden(self.hidden))
@@ -77,6 +80,11 @@ class LearnerSpec:
         for name in ("demo_margin", "demo_weight"):
             if not getattr(self, name) >= 0:
                 raise ValueError(f"{name} must be >= 0, got {getattr(self, name)!r}")
+        if not isinstance(self.demo_decay, int) or self.demo_decay < 0:
+            raise ValueError(
+                f"demo_decay must be an int >= 0 (gradient steps; 0 = no decay), "
+                f"got {self.demo_decay!r}"
+            )
         if self.demo_share > 0 and self.n_step != 1:
             raise ValueError(
                 f"demonstrations are one-step transitions: demo_share > 0 needs n_step 1, "
@@ -176,8 +184,18 @@ def margin_loss(q, action, margin: float):
     return (jnp.max(q + margins, axis=-1) - q_demo).mean()
 
 
-def _loss(net, spec: LearnerSpec, params, target_params, batch: replay.Batch, demo_rows: int):
-    """(TD loss + the margin loss of the last `demo_rows` rows, (TD loss, mean Q(s, a)))."""
+def demo_weight_at(spec: LearnerSpec, steps):
+    """The margin loss's weight at gradient step `steps` (demo_decay: linear to 0)."""
+    if spec.demo_decay == 0:
+        return spec.demo_weight
+    return spec.demo_weight * jnp.maximum(0.0, 1.0 - steps / spec.demo_decay)
+
+
+def _loss(
+    net, spec: LearnerSpec, params, target_params, batch: replay.Batch, demo_rows: int, steps=0
+):
+    """(TD loss + the margin loss of the last `demo_rows` rows, (TD loss, mean Q(s, a)));
+    `steps`: the gradient steps taken so far (the margin loss's weight may decay)."""
     q = net.apply(params, batch.obs)
     q_sa = jnp.take_along_axis(q, batch.action[:, None], axis=-1)[:, 0]
     err = q_sa - _td_target(net, spec, params, target_params, batch)
@@ -186,7 +204,7 @@ def _loss(net, spec: LearnerSpec, params, target_params, batch: replay.Batch, de
         return td, (td, q_sa.mean())
     demo = slice(-demo_rows, None)
     margin = margin_loss(q[demo], batch.action[demo], spec.demo_margin)
-    return td + spec.demo_weight * margin, (td, q_sa.mean())
+    return td + demo_weight_at(spec, steps) * margin, (td, q_sa.mean())
 
 
 def make_learner(spec: LearnerSpec) -> Learner:
@@ -222,7 +240,7 @@ def make_learner(spec: LearnerSpec) -> Learner:
 
     def sgd_step(state: DQNState, key, buffer, demos=None) -> tuple[DQNState, Metrics]:
         batch, demo_rows = minibatch(key, buffer, demos)
-        loss_fn = functools.partial(_loss, net, spec, demo_rows=demo_rows)
+        loss_fn = functools.partial(_loss, net, spec, demo_rows=demo_rows, steps=state.grad_steps)
         (_, (loss, q_mean)), grads = jax.value_and_grad(loss_fn, has_aux=True)(
             state.params, state.target_params, batch
         )

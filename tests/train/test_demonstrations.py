@@ -10,7 +10,15 @@ import pytest
 
 from jaxlander.agents import replay
 from jaxlander.agents.dqn_agent import DQNAgent
-from jaxlander.agents.dqn_learner import LearnerSpec, make_learner, make_population, margin_loss
+from jaxlander.agents.dqn_learner import (
+    LearnerSpec,
+    _loss,
+    demo_weight_at,
+    make_learner,
+    make_population,
+    margin_loss,
+)
+from jaxlander.agents.qnetwork import QNetwork, init_params
 from jaxlander.env import seeding
 from jaxlander.env.heuristic import HeuristicAgent
 from jaxlander.train.demonstrations import collect_demonstrations, demonstration_options
@@ -42,6 +50,21 @@ def test_margin_loss_is_zero_once_the_demonstrated_action_leads_by_the_margin():
     np.testing.assert_allclose(margin_loss(q, action, 0.0), (0.0 + 0.5) / 2, rtol=1e-6)
 
 
+def test_the_margin_weight_falls_linearly_to_zero_over_demo_decay_steps():
+    spec = LearnerSpec(demo_share=0.25, demo_weight=2.0, demo_decay=100)
+    weights = [float(demo_weight_at(spec, jnp.asarray(t))) for t in (0, 50, 100, 200)]
+    assert weights == [2.0, 1.0, 0.0, 0.0]
+    assert demo_weight_at(LearnerSpec(demo_share=0.25), 10**6) == 1.0  # no decay: it stays
+    # once decayed, the loss is the TD loss alone, the demonstration rows still in it
+    net = QNetwork(hidden=(8,))
+    params = init_params(net, jax.random.key(0))
+    batch = random_batch(16)
+    total, (td, _) = _loss(net, spec, params, params, batch, 4, steps=jnp.asarray(100))
+    np.testing.assert_allclose(total, td, rtol=1e-7)
+    early, _ = _loss(net, spec, params, params, batch, 4, steps=jnp.asarray(0))
+    assert float(early) > float(td)
+
+
 def test_settings_refuse_what_cannot_work_and_name_it():
     with pytest.raises(ValueError, match=r"demo_share must be in \[0, 1\), got 1.0"):
         LearnerSpec(demo_share=1.0)
@@ -51,6 +74,8 @@ def test_settings_refuse_what_cannot_work_and_name_it():
         LearnerSpec(demo_share=0.001)
     with pytest.raises(ValueError, match="demo_margin must be >= 0, got -1"):
         LearnerSpec(demo_share=0.25, demo_margin=-1.0)
+    with pytest.raises(ValueError, match="demo_decay must be an int >= 0"):
+        LearnerSpec(demo_share=0.25, demo_decay=-5)
     with pytest.raises(ValueError, match="demo_episodes 10, demo_share 0.0"):
         DQNConfig(demo_episodes=10)
     with pytest.raises(ValueError, match="demo_episodes 0, demo_share 0.25"):
