@@ -223,10 +223,13 @@ def _demonstrations(cell: dict) -> str:
     record = cell.get("train_extra", {}).get("demonstrations")
     if record is None:
         return "none"
-    share = cell["settings"]["config"]["demo_share"]
+    config = cell["settings"]["config"]
+    forces = config.get("demo_forces")
+    where = f" under {' and '.join(forces)} only" if forces else ""
     return (
-        f"{record['episodes']} controller episodes ({record['transitions']:,} transitions, mean "
-        f"{record['mean_return']:.1f}), {share:g} of each minibatch"
+        f"{record['episodes']} controller episodes{where} ({record['transitions']:,} "
+        f"transitions, mean {record['mean_return']:.1f}), {config['demo_share']:g} of each "
+        f"minibatch"
     )
 
 

@@ -28,29 +28,56 @@ from jaxlander.train.eval_protocol import episode_quotas, greedy_steps
 DEMONSTRATION_ENVS = 16  # sub-envs the controller plays at once
 
 
-def demonstration_options(env_options: dict) -> dict:
+def demonstration_options(env_options: dict, forces: tuple[str, ...] = ()) -> dict:
     """The training env's options with observation noise and engine failure off (module
-    docstring); forces, wind and every other option as they are."""
+    docstring); forces, wind and every other option as they are. With `forces`, only those
+    regimes: a mixture keeps the components that draw one of them, each drawing only those
+    (weights kept); a fixed force must be one of them."""
     options = {**env_options, "noise": 0.0, "failure": 0.0}
     mixture = options.get("mixture")
-    if mixture is not None:
-        components = ConditionMixture.build(mixture).components
-        options["mixture"] = [
-            replace(c, noise=(0.0, 0.0), failure=(0.0, 0.0)).to_dict() for c in components
+    if mixture is None:
+        force = options.get("force") or "none"
+        if forces and force not in forces:
+            raise ValueError(
+                f"demonstration forces {list(forces)} are not trained in: the training force "
+                f"is {force!r}"
+            )
+        return options
+    components = [
+        replace(c, noise=(0.0, 0.0), failure=(0.0, 0.0))
+        for c in ConditionMixture.build(mixture).components
+    ]
+    if forces:
+        components = [
+            replace(c, force=tuple(f for f in c.force if f in forces))
+            for c in components
+            if set(c.force) & set(forces)
         ]
+        if not components:
+            raise ValueError(
+                f"demonstration forces {list(forces)}: no component of the training mixture "
+                f"draws any of them"
+            )
+    options["mixture"] = [c.to_dict() for c in components]
     return options
 
 
 def collect_demonstrations(
-    episodes: int, env_options: dict, *, backend="auto", num_envs: int | None = None
+    episodes: int,
+    env_options: dict,
+    *,
+    backend="auto",
+    num_envs: int | None = None,
+    forces: tuple[str, ...] = (),
 ) -> tuple[replay.Batch, dict]:
-    """(the transitions of `episodes` controller episodes under demonstration_options, as numpy
-    arrays; a summary for the run's record). Autoreset steps are left out, and so is every step
-    of a sub-env past its share of the episodes; a time-limit step bootstraps, as in replay."""
+    """(the transitions of `episodes` controller episodes under demonstration_options (with
+    `forces`), as numpy arrays; a summary for the run's record). Autoreset steps are left out,
+    and so is every step of a sub-env past its share of the episodes; a time-limit step
+    bootstraps, as in replay."""
     if not isinstance(episodes, int) or isinstance(episodes, bool) or episodes < 1:
         raise ValueError(f"demonstration episodes must be an int >= 1, got {episodes!r}")
     num_envs = min(episodes, num_envs or DEMONSTRATION_ENVS)
-    options = demonstration_options(env_options)
+    options = demonstration_options(env_options, forces)
     env = make_vec_env(num_envs, backend=backend, **options)
     columns: dict[str, list] = {k: [] for k in replay.Batch._fields[:5]}
     try:

@@ -155,7 +155,7 @@ def _start(config: DQNConfig, seeds, env_options: dict, options, *, progress, ba
     )
     if c.demo_episodes:  # collected again on resume: the same seeds give the same episodes
         demos, run.demo_summary = collect_demonstrations(
-            c.demo_episodes, env_options, backend=backend
+            c.demo_episodes, env_options, backend=backend, forces=c.demo_forces
         )
         run.demos = jax.tree.map(jnp.asarray, demos)
     return run, loop

@@ -84,7 +84,8 @@ def test_settings_refuse_what_cannot_work_and_name_it():
 
 def test_a_config_without_demonstrations_keeps_its_dict_and_one_with_them_names_them():
     plain = DQNConfig().to_dict()
-    assert not {"demo_episodes", "demo_share", "demo_margin", "demo_weight"} & set(plain)
+    assert not {"demo_episodes", "demo_share", "demo_margin", "demo_weight", "demo_decay",
+                "demo_forces"} & set(plain)  # fmt: skip
     with_demos = DQNConfig(demo_episodes=5, demo_share=0.25).to_dict()
     assert with_demos["demo_episodes"] == 5 and with_demos["demo_share"] == 0.25
     assert {k: v for k, v in with_demos.items() if not k.startswith("demo_")} == plain
@@ -147,6 +148,23 @@ def test_demonstration_options_turn_noise_and_failure_off_and_keep_the_rest():
     assert [c["weight"] for c in mixed] == [1.0, 2.0, 1.0]
     assert [c["force"] for c in mixed] == [["none"], ["none", "regular_00"], ["large"]]
     assert all(c["noise"] == [0.0, 0.0] and c["failure"] == [0.0, 0.0] for c in mixed)
+
+
+def test_demonstration_forces_keep_only_the_components_and_regimes_named():
+    mixed = demonstration_options({"mixture": MIXTURE}, ("large", "regular_00"))["mixture"]
+    assert [(c["weight"], c["force"]) for c in mixed] == [(2.0, ["regular_00"]), (1.0, ["large"])]
+    assert all(c["failure"] == [0.0, 0.0] for c in mixed)
+    with pytest.raises(ValueError, match="no component of the training mixture draws any"):
+        demonstration_options({"mixture": MIXTURE}, ("medium",))
+    with pytest.raises(ValueError, match="the training force is 'none'"):
+        demonstration_options({}, ("medium",))
+    assert demonstration_options({"force": "medium"}, ("medium",))["force"] == "medium"
+    config = DQNConfig(demo_episodes=5, demo_share=0.25, demo_forces=["large"])
+    assert config.demo_forces == ("large",) and config.to_dict()["demo_forces"] == ["large"]
+    with pytest.raises(ValueError, match="'huge' is not a force regime; allowed: none, "):
+        DQNConfig(demo_episodes=5, demo_share=0.25, demo_forces=["huge"])
+    with pytest.raises(ValueError, match=r"demo_forces \['large'\] needs demo_episodes > 0"):
+        DQNConfig(demo_forces=["large"])
 
 
 def test_demonstration_seeds_lie_between_training_and_evaluation():
