@@ -147,9 +147,14 @@ def _dqn_outcome(r):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("n_step", [1, 3])  # 3: the n-step windows' waiting starts resume too
-def test_dqn_interrupted_and_resumed_equals_uninterrupted(tmp_path, monkeypatch, n_step):
-    config = replace(TINY, n_step=n_step)
+@pytest.mark.parametrize(
+    "extra",  # n_step 3: the n-step windows' waiting starts resume too; demonstrations: the
+    # controller's episodes are collected again on resume, the same ones
+    [{"n_step": 1}, {"n_step": 3}, {"demo_episodes": 2, "demo_share": 0.25}],
+    ids=["one-step", "3-step", "demonstrations"],
+)
+def test_dqn_interrupted_and_resumed_equals_uninterrupted(tmp_path, monkeypatch, extra):
+    config = replace(TINY, **extra)
     want = _dqn_outcome(train_dqn(config, [0, 1], {}, progress=False))
     checks = {"n": 0}
     real_due = RunDir.due
