@@ -23,7 +23,7 @@ from jaxlander.env.make import make_vec_env
 from jaxlander.env.mixture import ConditionMixture
 from jaxlander.env.rollout import VecRollout
 from jaxlander.env.seeding import DEMONSTRATION_SEED_BASE, demonstration_env_seeds
-from jaxlander.train.eval_protocol import episode_quotas, greedy_steps
+from jaxlander.train.eval_protocol import episode_quotas, first_episodes, greedy_steps
 
 DEMONSTRATION_ENVS = 16  # sub-envs the controller plays at once
 
@@ -79,34 +79,24 @@ def collect_demonstrations(
     num_envs = min(episodes, num_envs or DEMONSTRATION_ENVS)
     options = demonstration_options(env_options, forces)
     env = make_vec_env(num_envs, backend=backend, **options)
-    columns: dict[str, list] = {k: [] for k in replay.Batch._fields[:5]}
+    rows = []  # per step: the kept rows of (obs, action, reward, next_obs, terminated)
     try:
         rollout = VecRollout(env, demonstration_env_seeds(num_envs))
         quota = episode_quotas(episodes, num_envs)
-        ended = np.zeros(num_envs, dtype=np.int64)
+        ended = np.zeros(num_envs, dtype=np.int64)  # before each step: whose rows still count
         obs = rollout.obs.astype(np.float32)
         for actions, step in greedy_steps(HeuristicAgent(), rollout, quota):
             keep = ~step.reset_step & (ended < quota)
-            for name, value in (
-                ("obs", obs),
-                ("action", actions),
-                ("reward", step.reward),
-                ("next_obs", step.obs),
-                ("terminated", step.terminated),
-            ):
-                columns[name].append(np.asarray(value)[keep])
+            columns = (obs, actions, step.reward, step.obs, step.terminated)
+            rows.append(tuple(np.asarray(v)[keep] for v in columns))
             ended += step.terminated | step.truncated
             obs = step.obs.astype(np.float32)
     finally:
         env.close()
-    batch = replay.Batch(
-        obs=np.concatenate(columns["obs"]).astype(np.float32),
-        action=np.concatenate(columns["action"]).astype(np.int32),
-        reward=np.concatenate(columns["reward"]).astype(np.float32),
-        next_obs=np.concatenate(columns["next_obs"]).astype(np.float32),
-        terminated=np.concatenate(columns["terminated"]).astype(bool),
-    )
-    returns = _first_returns(rollout, quota)
+    dtypes = (np.float32, np.int32, np.float32, np.float32, bool)  # replay.Batch's, one-step
+    batch = replay.Batch(*(np.concatenate(c).astype(d) for c, d in zip(zip(*rows), dtypes)))
+    log = rollout.episodes()
+    returns = log.ret[first_episodes(log.env, quota)]
     summary = {
         "episodes": episodes,
         "transitions": int(batch.action.size),
@@ -115,10 +105,3 @@ def collect_demonstrations(
         "env_options": {k: v for k, v in options.items() if k != "backend"},
     }
     return batch, summary
-
-
-def _first_returns(rollout: VecRollout, quota: np.ndarray) -> np.ndarray:
-    """The returns of each sub-env's first quota[e] episodes (the ones kept)."""
-    log = rollout.episodes()
-    kept = [log.ret[log.env == e][: quota[e]] for e in range(len(quota))]
-    return np.concatenate(kept)

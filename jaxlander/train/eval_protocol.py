@@ -86,15 +86,22 @@ def evaluate(
     finally:
         env.close()
     log = rollout.episodes()
-    order = np.lexsort((np.arange(log.env.size), log.env))  # by sub-env, then by time
-    keep = np.zeros(log.env.size, dtype=bool)
-    seen = np.zeros(num_envs, dtype=np.int64)
+    sel = first_episodes(log.env, quota)
+    return EvalResult(returns=log.ret[sel], lengths=log.length[sel], seed=seed)
+
+
+def first_episodes(env_of_episode: np.ndarray, quota: np.ndarray) -> np.ndarray:
+    """Indices into an episode log (episodes in the order they ended, `env_of_episode` their
+    sub-envs) of each sub-env's first quota[e] episodes, by sub-env, then by time: the episodes
+    a quota run counts, not those its sub-envs played past their share."""
+    order = np.lexsort((np.arange(env_of_episode.size), env_of_episode))
+    keep = np.zeros(env_of_episode.size, dtype=bool)
+    seen = np.zeros(len(quota), dtype=np.int64)
     for k in order:
-        e = log.env[k]
+        e = env_of_episode[k]
         keep[k] = seen[e] < quota[e]
         seen[e] += 1
-    sel = order[keep[order]]
-    return EvalResult(returns=log.ret[sel], lengths=log.length[sel], seed=seed)
+    return order[keep[order]]
 
 
 def evaluate_population(
