@@ -1,4 +1,8 @@
-"""The greedy DQN agent: argmax of the Q-network, saved as named float32 arrays (no pickle)."""
+"""The greedy DQN agent: argmax of the Q-network, saved as named float32 arrays (no pickle).
+
+A network trained on the observation history (agents/history.py) acts through
+`HistoryDQNAgent`, which is stateful: `act` once per env step, `reset(mask)` where a new
+episode starts (as eval_protocol.py does on gymnasium's autoreset step)."""
 
 from __future__ import annotations
 
@@ -8,6 +12,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from jaxlander.agents.history import ObservationHistory, input_dim
 from jaxlander.agents.qnetwork import QNetwork, check_hidden, flatten_params, unflatten_params
 
 
@@ -20,6 +25,7 @@ class DQNAgent:
     """act(obs (B, 8) float32) -> (B,) int64 greedy actions."""
 
     kind = "dqn"
+    history = False
 
     def __init__(self, params, hidden, info: dict | None = None, *, dueling: bool = False):
         self.hidden = check_hidden(hidden)
@@ -28,9 +34,13 @@ class DQNAgent:
         self.params = jax.tree.map(jnp.asarray, params)
         self.info = dict(info or {})
 
+    def greedy(self, inputs: np.ndarray) -> np.ndarray:
+        """(B,) int64 argmax actions for network inputs (B, input width)."""
+        inputs = np.asarray(inputs, dtype=np.float32).reshape(-1, input_dim(self.history))
+        return np.asarray(_greedy(self.net, self.params, inputs)).astype(np.int64)
+
     def act(self, obs: np.ndarray) -> np.ndarray:
-        obs = np.asarray(obs, dtype=np.float32).reshape(-1, 8)
-        return np.asarray(_greedy(self.net, self.params, obs)).astype(np.int64)
+        return self.greedy(obs)
 
     def q_values(self, obs: np.ndarray) -> np.ndarray:
         return np.asarray(self.net.apply(self.params, jnp.asarray(obs, jnp.float32)))
@@ -39,22 +49,60 @@ class DQNAgent:
         return flatten_params(self.params)
 
     def meta(self) -> dict:
-        # "dueling" only when true: the files saved before the dueling head read the same
+        # "dueling" and "history" only when true: files saved before them read the same
         return {
             "hidden": list(self.hidden),
             **({"dueling": True} if self.dueling else {}),
+            **({"history": True} if self.history else {}),
             **self.info,
         }
 
 
-NETWORK_KEYS = ("hidden", "dueling")  # a saved DQN header's network entries; the rest is info
+class HistoryDQNAgent(DQNAgent):
+    """A DQN on the observation history: it remembers each sub-env's last observation and
+    action. `q_values` takes the network's inputs (history features), as `greedy` does."""
+
+    history = True
+
+    def __init__(self, params, hidden, info: dict | None = None, *, dueling: bool = False):
+        super().__init__(params, hidden, info, dueling=dueling)
+        self._memory: ObservationHistory | None = None  # sized at the first act
+
+    def reset(self, mask=None) -> None:
+        if mask is None or self._memory is None:
+            self._memory = None
+        else:
+            self._memory.reset(mask)
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        obs = np.asarray(obs, dtype=np.float32).reshape(-1, 8)
+        if self._memory is None or self._memory.num_envs != obs.shape[0]:
+            self._memory = ObservationHistory(obs.shape[0])
+        actions = self.greedy(self._memory.features(obs))
+        self._memory.record(obs, actions)
+        return actions
+
+
+def dqn_agent(params, hidden, info=None, *, dueling: bool = False, history: bool = False):
+    """The greedy agent of a network: a HistoryDQNAgent if it was trained on the history."""
+    cls = HistoryDQNAgent if history else DQNAgent
+    return cls(params, hidden, info, dueling=dueling)
+
+
+NETWORK_KEYS = ("hidden", "dueling", "history")  # a saved header's network entries; rest: info
 
 
 def from_saved(arrays: dict, meta: dict) -> DQNAgent:
     hidden = check_hidden(meta["hidden"])
-    dueling = meta.get("dueling", False)
-    if not isinstance(dueling, bool):
-        raise ValueError(f"the header's dueling must be true or false, got {dueling!r}")
-    params = unflatten_params({k: np.asarray(v) for k, v in arrays.items()}, hidden, dueling)
+    flags = {name: meta.get(name, False) for name in ("dueling", "history")}
+    for name, value in flags.items():
+        if not isinstance(value, bool):
+            raise ValueError(f"the header's {name} must be true or false, got {value!r}")
+    params = unflatten_params(
+        {k: np.asarray(v) for k, v in arrays.items()},
+        hidden,
+        flags["dueling"],
+        input_dim(flags["history"]),
+    )
     info = {k: v for k, v in meta.items() if k not in NETWORK_KEYS}
-    return DQNAgent(params, hidden, info=info, dueling=dueling)
+    return dqn_agent(params, hidden, info=info, **flags)

@@ -34,6 +34,7 @@ SETTINGS_DEFAULTS = {
     "no_stop_on_solve": False,
     "n_step": None,
     "dueling": False,
+    "history": False,
     "demo_episodes": None,
     "demo_share": None,
     "eval_episodes": 100,
@@ -122,6 +123,13 @@ def add_parser(algos) -> None:
         "advantage head, Q = V + A - mean(A) (default: one linear head, as every preset)",
     )
     p.add_argument(
+        "--history",
+        action="store_true",
+        help="the network's input is the observation, its change since the last step and the "
+        "last action (agents/history.py), so it can tell whether the last firing pushed "
+        "(default: the observation alone, as every preset)",
+    )
+    p.add_argument(
         "--demo-episodes",
         type=positive_int,
         metavar="N",
@@ -161,6 +169,8 @@ def overrides(args) -> dict:
         o["n_step"] = args.n_step
     if args.dueling:
         o["dueling"] = True
+    if args.history:
+        o["history"] = True
     if args.demo_episodes is not None:
         o["demo_episodes"] = args.demo_episodes
         o["demo_share"] = DEFAULT_DEMO_SHARE

@@ -211,6 +211,9 @@ def training(folder: Path, rows: list[dict], attempt: str) -> dict | None:
         return None
 
 
+HISTORY_NOTE = ", with its change since the last step and the last action"  # history inputs
+
+
 def _acts_on(rows: list[dict], attempt: str) -> str:
     """What the attempt's agent acts on: the observation, or the Kalman-filtered belief of x
     (the evaluate cells' agent.policy "filter", for the condition's noise sd)."""
@@ -255,7 +258,8 @@ def training_rows(folder: Path, rows: list[dict]) -> list[str]:
         lines.append(
             f"| {attempt} | {'-'.join(map(str, config['hidden']))}"
             f"{', dueling' if config.get('dueling') else ''} | "
-            f"{config.get('n_step', 1)}-step | {config['gamma']} | {_acts_on(rows, attempt)} | "
+            f"{config.get('n_step', 1)}-step | {config['gamma']} | {_acts_on(rows, attempt)}"
+            f"{HISTORY_NOTE if config.get('history') else ''} | "
             f"{_demonstrations(cell)} | {config['total_steps']:,} | {episodes} | "
             f"{cell['train_wall_time_s']:.0f} | "
             f"{ConditionMixture.build(list(env['mixture'])).describe()} | `{cell['hash']}` |"

@@ -1,0 +1,104 @@
+"""A one-step observation history: the agent's input is the observation, its change since the
+previous observation and the previous action.
+
+Why: engine failure turns an action into a no-op step by step, with a probability drawn per
+episode under a mixture, and one observation cannot show whether the last firing pushed. The
+change since the last step beside the action that was chosen can: a main-engine step that
+failed leaves vy falling by gravity alone (a change of -0.027 per step in observation units,
+against +0.016 on average when it fires: clean LunarLander-v3, random actions, seed 3, 3000
+steps in flight). The change is scaled by DELTA_SCALE so it reaches the network at about the
+observation's own scale. At an episode's first step there is no previous step: the change
+and the action are zeros.
+
+`ObservationHistory` keeps one sub-env's previous observation and action per row, in numpy;
+training (train/dqn_trainer.py), the demonstrations and the greedy agent (dqn_agent.py) all
+advance it the same way: `features` before acting, `advance` after the env step.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from jaxlander.lander import N_ACTIONS, OBS_DIM
+
+HISTORY_DIM = 2 * OBS_DIM + N_ACTIONS  # observation, scaled change, one-hot previous action
+DELTA_SCALE = 10.0  # per-step changes are ~0.01-0.05; x10 brings them near the inputs' scale
+
+
+def input_dim(history: bool) -> int:
+    """The network's input width with or without the history features."""
+    return HISTORY_DIM if history else OBS_DIM
+
+
+class ObservationHistory:
+    """Per sub-env: the previous observation and action, and whether the episode has one."""
+
+    def __init__(self, num_envs: int):
+        self.prev_obs = np.zeros((num_envs, OBS_DIM), np.float32)
+        self.prev_action = np.zeros(num_envs, np.int32)
+        self.started = np.zeros(num_envs, bool)
+
+    @property
+    def num_envs(self) -> int:
+        return self.started.shape[0]
+
+    def reset(self, mask=None) -> None:
+        """Forget the sub-envs where mask is True (all when None): their next step is a first."""
+        if mask is None:
+            self.started[:] = False
+        else:
+            self.started &= ~np.asarray(mask, bool)
+
+    def features(self, obs) -> np.ndarray:
+        """(B, HISTORY_DIM) float32 inputs for observations `obs` (B, 8); the state unchanged."""
+        obs = np.asarray(obs, np.float32)
+        if obs.shape != self.prev_obs.shape:
+            raise ValueError(
+                f"observation history of {self.num_envs} sub-envs got observations of shape "
+                f"{obs.shape}, expected {self.prev_obs.shape}"
+            )
+        started = self.started[:, None]
+        delta = np.where(started, (obs - self.prev_obs) * DELTA_SCALE, 0.0)
+        action = np.where(started, np.eye(N_ACTIONS, dtype=np.float32)[self.prev_action], 0.0)
+        return np.concatenate([obs, delta, action], axis=1).astype(np.float32)
+
+    def record(self, obs, action) -> None:
+        """The step's observation and the action chosen on it become the previous ones."""
+        self.prev_obs = np.array(obs, np.float32)
+        self.prev_action = np.asarray(action, np.int32).reshape(-1).copy()
+        self.started[:] = True
+
+    def advance(self, obs, action, next_obs, reset_step) -> np.ndarray:
+        """After acting `action` on `obs` and the env step: record them, forget the sub-envs
+        that start a new episode (gymnasium's autoreset step), and give the features of
+        `next_obs`."""
+        self.record(obs, action)
+        self.reset(reset_step)
+        return self.features(next_obs)
+
+    def state(self) -> dict:
+        """The arrays a checkpoint keeps."""
+        return {"prev_obs": self.prev_obs, "prev_action": self.prev_action, "started": self.started}
+
+    def restore(self, arrays: dict) -> None:
+        self.prev_obs = np.array(arrays["prev_obs"], np.float32)
+        self.prev_action = np.array(arrays["prev_action"], np.int32)
+        self.started = np.array(arrays["started"], bool)
+
+
+class NoHistory:
+    """The plain observation: what a network without history features acts on."""
+
+    def reset(self, mask=None) -> None:
+        pass
+
+    def features(self, obs) -> np.ndarray:
+        return np.asarray(obs, np.float32)
+
+    def advance(self, obs, action, next_obs, reset_step) -> np.ndarray:
+        return self.features(next_obs)
+
+
+def make_history(history: bool, num_envs: int):
+    """An ObservationHistory of `num_envs` sub-envs, or NoHistory."""
+    return ObservationHistory(num_envs) if history else NoHistory()
