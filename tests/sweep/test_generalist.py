@@ -117,7 +117,7 @@ def test_what_lies_outside_an_attempt_is_read_from_its_train_cell(tmp_path):
         mixture = [{"noise": [0.0, 0.1], "failure": [0.0, failure]}]
         config = {"hidden": [128, 128], "total_steps": 1000, "gamma": 0.99}
         if extra:
-            config.update(demo_episodes=50, demo_share=0.25)
+            config.update(demo_episodes=50, demo_share=0.25, history=True)
         cell(
             name,
             {"env": {"mixture": mixture}, "config": config},
@@ -146,8 +146,9 @@ def test_what_lies_outside_an_attempt_is_read_from_its_train_cell(tmp_path):
     assert "| failure 0.3 | 100.0 [90.0, 110.0] | 100.0 [90.0, 110.0]+ |" in text
     assert "| generalist a | 128-128 | 1-step | 0.99 | observation | none | 1,000 |" in text
     assert (
-        "| generalist b | 128-128 | 1-step | 0.99 | observation | 50 controller episodes (12,345 "
-        "transitions, mean 187.1), 0.25 of each minibatch | 1,000 |"
+        "| generalist b | 128-128 | 1-step | 0.99 | observation, with its change since the last "
+        "step and the last action | 50 controller episodes (12,345 transitions, mean 187.1), 0.25 "
+        "of each minibatch | 1,000 |"
     ) in text
 
 
