@@ -207,3 +207,12 @@ def test_train_dqn_history_flag_saves_a_history_agent(tmp_path):
     assert json.loads((out / "config.json").read_text())["config"]["history"] is True
     agent = load_agent(out / "agents/dqn-16-16-seed0.npz")
     assert isinstance(agent, HistoryDQNAgent) and agent.act(obs_of(3)).shape == (3,)
+
+
+def test_bench_dqn_micro_times_the_history_step_beside_the_act_call():
+    from jaxlander.bench.dqn_solve import micro
+
+    small = {"hidden": (8, 8), "envs_per_seed": 2}
+    figures = micro(preset("fast", history=True, **small), repeats=2)
+    assert figures["history_step_2envs_us"] > 0 and figures["act_call_2envs_us"] > 0
+    assert "history_step_2envs_us" not in micro(preset("fast", **small), repeats=2)
