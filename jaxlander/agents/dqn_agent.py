@@ -12,7 +12,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from jaxlander.agents.history import ObservationHistory, input_dim
+from jaxlander.agents.history import ObservationHistory, check_change, input_dim
 from jaxlander.agents.qnetwork import QNetwork, check_hidden, flatten_params, unflatten_params
 
 
@@ -26,6 +26,7 @@ class DQNAgent:
 
     kind = "dqn"
     history = False
+    history_change = "all"
 
     def __init__(self, params, hidden, info: dict | None = None, *, dueling: bool = False):
         self.hidden = check_hidden(hidden)
@@ -36,7 +37,8 @@ class DQNAgent:
 
     def greedy(self, inputs: np.ndarray) -> np.ndarray:
         """(B,) int64 argmax actions for network inputs (B, input width)."""
-        inputs = np.asarray(inputs, dtype=np.float32).reshape(-1, input_dim(self.history))
+        width = input_dim(self.history, self.history_change)
+        inputs = np.asarray(inputs, dtype=np.float32).reshape(-1, width)
         return np.asarray(_greedy(self.net, self.params, inputs)).astype(np.int64)
 
     def act(self, obs: np.ndarray) -> np.ndarray:
@@ -49,11 +51,13 @@ class DQNAgent:
         return flatten_params(self.params)
 
     def meta(self) -> dict:
-        # "dueling" and "history" only when true: files saved before them read the same
+        # "dueling" and "history" only when true (and "history_change" when not "all"): files
+        # saved before them read the same
         return {
             "hidden": list(self.hidden),
             **({"dueling": True} if self.dueling else {}),
             **({"history": True} if self.history else {}),
+            **({"history_change": self.history_change} if self.history_change != "all" else {}),
             **self.info,
         }
 
@@ -64,8 +68,17 @@ class HistoryDQNAgent(DQNAgent):
 
     history = True
 
-    def __init__(self, params, hidden, info: dict | None = None, *, dueling: bool = False):
+    def __init__(
+        self,
+        params,
+        hidden,
+        info: dict | None = None,
+        *,
+        dueling: bool = False,
+        history_change: str = "all",
+    ):
         super().__init__(params, hidden, info, dueling=dueling)
+        self.history_change = check_change(history_change)
         self._memory: ObservationHistory | None = None  # sized at the first act
 
     def reset(self, mask=None) -> None:
@@ -77,19 +90,29 @@ class HistoryDQNAgent(DQNAgent):
     def act(self, obs: np.ndarray) -> np.ndarray:
         obs = np.asarray(obs, dtype=np.float32).reshape(-1, 8)
         if self._memory is None or self._memory.num_envs != obs.shape[0]:
-            self._memory = ObservationHistory(obs.shape[0])
+            self._memory = ObservationHistory(obs.shape[0], self.history_change)
         actions = self.greedy(self._memory.features(obs))
         self._memory.record(obs, actions)
         return actions
 
 
-def dqn_agent(params, hidden, info=None, *, dueling: bool = False, history: bool = False):
+def dqn_agent(
+    params,
+    hidden,
+    info=None,
+    *,
+    dueling: bool = False,
+    history: bool = False,
+    history_change: str = "all",
+):
     """The greedy agent of a network: a HistoryDQNAgent if it was trained on the history."""
-    cls = HistoryDQNAgent if history else DQNAgent
-    return cls(params, hidden, info, dueling=dueling)
+    if history:
+        return HistoryDQNAgent(params, hidden, info, dueling=dueling, history_change=history_change)
+    return DQNAgent(params, hidden, info, dueling=dueling)
 
 
-NETWORK_KEYS = ("hidden", "dueling", "history")  # a saved header's network entries; rest: info
+# a saved header's network entries; the rest is info
+NETWORK_KEYS = ("hidden", "dueling", "history", "history_change")
 
 
 def from_saved(arrays: dict, meta: dict) -> DQNAgent:
@@ -98,11 +121,12 @@ def from_saved(arrays: dict, meta: dict) -> DQNAgent:
     for name, value in flags.items():
         if not isinstance(value, bool):
             raise ValueError(f"the header's {name} must be true or false, got {value!r}")
+    change = check_change(meta.get("history_change", "all"))
     params = unflatten_params(
         {k: np.asarray(v) for k, v in arrays.items()},
         hidden,
         flags["dueling"],
-        input_dim(flags["history"]),
+        input_dim(flags["history"], change),
     )
     info = {k: v for k, v in meta.items() if k not in NETWORK_KEYS}
-    return dqn_agent(params, hidden, info=info, **flags)
+    return dqn_agent(params, hidden, info=info, history_change=change, **flags)

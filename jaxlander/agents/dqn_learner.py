@@ -19,7 +19,7 @@ import jax.numpy as jnp
 import optax
 
 from jaxlander.agents import replay
-from jaxlander.agents.history import input_dim
+from jaxlander.agents.history import check_change, input_dim
 from jaxlander.agents.qnetwork import QNetwork, check_hidden, init_params
 from jaxlander.lander import N_ACTIONS
 
@@ -56,6 +56,8 @@ class LearnerSpec:
     # the network's input: the observation, its change since the last step and the last
     # action (agents/history.py) instead of the observation alone; left out at False too
     history: bool = field(default=False, metadata={"omit_default": True})
+    # the observation columns whose change it holds (history.HISTORY_CHANGES); left out at "all"
+    history_change: str = field(default="all", metadata={"omit_default": True})
 
     def __post_init__(self):
         object.__setattr__(self, "hidden", check_hidden(self.hidden))
@@ -63,6 +65,12 @@ class LearnerSpec:
         for name in ("dueling", "history"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"{name} must be true or false, got {getattr(self, name)!r}")
+        check_change(self.history_change)
+        if self.history_change != "all" and not self.history:
+            raise ValueError(
+                f"history_change {self.history_change!r} needs history true (the change is one "
+                f"of the history features)"
+            )
         if self.loss not in LOSSES:
             raise ValueError(f"loss must be one of {LOSSES}, got {self.loss!r}")
         for name in ("batch_size", "grad_steps", "buffer_size", "n_step"):
@@ -104,7 +112,7 @@ class LearnerSpec:
     @property
     def obs_dim(self) -> int:
         """The width of the network's input (and of the replay's observations)."""
-        return input_dim(self.history)
+        return input_dim(self.history, self.history_change)
 
     @property
     def demo_rows(self) -> int:

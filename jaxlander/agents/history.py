@@ -8,7 +8,9 @@ failed leaves vy falling by gravity alone (a change of -0.027 per step in observ
 against +0.016 on average when it fires: clean LunarLander-v3, random actions, seed 3, 3000
 steps in flight). The change is scaled by DELTA_SCALE so it reaches the network at about the
 observation's own scale. At an episode's first step there is no previous step: the change
-and the action are zeros.
+and the action are zeros. Which observation columns the change covers is HISTORY_CHANGES'
+choice: "all" eight, or "velocities" (vx, vy and the angular velocity), the ones a firing
+engine moves; the change of an x observed with noise (sd up to 0.1, x10) is mostly noise.
 
 `ObservationHistory` keeps one sub-env's previous observation and action per row, in numpy;
 training (train/dqn_trainer.py), the demonstrations and the greedy agent (dqn_agent.py) all
@@ -23,17 +25,31 @@ from jaxlander.lander import N_ACTIONS, OBS_DIM
 
 HISTORY_DIM = 2 * OBS_DIM + N_ACTIONS  # observation, scaled change, one-hot previous action
 DELTA_SCALE = 10.0  # per-step changes are ~0.01-0.05; x10 brings them near the inputs' scale
+# the observation columns whose change the features hold
+HISTORY_CHANGES = {"all": tuple(range(OBS_DIM)), "velocities": (2, 3, 5)}
 
 
-def input_dim(history: bool) -> int:
+def check_change(change: str) -> str:
+    if change not in HISTORY_CHANGES:
+        raise ValueError(
+            f"history change must be one of {list(HISTORY_CHANGES)} (the observation columns "
+            f"whose change since the last step the network sees), got {change!r}"
+        )
+    return change
+
+
+def input_dim(history: bool, change: str = "all") -> int:
     """The network's input width with or without the history features."""
-    return HISTORY_DIM if history else OBS_DIM
+    if not history:
+        return OBS_DIM
+    return OBS_DIM + len(HISTORY_CHANGES[check_change(change)]) + N_ACTIONS
 
 
 class ObservationHistory:
     """Per sub-env: the previous observation and action, and whether the episode has one."""
 
-    def __init__(self, num_envs: int):
+    def __init__(self, num_envs: int, change: str = "all"):
+        self.columns = list(HISTORY_CHANGES[check_change(change)])
         self.prev_obs = np.zeros((num_envs, OBS_DIM), np.float32)
         self.prev_action = np.zeros(num_envs, np.int32)
         self.started = np.zeros(num_envs, bool)
@@ -50,7 +66,7 @@ class ObservationHistory:
             self.started &= ~np.asarray(mask, bool)
 
     def features(self, obs) -> np.ndarray:
-        """(B, HISTORY_DIM) float32 inputs for observations `obs` (B, 8); the state unchanged."""
+        """(B, input_dim) float32 inputs for observations `obs` (B, 8); the state unchanged."""
         obs = np.asarray(obs, np.float32)
         if obs.shape != self.prev_obs.shape:
             raise ValueError(
@@ -58,7 +74,8 @@ class ObservationHistory:
                 f"{obs.shape}, expected {self.prev_obs.shape}"
             )
         started = self.started[:, None]
-        delta = np.where(started, (obs - self.prev_obs) * DELTA_SCALE, 0.0)
+        change = (obs - self.prev_obs)[:, self.columns]
+        delta = np.where(started, change * DELTA_SCALE, 0.0)
         action = np.where(started, np.eye(N_ACTIONS, dtype=np.float32)[self.prev_action], 0.0)
         return np.concatenate([obs, delta, action], axis=1).astype(np.float32)
 
@@ -99,6 +116,7 @@ class NoHistory:
         return self.features(next_obs)
 
 
-def make_history(history: bool, num_envs: int):
-    """An ObservationHistory of `num_envs` sub-envs, or NoHistory."""
-    return ObservationHistory(num_envs) if history else NoHistory()
+def make_history(history: bool, num_envs: int, change: str = "all"):
+    """An ObservationHistory of `num_envs` sub-envs (the change of `change`'s columns), or
+    NoHistory."""
+    return ObservationHistory(num_envs, change) if history else NoHistory()

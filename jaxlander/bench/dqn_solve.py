@@ -111,7 +111,7 @@ def micro(config, repeats: int = 200) -> dict:
         timed(lambda: np.asarray(pop.act(params, obs, keys, eps)[0]), repeats * 5), 1
     )
     if config.history:
-        memory = ObservationHistory(envs)
+        memory = ObservationHistory(envs, config.history_change)
         raw = np.random.default_rng(0).normal(size=(envs, 8)).astype(np.float32)
         actions, reset_step = np.zeros(envs, np.int32), np.zeros(envs, bool)
         figures[f"history_step_{envs}envs_us"] = round(

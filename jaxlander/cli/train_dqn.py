@@ -34,7 +34,7 @@ SETTINGS_DEFAULTS = {
     "no_stop_on_solve": False,
     "n_step": None,
     "dueling": False,
-    "history": False,
+    "history": None,
     "demo_episodes": None,
     "demo_share": None,
     "eval_episodes": 100,
@@ -124,10 +124,15 @@ def add_parser(algos) -> None:
     )
     p.add_argument(
         "--history",
-        action="store_true",
+        nargs="?",
+        const="all",
+        choices=("all", "velocities"),
+        metavar="CHANGE",
         help="the network's input is the observation, its change since the last step and the "
-        "last action (agents/history.py), so it can tell whether the last firing pushed "
-        "(default: the observation alone, as every preset)",
+        "last action (agents/history.py), so it can tell whether the last firing pushed; "
+        "CHANGE: the change of 'all' eight observation columns (the default) or of the "
+        "'velocities' only (vx, vy, angular velocity). Default: the observation alone, as "
+        "every preset",
     )
     p.add_argument(
         "--demo-episodes",
@@ -169,8 +174,9 @@ def overrides(args) -> dict:
         o["n_step"] = args.n_step
     if args.dueling:
         o["dueling"] = True
-    if args.history:
+    if args.history is not None:
         o["history"] = True
+        o["history_change"] = args.history
     if args.demo_episodes is not None:
         o["demo_episodes"] = args.demo_episodes
         o["demo_share"] = DEFAULT_DEMO_SHARE

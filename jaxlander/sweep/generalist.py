@@ -211,7 +211,11 @@ def training(folder: Path, rows: list[dict], attempt: str) -> dict | None:
         return None
 
 
-HISTORY_NOTE = ", with its change since the last step and the last action"  # history inputs
+# what a history attempt acts on besides (agents/history.py), per history_change
+HISTORY_NOTES = {
+    "all": ", with its change since the last step and the last action",
+    "velocities": ", with its velocities' change since the last step and the last action",
+}
 
 
 def _acts_on(rows: list[dict], attempt: str) -> str:
@@ -259,7 +263,8 @@ def training_rows(folder: Path, rows: list[dict]) -> list[str]:
             f"| {attempt} | {'-'.join(map(str, config['hidden']))}"
             f"{', dueling' if config.get('dueling') else ''} | "
             f"{config.get('n_step', 1)}-step | {config['gamma']} | {_acts_on(rows, attempt)}"
-            f"{HISTORY_NOTE if config.get('history') else ''} | "
+            f"{HISTORY_NOTES[config.get('history_change', 'all')] if config.get('history') else ''}"
+            " | "
             f"{_demonstrations(cell)} | {config['total_steps']:,} | {episodes} | "
             f"{cell['train_wall_time_s']:.0f} | "
             f"{ConditionMixture.build(list(env['mixture'])).describe()} | `{cell['hash']}` |"

@@ -71,6 +71,7 @@ def collect_demonstrations(
     num_envs: int | None = None,
     forces: tuple[str, ...] = (),
     history: bool = False,
+    history_change: str = "all",
 ) -> tuple[replay.Batch, dict]:
     """(the transitions of `episodes` controller episodes under demonstration_options (with
     `forces`), as numpy arrays; a summary for the run's record). Autoreset steps are left out,
@@ -87,7 +88,7 @@ def collect_demonstrations(
         rollout = VecRollout(env, demonstration_env_seeds(num_envs))
         quota = episode_quotas(episodes, num_envs)
         ended = np.zeros(num_envs, dtype=np.int64)  # before each step: whose rows still count
-        memory = make_history(history, num_envs)
+        memory = make_history(history, num_envs, history_change)
         obs = rollout.obs.astype(np.float32)
         inputs = memory.features(obs)
         for actions, step in greedy_steps(HeuristicAgent(), rollout, quota):

@@ -152,7 +152,7 @@ def _start(config: DQNConfig, seeds, env_options: dict, options, *, progress, ba
         eval_options={**env_options, "backend": backend},  # the evaluations use the same backend
         checkpoints=LoopCheckpoints(run_dir, meta, rollout, seeds),
         start=start,
-        history=make_history(c.history, num_seeds * envs),
+        history=make_history(c.history, num_seeds * envs, c.history_change),
     )
     if c.demo_episodes:  # collected again on resume: the same seeds give the same episodes
         demos, run.demo_summary = collect_demonstrations(
@@ -161,6 +161,7 @@ def _start(config: DQNConfig, seeds, env_options: dict, options, *, progress, ba
             backend=backend,
             forces=c.demo_forces,
             history=c.history,
+            history_change=c.history_change,
         )
         run.demos = jax.tree.map(jnp.asarray, demos)
     return run, loop
@@ -239,7 +240,13 @@ def _evaluate_seed(run: DQNRun, loop: DQNLoop, g: int, *, env_steps: int, episod
     run.bar.evaluating(log.seed, env_steps, c.eval_episodes)
     index = len(log.evaluations)
     ev = evaluate(
-        dqn_agent(params, c.hidden, dueling=c.dueling, history=c.history),
+        dqn_agent(
+            params,
+            c.hidden,
+            dueling=c.dueling,
+            history=c.history,
+            history_change=c.history_change,
+        ),
         episodes=c.eval_episodes,
         seed=during_training_eval_seed(index),
         **run.eval_options,
@@ -343,7 +350,12 @@ def _seed_run(run: DQNRun, g: int, params) -> SeedRun:
         chosen, info = seed_slice(params, g), {"params_from": "end of training"}
     c = run.config
     agent = dqn_agent(
-        chosen, c.hidden, info={"seed": log.seed, **info}, dueling=c.dueling, history=c.history
+        chosen,
+        c.hidden,
+        info={"seed": log.seed, **info},
+        dueling=c.dueling,
+        history=c.history,
+        history_change=c.history_change,
     )
     episodes = _clip_episodes(run.rollout.episodes(g), log.stop_step)
     return SeedRun(

@@ -216,3 +216,37 @@ def test_bench_dqn_micro_times_the_history_step_beside_the_act_call():
     figures = micro(preset("fast", history=True, **small), repeats=2)
     assert figures["history_step_2envs_us"] > 0 and figures["act_call_2envs_us"] > 0
     assert "history_step_2envs_us" not in micro(preset("fast", **small), repeats=2)
+
+
+def test_the_velocities_change_holds_only_vx_vy_and_the_angular_velocity():
+    memory = ObservationHistory(2, "velocities")
+    first, second = obs_of(2, 0), obs_of(2, 1)
+    memory.record(first, [3, 1])
+    f = memory.features(second)
+    assert (
+        f.shape == (2, 8 + 3 + 4)
+        and LearnerSpec(history=True, history_change="velocities").obs_dim == 15
+    )
+    np.testing.assert_allclose(f[:, 8:11], (second - first)[:, [2, 3, 5]] * DELTA_SCALE, rtol=1e-6)
+    np.testing.assert_array_equal(f[:, 11:], np.eye(4)[[3, 1]])
+    with pytest.raises(ValueError, match=r"must be one of \['all', 'velocities'\].*got 'x'"):
+        ObservationHistory(2, "x")
+    with pytest.raises(ValueError, match="history_change 'velocities' needs history true"):
+        LearnerSpec(history_change="velocities")
+    assert "history_change" not in DQNConfig(history=True).to_dict()
+    assert (
+        DQNConfig(history=True, history_change="velocities").to_dict()["history_change"]
+        == "velocities"
+    )
+
+
+def test_a_saved_velocities_history_agent_keeps_its_layout(tmp_path):
+    params = init_params(QNetwork(hidden=(16, 16)), jax.random.key(0), 15)
+    agent = dqn_agent(params, (16, 16), history=True, history_change="velocities")
+    loaded = load_agent(save_agent_object(tmp_path / "v.npz", agent))
+    assert loaded.meta() == {"hidden": [16, 16], "history": True, "history_change": "velocities"}
+    obs = obs_of(3)
+    np.testing.assert_array_equal(agent.act(obs), loaded.act(obs))
+    np.testing.assert_array_equal(agent.act(obs * 2), loaded.act(obs * 2))
+    rows, _ = collect_demonstrations(1, {}, num_envs=1, history=True, history_change="velocities")
+    assert rows.obs.shape[1] == 15
