@@ -12,9 +12,13 @@ and the action are zeros. Which observation columns the change covers is HISTORY
 choice: "all" eight, or "velocities" (vx, vy and the angular velocity), the ones a firing
 engine moves; the change of an x observed with noise (sd up to 0.1, x10) is mostly noise.
 
-`ObservationHistory` keeps one sub-env's previous observation and action per row, in numpy;
-training (train/dqn_trainer.py), the demonstrations and the greedy agent (dqn_agent.py) all
-advance it the same way: `features` before acting, `advance` after the env step.
+Measured in `sweep robust` (results/robust/README.md): neither layout helped the generalist
+under engine failure, with or without the controller's demonstrations.
+
+`ObservationHistory` keeps one sub-env's previous observation and action per row, in numpy.
+Training (train/dqn_trainer.py) and the demonstrations call `features` before acting and
+`advance` after the env step; the greedy agent (dqn_agent.py) calls `features` and `record`,
+and the evaluation protocol its `reset` on the autoreset step: the same sequence.
 """
 
 from __future__ import annotations
@@ -23,7 +27,8 @@ import numpy as np
 
 from jaxlander.lander import N_ACTIONS, OBS_DIM
 
-HISTORY_DIM = 2 * OBS_DIM + N_ACTIONS  # observation, scaled change, one-hot previous action
+# the "all" layout's width: observation, scaled change of every column, one-hot last action
+HISTORY_DIM = 2 * OBS_DIM + N_ACTIONS
 DELTA_SCALE = 10.0  # per-step changes are ~0.01-0.05; x10 brings them near the inputs' scale
 # the observation columns whose change the features hold
 HISTORY_CHANGES = {"all": tuple(range(OBS_DIM)), "velocities": (2, 3, 5)}

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import sys
 
+from jaxlander.agents.history import HISTORY_CHANGES  # numpy only: no JAX at parse time
 from jaxlander.arguments import (
     float_range,
     parse_hidden,
@@ -126,7 +127,7 @@ def add_parser(algos) -> None:
         "--history",
         nargs="?",
         const="all",
-        choices=("all", "velocities"),
+        choices=tuple(HISTORY_CHANGES),
         metavar="CHANGE",
         help="the network's input is the observation, its change since the last step and the "
         "last action (agents/history.py), so it can tell whether the last firing pushed; "

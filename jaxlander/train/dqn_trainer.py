@@ -231,6 +231,18 @@ def _learn(run: DQNRun, loop: DQNLoop) -> DQNLoop:
     return loop
 
 
+def greedy_agent(c: DQNConfig, params, info: dict | None = None):
+    """The greedy agent of parameters of the config's network (its width, head and inputs)."""
+    return dqn_agent(
+        params,
+        c.hidden,
+        info,
+        dueling=c.dueling,
+        history=c.history,
+        history_change=c.history_change,
+    )
+
+
 def _evaluate_seed(run: DQNRun, loop: DQNLoop, g: int, *, env_steps: int, episodes: int):
     """A greedy evaluation of seed g's current parameters, kept in its log (best, solve)."""
     c, log = run.config, run.logs[g]
@@ -240,13 +252,7 @@ def _evaluate_seed(run: DQNRun, loop: DQNLoop, g: int, *, env_steps: int, episod
     run.bar.evaluating(log.seed, env_steps, c.eval_episodes)
     index = len(log.evaluations)
     ev = evaluate(
-        dqn_agent(
-            params,
-            c.hidden,
-            dueling=c.dueling,
-            history=c.history,
-            history_change=c.history_change,
-        ),
+        greedy_agent(c, params),
         episodes=c.eval_episodes,
         seed=during_training_eval_seed(index),
         **run.eval_options,
@@ -348,15 +354,7 @@ def _seed_run(run: DQNRun, g: int, params) -> SeedRun:
         info = {"params_from": "best evaluation during training", "evaluation": log.best.record}
     else:
         chosen, info = seed_slice(params, g), {"params_from": "end of training"}
-    c = run.config
-    agent = dqn_agent(
-        chosen,
-        c.hidden,
-        info={"seed": log.seed, **info},
-        dueling=c.dueling,
-        history=c.history,
-        history_change=c.history_change,
-    )
+    agent = greedy_agent(run.config, chosen, info={"seed": log.seed, **info})
     episodes = _clip_episodes(run.rollout.episodes(g), log.stop_step)
     return SeedRun(
         seed=log.seed, agent=agent, episodes=episodes, evaluations=tuple(log.evaluations)
