@@ -88,14 +88,8 @@ def test_a_dueling_learner_learns_the_two_step_probe():
 
 @pytest.mark.slow
 def test_train_dqn_dueling_saves_a_dueling_agent(tmp_path):
-    import json
+    from tiny_runs import train_tiny_dqn
 
-    from jaxlander.cli.main import main
-
-    out = tmp_path / "run"
-    args = ["train", "dqn", "--hidden", "16", "--total-steps", "200", "--envs-per-seed", "2"]
-    args += ["--eval-episodes", "2", "--no-progress", "--dueling", "--out", str(out)]
-    assert main(args) == 0
-    assert json.loads((out / "config.json").read_text())["config"]["dueling"] is True
-    agent = load_agent(out / "agents/dqn-16-16-seed0.npz")
+    config, agent = train_tiny_dqn(tmp_path / "run", "--dueling")
+    assert config["dueling"] is True
     assert agent.dueling and agent.act(np.zeros((3, 8), np.float32)).shape == (3,)

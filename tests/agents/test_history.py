@@ -196,16 +196,10 @@ def test_training_on_the_history_stores_features_and_saves_history_agents():
 
 @pytest.mark.slow
 def test_train_dqn_history_flag_saves_a_history_agent(tmp_path):
-    import json
+    from tiny_runs import train_tiny_dqn
 
-    from jaxlander.cli.main import main
-
-    out = tmp_path / "run"
-    args = ["train", "dqn", "--hidden", "16", "--total-steps", "200", "--envs-per-seed", "2"]
-    args += ["--eval-episodes", "2", "--no-progress", "--history", "--out", str(out)]
-    assert main(args) == 0
-    assert json.loads((out / "config.json").read_text())["config"]["history"] is True
-    agent = load_agent(out / "agents/dqn-16-16-seed0.npz")
+    config, agent = train_tiny_dqn(tmp_path / "run", "--history")
+    assert config["history"] is True
     assert isinstance(agent, HistoryDQNAgent) and agent.act(obs_of(3)).shape == (3,)
 
 
