@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 from jaxlander.sweep.cost_model import cost_figures
 from jaxlander.sweep.schema import (
     ALGORITHMS,
+    FIXED_AGENTS,
     KINDS,
     SECTIONS,
     AgentSettings,
@@ -31,7 +32,12 @@ from jaxlander.sweep.schema import (
 )
 
 HASH_VERSION = 1
-TOP_KEYS = {"kind": KINDS, "algorithm": ALGORITHMS, "label": "any string"}
+TOP_KEYS = {
+    "kind": KINDS,
+    "algorithm": ALGORITHMS,
+    "label": "any string",
+    "seeds": "an array of seeds",
+}
 
 
 @dataclass(frozen=True)
@@ -136,6 +142,8 @@ def cost_parts(
     if kind == "train":
         if algorithm == "dqn":
             units = dqn_step_units(config, f) * config.get("total_steps", 100_000)
+        elif algorithm in FIXED_AGENTS:
+            units = 0.0  # nothing to train: the cell is its evaluation
         else:
             units = units_of[f"{algorithm}_episode"] * config.get("episodes", 100) * f
             if algorithm == "sarsa":
@@ -185,10 +193,25 @@ def _check_top(top: dict) -> None:
             allowed = ", ".join(list(TOP_KEYS) + [f"{s}.*" for s in (*SECTIONS, *ALGORITHMS)])
             raise SettingsError(f"unknown key {key!r}; allowed: {allowed}")
         choices = TOP_KEYS[key]
+        if key == "seeds":
+            _check_seeds(value)
+            continue
         if not isinstance(value, str):
             raise SettingsError(f"{key} must be a string, got {value!r}")
         if isinstance(choices, tuple) and value not in choices:
             raise SettingsError(f"{key} must be one of {list(choices)}, got {value!r}")
+
+
+def _check_seeds(value) -> None:
+    ok = (
+        isinstance(value, (list, tuple))
+        and value
+        and all(isinstance(s, int) and not isinstance(s, bool) and s >= 0 for s in value)
+    )
+    if not ok or len(set(value)) != len(value):
+        raise SettingsError(
+            f"seeds must be a non-empty array of distinct integers >= 0, got {value!r}"
+        )
 
 
 def build_config(algorithm: str, values: dict):
@@ -249,11 +272,17 @@ def resolve_cell(flat: dict, seeds, point: dict | None = None) -> CellSpec:
     _check_sections(sections)
     kind = top.get("kind", "train")
     algorithm, config, options = _algorithm_config(top, sections)
+    if algorithm in FIXED_AGENTS and kind != "train":
+        raise SettingsError(
+            f"algorithm {algorithm!r} learns nothing and saves no agent: use kind = 'train' "
+            "(it is evaluated in env.*)"
+        )
     env = build_dataclass(EnvSettings, sections.get("env", {}), "env")
     evals = build_dataclass(EvalSettings, sections.get("eval", {}), "eval")
     agent = build_dataclass(AgentSettings, sections.get("agent", {}), "agent")
     trained_in = build_dataclass(EnvSettings, sections.get("trained_in", {}), "trained_in")
-    seeds = tuple(seeds)
+    # A row that names its seeds keeps them (a population chosen on others is reported on these)
+    seeds = tuple(top.get("seeds", seeds))
     settings = {
         "kind": kind,
         "algorithm": algorithm,

@@ -14,7 +14,7 @@ import time
 from pathlib import Path
 
 from jaxlander.io import atomic_write_text, json_text
-from jaxlander.sweep.schema import ALGORITHM_TRAINERS, POLICIES, EnvSettings
+from jaxlander.sweep.schema import ALGORITHM_TRAINERS, FIXED_AGENTS, POLICIES, EnvSettings
 
 CELL_FILE = "cell.json"
 
@@ -81,8 +81,24 @@ def read_progress(path) -> tuple[float, float, float] | None:
         return None  # not written yet, or gone with its finished cell
 
 
+def _fixed_agents(algorithm: str, seeds, env_options: dict):
+    """A train cell of an agent that learns nothing: one controller per seed, no episodes (its
+    greedy evaluation on each seed's held-out env seeds is the whole cell)."""
+    import numpy as np
+
+    from jaxlander.env.heuristic import HeuristicAgent
+    from jaxlander.env.rollout import Episodes
+    from jaxlander.train.result import SeedRun, TrainResult
+
+    none = Episodes(*(np.zeros(0, dt) for dt in ("i4", "i4", "f8", "i4", "?", "i8")))
+    runs = tuple(SeedRun(seed=s, agent=HeuristicAgent(), episodes=none) for s in seeds)
+    return TrainResult(algorithm, {}, env_options, runs, wall_time_s=0.0, env_steps=0)
+
+
 def train(algorithm: str, config, seeds, env_options: dict, options: dict, on_progress=None):
     spec = ALGORITHM_TRAINERS[algorithm]
+    if algorithm in FIXED_AGENTS:
+        return _fixed_agents(algorithm, seeds, env_options)
     if spec is None:
         from jaxlander.train.random_baseline import train_random
 
@@ -157,7 +173,8 @@ def _train_cell(payload: dict, start: float) -> tuple[dict, dict[str, bytes], di
     # returns.csv gets the condition columns under a mixture
     files = {"returns.csv": returns_csv(result).encode()}
     for seed, agent in agents.items():
-        files[f"agents/seed{seed}.npz"] = _agent_bytes(agent)
+        if payload["algorithm"] not in FIXED_AGENTS:  # a controller has nothing to save
+            files[f"agents/seed{seed}.npz"] = _agent_bytes(agent)
     fields = dict(
         train_wall_time_s=result.wall_time_s,
         env_steps=result.env_steps,

@@ -16,7 +16,9 @@ from dataclasses import dataclass, field
 from numbers import Real
 
 KINDS = ("train", "evaluate")
-ALGORITHMS = ("sarsa", "dqn", "random")
+ALGORITHMS = ("sarsa", "dqn", "random", "heuristic")
+# Agents that learn nothing: their train cell plays no training episodes and saves no agent file.
+FIXED_AGENTS = ("heuristic",)
 
 
 def _sarsa_config():
@@ -74,10 +76,20 @@ def _filter_policy():
 # The registries: each entry is a function that imports its object when a cell first needs it
 # (so reading a sweep file does not import JAX): call the entry to get the object.
 # Each section's config class:
-ALGORITHM_CONFIGS = {"sarsa": _sarsa_config, "dqn": _dqn_config, "random": _random_config}
+ALGORITHM_CONFIGS = {
+    "sarsa": _sarsa_config,
+    "dqn": _dqn_config,
+    "random": _random_config,
+    "heuristic": lambda: HeuristicConfig,
+}
 # The trainers; their keyword-only options (envs_per_seed, ...) are settable in the same
 # section as the config fields (sarsa.envs_per_seed = 8), except the ones listed here.
-ALGORITHM_TRAINERS = {"sarsa": _sarsa_trainer, "dqn": _dqn_trainer, "random": None}
+ALGORITHM_TRAINERS = {
+    "sarsa": _sarsa_trainer,
+    "dqn": _dqn_trainer,
+    "random": None,
+    "heuristic": None,
+}
 # The named base configs a section's `preset` key picks from.
 ALGORITHM_PRESETS = {"dqn": _dqn_presets}
 NOT_TRAINER_OPTIONS = ("progress", "bench_steps", "on_progress")
@@ -189,6 +201,11 @@ class RandomConfig:
             raise ValueError(
                 f"episodes and num_envs must be >= 1, got {self.episodes}, {self.num_envs}"
             )
+
+
+@dataclass(frozen=True, kw_only=True)
+class HeuristicConfig:
+    """gymnasium's hand-written controller (env/heuristic.py): a reference row with no settings."""
 
 
 SECTIONS = {
