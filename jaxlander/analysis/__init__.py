@@ -7,7 +7,6 @@
   colors           one colour per hue (the 10-colour cycle, tab20 past ten)
   seed_curves      training curves with one thin line per seed, in panels, outliers named
   robustness_matrix  every saved agent under every condition: CSV + heatmap
-  heuristic_matrix   gymnasium's hand-written controller under the same conditions
   action_search    a clairvoyant search over action sequences: what a condition allows
   episode_gifs     headless GIFs of greedy episodes
   uncertainty/     the uncertainty study (belief agents, noise, failure, forces)

@@ -38,6 +38,7 @@ class CostFigures:
     force_regime_factor: dict[str, float]  # medium, large: their seconds over the regulars'
     sarsa_shared_at_16: float  # share of a 16-env Sarsa episode's cost its envs share
     sarsa_time_at_episodes: tuple[float, ...]  # time share after each twentieth of the episodes
+    unit_seconds: float  # seconds a cost unit takes on the reference machine, one cell per core
 
 
 def cost_model(path: Path = COST_MODEL) -> dict:
@@ -62,4 +63,5 @@ def cost_figures(path: Path = COST_MODEL) -> CostFigures:
         },
         sarsa_shared_at_16=measured["sarsa_shared_at_16"],
         sarsa_time_at_episodes=tuple(measured["sarsa_time_at_episodes"]),
+        unit_seconds=calibration["unit_seconds"],
     )

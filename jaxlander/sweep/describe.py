@@ -2,7 +2,8 @@
 
 Its description, the grid (each axis and its values, with the --quick replacements), the
 budgets ([base] and the [quick] overrides), the figures it draws and where its results go.
-Nothing is resolved or imported beyond the TOML file, so this is as fast as --help.
+Nothing is resolved or imported beyond the TOML file, so this is as fast as --help; `paper
+--help` alone resolves every cell, for what the whole run costs by the cost model.
 """
 
 from __future__ import annotations
@@ -114,6 +115,22 @@ def sweep_help(name: str) -> str:
     return "\n".join(lines)
 
 
+def paper_cost() -> tuple[int, float]:
+    """(cells, hours on one core) of a fresh `sweep paper` by the cost model: every cell and
+    every train cell an evaluate cell reads, each hash once, over the default seeds."""
+    from jaxlander.sweep.cost_model import cost_figures
+    from jaxlander.sweep.driver import SweepOptions
+
+    cells = {}
+    for path in paper_paths():
+        for cell in load_sweep(path).cells(SweepOptions().seeds):
+            cells[cell.hash] = cell
+            if cell.source is not None:
+                cells.setdefault(cell.source.hash, cell.source)
+    units = sum(c.cost for c in cells.values())
+    return len(cells), units * cost_figures().unit_seconds / 3600
+
+
 def paper_help() -> str:
     lines = [
         f"usage: {PROG} paper [--seeds S] [--quick] [--out DIR] [--workers N] [options]",
@@ -134,9 +151,14 @@ def paper_help() -> str:
             f"  {name:<15} {counts[False]:>3} cells (--quick: {counts[True]:>2})  "
             f"{SWEEP_HELP[name]}"
         )
+    n_cells, hours = paper_cost()
     lines += [
         f"  {'':<15} {total[False]:>3} cells in all (--quick: {total[True]}); shared cells run "
         f"once",
+        "",
+        f"A fresh run computes {n_cells} cells (each shared cell, and each train cell an "
+        f"evaluate cell reads, once): about {hours:.0f} hours on one core by the cost model "
+        "(sweeps/cost_model.json; machines differ up to 3x), half that on 2 workers.",
         "",
         f"Each sweep's grid and budgets: {PROG} NAME --help.",
         "",

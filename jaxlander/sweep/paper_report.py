@@ -113,38 +113,17 @@ paper: a
 
 def generalist_lines(robust: Sweep | None) -> list[str]:
     """The section on sweep robust (beyond the paper), when it ran."""
-    from jaxlander.sweep import generalist_seeds
-    from jaxlander.sweep.generalist import outside_of, section
+    from jaxlander.sweep.generalist import section
 
-    if robust is None:
+    body = section(robust.rows, robust.folder) if robust is not None else []
+    if not body:
         return []
-    outside = outside_of(robust.folder, robust.rows)  # read once: both parts judge with it
-    body = section(robust.rows, robust.folder, outside)
-    again = generalist_seeds.read_rows(robust.folder) if body else []
-    if again:
-        body = [
-            "**Read with the last part of this section**: every figure before it is on the "
-            'training seeds every attempt has; "Attempts trained again on other seeds" gives '
-            "an attempt's scores on each further seed set, and judges the targets again on all "
-            "of its seeds pooled.",
-            "",
-            *body,
-        ]
-        body += [
-            "",
-            "### Attempts trained again on other seeds",
-            *generalist_seeds.lines(robust.rows, again, outside),
-        ]
-    return (
-        [
-            "## Beyond the paper: one generalist DQN for every condition (sweep robust)",
-            "",
-            *body,
-            "",
-        ]
-        if body
-        else []
-    )
+    return [
+        "## Beyond the paper: one generalist DQN for every condition (sweep robust)",
+        "",
+        *body,
+        "",
+    ]
 
 
 def write_report(root, names=None, out: Path | None = None) -> Path:
@@ -296,6 +275,9 @@ def _evaluation_rule(evaluation: dict) -> str:
     return "earlier rule: eval seeds " + ", ".join(str(used[s]) for s in sorted(used))
 
 
+MATRIX_COLUMNS = 6  # conditions per table of the robustness matrix
+
+
 def robustness_table(root: Path) -> list[str]:
     """The robustness matrix (mean returns), when `python -m jaxlander robustness` wrote one."""
     path = root / "robustness" / "robustness.csv"
@@ -306,14 +288,17 @@ def robustness_table(root: Path) -> list[str]:
     agents = list(dict.fromkeys(c["agent"] for c in cells))
     conditions = list(dict.fromkeys(c["condition"] for c in cells))
     means = {(c["agent"], c["condition"]): float(c["mean"]) for c in cells}
-    lines = ["| agent | " + " | ".join(conditions) + " |", "|---|" + "---|" * len(conditions)]
-    for a in agents:
-        lines.append(
+    lines = [robustness_note(cells)]
+    for start in range(0, len(conditions), MATRIX_COLUMNS):  # a reader's table stays narrow
+        part = conditions[start : start + MATRIX_COLUMNS]
+        lines += ["", "| agent | " + " | ".join(part) + " |", "|---|" + "---|" * len(part)]
+        lines += [
             f"| {a} | "
-            + " | ".join(f"{means[(a, c)]:.1f}" if (a, c) in means else "" for c in conditions)
+            + " | ".join(f"{means[(a, c)]:.1f}" if (a, c) in means else "" for c in part)
             + " |"
-        )
-    return [robustness_note(cells), "", *lines]
+            for a in agents
+        ]
+    return lines
 
 
 def robustness_note(cells: list[dict]) -> str:

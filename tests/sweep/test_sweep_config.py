@@ -44,7 +44,35 @@ def test_unknown_key_names_file_key_and_allowed(tmp_path):
         "failure",
         "force",
     )
-    bad(tmp_path, '[base]\nalgorithm = "random"\nseeds = 3\n', "seeds", "kind, algorithm, label")
+    bad(
+        tmp_path,
+        '[base]\nalgorithm = "random"\nseed = 3\n',
+        "seed",
+        "kind, algorithm, label, seeds",
+    )
+    bad(tmp_path, '[base]\nalgorithm = "random"\nseeds = 3\n', "seeds must be", "got 3")
+    bad(tmp_path, '[base]\nalgorithm = "random"\nseeds = [1, 1]\n', "distinct", "[1, 1]")
+
+
+def test_a_row_that_names_its_seeds_keeps_them_and_its_source_shares_them(tmp_path):
+    text = (
+        '[base]\nalgorithm = "random"\nrandom.episodes = 2\n[grid]\nvariant = [\n'
+        '  { label = "mine", seeds = [3, 4], kind = "evaluate", trained_in.noise = 0.1 },\n'
+        '  { label = "default" },\n]\n'
+    )
+    mine, default = load_sweep(write(tmp_path, text, "s.toml")).cells((0, 1))
+    assert mine.seeds == (3, 4) and mine.source.seeds == (3, 4)
+    assert default.seeds == (0, 1)
+    plain = load_sweep(write(tmp_path, text.replace("seeds = [3, 4], ", ""), "p.toml"))
+    assert plain.cells((3, 4))[0].hash == mine.hash  # the same cell as --seeds 3,4 gives
+    assert plain.cells((0, 1))[0].hash != mine.hash
+
+
+def test_a_controller_is_a_train_cell_only(tmp_path):
+    text = '[base]\nalgorithm = "heuristic"\nkind = "evaluate"\n'
+    bad(tmp_path, text, "algorithm 'heuristic' learns nothing", "kind = 'train'")
+    (cell,) = load_sweep(write(tmp_path, '[base]\nalgorithm = "heuristic"\n', "h.toml")).cells((5,))
+    assert cell.kind == "train" and cell.settings["config"] == {} and cell.eval_cost > cell.cost / 2
 
 
 def test_wrong_types_and_bad_values_rejected(tmp_path):
