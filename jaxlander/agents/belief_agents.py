@@ -23,7 +23,7 @@ import numpy as np
 
 from jaxlander.agents.belief import check_method, make_qmdp
 from jaxlander.agents.discretize import Scheme
-from jaxlander.agents.dqn_agent import DQNAgent, HistoryDQNAgent
+from jaxlander.agents.dqn_agent import DQNAgent
 from jaxlander.agents.dqn_agent import from_saved as dqn_from_saved
 from jaxlander.agents.filter import DEFAULT_PROCESS_VAR, KalmanFilter, check_params
 from jaxlander.agents.sarsa_agent import SarsaAgent, scheme_from_description
@@ -132,8 +132,6 @@ class DQNFilterAgent:
 
     def reset(self, mask=None) -> None:
         self.filter.reset(mask)
-        if isinstance(self.dqn, HistoryDQNAgent):  # its history is of the filtered x
-            self.dqn.reset(mask)
 
     def filtered_obs(self, obs: np.ndarray) -> np.ndarray:
         obs = np.array(obs, dtype=np.float32)

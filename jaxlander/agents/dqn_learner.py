@@ -19,9 +19,8 @@ import jax.numpy as jnp
 import optax
 
 from jaxlander.agents import replay
-from jaxlander.agents.history import check_change, input_dim
 from jaxlander.agents.qnetwork import QNetwork, check_hidden, init_params
-from jaxlander.lander import N_ACTIONS
+from jaxlander.lander import N_ACTIONS, OBS_DIM
 
 LOSSES = ("huber", "mse")
 
@@ -53,24 +52,12 @@ class LearnerSpec:
     # gradient steps over which that weight falls linearly to 0 (0 = it stays): imitation as a
     # start that TD learning takes over from; the demonstrations' rows stay in the minibatch
     demo_decay: int = field(default=0, metadata={"omit_default": True})
-    # the network's input: the observation, its change since the last step and the last
-    # action (agents/history.py) instead of the observation alone; left out at False too
-    history: bool = field(default=False, metadata={"omit_default": True})
-    # the observation columns whose change it holds (history.HISTORY_CHANGES); left out at "all"
-    history_change: str = field(default="all", metadata={"omit_default": True})
 
     def __post_init__(self):
         object.__setattr__(self, "hidden", check_hidden(self.hidden))
         self._check_demo_settings()
-        for name in ("dueling", "history"):
-            if not isinstance(getattr(self, name), bool):
-                raise ValueError(f"{name} must be true or false, got {getattr(self, name)!r}")
-        check_change(self.history_change)
-        if self.history_change != "all" and not self.history:
-            raise ValueError(
-                f"history_change {self.history_change!r} needs history true (the change is one "
-                f"of the history features)"
-            )
+        if not isinstance(self.dueling, bool):
+            raise ValueError(f"dueling must be true or false, got {self.dueling!r}")
         if self.loss not in LOSSES:
             raise ValueError(f"loss must be one of {LOSSES}, got {self.loss!r}")
         for name in ("batch_size", "grad_steps", "buffer_size", "n_step"):
@@ -108,11 +95,6 @@ class LearnerSpec:
                 f"demo_share {self.demo_share!r} of a minibatch of {self.batch_size!r} gives "
                 f"{self.demo_rows} demonstration rows; it must give 1 to {self.batch_size - 1}"
             )
-
-    @property
-    def obs_dim(self) -> int:
-        """The width of the network's input (and of the replay's observations)."""
-        return input_dim(self.history, self.history_change)
 
     @property
     def demo_rows(self) -> int:
@@ -169,11 +151,11 @@ def _target_after(spec: LearnerSpec, steps, target_params, params):
     return jax.tree.map(lambda t, p: jnp.where(copy, p, t), target_params, params)
 
 
-def _check_chunk(batch: replay.Batch, valid, obs_dim: int) -> None:
+def _check_chunk(batch: replay.Batch, valid) -> None:
     """Shapes and dtypes of an update's chunk; checked while tracing (one seed's shapes under
     vmap), so free per call."""
     n = valid.shape[0]
-    chex.assert_shape([batch.obs, batch.next_obs], (n, obs_dim))
+    chex.assert_shape([batch.obs, batch.next_obs], (n, OBS_DIM))
     chex.assert_shape([batch.action, batch.reward, batch.terminated], (n,))
     chex.assert_type([batch.obs, batch.reward], jnp.float32)
     if batch.discount is not None:
@@ -231,12 +213,12 @@ def make_learner(spec: LearnerSpec) -> Learner:
 
     def init(key: jax.Array) -> DQNState:
         key, sub = jax.random.split(key)
-        params = init_params(net, sub, spec.obs_dim)
+        params = init_params(net, sub)
         return DQNState(
             params=params,
             target_params=params,
             opt_state=opt.init(params),
-            replay=replay.init(spec.buffer_size, spec.obs_dim, discounts=spec.n_step > 1),
+            replay=replay.init(spec.buffer_size, discounts=spec.n_step > 1),
             key=key,
             grad_steps=jnp.zeros((), jnp.int32),
         )
@@ -277,7 +259,7 @@ def make_learner(spec: LearnerSpec) -> Learner:
         return state._replace(replay=replay.add(state.replay, batch, valid))
 
     def update(state: DQNState, batch: replay.Batch, valid, demos=None):
-        _check_chunk(batch, valid, spec.obs_dim)
+        _check_chunk(batch, valid)
         if (demos is None) != (spec.demo_share == 0):
             raise ValueError(
                 f"demo_share {spec.demo_share!r} needs demonstrations handed to the update "

@@ -54,8 +54,8 @@ def check_hidden(hidden) -> tuple[int, ...]:
     return sizes
 
 
-def init_params(network: QNetwork, key: jax.Array, obs_dim: int = OBS_DIM):
-    return network.init(key, jnp.zeros((1, obs_dim), jnp.float32))
+def init_params(network: QNetwork, key: jax.Array):
+    return network.init(key, jnp.zeros((1, OBS_DIM), jnp.float32))
 
 
 def flatten_params(params) -> dict[str, np.ndarray]:
@@ -67,13 +67,11 @@ def flatten_params(params) -> dict[str, np.ndarray]:
     return flat
 
 
-def unflatten_params(
-    flat: dict[str, np.ndarray], hidden, dueling: bool = False, obs_dim: int = OBS_DIM
-) -> dict:
-    """The inverse of flatten_params for a network with these hidden sizes (and heads) on
-    inputs of width obs_dim; checks names and shapes."""
+def unflatten_params(flat: dict[str, np.ndarray], hidden, dueling: bool = False) -> dict:
+    """The inverse of flatten_params for a network with these hidden sizes (and heads); checks
+    names and shapes."""
     net = QNetwork(hidden=tuple(hidden), dueling=dueling)
-    template = jax.eval_shape(lambda key: init_params(net, key, obs_dim), jax.random.key(0))
+    template = jax.eval_shape(lambda key: init_params(net, key), jax.random.key(0))
     expected = flatten_params_shapes(template)
     if set(flat) != set(expected):
         raise ValueError(

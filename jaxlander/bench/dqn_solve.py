@@ -2,8 +2,7 @@
 
 Each seed trains alone (a population of one, so its wall-clock is its own) until its first
 greedy 100-episode evaluation scores >= 200, with evaluation time counted. One line per
-seed; `--micro` adds the cost of one act call, one update call and one gradient step (and,
-with `--set history=true`, one step of the observation history beside them).
+seed; `--micro` adds the cost of one act call, one update call and one gradient step.
 """
 
 from __future__ import annotations
@@ -63,14 +62,11 @@ def parse_overrides(items, base) -> dict:
 
 
 def micro(config, repeats: int = 200) -> dict:
-    """us per act call (the seed's envs), per update call with 1 and K gradient steps; with
-    the observation history (config.history), also per history step (`advance`: the features
-    of the next observations, on the host), the Python cost it adds to every vector step."""
+    """us per act call (the seed's envs), per update call with 1 and K gradient steps."""
     import jax
 
     from jaxlander.agents import replay
     from jaxlander.agents.dqn_learner import make_population
-    from jaxlander.agents.history import ObservationHistory
 
     def timed(fn, n):
         fn()
@@ -86,10 +82,10 @@ def micro(config, repeats: int = 200) -> dict:
         state = [pop.init(jax.random.split(jax.random.key(0), 1))]
         n = config.envs_per_seed * config.train_every
         batch = replay.Batch(
-            np.zeros((1, n, config.obs_dim), np.float32),
+            np.zeros((1, n, 8), np.float32),
             np.zeros((1, n), np.int32),
             np.zeros((1, n), np.float32),
-            np.zeros((1, n, config.obs_dim), np.float32),
+            np.zeros((1, n, 8), np.float32),
             np.zeros((1, n), bool),
         )
         valid = np.ones((1, n), bool)
@@ -105,18 +101,11 @@ def micro(config, repeats: int = 200) -> dict:
     params = jax.tree.map(np.array, state[0].params)
     keys = jax.random.split(jax.random.key(1), 1)
     envs = config.envs_per_seed
-    obs = np.zeros((1, envs, config.obs_dim), np.float32)
+    obs = np.zeros((1, envs, 8), np.float32)
     eps = np.full(1, 0.1, np.float32)
     figures[f"act_call_{envs}envs_us"] = round(
         timed(lambda: np.asarray(pop.act(params, obs, keys, eps)[0]), repeats * 5), 1
     )
-    if config.history:
-        memory = ObservationHistory(envs, config.history_change)
-        raw = np.random.default_rng(0).normal(size=(envs, 8)).astype(np.float32)
-        actions, reset_step = np.zeros(envs, np.int32), np.zeros(envs, bool)
-        figures[f"history_step_{envs}envs_us"] = round(
-            timed(lambda: memory.advance(raw, actions, raw, reset_step), repeats * 5), 1
-        )
     return figures
 
 

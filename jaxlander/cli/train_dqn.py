@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import sys
 
-from jaxlander.agents.history import HISTORY_CHANGES  # numpy only: no JAX at parse time
 from jaxlander.arguments import (
     float_range,
     parse_hidden,
@@ -35,7 +34,6 @@ SETTINGS_DEFAULTS = {
     "no_stop_on_solve": False,
     "n_step": None,
     "dueling": False,
-    "history": None,
     "demo_episodes": None,
     "demo_share": None,
     "eval_episodes": 100,
@@ -124,18 +122,6 @@ def add_parser(algos) -> None:
         "advantage head, Q = V + A - mean(A) (default: one linear head, as every preset)",
     )
     p.add_argument(
-        "--history",
-        nargs="?",
-        const="all",
-        choices=tuple(HISTORY_CHANGES),
-        metavar="CHANGE",
-        help="the network's input is the observation, its change since the last step and the "
-        "last action (agents/history.py), so it can tell whether the last firing pushed; "
-        "CHANGE: the change of 'all' eight observation columns (the default) or of the "
-        "'velocities' only (vx, vy, angular velocity). Default: the observation alone, as "
-        "every preset",
-    )
-    p.add_argument(
         "--demo-episodes",
         type=positive_int,
         metavar="N",
@@ -175,9 +161,6 @@ def overrides(args) -> dict:
         o["n_step"] = args.n_step
     if args.dueling:
         o["dueling"] = True
-    if args.history is not None:
-        o["history"] = True
-        o["history_change"] = args.history
     if args.demo_episodes is not None:
         o["demo_episodes"] = args.demo_episodes
         o["demo_share"] = DEFAULT_DEMO_SHARE

@@ -18,7 +18,6 @@ from dataclasses import replace
 import numpy as np
 
 from jaxlander.agents import replay
-from jaxlander.agents.history import make_history
 from jaxlander.env.heuristic import HeuristicAgent
 from jaxlander.env.make import make_vec_env
 from jaxlander.env.mixture import ConditionMixture
@@ -70,14 +69,11 @@ def collect_demonstrations(
     backend="auto",
     num_envs: int | None = None,
     forces: tuple[str, ...] = (),
-    history: bool = False,
-    history_change: str = "all",
 ) -> tuple[replay.Batch, dict]:
     """(the transitions of `episodes` controller episodes under demonstration_options (with
     `forces`), as numpy arrays; a summary for the run's record). Autoreset steps are left out,
     and so is every step of a sub-env past its share of the episodes; a time-limit step
-    bootstraps, as in replay. With `history`, the observations are the history features of
-    the controller's own steps (agents/history.py), as a history network's replay holds."""
+    bootstraps, as in replay."""
     if not isinstance(episodes, int) or isinstance(episodes, bool) or episodes < 1:
         raise ValueError(f"demonstration episodes must be an int >= 1, got {episodes!r}")
     num_envs = min(episodes, num_envs or DEMONSTRATION_ENVS)
@@ -88,16 +84,13 @@ def collect_demonstrations(
         rollout = VecRollout(env, demonstration_env_seeds(num_envs))
         quota = episode_quotas(episodes, num_envs)
         ended = np.zeros(num_envs, dtype=np.int64)  # before each step: whose rows still count
-        memory = make_history(history, num_envs, history_change)
         obs = rollout.obs.astype(np.float32)
-        inputs = memory.features(obs)
         for actions, step in greedy_steps(HeuristicAgent(), rollout, quota):
             keep = ~step.reset_step & (ended < quota)
-            next_inputs = memory.advance(obs, actions, step.obs, step.reset_step)
-            columns = (inputs, actions, step.reward, next_inputs, step.terminated)
+            columns = (obs, actions, step.reward, step.obs, step.terminated)
             rows.append(tuple(np.asarray(v)[keep] for v in columns))
             ended += step.terminated | step.truncated
-            obs, inputs = step.obs.astype(np.float32), next_inputs
+            obs = step.obs.astype(np.float32)
     finally:
         env.close()
     dtypes = (np.float32, np.int32, np.float32, np.float32, bool)  # replay.Batch's, one-step

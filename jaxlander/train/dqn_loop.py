@@ -15,7 +15,6 @@ import numpy as np
 
 from jaxlander.agents import replay
 from jaxlander.agents.dqn_learner import DQNState, Metrics, Population
-from jaxlander.agents.history import ObservationHistory
 from jaxlander.env.rollout import VecRollout
 from jaxlander.lander import OBS_DIM
 from jaxlander.train.dqn_config import DQNConfig
@@ -37,24 +36,16 @@ class Stager:
     rows per sub-env and vector step, 1 for one-step transitions, n for n-step ones (from
     `windows`, most of them not valid)."""
 
-    def __init__(
-        self,
-        steps: int,
-        num_seeds: int,
-        envs: int,
-        windows: NStepWindows | None = None,
-        obs_dim: int = OBS_DIM,
-    ):
+    def __init__(self, steps: int, num_seeds: int, envs: int, windows: NStepWindows | None = None):
         self.steps, self.num_seeds, self.envs, self.windows = steps, num_seeds, envs, windows
-        self.obs_dim = obs_dim  # the network's input width (history features: wider)
         self.per_env = 1 if windows is None else windows.n
         self.filled = 0  # vector steps staged so far
         self._new()
 
     def _new(self):  # fresh arrays each chunk: an update in flight may still read the last ones
         m, n = self.steps, self.num_seeds * self.envs * self.per_env
-        self.obs = np.empty((m, n, self.obs_dim), np.float32)
-        self.next_obs = np.empty((m, n, self.obs_dim), np.float32)
+        self.obs = np.empty((m, n, OBS_DIM), np.float32)
+        self.next_obs = np.empty((m, n, OBS_DIM), np.float32)
         self.action = np.empty((m, n), np.int32)
         self.reward = np.empty((m, n), np.float32)
         self.terminated = np.empty((m, n), bool)
@@ -62,8 +53,7 @@ class Stager:
         self.valid = np.empty((m, n), bool)
 
     def put(self, obs, action, step) -> bool:
-        """Stage one vector step (`obs` and `step.obs` as the network's inputs); whether the
-        chunk is full."""
+        """Stage one vector step; whether the chunk is full."""
         t = self.filled
         if self.windows is None:
             self.obs[t], self.action[t], self.next_obs[t] = obs, action, step.obs
@@ -177,7 +167,6 @@ class DQNRun:
     start: float  # perf_counter at the start of the run (resumed: less the time before)
     demos: replay.Batch | None = None  # the demonstrations every update draws from, if any
     demo_summary: dict | None = None  # what they are (train/demonstrations.py), for the record
-    history: object = None  # each sub-env's observation history (agents/history.py), if any
 
     @property
     def backend(self) -> str:
@@ -224,8 +213,6 @@ def bundle(run: DQNRun, loop: DQNLoop) -> tuple[dict, dict]:
     }
     if windows is not None:
         meta["nstep_slot"] = slot
-    if isinstance(run.history, ObservationHistory):  # the last observation and action
-        tree["history"] = run.history.state()
     return tree, meta
 
 
@@ -242,15 +229,11 @@ def unbundle(run: DQNRun, fresh: DQNLoop) -> DQNLoop:
         tree["best"] = {str(g): one for g, saved in saved_logs if saved["best"] is not None}
         if run.stager.windows is not None:
             tree["nstep"] = run.stager.windows.state()[0]
-        if isinstance(run.history, ObservationHistory):
-            tree["history"] = run.history.state()
         return tree
 
     tree, meta = run.checkpoints.restore(template)
     if run.stager.windows is not None:
         run.stager.windows.restore(tree["nstep"], meta["nstep_slot"])
-    if isinstance(run.history, ObservationHistory):
-        run.history.restore(tree["history"])
     for g, (log, saved) in enumerate(zip(run.logs, meta["logs"])):
         best = tree["best"].get(str(g))
         log.restore(saved, None if best is None else host_copy(best))

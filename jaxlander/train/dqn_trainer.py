@@ -25,9 +25,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from jaxlander.agents.dqn_agent import dqn_agent
+from jaxlander.agents.dqn_agent import DQNAgent
 from jaxlander.agents.dqn_learner import make_population
-from jaxlander.agents.history import make_history
 from jaxlander.env.backends import BackendName
 from jaxlander.env.make import make_vec_env
 from jaxlander.env.options import EnvOptions
@@ -37,6 +36,7 @@ from jaxlander.env.seeding import (
     during_training_eval_seed,
     population_env_seeds,
 )
+from jaxlander.lander import OBS_DIM
 from jaxlander.train.demonstrations import collect_demonstrations
 from jaxlander.train.dqn_config import (  # noqa: F401 - re-exported: the config beside the loop
     EPSILON_SCHEDULES,
@@ -144,7 +144,7 @@ def _start(config: DQNConfig, seeds, env_options: dict, options, *, progress, ba
         pop=pop,
         env=env,
         rollout=rollout,
-        stager=Stager(c.train_every, num_seeds, envs, _windows(c, num_seeds * envs), c.obs_dim),
+        stager=Stager(c.train_every, num_seeds, envs, _windows(c, num_seeds * envs)),
         logs=[SeedLog(s) for s in seeds],
         done=np.zeros(num_seeds, bool),
         timer=Timer(),
@@ -152,7 +152,6 @@ def _start(config: DQNConfig, seeds, env_options: dict, options, *, progress, ba
         eval_options={**env_options, "backend": backend},  # the evaluations use the same backend
         checkpoints=LoopCheckpoints(run_dir, meta, rollout, seeds),
         start=start,
-        history=make_history(c.history, num_seeds * envs, c.history_change),
     )
     if c.demo_episodes:  # collected again on resume: the same seeds give the same episodes
         demos, run.demo_summary = collect_demonstrations(
@@ -160,8 +159,6 @@ def _start(config: DQNConfig, seeds, env_options: dict, options, *, progress, ba
             env_options,
             backend=backend,
             forces=c.demo_forces,
-            history=c.history,
-            history_change=c.history_change,
         )
         run.demos = jax.tree.map(jnp.asarray, demos)
     return run, loop
@@ -169,20 +166,18 @@ def _start(config: DQNConfig, seeds, env_options: dict, options, *, progress, ba
 
 def _windows(c: DQNConfig, num_envs: int) -> NStepWindows | None:
     """The n-step windows of every sub-env, or None for one-step transitions."""
-    return NStepWindows(c.n_step, c.gamma, num_envs, c.obs_dim) if c.n_step > 1 else None
+    return NStepWindows(c.n_step, c.gamma, num_envs) if c.n_step > 1 else None
 
 
 def _train(run: DQNRun, loop: DQNLoop, on_progress) -> DQNLoop:
     """Act, step and learn until every seed has stopped; the check points in between."""
     c, rollout, timer = run.config, run.rollout, run.timer
     obs = rollout.obs
-    inputs = run.history.features(obs)  # the network's inputs: obs, or its history features
     while not run.done.all():
         eps = epsilon(c, rollout.episodes_done, rollout.group_steps)
-        loop, actions, step = _act_and_step(run, loop, inputs, eps)
-        next_inputs = run.history.advance(obs, actions, step.obs, step.reset_step)
-        full = run.stager.put(inputs, actions, step._replace(obs=next_inputs))
-        obs, inputs = step.obs, next_inputs
+        loop, actions, step = _act_and_step(run, loop, obs, eps)
+        full = run.stager.put(obs, actions, step)
+        obs = step.obs
         if not full:
             continue
         loop = _learn(run, loop)
@@ -195,12 +190,11 @@ def _train(run: DQNRun, loop: DQNLoop, on_progress) -> DQNLoop:
     return loop
 
 
-def _act_and_step(run: DQNRun, loop: DQNLoop, inputs, eps):
-    """(loop, actions, the env step): every seed acts epsilon-greedily on the network's inputs
-    (N, obs_dim), the envs step."""
+def _act_and_step(run: DQNRun, loop: DQNLoop, obs, eps):
+    """(loop, actions, the env step): every seed acts epsilon-greedily, the envs step."""
     num_seeds, envs = len(run.seeds), run.config.envs_per_seed
     actions, act_keys = run.pop.act(
-        loop.actor, inputs.reshape(num_seeds, envs, run.config.obs_dim), loop.act_keys, eps
+        loop.actor, obs.reshape(num_seeds, envs, OBS_DIM), loop.act_keys, eps
     )
     actions = np.asarray(actions).reshape(-1)
     run.timer.lap("act")
@@ -231,16 +225,9 @@ def _learn(run: DQNRun, loop: DQNLoop) -> DQNLoop:
     return loop
 
 
-def greedy_agent(c: DQNConfig, params, info: dict | None = None):
-    """The greedy agent of parameters of the config's network (its width, head and inputs)."""
-    return dqn_agent(
-        params,
-        c.hidden,
-        info,
-        dueling=c.dueling,
-        history=c.history,
-        history_change=c.history_change,
-    )
+def greedy_agent(c: DQNConfig, params, info: dict | None = None) -> DQNAgent:
+    """The greedy agent of parameters of the config's network (its widths and head)."""
+    return DQNAgent(params, c.hidden, info, dueling=c.dueling)
 
 
 def _evaluate_seed(run: DQNRun, loop: DQNLoop, g: int, *, env_steps: int, episodes: int):

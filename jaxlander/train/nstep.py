@@ -22,13 +22,13 @@ class NStepWindows:
     """Per sub-env windows of the last n starts; `push` turns one vector step into the
     transitions that leave (n rows per sub-env, a `valid` mask marking the real ones)."""
 
-    def __init__(self, n: int, gamma: float, num_envs: int, obs_dim: int = OBS_DIM):
+    def __init__(self, n: int, gamma: float, num_envs: int):
         if not isinstance(n, int) or n < 2:
             raise ValueError(
                 f"NStepWindows needs n >= 2 (n = 1 stages env steps directly), got {n!r}"
             )
         self.n, self.gamma, self.num_envs = n, gamma, num_envs
-        self.obs = np.zeros((num_envs, n, obs_dim), np.float32)
+        self.obs = np.zeros((num_envs, n, OBS_DIM), np.float32)
         self.action = np.zeros((num_envs, n), np.int32)
         self.ret = np.zeros((num_envs, n), np.float64)  # discounted reward sum so far
         self.rewards = np.zeros((num_envs, n), np.int64)  # rewards summed so far (k)
