@@ -44,18 +44,9 @@ class LearnerSpec:
     n_step: int = field(default=1, metadata={"omit_default": True})
     # value and advantage heads on the last hidden layer (qnetwork.py); left out at False too
     dueling: bool = field(default=False, metadata={"omit_default": True})
-    # demonstrations: the share of each minibatch drawn from them (0 = none), and the margin
-    # and weight of the large-margin loss on those rows; left out at their defaults too
-    demo_share: float = field(default=0.0, metadata={"omit_default": True})
-    demo_margin: float = field(default=0.8, metadata={"omit_default": True})
-    demo_weight: float = field(default=1.0, metadata={"omit_default": True})
-    # gradient steps over which that weight falls linearly to 0 (0 = it stays): imitation as a
-    # start that TD learning takes over from; the demonstrations' rows stay in the minibatch
-    demo_decay: int = field(default=0, metadata={"omit_default": True})
 
     def __post_init__(self):
         object.__setattr__(self, "hidden", check_hidden(self.hidden))
-        self._check_demo_settings()
         if not isinstance(self.dueling, bool):
             raise ValueError(f"dueling must be true or false, got {self.dueling!r}")
         if self.loss not in LOSSES:
@@ -73,33 +64,6 @@ class LearnerSpec:
             raise ValueError(f"gamma must be in [0, 1], got {self.gamma!r}")
         if not self.lr > 0:
             raise ValueError(f"lr must be > 0, got {self.lr!r}")
-
-    def _check_demo_settings(self) -> None:
-        if not 0.0 <= self.demo_share < 1.0:
-            raise ValueError(f"demo_share must be in [0, 1), got {self.demo_share!r}")
-        for name in ("demo_margin", "demo_weight"):
-            if not getattr(self, name) >= 0:
-                raise ValueError(f"{name} must be >= 0, got {getattr(self, name)!r}")
-        if not isinstance(self.demo_decay, int) or self.demo_decay < 0:
-            raise ValueError(
-                f"demo_decay must be an int >= 0 (gradient steps; 0 = no decay), "
-                f"got {self.demo_decay!r}"
-            )
-        if self.demo_share > 0 and self.n_step != 1:
-            raise ValueError(
-                f"demonstrations are one-step transitions: demo_share > 0 needs n_step 1, "
-                f"got n_step {self.n_step!r}"
-            )
-        if self.demo_share > 0 and not 1 <= self.demo_rows < self.batch_size:
-            raise ValueError(
-                f"demo_share {self.demo_share!r} of a minibatch of {self.batch_size!r} gives "
-                f"{self.demo_rows} demonstration rows; it must give 1 to {self.batch_size - 1}"
-            )
-
-    @property
-    def demo_rows(self) -> int:
-        """Rows of each minibatch drawn from the demonstrations."""
-        return int(round(self.demo_share * self.batch_size))
 
 
 class DQNState(NamedTuple):
@@ -119,8 +83,7 @@ class Metrics(NamedTuple):
 class Learner(NamedTuple):
     init: Callable  # key -> DQNState
     act: Callable  # (params, obs (E, 8), key, epsilon ()) -> actions (E,) int32
-    # (state, Batch (n, ...), valid (n,)[, demonstrations Batch (D, ...)]) -> (state, Metrics)
-    update: Callable
+    update: Callable  # (state, Batch (n, ...), valid (n,)) -> (state, Metrics)
     store: Callable  # (state, Batch, valid) -> state (append only, before learning starts)
     td_target: Callable  # (params, target_params, Batch) -> (B,)
     grad_step: Callable  # (state, key) -> (state, Metrics): one minibatch step
@@ -176,35 +139,13 @@ def _td_target(net: QNetwork, spec: LearnerSpec, params, target_params, batch: r
     return jax.lax.stop_gradient(batch.reward + discount * not_done * next_v)
 
 
-def margin_loss(q, action, margin: float):
-    """DQfD's large-margin loss, mean over rows: max_a [Q(s, a) + margin * (a != a_E)] - Q(s,
-    a_E), zero once the demonstrated action a_E leads every other by the margin."""
-    q_demo = jnp.take_along_axis(q, action[:, None], axis=-1)[:, 0]
-    margins = margin * (1.0 - jax.nn.one_hot(action, q.shape[-1]))
-    return (jnp.max(q + margins, axis=-1) - q_demo).mean()
-
-
-def demo_weight_at(spec: LearnerSpec, steps):
-    """The margin loss's weight at gradient step `steps` (demo_decay: linear to 0)."""
-    if spec.demo_decay == 0:
-        return spec.demo_weight
-    return spec.demo_weight * jnp.maximum(0.0, 1.0 - steps / spec.demo_decay)
-
-
-def _loss(
-    net, spec: LearnerSpec, params, target_params, batch: replay.Batch, demo_rows: int, steps=0
-):
-    """(TD loss + the margin loss of the last `demo_rows` rows, (TD loss, mean Q(s, a)));
-    `steps`: the gradient steps taken so far (the margin loss's weight may decay)."""
+def _td_loss(net: QNetwork, spec: LearnerSpec, params, target_params, batch: replay.Batch):
+    """(mean loss, mean Q(s, a)) of a minibatch; differentiable in `params`."""
     q = net.apply(params, batch.obs)
     q_sa = jnp.take_along_axis(q, batch.action[:, None], axis=-1)[:, 0]
     err = q_sa - _td_target(net, spec, params, target_params, batch)
-    td = (optax.huber_loss(err, delta=1.0) if spec.loss == "huber" else jnp.square(err)).mean()
-    if not demo_rows:
-        return td, (td, q_sa.mean())
-    demo = slice(-demo_rows, None)
-    margin = margin_loss(q[demo], batch.action[demo], spec.demo_margin)
-    return td + demo_weight_at(spec, steps) * margin, (td, q_sa.mean())
+    loss = optax.huber_loss(err, delta=1.0) if spec.loss == "huber" else jnp.square(err)
+    return loss.mean(), q_sa.mean()
 
 
 def make_learner(spec: LearnerSpec) -> Learner:
@@ -227,21 +168,11 @@ def make_learner(spec: LearnerSpec) -> Learner:
         return epsilon_greedy(net.apply(params, obs), key, epsilon)
 
     td_target = functools.partial(_td_target, net, spec)
+    loss_fn = functools.partial(_td_loss, net, spec)
 
-    def minibatch(key, buffer: replay.ReplayState, demos: replay.Batch | None):
-        """(the minibatch, its demonstration rows): replay rows first, then demonstrations."""
-        if demos is None:  # the key used as before demonstrations existed: the same draws
-            return replay.sample(buffer, key, spec.batch_size), 0
-        k_replay, k_demo = jax.random.split(key)
-        rows = spec.demo_rows
-        ours = replay.sample(buffer, k_replay, spec.batch_size - rows)
-        theirs = replay.sample_rows(demos, k_demo, rows)
-        return jax.tree.map(lambda a, b: jnp.concatenate([a, b]), ours, theirs), rows
-
-    def sgd_step(state: DQNState, key, buffer, demos=None) -> tuple[DQNState, Metrics]:
-        batch, demo_rows = minibatch(key, buffer, demos)
-        loss_fn = functools.partial(_loss, net, spec, demo_rows=demo_rows, steps=state.grad_steps)
-        (_, (loss, q_mean)), grads = jax.value_and_grad(loss_fn, has_aux=True)(
+    def sgd_step(state: DQNState, key, buffer: replay.ReplayState) -> tuple[DQNState, Metrics]:
+        batch = replay.sample(buffer, key, spec.batch_size)
+        (loss, q_mean), grads = jax.value_and_grad(loss_fn, has_aux=True)(
             state.params, state.target_params, batch
         )
         updates, opt_state = opt.update(grads, state.opt_state, state.params)
@@ -258,20 +189,14 @@ def make_learner(spec: LearnerSpec) -> Learner:
     def store(state: DQNState, batch: replay.Batch, valid) -> DQNState:
         return state._replace(replay=replay.add(state.replay, batch, valid))
 
-    def update(state: DQNState, batch: replay.Batch, valid, demos=None):
+    def update(state: DQNState, batch: replay.Batch, valid) -> tuple[DQNState, Metrics]:
         _check_chunk(batch, valid)
-        if (demos is None) != (spec.demo_share == 0):
-            raise ValueError(
-                f"demo_share {spec.demo_share!r} needs demonstrations handed to the update "
-                f"(and demonstrations need demo_share > 0); got "
-                f"{'none' if demos is None else 'some'}"
-            )
         state = store(state, batch, valid)
         key, sub = jax.random.split(state.key)
         state = state._replace(key=key)
         buffer = state.replay  # read-only inside the scan: kept out of the loop carry
         carry, metrics = jax.lax.scan(
-            lambda c, k: sgd_step(c, k, buffer, demos),
+            lambda c, k: sgd_step(c, k, buffer),
             state._replace(replay=None),
             jax.random.split(sub, spec.grad_steps),
         )
@@ -287,9 +212,7 @@ class Population(NamedTuple):
 
     init: Callable  # keys (S,) -> DQNState
     act: Callable  # (params, obs (S, E, 8), keys (S,), eps (S,)) -> (actions (S, E), keys (S,))
-    # (state, Batch (S, n, ...), valid (S, n)[, demonstrations (D, ...), one set for all seeds])
-    # -> (state, Metrics); donates state
-    update: Callable
+    update: Callable  # (state, Batch (S, n, ...), valid (S, n)) -> (state, Metrics); donates state
     store: Callable  # (state, Batch, valid) -> state; donates state
 
 
@@ -302,12 +225,9 @@ def make_population(spec: LearnerSpec) -> Population:
         key, sub = jax.random.split(key)
         return learner.act(params, obs, sub, eps), key
 
-    def update(state, batch, valid, demos=None):  # one set of demonstrations for every seed
-        return jax.vmap(learner.update, in_axes=(0, 0, 0, None))(state, batch, valid, demos)
-
     return Population(
         init=jax.jit(jax.vmap(learner.init)),
         act=jax.jit(jax.vmap(act_with_key)),
-        update=jax.jit(update, donate_argnums=0),
+        update=jax.jit(jax.vmap(learner.update), donate_argnums=0),
         store=jax.jit(jax.vmap(learner.store), donate_argnums=0),
     )

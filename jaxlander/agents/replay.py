@@ -92,9 +92,3 @@ def sample(state: ReplayState, key: jax.Array, batch_size: int) -> Batch:
     """`batch_size` rows drawn uniformly with replacement from the filled part."""
     idx = jax.random.randint(key, (batch_size,), 0, jnp.maximum(state.size, 1))
     return jax.tree.map(lambda buf: buf[idx], state.data)
-
-
-def sample_rows(data: Batch, key: jax.Array, batch_size: int) -> Batch:
-    """`batch_size` rows drawn uniformly with replacement from a full set of transitions."""
-    idx = jax.random.randint(key, (batch_size,), 0, data.action.shape[0])
-    return jax.tree.map(lambda x: x[idx], data)

@@ -4,10 +4,7 @@ One population per capacity, otherwise the same learner (a preset's, the paper's
 batch 64, one gradient step per call, one env step per call); all are timed in interleaved
 rounds and the median round is reported, so the capacities compare within one run. One update
 call's cost should not depend on the capacity: `ring copies` counts whole-ring copies in the
-compiled update (the cause when it does). With --demos N every capacity is timed again with N
-demonstration rows (random, in one shared set) drawn for a quarter of each minibatch with the
-large-margin loss, as `dqn.demo_episodes` trains: the cost of learning from demonstrations, in
-the same rounds. --out writes bench.json with provenance.
+compiled update (the cause when it does). --out writes bench.json with provenance.
 """
 
 from __future__ import annotations
@@ -74,14 +71,6 @@ def _add_learner_args(p: argparse.ArgumentParser) -> None:
         default=1,
         help="population size: seeds vmapped together (default 1)",
     )
-    p.add_argument(
-        "--demos",
-        type=positive_int,
-        default=None,
-        metavar="N",
-        help="also time each capacity with N demonstration rows, a quarter of each minibatch "
-        "(default: without demonstrations only)",
-    )
 
 
 def _add_timing_args(p: argparse.ArgumentParser) -> None:
@@ -106,7 +95,6 @@ def settings(args) -> dict:
         "grad_steps": args.grad_steps or config.grad_steps,
         "chunk": args.chunk or config.envs_per_seed * config.train_every,
         "seeds": args.seeds,
-        "demos": args.demos or 0,
         "repeats": args.repeats,
         "rounds": args.rounds,
     }
@@ -118,10 +106,7 @@ def ring_copies(hlo_text: str, seeds: int, capacity: int) -> int:
     return len(re.findall(rf"= \w+\[{seeds},{capacity}[,\]][^ ]* copy\(", hlo_text))
 
 
-DEMO_SHARE = 0.25  # of each minibatch, with --demos
-
-
-def spec_for(s: dict, capacity: int, demos: int = 0):
+def spec_for(s: dict, capacity: int):
     from jaxlander.train.dqn_config import preset
 
     return replace(
@@ -130,26 +115,11 @@ def spec_for(s: dict, capacity: int, demos: int = 0):
         hidden=tuple(s["hidden"]),
         batch_size=s["batch_size"],
         grad_steps=s["grad_steps"],
-        demo_share=DEMO_SHARE if demos else 0.0,
-        demo_episodes=1 if demos else 0,  # the learner draws rows; how many episodes is moot
     ).learner_spec
 
 
-def _random_rows(rng, shape):
-    from jaxlander.agents import replay
-
-    return replay.Batch(
-        rng.normal(size=shape + (8,)).astype(np.float32),
-        rng.integers(0, 4, shape).astype(np.int32),
-        rng.normal(size=shape).astype(np.float32),
-        rng.normal(size=shape + (8,)).astype(np.float32),
-        rng.random(shape) < 0.1,
-    )
-
-
-def build(capacity: int, s: dict, start, demos: int = 0) -> dict:
-    """One population's compiled update and store (donating), its state and a chunk of rows;
-    with `demos`, the update draws from that many demonstration rows.
+def build(capacity: int, s: dict, start) -> dict:
+    """One population's compiled update and store (donating), its state and a chunk of rows.
 
     `start` is a population state (any capacity): its networks, with an empty ring of
     `capacity` (init compiles for many seconds; once is enough)."""
@@ -158,22 +128,25 @@ def build(capacity: int, s: dict, start, demos: int = 0) -> dict:
     from jaxlander.agents import replay
     from jaxlander.agents.dqn_learner import make_population
 
-    pop = make_population(spec_for(s, capacity, demos))
+    pop = make_population(spec_for(s, capacity))
     ring = jax.vmap(lambda _: replay.init(capacity))(np.arange(s["seeds"]))
     state = jax.tree.map(
         lambda x: x.copy(), start._replace(replay=ring)
     )  # own buffers: they are donated
     rng = np.random.default_rng(0)
     shape = (s["seeds"], s["chunk"])
-    batch = _random_rows(rng, shape)
+    batch = replay.Batch(
+        rng.normal(size=shape + (8,)).astype(np.float32),
+        rng.integers(0, 4, shape).astype(np.int32),
+        rng.normal(size=shape).astype(np.float32),
+        rng.normal(size=shape + (8,)).astype(np.float32),
+        rng.random(shape) < 0.1,
+    )
     valid = np.ones(shape, bool)
-    demo_rows = jax.tree.map(jax.numpy.asarray, _random_rows(rng, (demos,))) if demos else None
-    update = pop.update.lower(state, batch, valid, demo_rows).compile()
+    update = pop.update.lower(state, batch, valid).compile()
     store = pop.store.lower(state, batch, valid).compile()
     return {
         "capacity": capacity,
-        "demos": demos,
-        "demo_rows": demo_rows,
         "state": state,
         "batch": batch,
         "valid": valid,
@@ -190,9 +163,8 @@ def time_calls(c: dict, name: str, repeats: int) -> float:
     import jax
 
     def call(state):
-        if name == "update":
-            return c[name](state, c["batch"], c["valid"], c["demo_rows"])[0]
-        return c[name](state, c["batch"], c["valid"])
+        out = c[name](state, c["batch"], c["valid"])
+        return out[0] if name == "update" else out
 
     state = jax.block_until_ready(call(c["state"]))  # warm
     t = time.perf_counter()
@@ -214,7 +186,6 @@ def rows(configs: list[dict]) -> list[dict]:
     return [
         {
             "capacity": c["capacity"],
-            "demos": c["demos"],
             "update_us": round(statistics.median(c["update_us"]), 1),
             "store_us": round(statistics.median(c["store_us"]), 1),
             "ring_copies": c["ring_copies"],
@@ -228,12 +199,11 @@ def rows(configs: list[dict]) -> list[dict]:
 def table(rows: list[dict]) -> str:
     first = rows[0]["update_us"]
     lines = [
-        f"{'capacity':>9} {'demos':>7} {'us/update':>10} {'us/store':>9} {'x update':>9} "
-        f"{'ring copies':>11}"
+        f"{'capacity':>9} {'us/update':>10} {'us/store':>9} {'x update':>9} {'ring copies':>11}"
     ]
     lines += [
-        f"{r['capacity']:>9} {r.get('demos', 0):>7} {r['update_us']:>10.1f} "
-        f"{r['store_us']:>9.1f} {r['update_us'] / first:>9.2f} {r['ring_copies']:>11}"
+        f"{r['capacity']:>9} {r['update_us']:>10.1f} {r['store_us']:>9.1f} "
+        f"{r['update_us'] / first:>9.2f} {r['ring_copies']:>11}"
         for r in rows
     ]
     return "\n".join(lines)
@@ -249,16 +219,11 @@ def main(argv: list[str] | None = None) -> int:
     s = settings(args)
     t0 = time.perf_counter()
     start = make_population(spec_for(s, 1)).init(jax.random.split(jax.random.key(0), s["seeds"]))
-    configs = [
-        build(cap, s, start, demos)
-        for cap in args.capacities
-        for demos in ((0, s["demos"]) if s["demos"] else (0,))
-    ]
+    configs = [build(cap, s, start) for cap in args.capacities]
     print(
         f"{s['preset']} learner, hidden {s['hidden']}: batch {s['batch_size']}, "
         f"{s['grad_steps']} gradient step(s) and {s['chunk']} row(s) stored per call, "
-        f"{s['seeds']} seed(s); {args.rounds} rounds x {args.repeats} calls"
-        + (f"; each also with {s['demos']} demonstration rows" if s["demos"] else ""),
+        f"{s['seeds']} seed(s); {args.rounds} rounds x {args.repeats} calls",
         flush=True,
     )
     measure(configs, args.repeats, args.rounds)
@@ -266,7 +231,7 @@ def main(argv: list[str] | None = None) -> int:
     print(table(result))
     print(
         f"git {git_revision()}; median of {args.rounds} interleaved rounds; x update: against the "
-        "first row"
+        "first capacity"
     )
     if args.out:
         from jaxlander.io import atomic_write_json

@@ -9,7 +9,6 @@ from __future__ import annotations
 import sys
 
 from jaxlander.arguments import (
-    float_range,
     parse_hidden,
     positive_int,
 )
@@ -34,12 +33,8 @@ SETTINGS_DEFAULTS = {
     "no_stop_on_solve": False,
     "n_step": None,
     "dueling": False,
-    "demo_episodes": None,
-    "demo_share": None,
     "eval_episodes": 100,
 }
-
-DEFAULT_DEMO_SHARE = 0.25  # of each minibatch, once --demo-episodes is given
 
 SUMMARY = "DQN: a neural network with experience replay"  # its line in `train --help`
 
@@ -121,22 +116,6 @@ def add_parser(algos) -> None:
         help="a dueling Q-network: the last hidden layer feeds a state-value head and an "
         "advantage head, Q = V + A - mean(A) (default: one linear head, as every preset)",
     )
-    p.add_argument(
-        "--demo-episodes",
-        type=positive_int,
-        metavar="N",
-        help="learn also from N episodes of gymnasium's hand-written controller, played "
-        "before training under the training conditions with noise and engine failure off: "
-        "a share of every minibatch (--demo-share) comes from them, with DQfD's large-margin "
-        "loss toward the controller's action (default: none)",
-    )
-    p.add_argument(
-        "--demo-share",
-        type=float_range(0.0, 1.0, low_open=True, what="a share"),
-        metavar="F",
-        help=f"the share of each minibatch drawn from the demonstrations (default "
-        f"{DEFAULT_DEMO_SHARE} with --demo-episodes; needs it)",
-    )
     run_args.add_eval_episodes(p)
     p.add_argument(
         "--sync-dispatch",
@@ -161,11 +140,6 @@ def overrides(args) -> dict:
         o["n_step"] = args.n_step
     if args.dueling:
         o["dueling"] = True
-    if args.demo_episodes is not None:
-        o["demo_episodes"] = args.demo_episodes
-        o["demo_share"] = DEFAULT_DEMO_SHARE
-    if args.demo_share is not None:  # alone, DQNConfig refuses it and names both
-        o["demo_share"] = args.demo_share
     return o
 
 

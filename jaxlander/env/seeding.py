@@ -2,7 +2,6 @@
 
 Training seed s, sub-env j -> env seed s * 1000 + j (s < 10**6, j < 1000).
 Evaluation seed s, episode slot j -> 10**9 + s * 1000 + j, never reached by training.
-Demonstrations (train/demonstrations.py), sub-env j -> 5 * 10**8 + j: between the two.
 
 Which evaluation seed: the final evaluation of the agent trained with seed s plays evaluation
 seed s (`final_eval_seed`, the one rule of `train sarsa`, `train dqn` and the sweeps), so
@@ -17,7 +16,6 @@ from __future__ import annotations
 MAX_ENVS_PER_SEED = 1000
 EVAL_SEED_BASE = 10**9
 DURING_TRAINING_EVAL_SEED = 1000
-DEMONSTRATION_SEED_BASE = 5 * 10**8
 
 
 def _check(seed: int, num_envs: int) -> None:
@@ -52,9 +50,3 @@ def during_training_eval_seed(index: int) -> int:
 def population_env_seeds(seeds, envs_per_seed: int) -> list[int]:
     """Sub-env seeds of a population: seed-major, so sub-env g * E + j belongs to seeds[g]."""
     return [s for seed in seeds for s in training_env_seeds(seed, envs_per_seed)]
-
-
-def demonstration_env_seeds(num_envs: int) -> list[int]:
-    """Sub-env seeds of the demonstrations' episodes, disjoint from training's and evaluation's."""
-    _check(0, num_envs)
-    return [DEMONSTRATION_SEED_BASE + j for j in range(num_envs)]

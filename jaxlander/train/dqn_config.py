@@ -3,12 +3,11 @@ one) and the exploration schedules."""
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field, fields, replace
+from dataclasses import asdict, dataclass, fields, replace
 
 import numpy as np
 
 from jaxlander.agents.dqn_learner import LearnerSpec
-from jaxlander.env.mixture import FORCE_NAMES
 
 EPSILON_SCHEDULES = ("episode", "step", "linear")
 
@@ -43,12 +42,6 @@ class DQNConfig(LearnerSpec):
     solve_score: float = 200.0  # an evaluation mean at least this solves the seed
     stop_on_solve: bool = True  # a seed stops (and keeps those parameters) once solved
     overlap: bool = True  # act with the previous update's parameters (update runs meanwhile)
-    # gymnasium's controller's episodes collected before training, for demo_share of every
-    # minibatch (train/demonstrations.py); 0 = none, left out of the dict at 0
-    demo_episodes: int = field(default=0, metadata={"omit_default": True})
-    # the force regimes the demonstrations play, drawn from the training conditions that have
-    # them (train/demonstrations.py); () = every training condition. Left out at ()
-    demo_forces: tuple[str, ...] = field(default=(), metadata={"omit_default": True})
 
     def __post_init__(self):
         if self.epsilon_schedule not in EPSILON_SCHEDULES:
@@ -60,7 +53,7 @@ class DQNConfig(LearnerSpec):
             v = getattr(self, name)
             if not isinstance(v, int) or v < 1:
                 raise ValueError(f"{name} must be an int >= 1, got {v!r}")
-        for name in ("learning_starts", "eval_episodes", "eval_gap", "demo_episodes"):
+        for name in ("learning_starts", "eval_episodes", "eval_gap"):
             v = getattr(self, name)
             if not isinstance(v, int) or v < 0:
                 raise ValueError(f"{name} must be an int >= 0, got {v!r}")
@@ -68,24 +61,6 @@ class DQNConfig(LearnerSpec):
             raise ValueError(
                 f"need 0 <= epsilon_end <= epsilon_start <= 1, got {self.epsilon_end}, "
                 f"{self.epsilon_start}"
-            )
-        object.__setattr__(self, "demo_forces", tuple(self.demo_forces))
-        unknown = [f for f in self.demo_forces if f not in FORCE_NAMES]
-        if unknown:
-            raise ValueError(
-                f"demo_forces: {unknown[0]!r} is not a force regime; allowed: "
-                f"{', '.join(FORCE_NAMES)}"
-            )
-        if self.demo_forces and not self.demo_episodes:
-            raise ValueError(
-                f"demo_forces {list(self.demo_forces)} needs demo_episodes > 0 (the controller's "
-                f"episodes to play under them)"
-            )
-        if (self.demo_episodes > 0) != (self.demo_share > 0):
-            raise ValueError(
-                f"demonstrations need both demo_episodes > 0 (the controller's episodes) and "
-                f"demo_share > 0 (their share of each minibatch); got demo_episodes "
-                f"{self.demo_episodes!r}, demo_share {self.demo_share!r}"
             )
         super().__post_init__()  # the learner's fields
 
@@ -102,8 +77,6 @@ class DQNConfig(LearnerSpec):
         for f in fields(self):
             if f.metadata.get("omit_default") and d[f.name] == f.default:
                 del d[f.name]
-        if "demo_forces" in d:
-            d["demo_forces"] = list(d["demo_forces"])
         return d
 
 

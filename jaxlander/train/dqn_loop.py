@@ -165,8 +165,6 @@ class DQNRun:
     eval_options: dict  # the env options of the evaluations (the training backend included)
     checkpoints: LoopCheckpoints
     start: float  # perf_counter at the start of the run (resumed: less the time before)
-    demos: replay.Batch | None = None  # the demonstrations every update draws from, if any
-    demo_summary: dict | None = None  # what they are (train/demonstrations.py), for the record
 
     @property
     def backend(self) -> str:

@@ -22,7 +22,6 @@ from __future__ import annotations
 import time
 
 import jax
-import jax.numpy as jnp
 import numpy as np
 
 from jaxlander.agents.dqn_agent import DQNAgent
@@ -37,7 +36,6 @@ from jaxlander.env.seeding import (
     population_env_seeds,
 )
 from jaxlander.lander import OBS_DIM
-from jaxlander.train.demonstrations import collect_demonstrations
 from jaxlander.train.dqn_config import (  # noqa: F401 - re-exported: the config beside the loop
     EPSILON_SCHEDULES,
     PRESETS,
@@ -153,14 +151,6 @@ def _start(config: DQNConfig, seeds, env_options: dict, options, *, progress, ba
         checkpoints=LoopCheckpoints(run_dir, meta, rollout, seeds),
         start=start,
     )
-    if c.demo_episodes:  # collected again on resume: the same seeds give the same episodes
-        demos, run.demo_summary = collect_demonstrations(
-            c.demo_episodes,
-            env_options,
-            backend=backend,
-            forces=c.demo_forces,
-        )
-        run.demos = jax.tree.map(jnp.asarray, demos)
     return run, loop
 
 
@@ -216,7 +206,7 @@ def _learn(run: DQNRun, loop: DQNLoop) -> DQNLoop:
     if c.overlap:  # act with the previous update's parameters: waits for that update only
         loop = loop._replace(actor=host_copy(loop.state.params), actor_metrics=loop.metrics)
         timer.lap("wait")
-    state, metrics = pop.update(loop.state, batch, valid, run.demos)
+    state, metrics = pop.update(loop.state, batch, valid)
     loop = loop._replace(state=state, metrics=metrics, grad_calls=loop.grad_calls + 1)
     timer.lap("update")
     if not c.overlap:
@@ -360,7 +350,6 @@ def _result(run: DQNRun, loop: DQNLoop, options: EnvOptions, *, wall: float) -> 
         "seconds_by_phase": {k: round(v, 3) for k, v in run.timer.total.items()},
         "solve": {str(log.seed): log.solved for log in run.logs},
         "async_dispatch": bool(jax.config.read("jax_cpu_enable_async_dispatch")),
-        **({} if run.demo_summary is None else {"demonstrations": run.demo_summary}),
     }
     return TrainResult(
         algorithm="dqn",

@@ -173,7 +173,6 @@ def test_bench_replay_arguments():
         "grad_steps": 1,
         "chunk": 1,
         "seeds": 1,
-        "demos": 0,
         "repeats": 200,
         "rounds": 3,
     }
@@ -187,7 +186,6 @@ def test_bench_replay_arguments():
         ["--seeds", "0"],
         ["--rounds", "0"],
         ["--hidden", "0"],
-        ["--demos", "0"],
     ):
         with pytest.raises(SystemExit) as exit_info:
             main(["replay", *argv])
@@ -201,18 +199,10 @@ def test_bench_replay_table_has_a_row_per_capacity():
         [
             {"capacity": 100_000, "update_us": 900.0, "store_us": 400.0, "ring_copies": 0},
             {"capacity": 1_000_000, "update_us": 990.0, "store_us": 410.0, "ring_copies": 0},
-            {
-                "capacity": 1_000_000,
-                "demos": 5000,
-                "update_us": 1080.0,
-                "store_us": 410.0,
-                "ring_copies": 0,
-            },
-        ]  # fmt: skip
+        ]
     ).splitlines()
     assert lines[0].split() == [
         "capacity",
-        "demos",
         "us/update",
         "us/store",
         "x",
@@ -221,9 +211,8 @@ def test_bench_replay_table_has_a_row_per_capacity():
         "copies",
     ]
     assert [line.split() for line in lines[1:]] == [
-        ["100000", "0", "900.0", "400.0", "1.00", "0"],
-        ["1000000", "0", "990.0", "410.0", "1.10", "0"],
-        ["1000000", "5000", "1080.0", "410.0", "1.20", "0"],
+        ["100000", "900.0", "400.0", "1.00", "0"],
+        ["1000000", "990.0", "410.0", "1.10", "0"],
     ]
 
 
@@ -264,16 +253,3 @@ def test_bench_replay_tiny_run_writes_json(tmp_path, capsys):
     )
     assert report["settings"]["seeds"] == 2 and report["settings"]["hidden"] == [8, 8]
     assert "git_revision" in report["provenance"]
-
-
-@pytest.mark.slow
-def test_bench_replay_times_each_capacity_again_with_demonstrations(tmp_path):
-    import json
-
-    from jaxlander.bench.bench_cli import main
-
-    argv = ["replay", "--capacities", "300", "--hidden", "8", "--seeds", "2", "--demos", "50"]
-    assert main([*argv, "--repeats", "2", "--rounds", "1", "--out", str(tmp_path)]) == 0
-    report = json.loads((tmp_path / "bench.json").read_text())
-    assert [(r["capacity"], r["demos"]) for r in report["rows"]] == [(300, 0), (300, 50)]
-    assert all(r["update_us"] > 0 for r in report["rows"]) and report["settings"]["demos"] == 50

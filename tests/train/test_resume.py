@@ -148,14 +148,9 @@ def _dqn_outcome(r):
 
 @pytest.mark.slow
 @pytest.mark.parametrize(
-    "extra",  # n_step 3: the n-step windows' waiting starts resume too; demonstrations: the
-    # controller's episodes are collected again on resume, the same ones
-    [
-        {"n_step": 1},
-        {"n_step": 3},
-        {"demo_episodes": 2, "demo_share": 0.25},
-    ],
-    ids=["one-step", "3-step", "demonstrations"],
+    "extra",  # n_step 3: the n-step windows' waiting starts resume too
+    [{"n_step": 1}, {"n_step": 3}],
+    ids=["one-step", "3-step"],
 )
 def test_dqn_interrupted_and_resumed_equals_uninterrupted(tmp_path, monkeypatch, extra):
     config = replace(TINY, **extra)
