@@ -21,10 +21,9 @@ class DQNAgent:
 
     kind = "dqn"
 
-    def __init__(self, params, hidden, info: dict | None = None, *, dueling: bool = False):
+    def __init__(self, params, hidden, info: dict | None = None):
         self.hidden = check_hidden(hidden)
-        self.dueling = bool(dueling)
-        self.net = QNetwork(hidden=self.hidden, dueling=self.dueling)
+        self.net = QNetwork(hidden=self.hidden)
         self.params = jax.tree.map(jnp.asarray, params)
         self.info = dict(info or {})
 
@@ -39,22 +38,10 @@ class DQNAgent:
         return flatten_params(self.params)
 
     def meta(self) -> dict:
-        # "dueling" only when true: the files saved before the dueling head read the same
-        return {
-            "hidden": list(self.hidden),
-            **({"dueling": True} if self.dueling else {}),
-            **self.info,
-        }
-
-
-NETWORK_KEYS = ("hidden", "dueling")  # a saved DQN header's network entries; the rest is info
+        return {"hidden": list(self.hidden), **self.info}
 
 
 def from_saved(arrays: dict, meta: dict) -> DQNAgent:
     hidden = check_hidden(meta["hidden"])
-    dueling = meta.get("dueling", False)
-    if not isinstance(dueling, bool):
-        raise ValueError(f"the header's dueling must be true or false, got {dueling!r}")
-    params = unflatten_params({k: np.asarray(v) for k, v in arrays.items()}, hidden, dueling)
-    info = {k: v for k, v in meta.items() if k not in NETWORK_KEYS}
-    return DQNAgent(params, hidden, info=info, dueling=dueling)
+    params = unflatten_params({k: np.asarray(v) for k, v in arrays.items()}, hidden)
+    return DQNAgent(params, hidden, info={k: v for k, v in meta.items() if k != "hidden"})

@@ -10,7 +10,7 @@ buffer and takes K gradient steps inside `lax.scan`.
 from __future__ import annotations
 
 import functools
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Callable, NamedTuple
 
 import chex
@@ -39,19 +39,12 @@ class LearnerSpec:
     grad_steps: int = 1  # K gradient steps per update call (one lax.scan)
     max_grad_norm: float = 0.0  # global-norm gradient clipping; 0 = off
     buffer_size: int = 100_000  # replay capacity per seed
-    # TD targets over n env steps (n-step returns, the loop sums the rewards); 1 = one-step.
-    # Left out of a config's dict at 1, so the cells hashed before it existed keep their hash.
-    n_step: int = field(default=1, metadata={"omit_default": True})
-    # value and advantage heads on the last hidden layer (qnetwork.py); left out at False too
-    dueling: bool = field(default=False, metadata={"omit_default": True})
 
     def __post_init__(self):
         object.__setattr__(self, "hidden", check_hidden(self.hidden))
-        if not isinstance(self.dueling, bool):
-            raise ValueError(f"dueling must be true or false, got {self.dueling!r}")
         if self.loss not in LOSSES:
             raise ValueError(f"loss must be one of {LOSSES}, got {self.loss!r}")
-        for name in ("batch_size", "grad_steps", "buffer_size", "n_step"):
+        for name in ("batch_size", "grad_steps", "buffer_size"):
             v = getattr(self, name)
             if not isinstance(v, int) or v < 1:
                 raise ValueError(f"{name} must be an int >= 1, got {v!r}")
@@ -121,8 +114,6 @@ def _check_chunk(batch: replay.Batch, valid) -> None:
     chex.assert_shape([batch.obs, batch.next_obs], (n, OBS_DIM))
     chex.assert_shape([batch.action, batch.reward, batch.terminated], (n,))
     chex.assert_type([batch.obs, batch.reward], jnp.float32)
-    if batch.discount is not None:
-        chex.assert_shape(batch.discount, (n,))
 
 
 def _td_target(net: QNetwork, spec: LearnerSpec, params, target_params, batch: replay.Batch):
@@ -135,8 +126,7 @@ def _td_target(net: QNetwork, spec: LearnerSpec, params, target_params, batch: r
     else:
         next_v = next_q.max(axis=-1)
     not_done = 1.0 - batch.terminated.astype(jnp.float32)
-    discount = spec.gamma if batch.discount is None else batch.discount
-    return jax.lax.stop_gradient(batch.reward + discount * not_done * next_v)
+    return jax.lax.stop_gradient(batch.reward + spec.gamma * not_done * next_v)
 
 
 def _td_loss(net: QNetwork, spec: LearnerSpec, params, target_params, batch: replay.Batch):
@@ -149,7 +139,7 @@ def _td_loss(net: QNetwork, spec: LearnerSpec, params, target_params, batch: rep
 
 
 def make_learner(spec: LearnerSpec) -> Learner:
-    net = QNetwork(hidden=spec.hidden, dueling=spec.dueling)
+    net = QNetwork(hidden=spec.hidden)
     opt = make_optimizer(spec)
 
     def init(key: jax.Array) -> DQNState:
@@ -159,7 +149,7 @@ def make_learner(spec: LearnerSpec) -> Learner:
             params=params,
             target_params=params,
             opt_state=opt.init(params),
-            replay=replay.init(spec.buffer_size, discounts=spec.n_step > 1),
+            replay=replay.init(spec.buffer_size),
             key=key,
             grad_steps=jnp.zeros((), jnp.int32),
         )

@@ -1,11 +1,8 @@
 """The Q-network: a Flax MLP from an observation (8,) to one value per action (4,).
 
 The paper's network is 8-128-128-4 with ReLU hidden layers and a linear output; the hidden
-sizes are a static field (changing them recompiles). With `dueling` the last hidden layer feeds
-two linear heads instead, a state value and per-action advantages, Q = V + A - mean(A) (Wang et
-al. 2016, on one shared trunk): the value is learnt from every action's transitions, which
-helps where the actions' values lie close together. Parameters flatten to named float32 arrays
-("Dense_0/kernel", ..., "value/kernel", "advantage/kernel") so saved agents need no pickle.
+sizes are a static field (changing them recompiles). Parameters flatten to named float32
+arrays ("Dense_0/kernel", ...) so saved agents need no pickle.
 """
 
 from __future__ import annotations
@@ -24,22 +21,17 @@ HIDDEN_CHOICES = (64, 128, 256)  # the paper's hidden-size study
 
 
 class QNetwork(nn.Module):
-    """MLP with ReLU hidden layers and a linear head (or value and advantage heads)."""
+    """MLP with ReLU hidden layers and a linear head."""
 
     hidden: Sequence[int] = PAPER_HIDDEN
     n_actions: int = N_ACTIONS
-    dueling: bool = False
 
     @nn.compact
     def __call__(self, obs: jax.Array) -> jax.Array:  # (..., 8) -> (..., n_actions)
         x = obs
         for width in self.hidden:
             x = nn.relu(nn.Dense(width)(x))
-        if not self.dueling:
-            return nn.Dense(self.n_actions)(x)
-        value = nn.Dense(1, name="value")(x)
-        advantage = nn.Dense(self.n_actions, name="advantage")(x)
-        return value + advantage - advantage.mean(axis=-1, keepdims=True)
+        return nn.Dense(self.n_actions)(x)
 
 
 def check_hidden(hidden) -> tuple[int, ...]:
@@ -67,10 +59,10 @@ def flatten_params(params) -> dict[str, np.ndarray]:
     return flat
 
 
-def unflatten_params(flat: dict[str, np.ndarray], hidden, dueling: bool = False) -> dict:
-    """The inverse of flatten_params for a network with these hidden sizes (and heads); checks
-    names and shapes."""
-    net = QNetwork(hidden=tuple(hidden), dueling=dueling)
+def unflatten_params(flat: dict[str, np.ndarray], hidden) -> dict:
+    """The inverse of flatten_params for a network with these hidden sizes; checks names and
+    shapes."""
+    net = QNetwork(hidden=tuple(hidden))
     template = jax.eval_shape(lambda key: init_params(net, key), jax.random.key(0))
     expected = flatten_params_shapes(template)
     if set(flat) != set(expected):

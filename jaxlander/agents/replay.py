@@ -4,10 +4,7 @@
 (positions from a cumulative sum; invalid rows are scattered out of bounds and dropped), so
 the ring never holds gymnasium's autoreset steps. `terminated` is stored as the
 no-bootstrap flag: a truncated (time-limit) transition is stored with terminated=False and
-bootstraps from its next observation. An n-step buffer also holds each transition's
-`discount` (gamma to the number of rewards summed), which a one-step buffer leaves out (None),
-so its layout and numbers are those of before n-step returns existed. Everything is jittable
-and vmappable over seeds.
+bootstraps from its next observation. Everything is jittable and vmappable over seeds.
 """
 
 from __future__ import annotations
@@ -21,16 +18,13 @@ from jaxlander.lander import OBS_DIM
 
 
 class Batch(NamedTuple):
-    """Transitions (s, a, r, s', terminated[, discount]): leading dims are the batch. For an
-    n-step transition r is the discounted sum of up to n rewards and s' the observation after
-    the last of them."""
+    """Transitions (s, a, r, s', terminated): leading dims are the batch."""
 
     obs: jax.Array  # (n, 8) float32
     action: jax.Array  # (n,) int32
     reward: jax.Array  # (n,) float32
     next_obs: jax.Array  # (n, 8) float32
     terminated: jax.Array  # (n,) bool: no bootstrap
-    discount: jax.Array | None = None  # (n,) float32 gamma**k of the bootstrap; None: one-step
 
 
 class ReplayState(NamedTuple):
@@ -39,8 +33,7 @@ class ReplayState(NamedTuple):
     size: jax.Array  # () int32, filled rows (<= capacity)
 
 
-def init(capacity: int, obs_dim: int = OBS_DIM, *, discounts: bool = False) -> ReplayState:
-    """An empty ring; `discounts`: it holds each transition's discount (an n-step buffer)."""
+def init(capacity: int, obs_dim: int = OBS_DIM) -> ReplayState:
     if not isinstance(capacity, int) or capacity < 1:
         raise ValueError(f"replay capacity must be an int >= 1, got {capacity!r}")
     data = Batch(
@@ -49,7 +42,6 @@ def init(capacity: int, obs_dim: int = OBS_DIM, *, discounts: bool = False) -> R
         reward=jnp.zeros((capacity,), jnp.float32),
         next_obs=jnp.zeros((capacity, obs_dim), jnp.float32),
         terminated=jnp.zeros((capacity,), bool),
-        discount=jnp.zeros((capacity,), jnp.float32) if discounts else None,
     )
     return ReplayState(data=data, ptr=jnp.zeros((), jnp.int32), size=jnp.zeros((), jnp.int32))
 

@@ -31,8 +31,6 @@ SETTINGS_DEFAULTS = {
     "total_steps": None,
     "envs_per_seed": None,
     "no_stop_on_solve": False,
-    "n_step": None,
-    "dueling": False,
     "eval_episodes": 100,
 }
 
@@ -103,19 +101,6 @@ def add_parser(algos) -> None:
         action="store_true",
         help="keep training a seed after it scores 200, to --total-steps",
     )
-    p.add_argument(
-        "--n-step",
-        type=positive_int,
-        metavar="N",
-        help="TD targets over N env steps (n-step returns: N discounted rewards, then the "
-        "bootstrap); default 1, the one-step target of every preset",
-    )
-    p.add_argument(
-        "--dueling",
-        action="store_true",
-        help="a dueling Q-network: the last hidden layer feeds a state-value head and an "
-        "advantage head, Q = V + A - mean(A) (default: one linear head, as every preset)",
-    )
     run_args.add_eval_episodes(p)
     p.add_argument(
         "--sync-dispatch",
@@ -136,10 +121,6 @@ def overrides(args) -> dict:
         o["envs_per_seed"] = args.envs_per_seed
     if args.no_stop_on_solve:
         o["stop_on_solve"] = False
-    if args.n_step is not None:
-        o["n_step"] = args.n_step
-    if args.dueling:
-        o["dueling"] = True
     return o
 
 

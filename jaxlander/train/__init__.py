@@ -3,7 +3,6 @@
   sarsa_trainer, dqn_trainer  the trainers: one Python loop, one jitted call per vector-env step
   dqn_loop         the DQN loop's state (one named tree) and what a checkpoint saves of it
   dqn_config       DQNConfig and the presets (paper, paper-code, fast), epsilon schedules
-  nstep            n-step transitions from env steps (per sub-env windows, on the host)
   progress         the trainers' progress bar
   eval_protocol    the evaluation protocol (greedy, held-out seeds, 95% CI); DQN stops on it
   result           TrainResult / SeedRun: what every trainer returns

@@ -70,13 +70,8 @@ class DQNConfig(LearnerSpec):
         return LearnerSpec(**{f.name: getattr(self, f.name) for f in fields(LearnerSpec)})
 
     def to_dict(self) -> dict:
-        """The fields as plain data; one declared with metadata {"omit_default": True} (n_step)
-        is left out at its default, as in a sweep cell's hashed settings."""
         d = asdict(self)
         d["hidden"] = list(self.hidden)
-        for f in fields(self):
-            if f.metadata.get("omit_default") and d[f.name] == f.default:
-                del d[f.name]
         return d
 
 

@@ -19,7 +19,6 @@ from jaxlander.env.rollout import VecRollout
 from jaxlander.lander import OBS_DIM
 from jaxlander.train.dqn_config import DQNConfig
 from jaxlander.train.loop_checkpoints import LoopCheckpoints
-from jaxlander.train.nstep import NStepWindows
 from jaxlander.train.progress import Progress, counted_steps
 
 
@@ -32,50 +31,39 @@ def seed_slice(tree, g: int):
 
 
 class Stager:
-    """numpy staging of `train_every` vector steps, handed to the update as (S, M*E*R, ...): R
-    rows per sub-env and vector step, 1 for one-step transitions, n for n-step ones (from
-    `windows`, most of them not valid)."""
+    """numpy staging of `train_every` vector steps, handed to the update as (S, M*E, ...)."""
 
-    def __init__(self, steps: int, num_seeds: int, envs: int, windows: NStepWindows | None = None):
-        self.steps, self.num_seeds, self.envs, self.windows = steps, num_seeds, envs, windows
-        self.per_env = 1 if windows is None else windows.n
+    def __init__(self, steps: int, num_seeds: int, envs: int):
+        self.steps, self.num_seeds, self.envs = steps, num_seeds, envs
         self.filled = 0  # vector steps staged so far
         self._new()
 
     def _new(self):  # fresh arrays each chunk: an update in flight may still read the last ones
-        m, n = self.steps, self.num_seeds * self.envs * self.per_env
+        m, n = self.steps, self.num_seeds * self.envs
         self.obs = np.empty((m, n, OBS_DIM), np.float32)
         self.next_obs = np.empty((m, n, OBS_DIM), np.float32)
         self.action = np.empty((m, n), np.int32)
         self.reward = np.empty((m, n), np.float32)
         self.terminated = np.empty((m, n), bool)
-        self.discount = None if self.windows is None else np.empty((m, n), np.float32)
         self.valid = np.empty((m, n), bool)
 
     def put(self, obs, action, step) -> bool:
         """Stage one vector step; whether the chunk is full."""
         t = self.filled
-        if self.windows is None:
-            self.obs[t], self.action[t], self.next_obs[t] = obs, action, step.obs
-            self.reward[t], self.terminated[t] = step.reward, step.terminated
-            self.valid[t] = ~step.reset_step
-        else:
-            rows, self.valid[t] = self.windows.push(obs, action, step)
-            (self.obs[t], self.action[t], self.reward[t], self.next_obs[t], self.terminated[t],
-             self.discount[t]) = rows  # fmt: skip
+        self.obs[t], self.action[t], self.next_obs[t] = obs, action, step.obs
+        self.reward[t], self.terminated[t] = step.reward, step.terminated
+        self.valid[t] = ~step.reset_step
         self.filled += 1
         return self.filled == self.steps
 
     def take(self) -> tuple[replay.Batch, np.ndarray]:
-        m, s, r = self.steps, self.num_seeds, self.envs * self.per_env
+        m, s, e = self.steps, self.num_seeds, self.envs
 
-        def seed_major(x):  # (M, S*R, ...) -> (S, M*R, ...)
-            x = x.reshape(m, s, r, *x.shape[2:]).swapaxes(0, 1)
-            return x.reshape(s, m * r, *x.shape[3:])
+        def seed_major(x):  # (M, S*E, ...) -> (S, M*E, ...)
+            x = x.reshape(m, s, e, *x.shape[2:]).swapaxes(0, 1)
+            return x.reshape(s, m * e, *x.shape[3:])
 
         columns = (self.obs, self.action, self.reward, self.next_obs, self.terminated)
-        if self.discount is not None:
-            columns += (self.discount,)
         batch = replay.Batch(*(seed_major(a) for a in columns))
         valid = seed_major(self.valid)
         self.filled = 0
@@ -198,9 +186,6 @@ def bundle(run: DQNRun, loop: DQNLoop) -> tuple[dict, dict]:
     tree["best"] = {
         str(g): log.best.params for g, log in enumerate(run.logs) if log.best is not None
     }
-    windows = run.stager.windows
-    if windows is not None:  # the n-step starts still waiting for their rewards
-        tree["nstep"], slot = windows.state()
     meta = {
         "chunks": loop.chunks,
         "grad_calls": loop.grad_calls,
@@ -209,8 +194,6 @@ def bundle(run: DQNRun, loop: DQNLoop) -> tuple[dict, dict]:
         "timer": run.timer.total,
         "logs": [log.to_meta() for log in run.logs],
     }
-    if windows is not None:
-        meta["nstep_slot"] = slot
     return tree, meta
 
 
@@ -225,13 +208,9 @@ def unbundle(run: DQNRun, fresh: DQNLoop) -> DQNLoop:
         tree.update({key: zero_metrics for key in meta["has"]})
         saved_logs = enumerate(meta["logs"])
         tree["best"] = {str(g): one for g, saved in saved_logs if saved["best"] is not None}
-        if run.stager.windows is not None:
-            tree["nstep"] = run.stager.windows.state()[0]
         return tree
 
     tree, meta = run.checkpoints.restore(template)
-    if run.stager.windows is not None:
-        run.stager.windows.restore(tree["nstep"], meta["nstep_slot"])
     for g, (log, saved) in enumerate(zip(run.logs, meta["logs"])):
         best = tree["best"].get(str(g))
         log.restore(saved, None if best is None else host_copy(best))

@@ -58,7 +58,6 @@ from jaxlander.train.dqn_loop import (
 )
 from jaxlander.train.eval_protocol import evaluate
 from jaxlander.train.loop_checkpoints import Health, LoopCheckpoints, checked_seeds, run_meta
-from jaxlander.train.nstep import NStepWindows
 from jaxlander.train.progress import Progress, stop_reason
 from jaxlander.train.result import SeedRun, TrainResult
 from jaxlander.train.resume import RunDir
@@ -142,7 +141,7 @@ def _start(config: DQNConfig, seeds, env_options: dict, options, *, progress, ba
         pop=pop,
         env=env,
         rollout=rollout,
-        stager=Stager(c.train_every, num_seeds, envs, _windows(c, num_seeds * envs)),
+        stager=Stager(c.train_every, num_seeds, envs),
         logs=[SeedLog(s) for s in seeds],
         done=np.zeros(num_seeds, bool),
         timer=Timer(),
@@ -152,11 +151,6 @@ def _start(config: DQNConfig, seeds, env_options: dict, options, *, progress, ba
         start=start,
     )
     return run, loop
-
-
-def _windows(c: DQNConfig, num_envs: int) -> NStepWindows | None:
-    """The n-step windows of every sub-env, or None for one-step transitions."""
-    return NStepWindows(c.n_step, c.gamma, num_envs) if c.n_step > 1 else None
 
 
 def _train(run: DQNRun, loop: DQNLoop, on_progress) -> DQNLoop:
@@ -215,11 +209,6 @@ def _learn(run: DQNRun, loop: DQNLoop) -> DQNLoop:
     return loop
 
 
-def greedy_agent(c: DQNConfig, params, info: dict | None = None) -> DQNAgent:
-    """The greedy agent of parameters of the config's network (its widths and head)."""
-    return DQNAgent(params, c.hidden, info, dueling=c.dueling)
-
-
 def _evaluate_seed(run: DQNRun, loop: DQNLoop, g: int, *, env_steps: int, episodes: int):
     """A greedy evaluation of seed g's current parameters, kept in its log (best, solve)."""
     c, log = run.config, run.logs[g]
@@ -229,7 +218,7 @@ def _evaluate_seed(run: DQNRun, loop: DQNLoop, g: int, *, env_steps: int, episod
     run.bar.evaluating(log.seed, env_steps, c.eval_episodes)
     index = len(log.evaluations)
     ev = evaluate(
-        greedy_agent(c, params),
+        DQNAgent(params, c.hidden),
         episodes=c.eval_episodes,
         seed=during_training_eval_seed(index),
         **run.eval_options,
@@ -331,7 +320,7 @@ def _seed_run(run: DQNRun, g: int, params) -> SeedRun:
         info = {"params_from": "best evaluation during training", "evaluation": log.best.record}
     else:
         chosen, info = seed_slice(params, g), {"params_from": "end of training"}
-    agent = greedy_agent(run.config, chosen, info={"seed": log.seed, **info})
+    agent = DQNAgent(chosen, run.config.hidden, info={"seed": log.seed, **info})
     episodes = _clip_episodes(run.rollout.episodes(g), log.stop_step)
     return SeedRun(
         seed=log.seed, agent=agent, episodes=episodes, evaluations=tuple(log.evaluations)

@@ -10,7 +10,7 @@ from jaxlander.env.make import make_vec_env
 from jaxlander.env.rollout import VecRollout
 
 
-def rows(values, n_obs=8, discounts=False):
+def rows(values, n_obs=8):
     v = np.asarray(values, np.float32)
     return replay.Batch(
         obs=np.repeat(v[:, None], n_obs, 1),
@@ -18,13 +18,7 @@ def rows(values, n_obs=8, discounts=False):
         reward=v,
         next_obs=np.repeat(v[:, None] + 0.5, n_obs, 1),
         terminated=(v.astype(int) % 2 == 1),
-        discount=v / 1000.0 if discounts else None,
     )
-
-
-def fields(batch: replay.Batch) -> list:
-    """The columns a ring holds (a one-step ring has no discount column)."""
-    return [x for x in batch if x is not None]
 
 
 def test_add_packs_only_valid_rows_in_order():
@@ -119,7 +113,7 @@ def plain_ring_add(ring, ptr, size, batch, valid):
     """The reference: append the valid rows one at a time into NumPy arrays, wrapping around."""
     cap = len(ring.action)
     for i in np.flatnonzero(valid):
-        for buf, x in zip(fields(ring), fields(batch)):
+        for buf, x in zip(ring, batch):
             buf[ptr] = x[i]
         ptr, size = (ptr + 1) % cap, min(size + 1, cap)
     return ptr, size
@@ -127,20 +121,18 @@ def plain_ring_add(ring, ptr, size, batch, valid):
 
 @pytest.mark.parametrize("seeds", [1, 3])
 @pytest.mark.parametrize("chunk", [1, 4, 9])
-@pytest.mark.parametrize("discounts", [False, True])  # True: an n-step ring's discount column
-def test_jitted_vmapped_donated_add_and_sample_match_a_plain_ring(seeds, chunk, discounts):
+def test_jitted_vmapped_donated_add_and_sample_match_a_plain_ring(seeds, chunk):
     """As the DQN population uses them (jit, vmap over seeds, donated ring); chunk 9 > capacity
     7."""
     cap, rng = 7, np.random.default_rng(chunk)
     add = jax.jit(jax.vmap(replay.add), donate_argnums=0)
     sample = jax.jit(jax.vmap(lambda s, k: replay.sample(s, k, 5)))
-    state = jax.vmap(lambda _: replay.init(cap, discounts=discounts))(jnp.arange(seeds))
-    ref = [jax.tree.map(np.array, replay.init(cap, discounts=discounts).data) for _ in range(seeds)]
+    state = jax.vmap(lambda _: replay.init(cap))(jnp.arange(seeds))
+    ref = [jax.tree.map(np.array, replay.init(cap).data) for _ in range(seeds)]
     ptr, size = [0] * seeds, [0] * seeds
     for step in range(12):
         batch = jax.tree.map(
-            lambda *x: np.stack(x),
-            *(rows(rng.integers(0, 1000, chunk), discounts=discounts) for _ in range(seeds)),
+            lambda *x: np.stack(x), *(rows(rng.integers(0, 1000, chunk)) for _ in range(seeds))
         )
         valid = rng.random((seeds, chunk)) < (
             0.7 if step else 1.0
@@ -149,14 +141,13 @@ def test_jitted_vmapped_donated_add_and_sample_match_a_plain_ring(seeds, chunk, 
         keys = jax.random.split(jax.random.key(step), seeds)
         got = sample(state, keys)
         for s in range(seeds):
-            rows_s = jax.tree.map(lambda x: x[s], batch)
+            rows_s = replay.Batch(*(x[s] for x in batch))
             ptr[s], size[s] = plain_ring_add(ref[s], ptr[s], size[s], rows_s, valid[s])
-            assert len(fields(state.data)) == 5 + discounts
-            for buf, want in zip(fields(state.data), fields(ref[s])):
+            for buf, want in zip(state.data, ref[s]):
                 np.testing.assert_array_equal(np.asarray(buf[s]), want)
             assert (int(state.ptr[s]), int(state.size[s])) == (ptr[s], size[s])
             idx = np.asarray(jax.random.randint(keys[s], (5,), 0, max(size[s], 1)))
-            for drawn, want in zip(fields(got), fields(ref[s])):
+            for drawn, want in zip(got, ref[s]):
                 np.testing.assert_array_equal(np.asarray(drawn[s]), want[idx])
 
 

@@ -147,14 +147,8 @@ def _dqn_outcome(r):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize(
-    "extra",  # n_step 3: the n-step windows' waiting starts resume too
-    [{"n_step": 1}, {"n_step": 3}],
-    ids=["one-step", "3-step"],
-)
-def test_dqn_interrupted_and_resumed_equals_uninterrupted(tmp_path, monkeypatch, extra):
-    config = replace(TINY, **extra)
-    want = _dqn_outcome(train_dqn(config, [0, 1], {}, progress=False))
+def test_dqn_interrupted_and_resumed_equals_uninterrupted(tmp_path, monkeypatch):
+    want = _dqn_outcome(train_dqn(TINY, [0, 1], {}, progress=False))
     checks = {"n": 0}
     real_due = RunDir.due
 
@@ -167,11 +161,11 @@ def test_dqn_interrupted_and_resumed_equals_uninterrupted(tmp_path, monkeypatch,
     monkeypatch.setattr(RunDir, "due", due)
     rd = RunDir(tmp_path, CheckpointEvery.parse("off"), algorithm="dqn")
     with pytest.raises(TrainingInterrupted):
-        train_dqn(config, [0, 1], {}, progress=False, run_dir=rd)
+        train_dqn(TINY, [0, 1], {}, progress=False, run_dir=rd)
     rd.close()
     monkeypatch.setattr(RunDir, "due", real_due)
     rd = RunDir(tmp_path, CheckpointEvery.parse("off"), algorithm="dqn", resume=True)
-    got = _dqn_outcome(train_dqn(config, [0, 1], {}, progress=False, run_dir=rd))
+    got = _dqn_outcome(train_dqn(TINY, [0, 1], {}, progress=False, run_dir=rd))
     rd.close()
     chex.assert_trees_all_equal(got[0], want[0])  # every parameter, bit for bit
     chex.assert_trees_all_equal(got[1], want[1])
