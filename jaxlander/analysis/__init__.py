@@ -7,7 +7,6 @@
   colors           one colour per hue (the 10-colour cycle, tab20 past ten)
   seed_curves      training curves with one thin line per seed, in panels, outliers named
   robustness_matrix  every saved agent under every condition: CSV + heatmap
-  action_search    a clairvoyant search over action sequences: what a condition allows
   episode_gifs     headless GIFs of greedy episodes
   uncertainty/     the uncertainty study (belief agents, noise, failure, forces)
   sarsa_results, dqn_results   the deliverables under results/sarsa and results/dqn
