@@ -189,7 +189,7 @@ def _about(rows: list[dict], cell: dict | None, folder: Path | None) -> str:
         config = cell["settings"]["config"]
         mixture = ConditionMixture.build(list(cell["settings"]["env"]["mixture"]))
         trained = (
-            f"{config['total_steps']:,} env steps per seed over {mixture.describe()}, "
+            f"{config['total_steps']:,} env steps per seed over a {mixture.describe()}, "
             f"{'-'.join(map(str, config['hidden']))} units"
         )
     return (

@@ -77,16 +77,6 @@ def force_table(fo: Sweep | None) -> list[str]:
     return lines
 
 
-def all_rows_table(sweep: Sweep) -> list[str]:
-    lines = [
-        "| cell | kind | score (mean [95% CI], seeds) | training episodes (all seeds) |",
-        "|---|---|---|---|",
-    ]
-    for row in sweep.rows:
-        lines.append(f"| {row['label']} | {row['kind']} | {score(row)} | {row['train_episodes']} |")
-    return lines
-
-
 VARIANTS = """## Faithful and improved variants
 - **Sarsa** (faithful): the paper's bins (NOTES.md), alpha 0.3, gamma 0.95, the paper's \
 epsilon schedule
@@ -167,7 +157,7 @@ def write_report(root, names=None, out: Path | None = None) -> Path:
         *robustness_table(root),
         "",
     ]
-    lines += figures_section(sweeps, root) + every_cell_section(sweeps)
+    lines += figures_section(sweeps, root) + every_cell_section(sweeps, root)
     path = out or root / "REPORT.md"
     atomic_write_text(path, "\n".join(lines) + "\n")
     return path
@@ -216,11 +206,24 @@ def figures_section(sweeps: dict[str, Sweep], root: Path) -> list[str]:
     return lines
 
 
-def every_cell_section(sweeps: dict[str, Sweep]) -> list[str]:
-    lines = ["## Every cell", ""]
+def every_cell_section(sweeps: dict[str, Sweep], root: Path) -> list[str]:
+    """Where each sweep's every cell is: its summary.csv (settings, seeds, score per cell)."""
+    lines = [
+        "## Every cell",
+        "",
+        "Each sweep's summary.csv holds every cell: its settings, seeds, the score of each seed "
+        "and over seeds, and its hash (the folder `cells/<hash>/` with its `cell.json`).",
+        "",
+        "| sweep | cells | trained | evaluated only | summary |",
+        "|---|---|---|---|---|",
+    ]
     for name, sw in sweeps.items():
-        lines += [f"### {name}", "", *all_rows_table(sw), ""]
-    return lines
+        trained = sum(r["kind"] == "train" for r in sw.rows)
+        link = (sw.folder / "summary.csv").relative_to(root).as_posix()
+        lines.append(
+            f"| {name} | {len(sw.rows)} | {trained} | {len(sw.rows) - trained} | [{link}]({link}) |"
+        )
+    return lines + [""]
 
 
 def training_runs_table(root: Path) -> list[str]:
