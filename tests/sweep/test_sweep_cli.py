@@ -4,6 +4,7 @@ help of each sweep, and the sweep files shipped with the package (found from any
 from __future__ import annotations
 
 import os
+import re
 import subprocess
 import textwrap
 import tomllib
@@ -118,6 +119,13 @@ def test_sweep_name_help_shows_its_grid_budgets_and_output_folder(capsys):
     )
     assert all(name in out for name in names)
     assert "REPORT.md" in out
+    from jaxlander.sweep.describe import paper_cost
+
+    n_cells, hours = paper_cost()
+    assert f"A fresh run computes {n_cells} cells" in out and f"about {hours:.0f} hours" in out
+    # shared cells are counted once: fewer than the grids' sum, more than robust's 57 alone
+    grids = int(re.search(r"(\d+) cells in all", out).group(1))
+    assert 57 < n_cells < grids and hours > 1
 
 
 # --- shipped with the package -------------------------------------------------------------
