@@ -17,8 +17,9 @@ LAYERS = {
     "analysis": 3,
     "sweep": 4,
     "bench": 4,
-    "cli": 5,
-    "api": 6,
+    "report": 5,
+    "cli": 6,
+    "api": 7,
 }
 # Parts of one layer that must not import each other.
 SEPARATE = [{"env", "agents"}, {"sweep", "bench"}]

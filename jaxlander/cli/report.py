@@ -36,7 +36,7 @@ def add_parser(sub) -> None:
 
 
 def run(args) -> int:
-    from jaxlander.sweep.paper_report import write_report
+    from jaxlander.report.paper_report import write_report
 
     if not args.root.is_dir():
         raise UsageError(

@@ -23,7 +23,7 @@ FRACTIONS = np.arange(1, 21) / 20  # 0.05, 0.10, ..., 1.0 of a Sarsa cell's trai
 
 
 def _sweeps(results: Path) -> dict:
-    from jaxlander.sweep.measures import load_sweeps
+    from jaxlander.sweep.results import load_sweeps
 
     return load_sweeps(results, (*PAPER_SWEEPS, "sarsa-full"))
 
@@ -40,7 +40,7 @@ def _cell_rows(sweeps: dict) -> dict[str, tuple]:
 def _step_shares(sweep, row) -> list[float]:
     """Cumulative share of a cell's env steps after each twentieth of its episodes, mean over
     seeds (rounded to 4 places, as tests/data/paper-budget-cells.csv holds it)."""
-    from jaxlander.sweep.measures import seed_column
+    from jaxlander.sweep.results import seed_column
 
     curves = []
     for lengths in seed_column(sweep, row, "length").values():

@@ -35,6 +35,7 @@ from pathlib import Path, PurePosixPath
 
 from jaxlander.io import WriteError, atomic_write_bytes, fsync_dir, json_text
 from jaxlander.sweep.run import CELL_FILE
+from jaxlander.sweep.schema import FIXED_AGENTS
 
 MANIFEST_KEY = "files"  # cell.json: {relative path: {"bytes": size, "sha256": hex digest}}
 DAMAGED_DIR = ".damaged"
@@ -76,7 +77,9 @@ def expected_files(record: dict) -> set[str]:
     """The files every cell of this record's kind writes besides cell.json (sweep/run.py)."""
     files = {"evals.csv"}
     if record.get("kind") == "train":
-        files |= {"returns.csv", *(f"agents/seed{s}.npz" for s in record.get("seeds", ()))}
+        files.add("returns.csv")
+        if record.get("algorithm") not in FIXED_AGENTS:  # a controller saves no agent
+            files |= {f"agents/seed{s}.npz" for s in record.get("seeds", ())}
     return files
 
 

@@ -16,12 +16,13 @@ from pathlib import Path
 
 from jaxlander.env.seeding import final_eval_seed
 from jaxlander.io import atomic_write_text
-from jaxlander.sweep.claims import VARIANT_AGENT, paper_claims
+from jaxlander.report.claims import VARIANT_AGENT, paper_claims
+from jaxlander.report.measures import PAPER_SARSA_EPISODES, load_paper_sweeps, score
+from jaxlander.report.paper_values import AUTHORS_FORCE
+from jaxlander.report.verdicts import VOCABULARY, Claim, Verdict
 from jaxlander.sweep.display import interval_text
-from jaxlander.sweep.measures import PAPER_SARSA_EPISODES, Sweep, load_sweeps, score
-from jaxlander.sweep.paper_values import AUTHORS_FORCE
+from jaxlander.sweep.results import Sweep
 from jaxlander.sweep.sweep_outputs import provenance_digest
-from jaxlander.sweep.verdicts import VOCABULARY, Claim, Verdict
 
 
 def claim_row(c: Claim) -> str:
@@ -103,7 +104,7 @@ paper: a
 
 def generalist_lines(robust: Sweep | None) -> list[str]:
     """The section on sweep robust (beyond the paper), when it ran."""
-    from jaxlander.sweep.generalist import section
+    from jaxlander.report.generalist import section
 
     body = section(robust.rows, robust.folder) if robust is not None else []
     if not body:
@@ -120,7 +121,9 @@ def write_report(root, names=None, out: Path | None = None) -> Path:
     from jaxlander.sweep.catalog import PAPER_SWEEPS
 
     root = Path(root)
-    sweeps = load_sweeps(root, names or PAPER_SWEEPS + ("sarsa-full",))  # sarsa-full: when it ran
+    sweeps = load_paper_sweeps(
+        root, names or PAPER_SWEEPS + ("sarsa-full",)
+    )  # sarsa-full: when it ran
     claims = paper_claims(sweeps)
     lines = [
         "# jaxlander: the paper's claims beside our numbers",

@@ -3,19 +3,23 @@ gymnasium's controller, then its targets."""
 
 import json
 
-from jaxlander.sweep.generalist import outside_of, section, targets, versus
+from jaxlander.report.generalist import outside_of, section, targets, versus
+from jaxlander.sweep.results import Row
 
 
-def row(condition, variant, mean, low, high, seeds="3;4;5"):
-    return {
-        "condition": condition,
-        "variant": variant,
-        "mean": str(mean),
-        "ci_low": str(low),
-        "ci_high": str(high),
-        "seeds": seeds,
-        "hash": f"{condition}-{variant}",
-    }
+def row(condition, variant, mean, low, high, seeds="3;4;5", **columns):
+    return Row.parse(
+        {
+            "condition": condition,
+            "variant": variant,
+            "mean": str(mean),
+            "ci_low": str(low),
+            "ci_high": str(high),
+            "seeds": seeds,
+            "hash": f"{condition}-{variant}",
+            **columns,
+        }
+    )
 
 
 ROWS = [
@@ -92,7 +96,7 @@ def test_what_lies_outside_the_mixture_is_read_from_its_train_cell(tmp_path):
         ("large", {"env.force": "large"}),
     ):
         for variant in ("generalist", "vanilla"):
-            r = dict(row(condition, variant, 100, 90, 110), **env)
+            r = row(condition, variant, 100, 90, 110, **env)
             if variant == "generalist":
                 cell(r["hash"], {"source": "train"})
             rows.append(r)

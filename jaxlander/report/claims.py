@@ -12,9 +12,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from jaxlander.sweep import reasons
-from jaxlander.sweep.measures import (
-    Sweep,
+from jaxlander.report import reasons
+from jaxlander.report.measures import (
     best_block,
     best_rolling,
     best_rolling_value,
@@ -24,8 +23,9 @@ from jaxlander.sweep.measures import (
     mean,
     score,
 )
-from jaxlander.sweep.paper_values import AUTHORS_CLEAN_GREEDY, AUTHORS_FORCE, FORCES, PAPER_DQN
-from jaxlander.sweep.verdicts import Claim, Verdict, at_least, in_order
+from jaxlander.report.paper_values import AUTHORS_CLEAN_GREEDY, AUTHORS_FORCE, FORCES, PAPER_DQN
+from jaxlander.report.verdicts import Claim, Verdict, at_least, in_order
+from jaxlander.sweep.results import Sweep
 
 VARIANT_AGENT = "sarsa gamma 0.99 (variant)"  # forces.toml's label of the labelled gamma 0.99 table
 NOISE_AGENTS = (
@@ -49,11 +49,11 @@ def _short(row: dict | None) -> str:
     if row is None:
         return "not run"
     ci = (
-        f" [{float(row['ci_low']):.1f}, {float(row['ci_high']):.1f}]"
-        if row["ci_low"] and row["ci_high"]
+        f" [{row.ci_low:.1f}, {row.ci_high:.1f}]"
+        if row.ci_low is not None and row.ci_high is not None
         else ""
     )
-    return f"{float(row['mean']):.1f}{ci}"
+    return f"{row.mean:.1f}{ci}"
 
 
 def sarsa_reaches_170(d: Sweep | None) -> list[Claim]:
@@ -108,7 +108,7 @@ def naive_barely_beats_random(d: Sweep | None) -> list[Claim]:
             if naive is None or block is None
             else (
                 f"the naive table's best 100-episode training block is {block:.1f} and its greedy "
-                f"score {float(naive['mean']):.1f}: at 10,000 episodes it learns to land, unlike "
+                f"score {naive.mean:.1f}: at 10,000 episodes it learns to land, unlike "
                 "the paper's curve"
             ),
         )
@@ -191,7 +191,7 @@ def _dqn_reason(h, row, tuned, ablation) -> str:
     if text and tuned is not None:
         text += (
             "; the tuned preset (target network, Double DQN, Huber loss, 8 envs, 4 x 128 per "
-            f"update) scores {float(tuned['mean']):.1f} greedy at the same width"
+            f"update) scores {tuned.mean:.1f} greedy at the same width"
         )
     return text + "; " + reasons.target_network_ablation(ablation) if text else ""
 
@@ -335,10 +335,10 @@ def random_forces(s: dict[str, Sweep]) -> list[Claim]:
         "large are 30 below the regulars",
         ours="; ".join(f"{f} {mean(r):.0f}" for f, r in vanilla.items() if r)
         + (f"; clean {mean(clean):.0f}" if clean else "")
-        + next((r["budget_note"] for r in vanilla.values() if r), ""),
+        + next((r.note for r in vanilla.values() if r), ""),
         verdict=shape,
         reason="vanilla Sarsa means "
-        + ", ".join(f"{f} {float(r['mean']):.1f}" for f, r in vanilla.items() if r)
+        + ", ".join(f"{f} {r.mean:.1f}" for f, r in vanilla.items() if r)
         if fo
         else "",
     )
@@ -353,9 +353,7 @@ def _force_gap(fo: Sweep | None, regular: dict, clean: dict | None) -> str:
     theirs_mean = float(np.mean([AUTHORS_FORCE[f] for f in regular]))
     ours, theirs = ours_mean - clean_mean, theirs_mean - AUTHORS_CLEAN_GREEDY
     variant = [fo.find(agent=VARIANT_AGENT, variant="vanilla", env__force=f) for f in regular]
-    inside = sum(
-        float(r["ci_low"]) <= AUTHORS_FORCE[f] <= float(r["ci_high"]) for f, r in regular.items()
-    )
+    inside = sum(r.ci_low <= AUTHORS_FORCE[f] <= r.ci_high for f, r in regular.items())
     return (
         f"of the average gap ({ours_mean - theirs_mean:+.1f}), "
         f"{clean_mean - AUTHORS_CLEAN_GREEDY:+.1f} is the clean table's (ours {clean_mean:.1f} "
@@ -365,7 +363,7 @@ def _force_gap(fo: Sweep | None, regular: dict, clean: dict | None) -> str:
         f"our 95% CI over seeds in {inside} of 4 regimes"
         + (
             "; the gamma 0.99 variant's table scores "
-            + ", ".join(f"{float(r['mean']):.1f}" for r in variant)
+            + ", ".join(f"{r.mean:.1f}" for r in variant)
             + " under the same forces"
             if all(variant)
             else ""

@@ -52,11 +52,11 @@ def in_order(*rows) -> Verdict:
     with some overlapping (or undefined, one seed): same order."""
     if any(r is None for r in rows):
         return Verdict.NOT_MEASURED
-    means = [float(r["mean"]) for r in rows]
+    means = [r.mean for r in rows]
     if not all(a > b for a, b in itertools.pairwise(means)):
         return Verdict.NOT_REPRODUCED
-    lows = [float(r["ci_low"]) if r["ci_low"] else float("nan") for r in rows]
-    highs = [float(r["ci_high"]) if r["ci_high"] else float("nan") for r in rows]
+    lows = [r.ci_low if r.ci_low is not None else float("nan") for r in rows]
+    highs = [r.ci_high if r.ci_high is not None else float("nan") for r in rows]
     separated = all(
         lo > hi for lo, hi in zip(lows, highs[1:], strict=False)
     )  # NaN (one seed) compares False

@@ -52,7 +52,9 @@ class Score:
     @classmethod
     def of(cls, row: dict) -> Score:
         return cls(
-            float(row["mean"]), float(row["ci_low"] or "nan"), float(row["ci_high"] or "nan")
+            row.mean,
+            row.ci_low if row.ci_low is not None else float("nan"),
+            row.ci_high if row.ci_high is not None else float("nan"),
         )
 
     def text(self) -> str:
@@ -139,7 +141,7 @@ def targets(rows: list[dict], outside: set[str] = frozenset()) -> list[tuple[str
     every condition, and above the agent trained clean where the condition lies outside the
     generalist's mixture (`outside`)."""
     table = _by_condition(rows)
-    mean = {c: float(v[GENERALIST]["mean"]) for c, v in table.items() if GENERALIST in v}
+    mean = {c: v[GENERALIST].mean for c, v in table.items() if GENERALIST in v}
     out = [
         (f">= {floor:.0f} under {c}", mean[c] >= floor, f"{mean[c]:.1f}")
         for c, floor in FLOORS.items()
@@ -156,7 +158,7 @@ def targets(rows: list[dict], outside: set[str] = frozenset()) -> list[tuple[str
         )
     )
     for c in (c for c in table if c in outside and c in mean and "vanilla" in table[c]):
-        clean = float(table[c]["vanilla"]["mean"])
+        clean = table[c]["vanilla"].mean
         out.append(
             (
                 f"above the agent trained clean under {c} (outside the mixture)",

@@ -140,7 +140,7 @@ def test_training_runs_say_a_reduced_budget_and_an_earlier_evaluation_rule(tmp_p
 
 
 def test_the_robustness_note_says_what_an_entry_is_from_the_matrix_itself():
-    from jaxlander.sweep.paper_report import robustness_note
+    from jaxlander.report.paper_report import robustness_note
 
     cell = {"ci_over": "seeds", "episodes": "100"}
     assert robustness_note([cell]).startswith(

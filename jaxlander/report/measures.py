@@ -1,7 +1,6 @@
-"""What the report reads from a sweep's committed outputs, and the measures it takes of them.
+"""The measures the report takes of a sweep's committed outputs (read by sweep/results.py).
 
-A Sweep is one folder under results/ (its summary.csv rows, provenance.json, and the train cells'
-returns.csv). The measures: a cell's greedy score as written (score), the paper's Sarsa measure
+The measures: a cell's greedy score as written (score), the paper's Sarsa measure
 (best_block: each seed's best 100-episode training block), the paper's DQN measure (best_rolling:
 each seed's best rolling-100 training mean), where a long curve got to (level_off) and which seeds
 fell as they trained (divergence).
@@ -9,59 +8,32 @@ fell as they trained (divergence).
 
 from __future__ import annotations
 
-import csv
-import functools
-import json
-from dataclasses import dataclass
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
-from jaxlander.analysis.train_outputs import read_returns_columns
 from jaxlander.stats import block_means, ends_below_start, mean_ci, rolling_mean
+from jaxlander.sweep.results import Row, Sweep, load_sweeps, seed_column
 
 
-@dataclass
-class Sweep:
-    name: str
-    folder: Path
-    rows: list[dict]
-    provenance: dict
-
-    def find(self, **match) -> dict | None:
-        for row in self.rows:
-            if all(row.get(k.replace("__", ".")) == v for k, v in match.items()):
-                return row
-        return None
-
-
-def load_sweeps(root: Path, names) -> dict[str, Sweep]:
-    found = {}
-    for name in names:
-        folder = root / name
-        if (folder / "summary.csv").is_file():
-            with (folder / "summary.csv").open(newline="") as f:
-                rows = list(csv.DictReader(f))
-            prov = (
-                json.loads((folder / "provenance.json").read_text())
-                if (folder / "provenance.json").is_file()
-                else {}
-            )
-            note = reduced_budget(rows)
-            for row in rows:
-                row["budget_note"] = note
-            found[name] = Sweep(name, folder, rows, prov)
-    return found
+def load_paper_sweeps(root: Path, names) -> dict[str, Sweep]:
+    """The sweeps' outputs (sweep/results.py), each row carrying its sweep's budget note."""
+    sweeps = load_sweeps(root, names)
+    for sweep in sweeps.values():
+        note = reduced_budget(sweep.rows)
+        sweep.rows = [replace(r, note=note) for r in sweep.rows]
+    return sweeps
 
 
 PAPER_SARSA_EPISODES = 10_000
 
 
-def reduced_budget(rows: list[dict]) -> str:
+def reduced_budget(rows: list[Row]) -> str:
     """' [reduced budget: ...]' when the sweep's Sarsa tables trained fewer episodes per seed than
     the paper's 10,000 (outputs of an earlier run), else ''. Every row of that sweep carries it."""
     per_seed = {
-        int(r["train_episodes"]) // max(int(r["n_seeds"]), 1)
+        r.train_episodes // max(len(r.seeds), 1)
         for r in rows
         if r.get("kind") == "train" and r.get("algorithm") == "sarsa"
     }
@@ -73,46 +45,21 @@ def reduced_budget(rows: list[dict]) -> str:
     )
 
 
-def score(row: dict | None) -> str:
+def score(row: Row | None) -> str:
     if row is None:
         return "not run"
-    lo, hi = row["ci_low"], row["ci_high"]
-    ci = f" [{float(lo):.1f}, {float(hi):.1f}]" if lo and hi else ""
+    ci = f" [{row.ci_low:.1f}, {row.ci_high:.1f}]" if row.ci_low is not None else ""
     return (
-        f"{float(row['mean']):.1f}{ci} "
-        f"(n={row['n_seeds']} seeds: {row['seeds'].replace(';', ',')}; "
-        f"{row['eval.episodes']} ep/seed){row.get('budget_note', '')}"
+        f"{row.mean:.1f}{ci} (n={len(row.seeds)} seeds: {','.join(map(str, row.seeds))}; "
+        f"{row['eval.episodes']} ep/seed){row.note}"
     )
 
 
-def mean(row) -> float | None:
-    return None if row is None else float(row["mean"])
+def mean(row: Row | None) -> float | None:
+    return None if row is None else row.mean
 
 
-def seed_column(
-    sweep: Sweep | None, row: dict | None, column: str = "return"
-) -> dict[str, np.ndarray] | None:
-    """{seed: one returns.csv column in episode order} of a train cell (the training returns by
-    default); None when the cell or its curve is missing."""
-    if sweep is None or row is None:
-        return None
-    path = sweep.folder / "cells" / row["hash"] / "returns.csv"
-    if not path.is_file():
-        return None
-    return _returns_columns(str(path), path.stat().st_mtime_ns)[column]
-
-
-@functools.lru_cache(maxsize=8)
-def _returns_columns(path: str, mtime_ns: int) -> dict[str, dict[str, np.ndarray]]:
-    """{column: {seed: values in episode order}} of one returns.csv, read once per report (the
-    paper-DQN rows ask five questions of each curve); mtime_ns keys out a rewritten file."""
-    return {
-        column: {str(seed): values for seed, values in seeds.items()}
-        for column, seeds in read_returns_columns(path).items()
-    }
-
-
-def block_bests(sweep: Sweep | None, row: dict | None, block: int = 100) -> dict[str, float]:
+def block_bests(sweep: Sweep | None, row: Row | None, block: int = 100) -> dict[str, float]:
     """{seed: its best mean of a `block`-episode training block}; seeds with fewer episodes, or a
     missing cell or curve, give none."""
     returns = seed_column(sweep, row) or {}
@@ -121,7 +68,7 @@ def block_bests(sweep: Sweep | None, row: dict | None, block: int = 100) -> dict
     }
 
 
-def best_block(sweep: Sweep | None, row: dict | None, block: int = 100) -> float | None:
+def best_block(sweep: Sweep | None, row: Row | None, block: int = 100) -> float | None:
     """The paper's Sarsa measure: each seed's best mean of a 100-episode training block, mean over
     seeds (the authors' logs: ~179 for 5x4y); None when the cell or its curve is missing."""
     bests = block_bests(sweep, row, block)
@@ -145,13 +92,13 @@ def rolling_bests(
     return bests, where
 
 
-def best_rolling_value(sweep: Sweep | None, row: dict | None, window: int = 100) -> float | None:
+def best_rolling_value(sweep: Sweep | None, row: Row | None, window: int = 100) -> float | None:
     """The mean over seeds of each seed's best rolling-100 training mean, or None."""
     returns = seed_column(sweep, row)
     return None if not returns else mean_ci(rolling_bests(returns, window)[0]).mean
 
 
-def best_rolling(sweep: Sweep, row: dict | None, window: int = 100) -> str:
+def best_rolling(sweep: Sweep, row: Row | None, window: int = 100) -> str:
     """Max over training of the rolling-100 mean (every episode counted), mean over seeds."""
     if row is None:
         return "not run"
@@ -163,7 +110,7 @@ def best_rolling(sweep: Sweep, row: dict | None, window: int = 100) -> str:
     return f"{ci.mean:.1f} (seeds: {', '.join(f'{b:.0f}@ep{w}' for b, w in zip(bests, where))})"
 
 
-def level_off(sweep: Sweep | None, row: dict | None, window: int = 100) -> str:
+def level_off(sweep: Sweep | None, row: Row | None, window: int = 100) -> str:
     """Where a long DQN curve got to: the env steps (per seed, mean over seeds) at which each seed's
     best rolling-100 mean ended, and the final rolling-100 mean after the whole budget."""
     returns, steps = seed_column(sweep, row), seed_column(sweep, row, "env_steps")
@@ -185,7 +132,7 @@ def level_off(sweep: Sweep | None, row: dict | None, window: int = 100) -> str:
     )
 
 
-def divergence(sweep: Sweep | None, row: dict | None, window: int = 100) -> str:
+def divergence(sweep: Sweep | None, row: Row | None, window: int = 100) -> str:
     """Per seed: the first, best and final rolling-100 training means, and how many seeds ended
     below their own first 100 episodes (a curve that fell as it trained: divergence)."""
     returns = seed_column(sweep, row)

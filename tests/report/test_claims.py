@@ -1,4 +1,4 @@
-"""The paper's claims beside our numbers (jaxlander.sweep.claims), and the measures and reasons
+"""The paper's claims beside our numbers (jaxlander.report.claims), and the measures and reasons
 they are judged by (measures, reasons): from summary rows and returns.csv curves written here, and
 from the committed results."""
 
@@ -8,21 +8,24 @@ from pathlib import Path
 
 import pytest
 
+from jaxlander.sweep.results import Row
+
 
 def row(mean, **match):
     """A summary.csv row as the report reads it: +-40 CIs, three seeds, no curve unless `hash` has
     one."""
-    return {
-        "hash": "none",
-        **match,
-        "mean": str(mean),
-        "ci_low": str(mean - 40),
-        "ci_high": str(mean + 40),
-        "budget_note": "",
-        "n_seeds": "3",
-        "seeds": "0;1;2",
-        "eval.episodes": "100",
-    }
+    return Row.parse(
+        {
+            "hash": "none",
+            **match,
+            "mean": str(mean),
+            "ci_low": str(mean - 40),
+            "ci_high": str(mean + 40),
+            "n_seeds": "3",
+            "seeds": "0;1;2",
+            "eval.episodes": "100",
+        }
+    )
 
 
 FORCE_MEANS = {
@@ -36,7 +39,7 @@ FORCE_MEANS = {
 
 
 def force_sweeps(tmp_path: Path) -> dict:
-    from jaxlander.sweep.measures import Sweep
+    from jaxlander.sweep.results import Sweep
 
     forces = Sweep(
         "forces",
@@ -58,8 +61,8 @@ def force_sweeps(tmp_path: Path) -> dict:
 def test_full_budget_sweep_adds_only_its_labelled_variant_not_the_faithful_claims_again(
     tmp_path: Path,
 ):
-    from jaxlander.sweep.claims import Verdict, paper_claims
-    from jaxlander.sweep.measures import Sweep
+    from jaxlander.report.claims import Verdict, paper_claims
+    from jaxlander.sweep.results import Sweep
 
     rows = [
         row(m, gamma=g, condition=c)
@@ -91,7 +94,7 @@ def test_full_budget_sweep_adds_only_its_labelled_variant_not_the_faithful_claim
 
 
 def test_no_claim_is_stated_twice_and_a_repeat_is_refused(tmp_path: Path, monkeypatch):
-    from jaxlander.sweep import claims as module
+    from jaxlander.report import claims as module
 
     claims = module.paper_claims(force_sweeps(tmp_path))
     rows = [(c.statement, c.variant) for c in claims]
@@ -113,7 +116,7 @@ def test_no_claim_is_stated_twice_and_a_repeat_is_refused(tmp_path: Path, monkey
 
 
 def test_force_claims_compare_each_regular_regime_with_the_authors_table(tmp_path: Path):
-    from jaxlander.sweep.claims import AUTHORS_FORCE, Verdict, paper_claims
+    from jaxlander.report.claims import AUTHORS_FORCE, Verdict, paper_claims
 
     claims = {c.id: c for c in paper_claims(force_sweeps(tmp_path))}
     table = claims["forces-table"]
@@ -131,8 +134,8 @@ def test_force_claims_compare_each_regular_regime_with_the_authors_table(tmp_pat
 def test_a_claims_reason_travels_with_its_record_not_its_words(tmp_path: Path):
     import dataclasses
 
-    from jaxlander.sweep import paper_report as report
-    from jaxlander.sweep.claims import paper_claims
+    from jaxlander.report import paper_report as report
+    from jaxlander.report.claims import paper_claims
 
     table = next(c for c in paper_claims(force_sweeps(tmp_path)) if c.id == "forces-table")
     reworded = dataclasses.replace(table, statement="The authors' force table, reworded")
@@ -163,8 +166,8 @@ def test_dqn_claims_judge_the_paper_preset_on_its_rolling_mean_and_label_the_tun
     """The paper preset's rolling-100 training mean carries the claim; the tuned preset, whose
     greedy score is high but whose training stops early, is a labelled variant judged on the same
     measure."""
-    from jaxlander.sweep.claims import FAST_DQN, Verdict, paper_claims
-    from jaxlander.sweep.measures import Sweep
+    from jaxlander.report.claims import FAST_DQN, Verdict, paper_claims
+    from jaxlander.sweep.results import Sweep
 
     folder = tmp_path / "hidden"
     write_curve(
@@ -207,11 +210,11 @@ RESULTS = Path(__file__).resolve().parents[2] / "results"
     not (RESULTS / "hidden" / "summary.csv").is_file(), reason="no committed results"
 )
 def test_committed_claims_are_each_stated_once_and_judged_on_their_measure():
+    from jaxlander.report.claims import PAPER_DQN, Verdict, paper_claims
+    from jaxlander.report.measures import best_rolling_value, load_paper_sweeps
     from jaxlander.sweep.catalog import PAPER_SWEEPS
-    from jaxlander.sweep.claims import PAPER_DQN, Verdict, paper_claims
-    from jaxlander.sweep.measures import best_rolling_value, load_sweeps
 
-    sweeps = load_sweeps(RESULTS, PAPER_SWEEPS + ("sarsa-full",))
+    sweeps = load_paper_sweeps(RESULTS, PAPER_SWEEPS + ("sarsa-full",))
     claims = paper_claims(sweeps)
     rows = [(c.statement, c.variant) for c in claims]
     assert len(set(rows)) == len(rows)
@@ -227,10 +230,17 @@ def test_committed_claims_are_each_stated_once_and_judged_on_their_measure():
 
 
 def test_noise_reason_weighs_each_belief_agent_against_the_seed_spread():
-    from jaxlander.sweep.reasons import noise_order
+    from jaxlander.report.reasons import noise_order
 
     def row(mean, half):
-        return {"mean": str(mean), "ci_low": str(mean - half), "ci_high": str(mean + half)}
+        return Row.parse(
+            {
+                "mean": str(mean),
+                "ci_low": str(mean - half),
+                "ci_high": str(mean + half),
+                "seeds": "",
+            }
+        )
 
     agents = {
         "authors' POMDP": row(137.1, 77.7),
@@ -247,7 +257,8 @@ def test_noise_reason_weighs_each_belief_agent_against_the_seed_spread():
 
 
 def test_level_off_names_the_env_steps_of_each_seeds_best_rolling_mean(tmp_path: Path):
-    from jaxlander.sweep.measures import Sweep, level_off
+    from jaxlander.report.measures import level_off
+    from jaxlander.sweep.results import Sweep
 
     cell = tmp_path / "hidden" / "cells" / "abc"
     cell.mkdir(parents=True)
@@ -270,7 +281,8 @@ def test_level_off_names_the_env_steps_of_each_seeds_best_rolling_mean(tmp_path:
 
 
 def test_divergence_counts_the_seeds_that_end_below_their_first_episodes(tmp_path: Path):
-    from jaxlander.sweep.measures import Sweep, divergence
+    from jaxlander.report.measures import divergence
+    from jaxlander.sweep.results import Sweep
 
     cell = tmp_path / "hidden" / "cells" / "abc"
     cell.mkdir(parents=True)
@@ -288,8 +300,8 @@ def test_divergence_counts_the_seeds_that_end_below_their_first_episodes(tmp_pat
 
 
 def test_target_network_ablation_reads_the_pair_and_says_when_it_has_not_run(tmp_path: Path):
-    from jaxlander.sweep.measures import Sweep
-    from jaxlander.sweep.reasons import target_network_ablation
+    from jaxlander.report.reasons import target_network_ablation
+    from jaxlander.sweep.results import Sweep
 
     cell = tmp_path / "dqn-ablation" / "cells" / "tgt"
     cell.mkdir(parents=True)
@@ -306,8 +318,10 @@ def test_target_network_ablation_reads_the_pair_and_says_when_it_has_not_run(tmp
         "seeds": "0",
         "eval.episodes": "100",
     }
-    faithful = {**row, "change": "faithful", "hash": "fth", "mean": "-686.0"}
-    target = {**row, "change": "target network", "hash": "tgt", "dqn.target_update": "250"}
+    faithful = Row.parse({**row, "change": "faithful", "hash": "fth", "mean": "-686.0"})
+    target = Row.parse(
+        {**row, "change": "target network", "hash": "tgt", "dqn.target_update": "250"}
+    )
     text = target_network_ablation(
         Sweep("dqn-ablation", tmp_path / "dqn-ablation", [faithful, target], {})
     )

@@ -11,7 +11,8 @@ from pathlib import Path
 
 import numpy as np
 
-from jaxlander.sweep.measures import divergence, score, seed_column
+from jaxlander.report.measures import divergence, score
+from jaxlander.sweep.results import seed_column
 
 TIME_LIMIT = 1000  # LunarLander-v3's TimeLimit: an episode this long hovered until cut off
 
@@ -49,14 +50,13 @@ def table_facts(sweep, row, variant_row) -> str:
     if row is None:
         return "the faithful 5x4y cell has not run"
     parts = [
-        f"its greedy score is {float(row['mean']):.1f} "
-        "(the authors' own greedy evaluation gave 161)",
+        f"its greedy score is {row.mean:.1f} (the authors' own greedy evaluation gave 161)",
         _lengths_text(sweep.folder, row, "faithful gamma 0.95"),
     ]
     if variant_row is not None:
         parts.append(
             "the same scheme with gamma 0.99 (labelled variant) scores "
-            f"{float(variant_row['mean']):.1f} "
+            f"{variant_row.mean:.1f} "
             + _lengths_text(sweep.folder, variant_row, "with").removeprefix("with: ")
         )
     return "; ".join(p for p in parts if p)
@@ -64,19 +64,19 @@ def table_facts(sweep, row, variant_row) -> str:
 
 def ranking(named_rows: dict[str, dict | None], leader: str) -> str:
     """Whether the CIs separate the leader from the rest: a ranking three seeds cannot resolve."""
-    rows = {k: r for k, r in named_rows.items() if r is not None and r.get("ci_low")}
+    rows = {k: r for k, r in named_rows.items() if r is not None and r.ci_low is not None}
     if leader not in rows:
         return "not run"
-    best = max(rows, key=lambda k: float(rows[k]["mean"]))
+    best = max(rows, key=lambda k: rows[k].mean)
     if best == leader:
         return ""
     lead, top = rows[leader], rows[best]
-    overlap = float(lead["ci_high"]) >= float(top["ci_low"])
+    overlap = lead.ci_high >= top.ci_low
     return (
-        f"{best} leads {leader} by {float(top['mean']) - float(lead['mean']):.1f} points; the 95% "
-        f"CIs {'overlap' if overlap else 'do not overlap'} ({leader} [{float(lead['ci_low']):.1f}, "
-        f"{float(lead['ci_high']):.1f}], {best} [{float(top['ci_low']):.1f}, "
-        f"{float(top['ci_high']):.1f}]), "
+        f"{best} leads {leader} by {top.mean - lead.mean:.1f} points; the 95% "
+        f"CIs {'overlap' if overlap else 'do not overlap'} ({leader} [{lead.ci_low:.1f}, "
+        f"{lead.ci_high:.1f}], {best} [{top.ci_low:.1f}, "
+        f"{top.ci_high:.1f}]), "
         + ("so 3 seeds do not resolve the ranking" if overlap else "a measured difference")
     )
 
@@ -91,7 +91,7 @@ def ablation(sweep) -> str:
         a = sweep.find(change=change, sarsa__scheme="5x4y")
         b = sweep.find(change=change, sarsa__scheme="7x5y")
         if a and b:
-            parts.append(f"{change}: 5x4y {float(a['mean']):.1f} vs 7x5y {float(b['mean']):.1f}")
+            parts.append(f"{change}: 5x4y {a.mean:.1f} vs 7x5y {b.mean:.1f}")
     return (
         "ablation (sweep sarsa-ablation): " + "; ".join(parts)
         if parts
@@ -110,14 +110,13 @@ def failure_cost(
     ]
     if variant_row is not None:
         parts.append(
-            f"the gamma 0.99 variant's table scores {float(variant_row['mean']):.1f} "
-            "under the same failure"
+            f"the gamma 0.99 variant's table scores {variant_row.mean:.1f} under the same failure"
         )
     return "; ".join(p for p in parts if p) or "no evals.csv to measure"
 
 
 def _half_width(row: dict) -> float | None:
-    return (float(row["ci_high"]) - float(row["ci_low"])) / 2 if row.get("ci_low") else None
+    return (row.ci_high - row.ci_low) / 2 if row.ci_low is not None else None
 
 
 def noise_order(sd: str, clean_row, agents: dict[str, dict | None]) -> str:
@@ -127,22 +126,21 @@ def noise_order(sd: str, clean_row, agents: dict[str, dict | None]) -> str:
     vanilla = agents.get("vanilla")
     if vanilla is None:
         return "the vanilla evaluation has not run"
-    v = float(vanilla["mean"])
+    v = vanilla.mean
     parts = []
     if clean_row is not None:
         parts.append(
-            f"noise sd {sd} costs the clean table {float(clean_row['mean']) - v:.1f} "
-            f"({float(clean_row['mean']):.1f} clean, {v:.1f} vanilla)"
+            f"noise sd {sd} costs the clean table {clean_row.mean - v:.1f} "
+            f"({clean_row.mean:.1f} clean, {v:.1f} vanilla)"
         )
     beliefs = {
         k: r for k, r in agents.items() if r is not None and k not in ("vanilla", "retrained")
     }
     if beliefs:
         parts.append(
-            "over vanilla: "
-            + ", ".join(f"{k} {float(r['mean']) - v:+.1f}" for k, r in beliefs.items())
+            "over vanilla: " + ", ".join(f"{k} {r.mean - v:+.1f}" for k, r in beliefs.items())
         )
-        biggest = max(abs(float(r["mean"]) - v) for r in beliefs.values())
+        biggest = max(abs(r.mean - v) for r in beliefs.values())
         widths = [
             w for w in (_half_width(r) for r in (vanilla, *beliefs.values())) if w is not None
         ]
@@ -161,8 +159,7 @@ def noise_order(sd: str, clean_row, agents: dict[str, dict | None]) -> str:
     retrained = agents.get("retrained")
     if retrained is not None:
         parts.append(
-            f"retrained scores {float(retrained['mean']):.1f}, "
-            f"{v - float(retrained['mean']):.1f} below vanilla"
+            f"retrained scores {retrained.mean:.1f}, {v - retrained.mean:.1f} below vanilla"
         )
     return "; ".join(parts)
 
