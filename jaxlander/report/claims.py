@@ -27,7 +27,7 @@ from jaxlander.report.paper_values import AUTHORS_CLEAN_GREEDY, AUTHORS_FORCE, F
 from jaxlander.report.verdicts import Claim, Verdict, at_least, in_order
 from jaxlander.sweep.results import Sweep
 
-VARIANT_AGENT = "sarsa gamma 0.99 (variant)"  # forces.toml's label of the labelled gamma 0.99 table
+VARIANT_AGENT = "sarsa-gamma0.99"  # forces.toml's id of the labelled gamma 0.99 table
 NOISE_AGENTS = (
     ("authors' POMDP", "pomdp-authors"),
     ("improved POMDP", "pomdp"),
@@ -58,7 +58,7 @@ def _short(row: dict | None) -> str:
 
 def sarsa_reaches_170(d: Sweep | None) -> list[Claim]:
     """The abstract's 170+, on the paper's Sarsa measure; the gamma 0.99 table as a variant."""
-    s54, var = _get(d, agent="5x4y"), _get(d, agent="5x4y gamma 0.99 (variant)")
+    s54, var = _get(d, agent_id="5x4y"), _get(d, agent_id="5x4y-gamma0.99")
     out = []
     for row, variant in ((s54, ""), (var, GAMMA_099)):
         if variant and row is None:
@@ -89,7 +89,7 @@ def sarsa_reaches_170(d: Sweep | None) -> list[Claim]:
 
 
 def naive_barely_beats_random(d: Sweep | None) -> list[Claim]:
-    naive, rnd = _get(d, agent="naive"), _get(d, agent="random")
+    naive, rnd = _get(d, agent_id="naive"), _get(d, agent_id="random")
     block = best_block(d, naive)
     ok = None if naive is None or rnd is None else mean(rnd) < mean(naive) < mean(rnd) + 150
     return [
@@ -118,7 +118,7 @@ def naive_barely_beats_random(d: Sweep | None) -> list[Claim]:
 def best_scheme(s: dict[str, Sweep]) -> list[Claim]:
     d = s.get("discretization")
     names = ("5x4y", "7x5y", "3x3y", "1x1y")
-    schemes = {a: _get(d, agent=a) for a in names}
+    schemes = {a: _get(d, agent_id=a) for a in names}
     rows = list(schemes.values())
     return [
         Claim(
@@ -153,8 +153,8 @@ def dqn_widths(h: Sweep | None, ablation: Sweep | None) -> list[Claim]:
     )
     out = []
     for units, paper in PAPER_DQN:
-        row = _get(h, dqn__hidden=units, preset="paper")
-        tuned = _get(h, dqn__hidden=units, preset="fast (tuned)")
+        row = _get(h, dqn__hidden=units, preset_id="paper")
+        tuned = _get(h, dqn__hidden=units, preset_id="fast")
         common = {
             "statement": f"DQN {units.split(',')[0]} hidden units: rolling-100 training mean "
             f"{paper}",
@@ -199,7 +199,7 @@ def _dqn_reason(h, row, tuned, ablation) -> str:
 def engine_failure(s: dict[str, Sweep]) -> list[Claim]:
     d, fa, full = s.get("discretization"), s.get("failure"), s.get("sarsa-full")
     measure = "greedy score under failure 0.2 of the agent trained clean; reproduced at >= 100"
-    sarsa, clean = _get(fa, agent="sarsa", variant="vanilla"), _get(d, agent="5x4y")
+    sarsa, clean = _get(fa, agent_id="sarsa", variant_id="vanilla"), _get(d, agent_id="5x4y")
     out = [
         Claim(
             id="failure-sarsa",
@@ -211,7 +211,7 @@ def engine_failure(s: dict[str, Sweep]) -> list[Claim]:
             reason=reasons.failure_cost(d.folder, clean, fa.folder, sarsa) if d and fa else "",
         )
     ]
-    variant = _get(full, gamma="0.99 (improved)", condition="failure vanilla")
+    variant = _get(full, gamma_id="0.99", condition_id="failure-vanilla")
     if variant is not None:
         out.append(
             Claim(
@@ -224,13 +224,13 @@ def engine_failure(s: dict[str, Sweep]) -> list[Claim]:
                 verdict=at_least(mean(variant), 100),
                 reason=reasons.failure_cost(
                     full.folder,
-                    full.find(gamma="0.99 (improved)", condition="clean"),
+                    full.find(gamma_id="0.99", condition_id="clean"),
                     full.folder,
                     variant,
                 ),
             )
         )
-    dqn = _get(fa, agent="dqn", variant="vanilla")
+    dqn = _get(fa, agent_id="dqn", variant_id="vanilla")
     out.append(
         Claim(
             id="failure-dqn",
@@ -253,7 +253,7 @@ def noise_order(s: dict[str, Sweep]) -> list[Claim]:
     for sd in ("0.05", "0.1"):
 
         def at(agent, variant, sd=sd):
-            return _get(no, agent=agent, variant=variant, env__noise=sd)
+            return _get(no, agent_id=agent, variant_id=variant, env__noise=sd)
 
         rows = [at("sarsa", v) for v in ("pomdp-authors", "vanilla", "retrained")]
         agents = {name: at("sarsa", v) for name, v in NOISE_AGENTS}
@@ -275,7 +275,7 @@ def noise_order(s: dict[str, Sweep]) -> list[Claim]:
                 )
                 if no
                 else "",
-                reason=reasons.noise_order(sd, _get(d, agent="5x4y"), agents) if no else "",
+                reason=reasons.noise_order(sd, _get(d, agent_id="5x4y"), agents) if no else "",
             )
         )
         dq = [at("dqn", v) for v in ("vanilla", "retrained")]
@@ -296,8 +296,8 @@ def noise_order(s: dict[str, Sweep]) -> list[Claim]:
 def random_forces(s: dict[str, Sweep]) -> list[Claim]:
     """The authors' force table (vanilla Sarsa, greedy) regime by regime, and its shape."""
     d, fo = s.get("discretization"), s.get("forces")
-    vanilla = {f: _get(fo, agent="sarsa", variant="vanilla", env__force=f) for f in FORCES}
-    regular, clean = {f: vanilla[f] for f in FORCES[:4]}, _get(d, agent="5x4y")
+    vanilla = {f: _get(fo, agent_id="sarsa", variant_id="vanilla", env__force=f) for f in FORCES}
+    regular, clean = {f: vanilla[f] for f in FORCES[:4]}, _get(d, agent_id="5x4y")
     table = Claim(
         id="forces-table",
         statement="Vanilla Sarsa 5x4y under each regular force: the authors' table",
@@ -352,7 +352,7 @@ def _force_gap(fo: Sweep | None, regular: dict, clean: dict | None) -> str:
     ours_mean, clean_mean = float(np.mean([mean(r) for r in regular.values()])), mean(clean)
     theirs_mean = float(np.mean([AUTHORS_FORCE[f] for f in regular]))
     ours, theirs = ours_mean - clean_mean, theirs_mean - AUTHORS_CLEAN_GREEDY
-    variant = [fo.find(agent=VARIANT_AGENT, variant="vanilla", env__force=f) for f in regular]
+    variant = [fo.find(agent_id=VARIANT_AGENT, variant_id="vanilla", env__force=f) for f in regular]
     inside = sum(r.ci_low <= AUTHORS_FORCE[f] <= r.ci_high for f, r in regular.items())
     return (
         f"of the average gap ({ours_mean - theirs_mean:+.1f}), "

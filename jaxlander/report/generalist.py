@@ -2,9 +2,9 @@
 gymnasium's controller in each condition, then the targets it was set, met or not.
 
 Reads sweep robust's summary rows (one per condition x variant: the generalist, the DQN trained
-clean, the DQN retrained in the condition, the controller). Which conditions lie outside the
-generalist's training mixture is read from its train cell (the mixture's `covers`), not from the
-condition's label.
+clean, the DQN retrained in the condition, the controller), found by the grid's ids
+(`condition_id`, `variant_id`), shown by their labels. Which conditions lie outside the
+generalist's training mixture is read from its train cell (the mixture's `covers`).
 """
 
 from __future__ import annotations
@@ -15,6 +15,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from jaxlander.env.mixture import NO_FORCE, Condition, ConditionMixture
+from jaxlander.sweep.results import Row
 
 GENERALIST = "generalist"
 CONTROLLER = "controller"
@@ -28,9 +29,9 @@ FLOORS = {
         c: 200.0
         for c in (
             "clean",
-            "noise 0.05",
-            "noise 0.1",
-            "failure 0.2",
+            "noise-0.05",
+            "noise-0.1",
+            "failure-0.2",
             "regular_00",
             "regular_01",
             "regular_10",
@@ -50,7 +51,7 @@ class Score:
     high: float
 
     @classmethod
-    def of(cls, row: dict) -> Score:
+    def of(cls, row: Row) -> Score:
         return cls(
             row.mean,
             row.ci_low if row.ci_low is not None else float("nan"),
@@ -65,7 +66,8 @@ class Score:
 class Versus:
     """One condition: the generalist beside the best specialist evaluated there."""
 
-    condition: str
+    condition: str  # its id
+    label: str  # what the report shows
     generalist: Score
     specialist: str  # its variant
     best: Score
@@ -81,14 +83,14 @@ class Versus:
         return "inside the specialist's CI" if self.generalist.mean >= self.best.low else "loses"
 
 
-def _by_condition(rows: list[dict]) -> dict[str, dict[str, dict]]:
-    table: dict[str, dict[str, dict]] = {}
+def _by_condition(rows: list[Row]) -> dict[str, dict[str, Row]]:
+    table: dict[str, dict[str, Row]] = {}
     for r in rows:
-        table.setdefault(r["condition"], {})[r["variant"]] = r
+        table.setdefault(r["condition_id"], {})[r["variant_id"]] = r
     return table
 
 
-def _evaluated(row: dict) -> Condition | None:
+def _evaluated(row: Row) -> Condition | None:
     """The condition a row evaluates in, or None where no mixture can draw it (wind)."""
     if float(row.get("env.wind") or 0) > 0:
         return None
@@ -99,9 +101,9 @@ def _evaluated(row: dict) -> Condition | None:
     )
 
 
-def training(folder: Path, rows: list[dict]) -> dict | None:
+def training(folder: Path, rows: list[Row]) -> dict | None:
     """The generalist's train cell (the source of its evaluate cells): its cell.json."""
-    row = next((r for r in rows if r["variant"] == GENERALIST), None)
+    row = next((r for r in rows if r["variant_id"] == GENERALIST), None)
     try:
         evaluated = json.loads(
             (folder / "cells" / row["hash"] / "cell.json").read_text(encoding="utf-8")
@@ -112,38 +114,40 @@ def training(folder: Path, rows: list[dict]) -> dict | None:
         return None
 
 
-def outside_of(folder: Path, rows: list[dict]) -> set[str]:
+def outside_of(folder: Path, rows: list[Row]) -> set[str]:
     """The conditions outside the mixture the generalist's train cell trained over."""
     cell = training(folder, rows)
     if cell is None:
         return set()
     mixture = ConditionMixture.build(list(cell["settings"]["env"]["mixture"]))
     return {
-        r["condition"]
+        r["condition_id"]
         for r in rows
-        if r["variant"] == GENERALIST and ((c := _evaluated(r)) is None or not mixture.covers(c))
+        if r["variant_id"] == GENERALIST and ((c := _evaluated(r)) is None or not mixture.covers(c))
     }
 
 
-def versus(rows: list[dict]) -> list[Versus]:
+def versus(rows: list[Row]) -> list[Versus]:
     out = []
     for condition, by_variant in _by_condition(rows).items():
         rivals = {v: Score.of(r) for v, r in by_variant.items() if v in SPECIALISTS}
         if GENERALIST not in by_variant or not rivals:
             continue
         best = max(rivals, key=lambda v: rivals[v].mean)
-        out.append(Versus(condition, Score.of(by_variant[GENERALIST]), best, rivals[best]))
+        label = by_variant[GENERALIST]["condition"]
+        out.append(Versus(condition, label, Score.of(by_variant[GENERALIST]), best, rivals[best]))
     return out
 
 
-def targets(rows: list[dict], outside: set[str] = frozenset()) -> list[tuple[str, bool, str]]:
+def targets(rows: list[Row], outside: set[str] = frozenset()) -> list[tuple[str, bool, str]]:
     """(target, met?, the measured figure) for each target: the floors, the best specialist in
     every condition, and above the agent trained clean where the condition lies outside the
     generalist's mixture (`outside`)."""
     table = _by_condition(rows)
     mean = {c: v[GENERALIST].mean for c, v in table.items() if GENERALIST in v}
+    label = {c: v[GENERALIST]["condition"] for c, v in table.items() if GENERALIST in v}
     out = [
-        (f">= {floor:.0f} under {c}", mean[c] >= floor, f"{mean[c]:.1f}")
+        (f">= {floor:.0f} under {label[c]}", mean[c] >= floor, f"{mean[c]:.1f}")
         for c, floor in FLOORS.items()
         if c in mean
     ]
@@ -152,7 +156,7 @@ def targets(rows: list[dict], outside: set[str] = frozenset()) -> list[tuple[str
         (
             "at least the best specialist's mean, or inside its 95% CI, in every condition",
             not lost,
-            "lost in " + ", ".join(f"{v.condition} ({v.margin:+.1f})" for v in lost)
+            "lost in " + ", ".join(f"{v.label} ({v.margin:+.1f})" for v in lost)
             if lost
             else "every condition",
         )
@@ -161,7 +165,7 @@ def targets(rows: list[dict], outside: set[str] = frozenset()) -> list[tuple[str
         clean = table[c]["vanilla"].mean
         out.append(
             (
-                f"above the agent trained clean under {c} (outside the mixture)",
+                f"above the agent trained clean under {label[c]} (outside the mixture)",
                 mean[c] > clean,
                 f"{mean[c]:.1f} against {clean:.1f}",
             )
@@ -169,8 +173,8 @@ def targets(rows: list[dict], outside: set[str] = frozenset()) -> list[tuple[str
     return out
 
 
-def _seeds(rows: list[dict], variant: str) -> str:
-    seeds = next((r["seeds"] for r in rows if r["variant"] == variant), "")
+def _seeds(rows: list[Row], variant: str) -> str:
+    seeds = next((r["seeds"] for r in rows if r["variant_id"] == variant), "")
     return seeds.replace(";", ", ")
 
 
@@ -184,7 +188,7 @@ def _attempts(folder: Path | None) -> str:
         return "the attempts"
 
 
-def _about(rows: list[dict], cell: dict | None, folder: Path | None) -> str:
+def _about(rows: list[Row], cell: dict | None, folder: Path | None) -> str:
     """What the generalist is and how it was chosen, from its train cell."""
     trained = "a mixture of conditions"
     if cell is not None:
@@ -207,11 +211,11 @@ def _about(rows: list[dict], cell: dict | None, folder: Path | None) -> str:
     )
 
 
-def section(rows: list[dict], folder: Path | None = None) -> list[str]:
+def section(rows: list[Row], folder: Path | None = None) -> list[str]:
     """The Markdown lines of REPORT.md's generalist section (nothing when sweep robust has no
     generalist rows). Without `folder` (the sweep's results folder, for the train cell) every
     condition counts as inside the mixture."""
-    if not any(r["variant"] == GENERALIST for r in rows):
+    if not any(r["variant_id"] == GENERALIST for r in rows):
         return []
     outside = outside_of(folder, rows) if folder is not None else set()
     controller = {c: v[CONTROLLER] for c, v in _by_condition(rows).items() if CONTROLLER in v}
@@ -225,7 +229,7 @@ def section(rows: list[dict], folder: Path | None = None) -> list[str]:
         where = " (outside its mixture)" if v.condition in outside else ""
         theirs = Score.of(controller[v.condition]).text() if v.condition in controller else ""
         lines.append(
-            f"| {v.condition}{where} | {v.generalist.text()} | {SPECIALISTS[v.specialist]}: "
+            f"| {v.label}{where} | {v.generalist.text()} | {SPECIALISTS[v.specialist]}: "
             f"{v.best.text()} | {v.margin:+.1f} | {v.verdict} | {theirs} |"
         )
     judged = targets(rows, outside)

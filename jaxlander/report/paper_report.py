@@ -71,7 +71,7 @@ def force_table(fo: Sweep | None) -> list[str]:
     ]
     for f, theirs in AUTHORS_FORCE.items():
         cells = [
-            score(fo.find(agent=a, variant=v, **{"env__force": f}) if fo else None)
+            score(fo.find(agent_id=a, variant_id=v, **{"env__force": f}) if fo else None)
             for a, v in columns
         ]
         lines.append(f"| {f} | {theirs} | " + " | ".join(cells) + " |")

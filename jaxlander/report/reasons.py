@@ -85,13 +85,13 @@ def ablation(sweep) -> str:
     """One line per changed setting of the sarsa-ablation sweep, 5x4y beside 7x5y."""
     if sweep is None:
         return "the ablation (`python -m jaxlander.sweep sarsa-ablation`) has not run yet"
-    changes = list(dict.fromkeys(r.get("change", "") for r in sweep.rows))
+    changes = dict((r.get("change_id", ""), r.get("change", "")) for r in sweep.rows)
     parts = []
-    for change in changes:
-        a = sweep.find(change=change, sarsa__scheme="5x4y")
-        b = sweep.find(change=change, sarsa__scheme="7x5y")
+    for change, label in changes.items():
+        a = sweep.find(change_id=change, sarsa__scheme="5x4y")
+        b = sweep.find(change_id=change, sarsa__scheme="7x5y")
         if a and b:
-            parts.append(f"{change}: 5x4y {a.mean:.1f} vs 7x5y {b.mean:.1f}")
+            parts.append(f"{label}: 5x4y {a.mean:.1f} vs 7x5y {b.mean:.1f}")
     return (
         "ablation (sweep sarsa-ablation): " + "; ".join(parts)
         if parts
@@ -170,7 +170,8 @@ def target_network_ablation(ablation) -> str:
         return (
             "the target-network ablation (`python -m jaxlander.sweep dqn-ablation`) has not run yet"
         )
-    faithful, target = ablation.find(change="faithful"), ablation.find(change="target network")
+    faithful = ablation.find(change_id="faithful")
+    target = ablation.find(change_id="target-network")
     if target is None:
         return "the target-network cell of sweep dqn-ablation has not run yet"
     every = target.get("dqn.target_update", "?")

@@ -48,7 +48,8 @@ class CellSpec:
     settings: dict  # canonical resolved settings (what the hash covers, less the seeds)
     seeds: tuple[int, ...]
     hash: str
-    point: dict = field(default_factory=dict)  # grid axis -> value label, for tables
+    # grid axis -> value label, for tables; <axis>_id -> its stable id where the file gives one
+    point: dict = field(default_factory=dict)
     source: "CellSpec | None" = None  # the train cell an evaluate cell reads agents from
 
     @property

@@ -69,12 +69,17 @@ class SweepConfigError(ValueError):
     """A sweep file that cannot be run; the message starts with the file."""
 
 
+ID_SUFFIX = "_id"  # a grid point's `<axis>_id`: the stable id of its value on that axis
+ID_CHARS = frozenset("abcdefghijklmnopqrstuvwxyz0123456789._-")
+
+
 @dataclass(frozen=True)
 class Axis:
     name: str
     values: tuple[dict, ...]  # flat settings overrides, one per value
-    labels: tuple[str, ...]
+    labels: tuple[str, ...]  # what tables and figures show (free to change)
     is_table: bool
+    ids: tuple[str, ...] = ()  # what code looks a value up by (never changes); () when none
 
 
 @dataclass(frozen=True)
@@ -99,10 +104,12 @@ class SweepSpec:
         axes = self.axes_for(quick=quick)
         for combo in itertools.product(*(range(len(a.values)) for a in axes)):
             flat = dict(self.base)
-            point = {}
+            point, ids = {}, {}
             for axis, i in zip(axes, combo):
                 flat.update(axis.values[i])
                 point[axis.name] = axis.labels[i]
+                if axis.ids:
+                    ids[axis.name + ID_SUFFIX] = axis.ids[i]
             if any(excludes(ex, flat, point) for ex in self.exclude):
                 continue
             if quick:
@@ -110,7 +117,7 @@ class SweepSpec:
             label = " / ".join(point.values()) if point else None
             if label and "label" not in self.base:
                 flat["label"] = label
-            yield flat, point
+            yield flat, {**point, **ids}
 
     def check_exclude(self) -> None:
         """Each exclude entry drops at least one point of the full grid: one that drops none
@@ -185,11 +192,27 @@ def _axis(path, name: str, values) -> Axis:
         )
     if all(tables):
         overrides = tuple(flatten(v) for v in values)
+        ids = _ids(path, name, [o.pop("id", None) for o in overrides])
         labels = tuple(str(o.pop("label", None) or _table_label(o)) for o in overrides)
-        return Axis(name, overrides, labels, True)
+        return Axis(name, overrides, labels, True, ids)
     return Axis(
         name, tuple({name: v} for v in values), tuple(_value_label(v) for v in values), False
     )
+
+
+def _ids(path, name: str, ids: list) -> tuple[str, ...]:
+    """An axis's ids: none, or one per value, distinct, of lowercase letters, digits and ._-."""
+    if all(i is None for i in ids):
+        return ()
+    for i in ids:
+        if not isinstance(i, str) or not i or not set(i) <= ID_CHARS:
+            raise SweepConfigError(
+                f"{path}: [grid] {name}: every value needs an id of lowercase letters, digits "
+                f"and ._- once one has (claims look cells up by it), got {i!r}"
+            )
+    if len(set(ids)) != len(ids):
+        raise SweepConfigError(f"{path}: [grid] {name}: ids must differ, got {ids}")
+    return tuple(ids)
 
 
 def _table_label(flat: dict) -> str:

@@ -45,7 +45,7 @@ def force_sweeps(tmp_path: Path) -> dict:
         "forces",
         tmp_path / "forces",
         [
-            row(m, agent="sarsa", variant="vanilla", **{"env.force": f})
+            row(m, agent_id="sarsa", variant_id="vanilla", **{"env.force": f})
             for f, m in FORCE_MEANS.items()
         ],
         {},
@@ -53,7 +53,7 @@ def force_sweeps(tmp_path: Path) -> dict:
     return {
         "forces": forces,
         "discretization": Sweep(
-            "discretization", tmp_path / "discretization", [row(154.6, agent="5x4y")], {}
+            "discretization", tmp_path / "discretization", [row(154.6, agent_id="5x4y")], {}
         ),
     }
 
@@ -65,7 +65,7 @@ def test_full_budget_sweep_adds_only_its_labelled_variant_not_the_faithful_claim
     from jaxlander.sweep.results import Sweep
 
     rows = [
-        row(m, gamma=g, condition=c)
+        row(m, gamma_id=g.split()[0], condition_id=c.replace(" ", "-"))
         for g, c, m in (
             ("0.95 (faithful)", "clean", 150),
             ("0.95 (faithful)", "noise pomdp", 140),
@@ -177,8 +177,8 @@ def test_dqn_claims_judge_the_paper_preset_on_its_rolling_mean_and_label_the_tun
         folder, "fast128", {s: [-100.0] * 150 + [50.0] * 100 for s in (0, 1, 2)}
     )  # stops at 250 episodes
     rows = [
-        row(-50.0, hash="paper128", preset="paper", **{"dqn.hidden": "128,128"}),
-        row(234.9, hash="fast128", preset="fast (tuned)", **{"dqn.hidden": "128,128"}),
+        row(-50.0, hash="paper128", preset_id="paper", **{"dqn.hidden": "128,128"}),
+        row(234.9, hash="fast128", preset_id="fast", **{"dqn.hidden": "128,128"}),
     ]
     claims = [
         c
@@ -221,7 +221,7 @@ def test_committed_claims_are_each_stated_once_and_judged_on_their_measure():
     h = sweeps["hidden"]
     for units, paper in PAPER_DQN:
         (faithful,) = [c for c in claims if c.id == f"dqn-{units.split(',')[0]}-rolling"]
-        best = best_rolling_value(h, h.find(preset="paper", dqn__hidden=units))
+        best = best_rolling_value(h, h.find(preset_id="paper", dqn__hidden=units))
         assert faithful.ours.startswith(
             f"{best:.1f} (seeds:"
         )  # the paper preset's rolling-100, not greedy
@@ -318,9 +318,15 @@ def test_target_network_ablation_reads_the_pair_and_says_when_it_has_not_run(tmp
         "seeds": "0",
         "eval.episodes": "100",
     }
-    faithful = Row.parse({**row, "change": "faithful", "hash": "fth", "mean": "-686.0"})
+    faithful = Row.parse(
+        {**row, "change": "faithful", "change_id": "faithful", "hash": "fth", "mean": "-686.0"}
+    )
     target = Row.parse(
-        {**row, "change": "target network", "hash": "tgt", "dqn.target_update": "250"}
+        {
+            **row,
+            **{"change": "target network", "change_id": "target-network", "hash": "tgt"},
+            "dqn.target_update": "250",
+        }
     )
     text = target_network_ablation(
         Sweep("dqn-ablation", tmp_path / "dqn-ablation", [faithful, target], {})

@@ -8,10 +8,13 @@ from jaxlander.sweep.results import Row
 
 
 def row(condition, variant, mean, low, high, seeds="3;4;5", **columns):
+    """A summary row of sweep robust: its ids are the labels with spaces as dashes."""
     return Row.parse(
         {
             "condition": condition,
+            "condition_id": condition.replace(" ", "-"),
             "variant": variant,
+            "variant_id": variant,
             "mean": str(mean),
             "ci_low": str(low),
             "ci_high": str(high),
@@ -43,12 +46,12 @@ def test_each_condition_names_its_best_specialist_and_the_verdict():
         "clean": ("vanilla", 5.0, "wins"),
         "large": ("retrained", -30.0, "loses"),
         "medium": ("vanilla", -4.0, "inside the specialist's CI"),
-        "wind 15": ("vanilla", 35.0, "wins"),
+        "wind-15": ("vanilla", 35.0, "wins"),
     }
 
 
 def test_the_targets_are_judged_on_the_measured_means():
-    met = {t: (ok, fig) for t, ok, fig in targets(ROWS, {"wind 15"})}
+    met = {t: (ok, fig) for t, ok, fig in targets(ROWS, {"wind-15"})}
     assert met[">= 200 under clean"] == (True, "240.0")
     assert met[">= 170 under medium"] == (True, "171.0")
     assert met[">= 110 under large"] == (True, "120.0")
@@ -100,7 +103,7 @@ def test_what_lies_outside_the_mixture_is_read_from_its_train_cell(tmp_path):
             if variant == "generalist":
                 cell(r["hash"], {"source": "train"})
             rows.append(r)
-    assert outside_of(tmp_path, rows) == {"failure 0.3", "wind 15", "large"}
+    assert outside_of(tmp_path, rows) == {"failure-0.3", "wind-15", "large"}
     (tmp_path / "search").mkdir()
     (tmp_path / "search" / "attempts.csv").write_text(
         "attempt,seeds,train_cell\na,0 1 2,h1\na filtered,0 1 2,h1\nb,0 1 2,h2\na,3 4 5,h3\n"
@@ -109,3 +112,19 @@ def test_what_lies_outside_the_mixture_is_read_from_its_train_cell(tmp_path):
     assert "| failure 0.3 (outside its mixture) | 100.0 [90.0, 110.0] |" in text
     assert "1,000 env steps per seed over" in text and "128-128 units" in text
     assert "chosen among 2 attempts on training seeds 0-2" in text  # train cells, not rows
+
+
+def test_renaming_a_label_changes_no_verdict_and_only_the_words_shown():
+    renamed = [
+        Row.parse(
+            {**r.columns, "condition": r["condition"].upper(), "variant": "x " + r["variant"]}
+        )
+        for r in ROWS
+    ]
+    assert [ok for _, ok, _ in targets(renamed, {"wind-15"})] == [
+        ok for _, ok, _ in targets(ROWS, {"wind-15"})
+    ]
+    assert [(v.condition, v.verdict, v.margin) for v in versus(renamed)] == [
+        (v.condition, v.verdict, v.margin) for v in versus(ROWS)
+    ]
+    assert "| LARGE | 120.0" in "\n".join(section(renamed))

@@ -20,9 +20,9 @@ eval.episodes = 3
 eval.num_envs = 3
 [grid]
 agent = [
-  { label = "5x4y", sarsa.scheme = "5x4y" },
-  { label = "naive", sarsa.scheme = "naive" },
-  { label = "random", algorithm = "random" },
+  { id = "5x4y", label = "5x4y", sarsa.scheme = "5x4y" },
+  { id = "naive", label = "naive", sarsa.scheme = "naive" },
+  { id = "random", label = "random", algorithm = "random" },
 ]
 [[figures]]
 name = "scores"
@@ -39,8 +39,11 @@ eval.episodes = 3
 eval.num_envs = 3
 env.failure = 0.2
 [grid]
-agent = [{ label = "sarsa", algorithm = "sarsa" }]
-variant = [{ label = "vanilla", kind = "evaluate" }, { label = "retrained", kind = "train" }]
+agent = [{ id = "sarsa", label = "sarsa", algorithm = "sarsa" }]
+variant = [
+  { id = "vanilla", label = "vanilla", kind = "evaluate" },
+  { id = "retrained", label = "retrained", kind = "train" },
+]
 """
 
 

@@ -229,3 +229,26 @@ def test_backend_is_a_trainer_option_hashed_only_when_it_changes_numbers():
     assert resolve_cell({**base, "sarsa.backend": "envpool"}, (0,)).hash != plain.hash
     with pytest.raises(SettingsError, match=r"sarsa\.backend must be one of .*'lean'.*got 'fast'"):
         resolve_cell({**base, "sarsa.backend": "fast"}, (0,))
+
+
+def test_grid_ids_are_one_per_value_distinct_and_kept_out_of_the_label(tmp_path):
+    grid = '[base]\nalgorithm = "random"\n[grid]\nagent = [\n  {one},\n  {two},\n]\n'
+
+    def text(one, two):
+        return grid.replace("{one}", one).replace("{two}", two)
+
+    spec = load_sweep(
+        write(
+            tmp_path,
+            text(
+                '{ id = "a-1", label = "A one" }', '{ id = "b", label = "B", random.episodes = 2 }'
+            ),
+            "ok.toml",
+        )
+    )
+    first, second = spec.cells((0,))
+    assert first.label == "A one" and first.point == {"agent": "A one", "agent_id": "a-1"}
+    assert second.point["agent_id"] == "b"
+    bad(tmp_path, text('{ id = "a", label = "A" }', '{ label = "B" }'), "every value needs an id")
+    bad(tmp_path, text('{ id = "A B", label = "A" }', '{ id = "b" }'), "lowercase", "'A B'")
+    bad(tmp_path, text('{ id = "a", label = "A" }', '{ id = "a", label = "B" }'), "ids must differ")
