@@ -14,9 +14,13 @@ from jaxlander.sweep import sweep_cli as sweep
 from jaxlander.sweep.config import load_sweep
 from jaxlander.sweep.schedule import collect_jobs, run_jobs
 from jaxlander.sweep.store import CellStore
+from jaxlander.sweep.sweep_options import ExecutorChoice, SweepOptions
 
 REPO = Path(__file__).resolve().parents[1]  # the repository: sweeps/, results/, pyproject.toml
 PY = sys.executable
+# The tests' runs of run_jobs: seeds 0 and 1, in this process, no progress bar
+# (dataclasses.replace it for another executor or --rerun).
+INLINE = SweepOptions(seeds=(0, 1), where=ExecutorChoice(executor="inline"), progress=False)
 
 TINY_GRID = """
 [base]
@@ -68,11 +72,12 @@ def write(tmp_path: Path, text: str, name: str = "tiny.toml") -> Path:
     return path
 
 
-def run_spec(text, tmp_path, name="tiny.toml", seeds=(0, 1), **kw):
+def run_spec(text, tmp_path, options: SweepOptions = INLINE, name="tiny.toml"):
+    """Run sweep `text` (its cells over options.seeds) into tmp_path: (cells, store, stats)."""
     spec = load_sweep(write(tmp_path, text, name))
-    cells = spec.cells(seeds)
+    cells = spec.cells(options.seeds, quick=options.quick)
     store = CellStore(tmp_path / name.replace(".toml", "") / "cells")
-    stats = run_jobs(collect_jobs([(store, cells)]), progress=False, log=lambda m: None, **kw)
+    stats = run_jobs(collect_jobs([(store, cells)]), options, log=lambda m: None)
     return cells, store, stats
 
 

@@ -12,6 +12,7 @@
   run         run one cell (train and/or evaluate) in any process: plain data in, files out
   executors   local process pool (workers die with their driver), Ray, inline
   schedule    the longest-first scheduler: reuse, submit, commit, one count of what it did
+  sweep_options  what one command asks of its sweeps (SweepOptions) and where its cells run
   driver      one command's sweeps: plans, locks, one run of every cell, each sweep's outputs
   eta         the remaining time, from each cell's cost calibrated on the finished ones
   sweep_outputs  summary.csv, provenance.json (every run kept, each cell's origin)
@@ -25,7 +26,7 @@
   cell_agents a finished train cell's agents, one per seed, as a row of the robustness matrix
   describe    NAME --help: a sweep's grid, budgets and output folder
   display     how a log line or the report shows a path, an interval, a cell's episodes
-  sweep_cli   the command line: argparse -> driver.SweepOptions
+  sweep_cli   the command line: argparse -> sweep_options.SweepOptions
 
 May import: jaxlander.analysis, jaxlander.train, jaxlander.agents, jaxlander.env and the shared
 top-level modules. Never bench or cli.

@@ -119,7 +119,7 @@ def paper_cost() -> tuple[int, float]:
     """(cells, hours on one core) of a fresh `sweep paper` by the cost model: every cell and
     every train cell an evaluate cell reads, each hash once, over the default seeds."""
     from jaxlander.sweep.cost_model import cost_figures
-    from jaxlander.sweep.driver import SweepOptions
+    from jaxlander.sweep.sweep_options import SweepOptions
 
     cells = {}
     for path in paper_paths():

@@ -1,8 +1,8 @@
 """The driver of one command: load sweep files into plans, lock their output folders, run every
 cell once on one executor (schedule.run_jobs), then write each sweep's outputs.
 
-The command line builds a SweepOptions from its arguments (cli.sweep_options); nothing here
-reads argparse.
+The command line builds a SweepOptions (sweep_options.py) from its arguments
+(sweep_cli.sweep_options); nothing here reads argparse.
 """
 
 from __future__ import annotations
@@ -14,20 +14,9 @@ from pathlib import Path
 
 from jaxlander.sweep.catalog import FILE_SWEEPS
 from jaxlander.sweep.display import display_path
-from jaxlander.sweep.schedule import ExecutorChoice, RunOptions, RunStats, collect_jobs, run_jobs
+from jaxlander.sweep.schedule import RunStats, collect_jobs, run_jobs
 from jaxlander.sweep.store import CellStore, project_stores
-
-
-@dataclass(frozen=True, kw_only=True)
-class SweepOptions:
-    """What one command asks of its sweeps."""
-
-    seeds: tuple[int, ...] = (0, 1, 2)  # the population of every cell
-    quick: bool = False  # small budgets from each file's [quick] table
-    rerun: bool = False  # recompute finished cells
-    outputs_only: bool = False  # compute nothing: write the outputs of the cells finished so far
-    progress: bool = True  # a progress bar
-    where: ExecutorChoice = ExecutorChoice()
+from jaxlander.sweep.sweep_options import SweepOptions
 
 
 @dataclass(frozen=True)
@@ -84,14 +73,7 @@ def run_sweeps(
             exclude=[plan.store.root for plan in plans],
         )
         _log(_start_line(plans, single_out or root, options, cache))
-        run = RunOptions(
-            where=options.where,
-            rerun=options.rerun,
-            cache=cache,
-            progress=options.progress,
-            compute=not options.outputs_only,
-        )
-        stats = run_jobs(jobs, run, log=_log)
+        stats = run_jobs(jobs, options, cache=cache, log=_log)
         wall = time.perf_counter() - start
         missing = sum(write_outputs(plan, stats, options, wall) for plan in plans)
     _log(f"{len(jobs)} cells: {stats.computed} computed, {stats.reused} reused, {wall:.1f}s")

@@ -16,8 +16,8 @@ from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from multiprocessing import get_context
 
 from jaxlander.sweep.run import run_cell
+from jaxlander.sweep.sweep_options import EXECUTORS
 
-EXECUTORS = ("local", "ray", "inline")
 # One XLA thread per cell: the pool already fills the cores, and results do not depend on
 # how many threads the machine had.
 WORKER_ENV = {

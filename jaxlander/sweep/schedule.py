@@ -24,6 +24,7 @@ from jaxlander.sweep.display import display_path, episodes_text, interval_text
 from jaxlander.sweep.executors import make_executor
 from jaxlander.sweep.run import cell_payload
 from jaxlander.sweep.store import CellStore, find_elsewhere
+from jaxlander.sweep.sweep_options import SweepOptions
 
 
 @dataclass
@@ -112,79 +113,56 @@ def _plan_lines(
     return lines
 
 
-@dataclass(frozen=True, kw_only=True)
-class ExecutorChoice:
-    """Where the cells run: make_executor's kind, its worker count and a Ray address."""
-
-    executor: str = "local"  # local: process pool; ray: Ray tasks; inline: this process
-    workers: int = 2  # cells run at once
-    address: str | None = None  # Ray cluster address (None: RAY_ADDRESS or a local Ray)
-
-
-@dataclass(frozen=True, kw_only=True)
-class RunOptions:
-    """How run_jobs treats the jobs: what it may reuse or must compute, and what it shows."""
-
-    where: ExecutorChoice = ExecutorChoice()
-    rerun: bool = False  # recompute finished cells
-    compute: bool = True  # False: only copy finished cells and say what is left to compute
-    cache: Sequence[CellStore] = ()  # other stores finished cells may be copied from
-    progress: bool = True  # a progress bar (else a status line every status_every_s)
-    refresh_s: float = 5.0  # how long to wait on running cells between looks
-    status_every_s: float = 600.0
-
-    @classmethod
-    def of(cls, *, executor="local", workers=2, address=None, **options) -> RunOptions:
-        """Options from flat keywords (executor, workers, address and the fields above)."""
-        return cls(
-            where=ExecutorChoice(executor=executor, workers=workers, address=address), **options
-        )
-
-
 def _log_to_stderr(msg: str) -> None:
     print(msg, file=sys.stderr, flush=True)
 
 
 def run_jobs(
-    jobs: dict[str, Job], options: RunOptions | None = None, *, log=None, **keywords
+    jobs: dict[str, Job],
+    options: SweepOptions,
+    *,
+    cache: Sequence[CellStore] = (),
+    log=None,
 ) -> RunStats:
-    """Run every job not finished yet; commit each result as it arrives. With compute=False,
-    only copy finished cells from the cache and say what is left to compute. Without a
-    progress bar, a line every `status_every_s` says what is running and the ETA. `options`
-    or, for a caller without one, its fields as keywords (RunOptions.of)."""
-    options = options or RunOptions.of(**keywords)
+    """Run every job not finished yet; commit each result as it arrives. A finished cell is
+    copied from another of the jobs' stores or from `cache` (the other stores finished cells
+    may be copied from). With outputs_only, only copy finished cells and say what is left to
+    compute. Without a progress bar, a line every `status_every_s` says what is running and the
+    ETA. The cells are resolved already: run_jobs reads neither seeds nor quick."""
     log = log or _log_to_stderr
     stats = RunStats()
     start = time.perf_counter()
-    _prepare_stores(jobs, options.compute, log)
-    finished, copied, present = _reuse_finished(jobs, options, stats, log)
+    _prepare_stores(jobs, options.outputs_only, log)
+    finished, copied, present = _reuse_finished(jobs, options.rerun, list(cache), stats, log)
     todo = run_order([h for h in jobs if h not in finished], jobs, finished)
     for line in _plan_lines(jobs, todo, copied, present):
         log(line)
-    if todo and options.compute:
+    if todo and not options.outputs_only:
         _compute(_start_run(jobs, todo, finished, options, stats, log), start)
     return stats
 
 
-def _prepare_stores(jobs: dict[str, Job], compute: bool, log) -> None:
+def _prepare_stores(jobs: dict[str, Job], outputs_only: bool, log) -> None:
     """Remove every store's temporaries of a killed run; move aside each cell that does not
     verify (to be computed again)."""
     for store in {str(s.root): s for job in jobs.values() for s in job.stores}.values():
         store.clean_temporaries()
-    then = "computing it again" if compute else "a run without --outputs-only computes it again"
+    then = (
+        "a run without --outputs-only computes it again" if outputs_only else "computing it again"
+    )
     for h, job in jobs.items():
         for store in job.stores:
             store.prepare(h, job.cell.label, log, then)
 
 
 def _reuse_finished(
-    jobs: dict[str, Job], options: RunOptions, stats: RunStats, log
+    jobs: dict[str, Job], rerun: bool, cache: list[CellStore], stats: RunStats, log
 ) -> tuple[set[str], dict[str, CellStore], list[str]]:
     """(every finished cell, those copied from another store -> it, those already present)."""
     finished, copied, present = set(), {}, []
-    if not options.rerun:
+    if not rerun:
         for h, job in jobs.items():
-            found, holder = _reuse(h, job, list(options.cache), stats, log)
+            found, holder = _reuse(h, job, cache, stats, log)
             if not found:
                 continue
             finished.add(h)
@@ -202,7 +180,7 @@ class _Run:
     finished, the ETA, the progress bar (or the time of the last status line), the executor."""
 
     jobs: dict[str, Job]
-    options: RunOptions
+    options: SweepOptions
     stats: RunStats
     log: object
     todo: list[str]
@@ -215,7 +193,7 @@ class _Run:
     last_status: float = field(default_factory=time.perf_counter)
 
 
-def _start_run(jobs, todo, finished, options: RunOptions, stats, log) -> _Run:
+def _start_run(jobs, todo, finished, options: SweepOptions, stats, log) -> _Run:
     from jaxlander.sweep.eta import Eta, eta_cells
 
     where = options.where

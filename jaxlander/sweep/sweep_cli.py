@@ -14,7 +14,6 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 from jaxlander.arguments import documented_parser, parse_seeds
 from jaxlander.sweep.catalog import (
@@ -27,9 +26,7 @@ from jaxlander.sweep.catalog import (
     paper_paths,
     sweep_path,
 )
-
-if TYPE_CHECKING:
-    from jaxlander.sweep.driver import SweepOptions
+from jaxlander.sweep.sweep_options import EXECUTORS, ExecutorChoice, SweepOptions
 
 PROG = "python -m jaxlander.sweep"
 
@@ -52,7 +49,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=int, default=2, help="cells run at once (default 2)")
     p.add_argument(
         "--executor",
-        choices=("local", "ray", "inline"),
+        choices=EXECUTORS,
         default="local",
         help="local: process pool (spawn); ray: Ray tasks; inline: this process",
     )
@@ -104,9 +101,6 @@ def _default_out(name: str, path: Path | None, quick: bool) -> Path:
 
 def sweep_options(args: argparse.Namespace) -> SweepOptions:
     """The parsed command line as the driver's typed options."""
-    from jaxlander.sweep.driver import SweepOptions
-    from jaxlander.sweep.schedule import ExecutorChoice
-
     return SweepOptions(
         seeds=args.seeds,
         quick=args.quick,

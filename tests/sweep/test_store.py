@@ -10,7 +10,7 @@ import shutil
 from pathlib import Path
 
 import pytest
-from tiny_sweeps import TINY_GRID, write
+from tiny_sweeps import INLINE, TINY_GRID, write
 
 from jaxlander.io import WriteError
 from jaxlander.sweep import store as store_module
@@ -245,13 +245,7 @@ def test_a_damaged_cell_in_another_sweeps_store_is_passed_over_not_moved(clean, 
     _damage(cache, cells[:3])
     lines = []
     mine = CellStore(tmp_path / "mine" / "cells")
-    stats = run_jobs(
-        collect_jobs([(mine, cells)]),
-        executor="inline",
-        cache=[cache],
-        progress=False,
-        log=lines.append,
-    )
+    stats = run_jobs(collect_jobs([(mine, cells)]), INLINE, cache=[cache], log=lines.append)
     assert (stats.computed, stats.reused) == (3, 1)
     passed = [ln for ln in lines if ln.startswith("not reusing cell")]
     assert len(passed) == 3 and all("damaged: " in ln and str(cache.root) in ln for ln in passed)

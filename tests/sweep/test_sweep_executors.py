@@ -10,13 +10,15 @@ import signal
 import subprocess
 import textwrap
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
-from tiny_sweeps import PY, REPO, TINY, TINY_EVAL, run_cli, run_spec, scores, write
+from tiny_sweeps import INLINE, PY, REPO, TINY, TINY_EVAL, run_cli, run_spec, scores, write
 
 from jaxlander.sweep.executors import LocalExecutor, worker_core
 from jaxlander.sweep.store import CellStore
+from jaxlander.sweep.sweep_options import ExecutorChoice
 
 # --- executors ----------------------------------------------------------------------------
 
@@ -27,7 +29,8 @@ def test_local_pool_and_ray_give_identical_results(tmp_path):
     local Ray from this process instead (where earlier tests have started JAX) forks a
     multithreaded process (Ray's Popen with a preexec_fn), the cause of JAX's os.fork warning."""
     pytest.importorskip("ray")
-    cells, local, _ = run_spec(TINY_EVAL, tmp_path / "b", executor="local", workers=2)
+    pool = replace(INLINE, where=ExecutorChoice(executor="local", workers=2))
+    cells, local, _ = run_spec(TINY_EVAL, tmp_path / "b", pool)
     r = subprocess.run(
         [
             PY,
@@ -61,6 +64,20 @@ def test_local_pool_and_ray_give_identical_results(tmp_path):
 def _affinity_after(seconds: float) -> tuple[int, list[int]]:
     time.sleep(seconds)  # long enough that each worker takes one task
     return os.getpid(), sorted(os.sched_getaffinity(0))
+
+
+@pytest.mark.parametrize(
+    ("where", "named"),
+    [
+        ({"workers": 0}, "workers must be an int >= 1, got 0"),
+        ({"workers": 1.5}, "workers must be an int >= 1, got 1.5"),
+        ({"executor": "slurm"}, "executor must be one of ('local', 'ray', 'inline'), got 'slurm'"),
+    ],
+)
+def test_a_bad_executor_choice_is_refused_naming_the_field_and_what_is_allowed(where, named):
+    with pytest.raises(ValueError) as exc:
+        ExecutorChoice(**where)
+    assert str(exc.value) == named
 
 
 def test_worker_core_policy():

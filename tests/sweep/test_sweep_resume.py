@@ -5,9 +5,10 @@ reused and how many episodes each cell trained and evaluated."""
 from __future__ import annotations
 
 import shutil
+from dataclasses import replace
 
 import pytest
-from tiny_sweeps import REPO, TINY_EVAL, run_cli, run_spec, scores, strict_json
+from tiny_sweeps import INLINE, REPO, TINY_EVAL, run_cli, run_spec, scores, strict_json
 
 from jaxlander.provenance import recorded_path
 from jaxlander.sweep.catalog import FILE_SWEEPS
@@ -20,7 +21,7 @@ from jaxlander.sweep.store import CellStore
 
 @pytest.mark.slow
 def test_resume_skips_finished_cells_and_rerun_recomputes(tmp_path):
-    cells, store, stats = run_spec(TINY_EVAL, tmp_path, executor="inline")
+    cells, store, stats = run_spec(TINY_EVAL, tmp_path, INLINE)
     assert stats.computed == 3  # the retrained cell, the clean source and the vanilla evaluation
     first = scores(store, cells)
     for _, per_seed in first.values():  # each seed's agent on its own eval seed, as `train` does
@@ -30,9 +31,9 @@ def test_resume_skips_finished_cells_and_rerun_recomputes(tmp_path):
         assert {"cell.json", "evals.csv"} <= files
         if c.kind == "train":
             assert {"returns.csv", "seed0.npz", "seed1.npz"} <= files
-    _, _, again = run_spec(TINY_EVAL, tmp_path, executor="inline")
+    _, _, again = run_spec(TINY_EVAL, tmp_path, INLINE)
     assert (again.computed, again.reused) == (0, 3)
-    _, _, redo = run_spec(TINY_EVAL, tmp_path, executor="inline", rerun=True)
+    _, _, redo = run_spec(TINY_EVAL, tmp_path, replace(INLINE, rerun=True))
     assert redo.computed == 3
     assert scores(store, cells) == first  # deterministic
 
@@ -48,7 +49,7 @@ def test_cells_finished_before_the_package_moved_are_reused_after_it(tmp_path):
     committed = CellStore(REPO / "results" / "sarsa-full" / "cells")
     assert all(committed.done(c.hash) and committed.record(c.hash)["hash"] == c.hash for c in cells)
     jobs = collect_jobs([(CellStore(tmp_path / "cells"), cells[:2])])
-    stats = run_jobs(jobs, executor="inline", cache=[committed], progress=False)
+    stats = run_jobs(jobs, INLINE, cache=[committed])
     assert stats.computed == 0 and stats.reused == len(jobs) >= 2
     assert all(CellStore(tmp_path / "cells").done(h) for h in jobs)
 
