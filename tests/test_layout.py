@@ -37,7 +37,7 @@ MODULES = {module_name(p): p for p in PACKAGE.rglob("*.py")}
 
 def part(module: str) -> str:
     pieces = module.split(".")
-    if len(pieces) == 1 or (len(pieces) == 2 and pieces[1] == "__main__"):
+    if len(pieces) == 1 or pieces[-1] == "__main__":  # `python -m` entry points sit on top
         return "api"
     return "shared" if pieces[1] in SHARED else pieces[1]
 

@@ -86,9 +86,9 @@ def test_absolute_arguments_are_recorded_relative_to_the_repository_or_as_outsid
 
 
 def test_a_module_file_as_python_m_records_it_is_recorded_as_the_module():
-    """`python -m jaxlander.sweep.sweep_cli` puts the module's absolute path in sys.argv[0]."""
-    argv = [str(PACKAGE / "sweep" / "sweep_cli.py"), "forces"]
-    assert command_line(argv, NO_SPEC) == f"{PYTHON} -m jaxlander.sweep.sweep_cli forces"
+    """`python -m jaxlander.cli.sweep_cli` puts the module's absolute path in sys.argv[0]."""
+    argv = [str(PACKAGE / "cli" / "sweep_cli.py"), "forces"]
+    assert command_line(argv, NO_SPEC) == f"{PYTHON} -m jaxlander.cli.sweep_cli forces"
 
 
 def test_scripts_outside_the_repository_name_no_folder(tmp_path):

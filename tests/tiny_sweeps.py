@@ -10,7 +10,7 @@ import json
 import sys
 from pathlib import Path
 
-from jaxlander.sweep import sweep_cli as sweep
+from jaxlander.cli import sweep_cli as sweep
 from jaxlander.sweep.config import load_sweep
 from jaxlander.sweep.schedule import collect_jobs, run_jobs
 from jaxlander.sweep.store import CellStore

@@ -1,5 +1,6 @@
 """python -m jaxlander SUBCOMMAND: one module per subcommand (train, evaluate, render,
-robustness, report), each exposing `add_parser(subparsers)`; `main` builds the parser.
+robustness, report), each exposing `add_parser(subparsers)`; `main` builds the parser. sweep_cli
+is `python -m jaxlander.sweep` (the sweep engine's command line, which also writes the report).
 
   errors     a user's mistake: one line on stderr and exit 2, found before anything is written
   run_args   the flags every `train ALGO` shares: --checkpoint-every, --resume, the run folder

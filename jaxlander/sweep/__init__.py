@@ -1,4 +1,5 @@
-"""python -m jaxlander.sweep NAME: TOML grids -> cells -> store -> executors -> outputs.
+"""The sweep engine: TOML grids -> cells -> store -> executors -> outputs. Its command line,
+`python -m jaxlander.sweep NAME` (__main__), is jaxlander.cli.sweep_cli.
 
   catalog     the shipped sweeps: names, descriptions, files
   config      sweep files ([base] + [grid] + [quick] + [[figures]]), read with tomllib
@@ -17,16 +18,10 @@
   eta         the remaining time, from each cell's cost calibrated on the finished ones
   sweep_outputs  summary.csv, provenance.json (every run kept, each cell's origin)
   figures     curves.png and the [[figures]]: one mark per result, the paper's values beside
-  measures    what the report reads of a sweep's outputs: scores and the paper's training measures
-  claims      each paper claim as one record: its measure, our value, verdict and reason
-  verdicts    the claim record and its verdict vocabulary and rules
-  paper_values  the paper's own figures the claims are judged against
-  reasons     why a claim missed, measured from the cells' own files
-  paper_report  results/REPORT.md: the claims rendered beside the force table, runs and figures
+  results     a finished sweep's outputs read once: summary.csv as typed rows, returns.csv
   cell_agents a finished train cell's agents, one per seed, as a row of the robustness matrix
   describe    NAME --help: a sweep's grid, budgets and output folder
   display     how a log line or the report shows a path, an interval, a cell's episodes
-  sweep_cli   the command line: argparse -> sweep_options.SweepOptions
 
 May import: jaxlander.analysis, jaxlander.train, jaxlander.agents, jaxlander.env and the shared
 top-level modules. Never bench or cli.

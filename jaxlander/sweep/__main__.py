@@ -1,5 +1,5 @@
 import sys
 
-from jaxlander.sweep.sweep_cli import main
+from jaxlander.cli.sweep_cli import main
 
 sys.exit(main())

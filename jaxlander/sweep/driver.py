@@ -2,7 +2,7 @@
 cell once on one executor (schedule.run_jobs), then write each sweep's outputs.
 
 The command line builds a SweepOptions (sweep_options.py) from its arguments
-(sweep_cli.sweep_options); nothing here reads argparse.
+(cli.sweep_cli.sweep_options); nothing here reads argparse.
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """What one sweep command asks of its run: SweepOptions, and where its cells run (ExecutorChoice).
 
-The command line builds them (sweep_cli.sweep_options), the driver reads the seeds and budgets,
+The command line builds them (cli.sweep_cli.sweep_options), the driver reads the seeds and budgets,
 and schedule.run_jobs the rest. Imports nothing of the package, so every sweep module may use it.
 """
 

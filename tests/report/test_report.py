@@ -6,8 +6,8 @@ from pathlib import Path
 
 import pytest
 
+from jaxlander.cli import sweep_cli as sweep
 from jaxlander.cli.main import main as cli_main
-from jaxlander.sweep import sweep_cli as sweep
 
 # The discretization and failure sweeps' shapes, at tiny budgets (real training).
 DISCRETIZATION = """

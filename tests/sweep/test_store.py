@@ -12,9 +12,9 @@ from pathlib import Path
 import pytest
 from tiny_sweeps import INLINE, TINY_GRID, write
 
+from jaxlander.cli import sweep_cli as sweep
 from jaxlander.io import WriteError
 from jaxlander.sweep import store as store_module
-from jaxlander.sweep import sweep_cli as sweep
 from jaxlander.sweep.config import load_sweep
 from jaxlander.sweep.store import DAMAGED_DIR, MANIFEST_KEY, CellStore, manifest
 

@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 from tiny_sweeps import PY, REPO, TINY_EVAL, read_csv, write
 
-from jaxlander.sweep import sweep_cli as sweep
+from jaxlander.cli import sweep_cli as sweep
 from jaxlander.sweep.config import load_sweep
 
 # --- CLI ----------------------------------------------------------------------------------

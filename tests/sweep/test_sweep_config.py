@@ -6,7 +6,7 @@ from __future__ import annotations
 import pytest
 from tiny_sweeps import REPO, TINY, write
 
-from jaxlander.sweep import sweep_cli as sweep
+from jaxlander.cli import sweep_cli as sweep
 from jaxlander.sweep.cells import resolve_cell
 from jaxlander.sweep.config import SweepConfigError, load_sweep
 from jaxlander.sweep.schema import SettingsError

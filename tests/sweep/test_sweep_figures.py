@@ -9,7 +9,7 @@ import pytest
 from tiny_sweeps import TINY_GRID, write
 
 import jaxlander.analysis.plots as plots
-from jaxlander.sweep import sweep_cli as sweep
+from jaxlander.cli import sweep_cli as sweep
 from jaxlander.sweep.config import SweepConfigError, load_sweep
 from jaxlander.sweep.figures import QUICK_TITLE, check_figures, check_paper_names, figure_cells
 

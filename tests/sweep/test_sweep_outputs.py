@@ -10,7 +10,7 @@ import subprocess
 import pytest
 from tiny_sweeps import REPO, TINY, read_csv, run_cli, strict_json, write
 
-from jaxlander.sweep import sweep_cli as sweep
+from jaxlander.cli import sweep_cli as sweep
 from jaxlander.sweep.config import load_sweep
 
 # --- summary, figures and provenance ------------------------------------------------------

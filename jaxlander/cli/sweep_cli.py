@@ -172,7 +172,7 @@ def _run(args: argparse.Namespace, paths: list[Path], options: SweepOptions) -> 
         if args.name == "paper":
             root = args.out or default_root(args.quick)
             _, missing = run_sweeps(paths, root, options)
-            from jaxlander.sweep.paper_report import write_report
+            from jaxlander.report.paper_report import write_report
 
             report = write_report(root)
             print(f"report -> {report}", file=sys.stderr)
