@@ -84,55 +84,46 @@ class Timer:
         self._t = now
 
 
-class Best(NamedTuple):
-    """A seed's best evaluation during training so far."""
-
-    mean: float  # its mean return
-    params: object  # the seed's parameters it evaluated (a host pytree)
-    record: dict  # the evaluation record
-
-
-class SeedLog:
-    """Per-seed evaluations, the best-evaluated parameters and the stop decision."""
-
-    def __init__(self, seed: int):
-        self.seed = seed
-        self.evaluations: list[dict] = []
-        self.best: Best | None = None
-        self.solved: dict | None = None
-        self.stop_step: int | None = None
-        self.last_eval_step = -(10**18)
-
-    def to_meta(self) -> dict:
-        """The log as a checkpoint's meta holds it (the best parameters go in its tree)."""
-        return {
-            "evaluations": self.evaluations,
-            "solved": self.solved,
-            "stop_step": self.stop_step,
-            "last_eval_step": self.last_eval_step,
-            "best": None if self.best is None else [self.best.mean, self.best.record],
-        }
-
-    def restore(self, saved: dict, best_params) -> None:
-        """Back to what `to_meta` saved, `best_params` the tree's best parameters (or None)."""
-        self.evaluations = list(saved["evaluations"])
-        self.solved, self.stop_step = saved["solved"], saved["stop_step"]
-        self.last_eval_step = saved["last_eval_step"]
-        if saved["best"] is not None:
-            self.best = Best(saved["best"][0], best_params, saved["best"][1])
-
-
 class DQNLoop(NamedTuple):
-    """Everything the loop carries from one chunk to the next: what a checkpoint saves (with the
-    seed logs), updated with `_replace`."""
+    """Everything the loop carries from one chunk to the next, and all a checkpoint saves of it
+    (the evaluation records aside, in `DQNRun.evaluations`): one tree of arrays, seed-major
+    (S, ...), updated with `_replace`. No field is ever None, so it saves and restores as it is."""
 
-    state: DQNState  # the population's learner state, seed-major (S, ...)
+    state: DQNState  # the population's learner state
     actor: dict  # host copy of the parameters acting uses
     act_keys: jax.Array  # (S,) typed PRNG keys for acting
-    metrics: Metrics | None  # the last update's losses; None before learning starts
-    actor_metrics: Metrics | None  # the losses of the update `actor` came from: logged, shown
-    chunks: int  # chunks staged
-    grad_calls: int  # update calls that took gradient steps
+    metrics: Metrics  # the last update's losses (zeros until the first update)
+    actor_metrics: Metrics  # the losses of the update `actor` came from: logged, shown
+    chunks: np.ndarray  # () int64: chunks staged
+    grad_calls: np.ndarray  # () int64: update calls that took gradient steps
+    done: np.ndarray  # (S,) bool: the seed has stopped
+    stop_step: np.ndarray  # (S,) int64: its env steps when it stopped on a solve; -1: did not
+    last_eval_step: np.ndarray  # (S,) int64: its env steps at its last evaluation
+    best: np.ndarray  # (S,) int64: index of its best evaluation so far; -1: none yet
+    solved: np.ndarray  # (S,) int64: index of its first evaluation >= solve_score; -1: none
+    best_params: dict  # host tree (S, ...): the parameters of each seed's best evaluation
+
+
+def fresh_loop(state: DQNState, act_keys, num_seeds: int) -> DQNLoop:
+    """The loop before its first step: the initial parameters act and stand in as the best."""
+    params = host_copy(state.params)
+    zeros = Metrics(*(np.zeros(num_seeds, np.float32) for _ in Metrics._fields))
+    none = np.full(num_seeds, -1, np.int64)
+    return DQNLoop(
+        state=state,
+        actor=params,
+        act_keys=act_keys,
+        metrics=zeros,
+        actor_metrics=zeros,
+        chunks=np.zeros((), np.int64),
+        grad_calls=np.zeros((), np.int64),
+        done=np.zeros(num_seeds, bool),
+        stop_step=none,
+        last_eval_step=np.full(num_seeds, -(10**18), np.int64),
+        best=none,
+        solved=none,
+        best_params=params,
+    )
 
 
 @dataclass
@@ -146,8 +137,7 @@ class DQNRun:
     env: object  # the vector env
     rollout: VecRollout
     stager: Stager
-    logs: list[SeedLog]
-    done: np.ndarray  # (S,) bool: the seed has stopped
+    evaluations: list[list[dict]]  # per seed, the records of its evaluations during training
     timer: Timer
     bar: Progress
     eval_options: dict  # the env options of the evaluations (the training backend included)
@@ -158,12 +148,14 @@ class DQNRun:
     def backend(self) -> str:
         return getattr(self.env, "backend_name", "gymnasium")
 
-    def stop_steps(self) -> list[int | None]:
-        return [log.stop_step for log in self.logs]
-
-    def counted(self) -> int:
+    def counted(self, loop: DQNLoop) -> int:
         """Mean env steps per seed that count toward the budget (the bar's position)."""
-        return counted_steps(self.rollout.group_steps, self.stop_steps(), self.config.total_steps)
+        return counted_steps(self.rollout.group_steps, stop_steps(loop), self.config.total_steps)
+
+
+def stop_steps(loop: DQNLoop) -> list[int | None]:
+    """Each seed's env steps when it stopped on a solve, or None."""
+    return [None if s < 0 else int(s) for s in loop.stop_step]
 
 
 def finite_by_seed(tree) -> np.ndarray:
@@ -174,55 +166,22 @@ def finite_by_seed(tree) -> np.ndarray:
     )
 
 
-_OPTIONAL = {"metrics": "metrics", "shown": "actor_metrics"}  # checkpoint key: DQNLoop field
+LOOP_FORMAT = 2  # the tree a checkpoint holds; 1 was the loop state before it was one tree
 
 
 def bundle(run: DQNRun, loop: DQNLoop) -> tuple[dict, dict]:
-    """(tree, meta entries) a checkpoint saves of the loop: the learner and acting state, the
-    losses once there are any, each seed's best parameters; the counters and the seed logs."""
-    tree = {"state": loop.state, "actor": loop.actor, "act_keys": loop.act_keys}
-    has = sorted(key for key, name in _OPTIONAL.items() if getattr(loop, name) is not None)
-    tree.update({key: getattr(loop, _OPTIONAL[key]) for key in has})
-    tree["best"] = {
-        str(g): log.best.params for g, log in enumerate(run.logs) if log.best is not None
-    }
-    meta = {
-        "chunks": loop.chunks,
-        "grad_calls": loop.grad_calls,
-        "has": has,
-        "done": run.done.tolist(),
-        "timer": run.timer.total,
-        "logs": [log.to_meta() for log in run.logs],
-    }
-    return tree, meta
+    """(tree, meta entries) a checkpoint saves: the loop as it is, the evaluation records and
+    the phase clock."""
+    return {"loop": loop}, {"evaluations": run.evaluations, "timer": run.timer.total}
 
 
 def unbundle(run: DQNRun, fresh: DQNLoop) -> DQNLoop:
-    """The loop state (and seed logs, stops, clock) of the newest good checkpoint, `fresh`
-    shaping its template; the rollout replayed to where it was."""
-    one = seed_slice(fresh.actor, 0)
-    zero_metrics = Metrics(*(np.zeros(len(run.logs), np.float32) for _ in Metrics._fields))
-
-    def template(meta: dict) -> dict:
-        tree = {"state": fresh.state, "actor": fresh.actor, "act_keys": fresh.act_keys}
-        tree.update({key: zero_metrics for key in meta["has"]})
-        saved_logs = enumerate(meta["logs"])
-        tree["best"] = {str(g): one for g, saved in saved_logs if saved["best"] is not None}
-        return tree
-
-    tree, meta = run.checkpoints.restore(template)
-    for g, (log, saved) in enumerate(zip(run.logs, meta["logs"])):
-        best = tree["best"].get(str(g))
-        log.restore(saved, None if best is None else host_copy(best))
-    run.done[:] = meta["done"]
+    """The loop of the newest good checkpoint, `fresh` its template; the evaluation records and
+    the clock back in the run, the rollout replayed to where it was."""
+    tree, meta = run.checkpoints.restore(lambda meta: {"loop": fresh})
+    run.evaluations = [list(records) for records in meta["evaluations"]]
     run.timer.total = dict(meta["timer"])
     run.start = time.perf_counter() - float(meta["wall_s"])
-    return DQNLoop(
-        state=tree["state"],
-        actor=host_copy(tree["actor"]),
-        act_keys=tree["act_keys"],
-        metrics=tree.get("metrics"),
-        actor_metrics=tree.get("shown"),
-        chunks=int(meta["chunks"]),
-        grad_calls=int(meta["grad_calls"]),
-    )
+    loop = tree["loop"]
+    host = ("actor", "best_params", "metrics", "actor_metrics")
+    return loop._replace(**{name: host_copy(getattr(loop, name)) for name in host})

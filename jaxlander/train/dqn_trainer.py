@@ -44,16 +44,17 @@ from jaxlander.train.dqn_config import (  # noqa: F401 - re-exported: the config
     preset,
 )
 from jaxlander.train.dqn_loop import (
-    Best,
+    LOOP_FORMAT,
     DQNLoop,
     DQNRun,
-    SeedLog,
     Stager,
     Timer,
     bundle,
     finite_by_seed,
+    fresh_loop,
     host_copy,
     seed_slice,
+    stop_steps,
     unbundle,
 )
 from jaxlander.train.eval_protocol import evaluate
@@ -92,8 +93,8 @@ def train_dqn(
         loop = unbundle(run, loop)
     try:
         loop = _train(run, loop, on_progress)
-        run.bar.stopped(run.counted(), stop_reason(seeds, run.stop_steps(), config.total_steps))
-        _final_checks(run, loop)
+        run.bar.stopped(run.counted(loop), stop_reason(seeds, stop_steps(loop), config.total_steps))
+        loop = _final_checks(run, loop)
     finally:
         run.env.close()
         run.bar.close()
@@ -117,19 +118,11 @@ def _start(config: DQNConfig, seeds, env_options: dict, options, *, progress, ba
     start = time.perf_counter()
     pop = make_population(c.learner_spec)
     keys = jax.vmap(lambda s: jax.random.split(jax.random.key(s)))(np.array(seeds))  # (S, 2)
-    state = pop.init(keys[:, 0])
-    loop = DQNLoop(
-        state=state,
-        actor=host_copy(state.params),
-        act_keys=keys[:, 1],
-        metrics=None,
-        actor_metrics=None,
-        chunks=0,
-        grad_calls=0,
-    )
+    loop = fresh_loop(pop.init(keys[:, 0]), keys[:, 1], num_seeds)
     env = make_vec_env(num_seeds * envs, backend=backend, **env_options)
     rollout = VecRollout(env, population_env_seeds(seeds, envs), num_groups=num_seeds)
     meta = run_meta(
+        loop_format=LOOP_FORMAT,
         config=c.to_dict(),
         seeds=list(seeds),
         env_options=options.describe(),
@@ -142,8 +135,7 @@ def _start(config: DQNConfig, seeds, env_options: dict, options, *, progress, ba
         env=env,
         rollout=rollout,
         stager=Stager(c.train_every, num_seeds, envs),
-        logs=[SeedLog(s) for s in seeds],
-        done=np.zeros(num_seeds, bool),
+        evaluations=[[] for _ in seeds],
         timer=Timer(),
         bar=Progress(progress, c.total_steps, f"dqn x{num_seeds}", unit="step", mininterval=1.0),
         eval_options={**env_options, "backend": backend},  # the evaluations use the same backend
@@ -157,7 +149,7 @@ def _train(run: DQNRun, loop: DQNLoop, on_progress) -> DQNLoop:
     """Act, step and learn until every seed has stopped; the check points in between."""
     c, rollout, timer = run.config, run.rollout, run.timer
     obs = rollout.obs
-    while not run.done.all():
+    while not loop.done.all():
         eps = epsilon(c, rollout.episodes_done, rollout.group_steps)
         loop, actions, step = _act_and_step(run, loop, obs, eps)
         full = run.stager.put(obs, actions, step)
@@ -166,7 +158,7 @@ def _train(run: DQNRun, loop: DQNLoop, on_progress) -> DQNLoop:
             continue
         loop = _learn(run, loop)
         if loop.chunks % CHECK_EVERY_CHUNKS == 0:
-            _check_seeds(run, loop)
+            loop = _check_seeds(run, loop)
             _show_progress(run, loop, eps, on_progress)
             if run.checkpoints.enabled:
                 _check_point(run, loop, eps)
@@ -210,13 +202,15 @@ def _learn(run: DQNRun, loop: DQNLoop) -> DQNLoop:
 
 
 def _evaluate_seed(run: DQNRun, loop: DQNLoop, g: int, *, env_steps: int, episodes: int):
-    """A greedy evaluation of seed g's current parameters, kept in its log (best, solve)."""
-    c, log = run.config, run.logs[g]
+    """The loop after a greedy evaluation of seed g's current parameters (its record kept in
+    the run; its best and first solve in the loop)."""
+    c, records = run.config, run.evaluations[g]
     run.timer.lap("bookkeeping")
     params = seed_slice(host_copy(loop.state.params), g)
     wall_s = time.perf_counter() - run.start
-    run.bar.evaluating(log.seed, env_steps, c.eval_episodes)
-    index = len(log.evaluations)
+    seed = run.seeds[g]
+    run.bar.evaluating(seed, env_steps, c.eval_episodes)
+    index = len(records)
     ev = evaluate(
         DQNAgent(params, c.hidden),
         episodes=c.eval_episodes,
@@ -230,59 +224,71 @@ def _evaluate_seed(run: DQNRun, loop: DQNLoop, g: int, *, env_steps: int, episod
         "train_episodes": int(episodes),
         "wall_s": round(wall_s, 3),
     }
-    log.evaluations.append(record)
-    log.last_eval_step = env_steps
-    if log.best is None or record["mean"] > log.best.mean:
-        log.best = Best(record["mean"], params, record)
-    solved_now = log.solved is None and record["mean"] >= c.solve_score
+    records.append(record)
+    loop = loop._replace(last_eval_step=_set(loop.last_eval_step, g, env_steps))
+    if loop.best[g] < 0 or record["mean"] > records[loop.best[g]]["mean"]:
+        best_params = jax.tree.map(lambda all, one: _set(all, g, one), loop.best_params, params)
+        loop = loop._replace(best=_set(loop.best, g, index), best_params=best_params)
+    solved_now = loop.solved[g] < 0 and record["mean"] >= c.solve_score
     if solved_now:
-        log.solved = record
-    run.bar.evaluated(log.seed, record, solved=solved_now)
+        loop = loop._replace(solved=_set(loop.solved, g, index))
+    run.bar.evaluated(seed, record, solved=solved_now)
     run.timer.lap("eval")
+    return loop
 
 
-def _check_seeds(run: DQNRun, loop: DQNLoop) -> None:
+def _set(array: np.ndarray, g: int, value) -> np.ndarray:
+    """A copy of `array` with seed g's entry set to `value`."""
+    out = np.array(array)
+    out[g] = value
+    return out
+
+
+def _check_seeds(run: DQNRun, loop: DQNLoop) -> DQNLoop:
     """Evaluate seeds whose rolling mean passed the threshold; mark finished seeds."""
     c = run.config
-    for g, log in enumerate(run.logs):
-        if run.done[g]:
+    for g in range(len(run.seeds)):
+        if loop.done[g]:
             continue
         steps = int(run.rollout.group_steps[g])
-        if c.eval_episodes and steps - log.last_eval_step >= c.eval_gap:
+        if c.eval_episodes and steps - loop.last_eval_step[g] >= c.eval_gap:
             ep = run.rollout.episodes(g)
             if ep.ret.size and np.mean(ep.ret[-c.eval_window :]) >= c.eval_threshold:
-                _evaluate_seed(run, loop, g, env_steps=steps, episodes=ep.ret.size)
-        if c.stop_on_solve and log.solved is not None:
-            run.done[g], log.stop_step = True, steps
+                loop = _evaluate_seed(run, loop, g, env_steps=steps, episodes=ep.ret.size)
+        if c.stop_on_solve and loop.solved[g] >= 0:
+            loop = loop._replace(done=_set(loop.done, g, True))
+            loop = loop._replace(stop_step=_set(loop.stop_step, g, steps))
         elif steps >= c.total_steps:
-            run.done[g] = True
+            loop = loop._replace(done=_set(loop.done, g, True))
+    return loop
 
 
-def _final_checks(run: DQNRun, loop: DQNLoop) -> None:
+def _final_checks(run: DQNRun, loop: DQNLoop) -> DQNLoop:
     """Evaluate the final parameters of seeds that did not stop on a solve."""
     if not run.config.eval_episodes:
-        return
-    for g, log in enumerate(run.logs):
-        if log.stop_step is None:
+        return loop
+    for g in range(len(run.seeds)):
+        if loop.stop_step[g] < 0:
             steps, episodes = run.rollout.group_steps[g], run.rollout.episodes_done[g]
-            _evaluate_seed(run, loop, g, env_steps=int(steps), episodes=int(episodes))
+            loop = _evaluate_seed(run, loop, g, env_steps=int(steps), episodes=int(episodes))
+    return loop
 
 
 def _show_progress(run: DQNRun, loop: DQNLoop, eps, on_progress) -> None:
     """The share of the budget to `on_progress`; the bar's position and figures."""
     if on_progress is not None:
-        on_progress(run.counted() / run.config.total_steps)
+        on_progress(run.counted(loop) / run.config.total_steps)
     if run.bar.enabled:
         post = {"ret100": f"{run.rollout.recent_mean_return():.0f}", "eps": f"{eps.mean():.3f}"}
-        if loop.actor_metrics is not None:
-            post["td_loss"] = f"{float(np.mean(loop.actor_metrics.td_loss)):.3f}"
-        run.bar.update(run.counted(), post)
+        if (losses := _acted_losses(run, loop)) is not None:
+            post["td_loss"] = f"{float(np.mean(losses.td_loss)):.3f}"
+        run.bar.update(run.counted(loop), post)
 
 
 def _check_point(run: DQNRun, loop: DQNLoop, eps) -> None:
     """metrics rows, the non-finite guard, then a checkpoint when due (or on Ctrl-C)."""
     wall = time.perf_counter() - run.start
-    losses = None if loop.actor_metrics is None else host_copy(loop.actor_metrics)
+    losses = _acted_losses(run, loop)
     metrics = {
         "epsilon": eps,
         "td_loss": None if losses is None else losses.td_loss,
@@ -291,6 +297,13 @@ def _check_point(run: DQNRun, loop: DQNLoop, eps) -> None:
     }
     health = _health(run, loop.actor, losses)
     run.checkpoints.check_point(metrics, health, lambda: bundle(run, loop), wall=wall)
+
+
+def _acted_losses(run: DQNRun, loop: DQNLoop):
+    """The losses of the update the acting parameters came from; None before there is one
+    (with overlap, the acting parameters lag one update behind)."""
+    first = 2 if run.config.overlap else 1
+    return host_copy(loop.actor_metrics) if int(loop.grad_calls) >= first else None
 
 
 def _health(run: DQNRun, actor, losses) -> Health:
@@ -311,33 +324,34 @@ def _clip_episodes(ep: Episodes, stop_step: int | None) -> Episodes:
     return Episodes(*(a[keep] for a in ep))
 
 
-def _seed_run(run: DQNRun, g: int, params) -> SeedRun:
+def _seed_run(run: DQNRun, loop: DQNLoop, g: int, params) -> SeedRun:
     """The seed's saved agent: its best-evaluated parameters (evaluations use seeds disjoint
     from the final evaluation's), or its final parameters if it was never evaluated."""
-    log = run.logs[g]
-    if log.best is not None:
-        chosen = log.best.params
-        info = {"params_from": "best evaluation during training", "evaluation": log.best.record}
+    records, best = run.evaluations[g], int(loop.best[g])
+    if best >= 0:
+        chosen = seed_slice(loop.best_params, g)
+        info = {"params_from": "best evaluation during training", "evaluation": records[best]}
     else:
         chosen, info = seed_slice(params, g), {"params_from": "end of training"}
-    agent = DQNAgent(chosen, run.config.hidden, info={"seed": log.seed, **info})
-    episodes = _clip_episodes(run.rollout.episodes(g), log.stop_step)
-    return SeedRun(
-        seed=log.seed, agent=agent, episodes=episodes, evaluations=tuple(log.evaluations)
-    )
+    agent = DQNAgent(chosen, run.config.hidden, info={"seed": run.seeds[g], **info})
+    episodes = _clip_episodes(run.rollout.episodes(g), stop_steps(loop)[g])
+    return SeedRun(seed=run.seeds[g], agent=agent, episodes=episodes, evaluations=tuple(records))
 
 
 def _result(run: DQNRun, loop: DQNLoop, options: EnvOptions, *, wall: float) -> TrainResult:
     c = run.config
     params = host_copy(loop.state.params)
-    runs = tuple(_seed_run(run, g, params) for g in range(len(run.logs)))
+    runs = tuple(_seed_run(run, loop, g, params) for g in range(len(run.seeds)))
     env_steps = int(run.rollout.group_steps.sum())
     extra = {
         "steps_per_s": round(env_steps / wall, 1),
-        "update_calls": loop.grad_calls,
-        "gradient_steps_per_seed": loop.grad_calls * c.grad_steps,
+        "update_calls": int(loop.grad_calls),
+        "gradient_steps_per_seed": int(loop.grad_calls) * c.grad_steps,
         "seconds_by_phase": {k: round(v, 3) for k, v in run.timer.total.items()},
-        "solve": {str(log.seed): log.solved for log in run.logs},
+        "solve": {
+            str(seed): run.evaluations[g][i] if (i := int(loop.solved[g])) >= 0 else None
+            for g, seed in enumerate(run.seeds)
+        },
         "async_dispatch": bool(jax.config.read("jax_cpu_enable_async_dispatch")),
     }
     return TrainResult(

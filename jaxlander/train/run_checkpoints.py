@@ -25,6 +25,9 @@ PREVIOUS_NAME = "checkpoint.prev.npz"
 RUN_NAME = "run.json"
 
 
+FORMAT_KEY = "loop_format"  # a trainer's run_meta entry naming the layout of its saved tree
+
+
 def read_run_meta(checkpoint, algorithm: str) -> dict:
     """A run checkpoint's metadata (NumPy only, nothing written); CheckpointError if another
     algorithm wrote it."""
@@ -97,6 +100,12 @@ def verified(path: Path, *, algorithm: str, settings: dict | None, run_meta: dic
     if settings is not None and meta.get("cli") != settings:
         raise CheckpointError(f"{path} is another run's: {_differences(settings, meta.get('cli'))}")
     for k, v in run_meta.items():
+        if k == FORMAT_KEY and meta.get(k) != v:
+            raise CheckpointError(
+                f"{path} holds the loop state in format {meta.get(k, 1)!r}, an older jaxlander's; "
+                f"this one reads format {v!r}: start the run afresh, or resume it with the "
+                "revision that wrote it"
+            )
         if meta.get(k) != v:
             raise CheckpointError(f"{path}: {k} is {meta.get(k)!r}, this run has {v!r}")
     try:

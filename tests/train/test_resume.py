@@ -174,6 +174,29 @@ def test_dqn_interrupted_and_resumed_equals_uninterrupted(tmp_path, monkeypatch)
     assert len(rows) == sum(len(r) for r in want[1]) and any(r["td_loss"] for r in rows)
 
 
+def test_a_checkpoint_of_the_older_loop_format_is_refused_in_one_line(tmp_path, monkeypatch):
+    from jaxlander.train.checkpoint import read_meta
+    from jaxlander.train.dqn_loop import LOOP_FORMAT
+    from jaxlander.train.run_checkpoints import CheckpointError
+
+    monkeypatch.setattr(RunDir, "due", lambda self, total: True)
+    rd = RunDir(tmp_path, CheckpointEvery.parse("off"), algorithm="dqn")
+    rd.interrupt.requested = True  # the first check point saves and stops
+    with pytest.raises(TrainingInterrupted):
+        train_dqn(TINY, [0], {}, progress=False, run_dir=rd)
+    rd.close()
+    assert read_meta(tmp_path / "checkpoint.npz")["loop_format"] == LOOP_FORMAT
+    for path in tmp_path.glob("checkpoint*.npz"):  # as a jaxlander before the one tree wrote it
+        _rewrite(path, meta=lambda m: m.pop("loop_format"))
+    rd = RunDir(tmp_path, CheckpointEvery.parse("off"), algorithm="dqn", resume=True)
+    with pytest.raises(CheckpointError) as info:
+        train_dqn(TINY, [0], {}, progress=False, run_dir=rd)
+    rd.close()
+    message = str(info.value)
+    assert "\n" not in message and "format 1, an older jaxlander's" in message
+    assert f"this one reads format {LOOP_FORMAT}" in message
+
+
 def _poison_rewards(monkeypatch, after: int):
     real_step = VecRollout.step
     count = {"n": 0}
