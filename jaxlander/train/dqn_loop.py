@@ -143,6 +143,7 @@ class DQNRun:
     eval_options: dict  # the env options of the evaluations (the training backend included)
     checkpoints: LoopCheckpoints
     start: float  # perf_counter at the start of the run (resumed: less the time before)
+    learning_device: object  # the XLA device the learner state (and so each update) lives on
 
     @property
     def backend(self) -> str:
@@ -184,4 +185,5 @@ def unbundle(run: DQNRun, fresh: DQNLoop) -> DQNLoop:
     run.start = time.perf_counter() - float(meta["wall_s"])
     loop = tree["loop"]
     host = ("actor", "best_params", "metrics", "actor_metrics")
-    return loop._replace(**{name: host_copy(getattr(loop, name)) for name in host})
+    loop = loop._replace(**{name: host_copy(getattr(loop, name)) for name in host})
+    return loop._replace(state=jax.device_put(loop.state, run.learning_device))

@@ -62,6 +62,7 @@ from jaxlander.train.loop_checkpoints import Health, LoopCheckpoints, checked_se
 from jaxlander.train.progress import Progress, stop_reason
 from jaxlander.train.result import SeedRun, TrainResult
 from jaxlander.train.resume import RunDir
+from jaxlander.train.xla_threads import acting_and_learning_devices
 
 CHECK_EVERY_CHUNKS = 64  # update chunks between check points (evaluations, progress, checkpoint)
 
@@ -116,9 +117,11 @@ def _start(config: DQNConfig, seeds, env_options: dict, options, *, progress, ba
     """(the run, its first loop state): fresh learners, envs reset, nothing stepped."""
     c, num_seeds, envs = config, len(seeds), config.envs_per_seed
     start = time.perf_counter()
+    acting, learning = acting_and_learning_devices()
     pop = make_population(c.learner_spec)
     keys = jax.vmap(lambda s: jax.random.split(jax.random.key(s)))(np.array(seeds))  # (S, 2)
-    loop = fresh_loop(pop.init(keys[:, 0]), keys[:, 1], num_seeds)
+    state = jax.device_put(pop.init(keys[:, 0]), learning)  # updates follow their state
+    loop = fresh_loop(state, jax.device_put(keys[:, 1], acting), num_seeds)
     env = make_vec_env(num_seeds * envs, backend=backend, **env_options)
     rollout = VecRollout(env, population_env_seeds(seeds, envs), num_groups=num_seeds)
     meta = run_meta(
@@ -141,6 +144,7 @@ def _start(config: DQNConfig, seeds, env_options: dict, options, *, progress, ba
         eval_options={**env_options, "backend": backend},  # the evaluations use the same backend
         checkpoints=LoopCheckpoints(run_dir, meta, rollout, seeds),
         start=start,
+        learning_device=learning,
     )
     return run, loop
 
