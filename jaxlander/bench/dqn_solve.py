@@ -40,6 +40,21 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--sync-dispatch", action="store_true", help="jax CPU async dispatch off")
     p.add_argument("--micro", action="store_true", help="also time act, update and gradient steps")
     p.add_argument("--out", default=None, help="write bench.json (+ provenance) here")
+    p.add_argument(
+        "--engines",
+        action="store_true",
+        help="the DQN engine (acting and learning on two XLA CPU devices) beside the one-device "
+        "engine it replaced, seed by seed in child processes, with lean's one-core env steps/s "
+        "measured in the same run (bench/dqn_engines.py); writes engines.json with --out",
+    )
+    p.add_argument(
+        "--generalist-steps",
+        type=int,
+        default=0,
+        metavar="N",
+        help="with --engines, also each engine's env steps/s under sweep robust's generalist "
+        "settings, 3 seeds in one process, over the first N env steps per seed (0: not run)",
+    )
     add_env_args(p)
     return p
 
@@ -135,8 +150,9 @@ def _config(args, base):
     return replace(base, stop_on_solve=True, **fields)
 
 
-def _train_seed(config, seed: int, options: dict, backend: str) -> dict:
-    """Train one seed alone until it solves (or runs out of steps); its row, printed in one line."""
+def _train_seed(config, seed: int, options: dict, backend: str, quiet: bool = False) -> dict:
+    """Train one seed alone until it solves (or runs out of steps); its row, with its line
+    (printed unless `quiet`)."""
     from jaxlander.train.dqn_trainer import train_dqn
 
     r = train_dqn(config, [seed], options, progress=False, backend=backend)
@@ -159,11 +175,12 @@ def _train_seed(config, seed: int, options: dict, backend: str) -> dict:
         if solve
         else f"not solved in {r.env_steps} steps, best eval {row['best_eval']}"
     )
-    print(
+    row["line"] = (
         f"seed {seed}: {when}; {r.extra['steps_per_s']:.0f} steps/s, {len(evals)} evals, "
-        f"phases {json.dumps(r.extra['seconds_by_phase'])}",
-        flush=True,
+        f"phases {json.dumps(r.extra['seconds_by_phase'])}"
     )
+    if not quiet:
+        print(row["line"], flush=True)
     return row
 
 
@@ -199,6 +216,13 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     options = env_options(args)
+    if args.engines:
+        from pathlib import Path
+
+        from jaxlander.bench.dqn_engines import compare
+
+        out = Path(args.out) if args.out else None
+        return compare(config, args.seeds, options, args.generalist_steps, out)
     if args.micro:
         m = micro(config)
         print("micro: " + ", ".join(f"{k} {v}" for k, v in m.items()), flush=True)

@@ -1,0 +1,154 @@
+"""python -m jaxlander.bench dqn --engines: the DQN engine against the one it replaced, in one run.
+
+The engines differ in how many XLA CPU devices a process has (train/xla_threads.py), which is
+fixed per process, so each (engine, seed) trains in a child process of its own, the engines
+taking turns seed by seed. Printed beside them, measured in the same run: lean's one-core
+random-action env steps/s (the floor an env loop is judged against), and each engine's training
+throughput as a share of it, for the fast preset and for sweep robust's generalist settings
+(its mixture, three seeds in one process, over a stated share of its budget).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+
+ENGINES = {"one device": "1", "two devices": "2"}  # name -> JAXLANDER_DQN_DEVICES
+LEAN_ENVS = 8  # the fast preset's envs per seed: lean's floor at the same batch
+LEAN_SECONDS = 5.0
+
+
+def lean_floor(seconds: float = LEAN_SECONDS) -> float:
+    """lean's env steps per second on one core, random actions, LEAN_ENVS envs."""
+    from jaxlander.bench.env import time_steps
+    from jaxlander.env.make import make_vec_env
+
+    env = make_vec_env(LEAN_ENVS, backend="lean")
+    try:
+        env.reset(seed=0)
+        actions = np.random.default_rng(0).integers(0, 4, size=(4096, LEAN_ENVS))
+        return time_steps(env, LEAN_ENVS, seconds, actions)[0]
+    finally:
+        env.close()
+
+
+def _child(engine: str, code: str) -> dict:
+    env = {**os.environ, "JAXLANDER_DQN_DEVICES": ENGINES[engine]}
+    out = subprocess.run(
+        [sys.executable, "-c", code], env=env, capture_output=True, text=True, check=False
+    )
+    if out.returncode != 0:
+        raise RuntimeError(f"the {engine} run failed: {out.stderr.strip().splitlines()[-1:]}")
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+SOLVE = """
+import json
+from jaxlander.bench.dqn_solve import _train_seed
+from jaxlander.train.dqn_config import DQNConfig
+config = DQNConfig(**{config!r})
+print(json.dumps(_train_seed(config, {seed}, {options!r}, "auto", quiet=True)))
+"""
+
+THROUGHPUT = """
+import json
+from jaxlander.train.dqn_config import DQNConfig
+from jaxlander.train.dqn_trainer import train_dqn
+config = DQNConfig(**{config!r})
+r = train_dqn(config, {seeds!r}, {options!r}, progress=False)
+print(json.dumps({{"steps_per_s": r.extra["steps_per_s"], "env_steps": r.env_steps}}))
+"""
+
+
+def _plain(config) -> dict:
+    from dataclasses import asdict
+
+    return {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(config).items()}
+
+
+def solve_rows(config, seeds, options: dict) -> dict[str, list[dict]]:
+    """{engine: its row per seed}, the engines taking turns seed by seed."""
+    rows = {engine: [] for engine in ENGINES}
+    for seed in seeds:
+        for engine in ENGINES:
+            code = SOLVE.format(config=_plain(config), seed=seed, options=options)
+            row = _child(engine, code)
+            rows[engine].append(row)
+            print(f"{engine:>11}: {row['line']}", flush=True)
+    return rows
+
+
+def generalist_settings() -> tuple[object, dict]:
+    """(DQNConfig, env options) of sweep robust's generalist train cell, read from its file."""
+    from jaxlander.sweep.catalog import sweep_path
+    from jaxlander.sweep.cells import build_config
+    from jaxlander.sweep.config import load_sweep
+    from jaxlander.sweep.schema import EnvSettings
+
+    cells = load_sweep(sweep_path("robust")).cells((0, 1, 2))
+    cell = next(c for c in cells if c.point.get("variant_id") == "generalist").source
+    config, _ = build_config("dqn", cell.settings["config"])
+    return config, EnvSettings(**cell.settings["env"]).make_env_kwargs()
+
+
+def throughput(config, seeds, options: dict) -> dict[str, dict]:
+    """{engine: its env steps/s over the run}, one child process each."""
+    code = THROUGHPUT.format(config=_plain(config), seeds=list(seeds), options=options)
+    return {engine: _child(engine, code) for engine in ENGINES}
+
+
+def compare(config, seeds, options: dict, generalist_steps: int, out: Path | None) -> int:
+    """The engines' seconds and env steps to solve, and their throughput against lean's floor."""
+    from dataclasses import replace
+
+    floor = lean_floor()
+    print(f"lean, one core, {LEAN_ENVS} envs, random actions: {floor:,.0f} env steps/s", flush=True)
+    rows = solve_rows(config, seeds, options)
+    summary = {}
+    for engine, engine_rows in rows.items():
+        solved = [r for r in engine_rows if r["solved"]]
+        summary[engine] = {
+            "solved": len(solved),
+            "median_seconds_to_solve": float(np.median([r["seconds_to_solve"] for r in solved]))
+            if len(solved) > len(engine_rows) / 2
+            else None,
+            "median_env_steps_to_solve": float(np.median([r["env_steps_to_solve"] for r in solved]))
+            if solved
+            else None,
+            "steps_per_s": float(np.median([r["steps_per_s"] for r in engine_rows])),
+        }
+    old, new = summary["one device"], summary["two devices"]
+    for engine, s in summary.items():
+        seconds, steps = s["median_seconds_to_solve"], s["median_env_steps_to_solve"]
+        print(
+            f"{engine:>11}: solved {s['solved']}/{len(seeds)}, median {seconds} s and {steps} "
+            f"env steps to solve; {s['steps_per_s']:,.0f} env steps/s = "
+            f"{s['steps_per_s'] / floor:.0%} of lean's one-core rate"
+        )
+    if old["median_seconds_to_solve"] and new["median_seconds_to_solve"]:
+        ratio = new["median_seconds_to_solve"] / old["median_seconds_to_solve"]
+        print(f"two devices / one device: {ratio:.2f}x the median seconds to solve")
+    report = {"lean_floor_steps_per_s": floor, "rows": rows, "summary": summary}
+    if generalist_steps:
+        general, env = generalist_settings()
+        budget = replace(general, total_steps=generalist_steps)
+        share = generalist_steps / general.total_steps
+        rates = throughput(budget, (0, 1, 2), env)
+        for engine, r in rates.items():
+            print(
+                f"{engine:>11}: the generalist's settings, 3 seeds in one process, the first "
+                f"{generalist_steps:,} env steps per seed ({share:.1%} of its budget): "
+                f"{r['steps_per_s']:,.0f} env steps/s = {r['steps_per_s'] / floor:.0%} of lean's"
+            )
+        report["generalist"] = {"env_steps_per_seed": generalist_steps, "rates": rates}
+    if out is not None:
+        from jaxlander.io import atomic_write_json
+        from jaxlander.provenance import provenance
+
+        atomic_write_json(out / "engines.json", {**report, "provenance": provenance()})
+    return 0
