@@ -8,7 +8,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from jaxlander.agents.qnetwork import QNetwork, check_hidden, flatten_params, unflatten_params
+from jaxlander.agents.dqn_spec import check_hidden
+from jaxlander.agents.qnetwork import QNetwork, flatten_params, unflatten_params
 
 
 @partial(jax.jit, static_argnums=0)

@@ -1,16 +1,15 @@
 """DQN as pure functions: train state, TD losses, target network, Double DQN, scan-batched
 updates.
 
-`make_learner(spec)` closes over the static settings and returns the pure functions of one
-seed; `make_population(spec)` vmaps them over S seeds and jits each at one boundary (the
-update donates its state). One `update` call appends a chunk of transitions to the replay
-buffer and takes K gradient steps inside `lax.scan`.
+`make_learner(spec)` closes over the static settings (LearnerSpec, declared in dqn_spec.py) and
+returns the pure functions of one seed; `make_population(spec)` vmaps them over S seeds and jits
+each at one boundary (the update donates its state). One `update` call appends a chunk of
+transitions to the replay buffer and takes K gradient steps inside `lax.scan`.
 """
 
 from __future__ import annotations
 
 import functools
-from dataclasses import dataclass
 from typing import Callable, NamedTuple
 
 import chex
@@ -19,44 +18,9 @@ import jax.numpy as jnp
 import optax
 
 from jaxlander.agents import replay
-from jaxlander.agents.qnetwork import QNetwork, check_hidden, init_params
+from jaxlander.agents.dqn_spec import LearnerSpec
+from jaxlander.agents.qnetwork import QNetwork, init_params
 from jaxlander.lander import N_ACTIONS, OBS_DIM
-
-LOSSES = ("huber", "mse")
-
-
-@dataclass(frozen=True, kw_only=True)
-class LearnerSpec:
-    """Static learner settings (a change recompiles)."""
-
-    hidden: tuple[int, ...] = (128, 128)  # hidden layer widths
-    lr: float = 1e-3  # Adam step size
-    gamma: float = 0.99  # discount
-    loss: str = "huber"  # "huber" (delta 1) or "mse"
-    double: bool = True  # Double DQN: online argmax, target evaluates
-    target_update: int = 250  # gradient steps between hard target copies; 0 = no target network
-    batch_size: int = 64  # minibatch per gradient step
-    grad_steps: int = 1  # K gradient steps per update call (one lax.scan)
-    max_grad_norm: float = 0.0  # global-norm gradient clipping; 0 = off
-    buffer_size: int = 100_000  # replay capacity per seed
-
-    def __post_init__(self):
-        object.__setattr__(self, "hidden", check_hidden(self.hidden))
-        if self.loss not in LOSSES:
-            raise ValueError(f"loss must be one of {LOSSES}, got {self.loss!r}")
-        for name in ("batch_size", "grad_steps", "buffer_size"):
-            v = getattr(self, name)
-            if not isinstance(v, int) or v < 1:
-                raise ValueError(f"{name} must be an int >= 1, got {v!r}")
-        if not isinstance(self.target_update, int) or self.target_update < 0:
-            raise ValueError(
-                f"target_update must be an int >= 0 (0 = no target network), "
-                f"got {self.target_update!r}"
-            )
-        if not 0.0 <= self.gamma <= 1.0:
-            raise ValueError(f"gamma must be in [0, 1], got {self.gamma!r}")
-        if not self.lr > 0:
-            raise ValueError(f"lr must be > 0, got {self.lr!r}")
 
 
 class DQNState(NamedTuple):

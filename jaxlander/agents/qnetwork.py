@@ -34,18 +34,6 @@ class QNetwork(nn.Module):
         return nn.Dense(self.n_actions)(x)
 
 
-def check_hidden(hidden) -> tuple[int, ...]:
-    try:
-        sizes = tuple(int(h) for h in hidden)
-    except (TypeError, ValueError):
-        sizes = ()
-    if not sizes or any(h < 1 for h in sizes) or len(sizes) != len(tuple(hidden)):
-        raise ValueError(
-            f"hidden must be a non-empty sequence of ints >= 1 (e.g. (128, 128)), got {hidden!r}"
-        )
-    return sizes
-
-
 def init_params(network: QNetwork, key: jax.Array):
     return network.init(key, jnp.zeros((1, OBS_DIM), jnp.float32))
 

@@ -1,13 +1,20 @@
 """DQN training settings: DQNConfig, the presets (the paper's, the authors' code's, a tuned
-one) and the exploration schedules."""
+one) and the exploration schedules.
+
+Each setting is declared once, as a field with its default and its help in the field's metadata;
+`train dqn`'s flags are made from those fields (jaxlander/cli/config_flags.py). No JAX here, so
+`train dqn --help` reads the fields and PRESETS before JAX starts.
+"""
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, fields, replace
+from dataclasses import asdict, dataclass, field, fields, replace
 
 import numpy as np
 
-from jaxlander.agents.dqn_learner import LearnerSpec
+from jaxlander.agents.dqn_spec import LearnerSpec
+from jaxlander.arguments import int_range, positive_int
+from jaxlander.env.seeding import MAX_ENVS_PER_SEED
 
 EPSILON_SCHEDULES = ("episode", "step", "linear")
 
@@ -15,33 +22,83 @@ EPSILON_SCHEDULES = ("episode", "step", "linear")
 @dataclass(frozen=True, kw_only=True)
 class DQNConfig(LearnerSpec):
     """One DQN training setup: the learner's settings (LearnerSpec's fields, first, declared
-    there) and the training loop's. See PRESETS for the paper's and the tuned values.
+    there) and the training loop's. The defaults are the tuned preset's ("fast"); see PRESETS
+    for the paper's."""
 
-    The defaults are the tuned preset's ("fast"); three of them differ from a bare LearnerSpec's,
-    so they are given again here: batch_size 128 (LearnerSpec: 64), grad_steps 4 (1),
-    max_grad_norm 10.0 (0.0)."""
-
-    batch_size: int = 128  # the tuned default (see the class docstring)
-    grad_steps: int = 4  # the tuned default
-    max_grad_norm: float = 10.0  # the tuned default
-    envs_per_seed: int = 8  # sub-envs per seed
-    train_every: int = 2  # vector steps between update calls
-    learning_starts: int = 5_000  # env steps per seed before the first gradient step
-    # "episode" (x decay per episode), "step" (per env step), "linear"
-    epsilon_schedule: str = "linear"
-    epsilon_start: float = 1.0
-    epsilon_end: float = 0.05
-    epsilon_decay: float = 0.996  # factor per episode / env step ("episode", "step")
-    epsilon_steps: int = 50_000  # env steps per seed from start to end ("linear")
-    total_steps: int = 300_000  # env steps per seed
-    eval_episodes: int = 100  # greedy episodes per evaluation during training (0 = none)
-    # the training mean over the last `eval_window` episodes that triggers an evaluation
-    eval_threshold: float = 150.0
-    eval_window: int = 20  # episodes in that trigger mean (the rolling-100 lags the greedy policy)
-    eval_gap: int = 10_000  # least env steps between two evaluations of a seed
-    solve_score: float = 200.0  # an evaluation mean at least this solves the seed
-    stop_on_solve: bool = True  # a seed stops (and keeps those parameters) once solved
-    overlap: bool = True  # act with the previous update's parameters (update runs meanwhile)
+    envs_per_seed: int = field(
+        default=8,
+        metadata={
+            "help": "episodes each seed plays side by side (its sub-envs)",
+            "parse": int_range(1, MAX_ENVS_PER_SEED),
+            "metavar": "N",
+        },
+    )
+    train_every: int = field(default=2, metadata={"help": "vector env steps between updates"})
+    learning_starts: int = field(
+        default=5_000, metadata={"help": "env steps per seed before the first gradient step"}
+    )
+    epsilon_schedule: str = field(
+        default="linear",
+        metadata={
+            "help": "how exploration falls: 'episode' (x epsilon-decay per episode), 'step' (per "
+            "env step), 'linear' (over epsilon-steps)",
+            "choices": EPSILON_SCHEDULES,
+        },
+    )
+    epsilon_start: float = field(default=1.0, metadata={"help": "the first exploration rate"})
+    epsilon_end: float = field(default=0.05, metadata={"help": "the last exploration rate"})
+    epsilon_decay: float = field(
+        default=0.996,
+        metadata={"help": "factor per episode or env step (epsilon schedules 'episode', 'step')"},
+    )
+    epsilon_steps: int = field(
+        default=50_000,
+        metadata={"help": "env steps per seed from start to end (epsilon schedule 'linear')"},
+    )
+    total_steps: int = field(
+        default=300_000,
+        metadata={
+            "help": "stop a seed after this many env steps at most",
+            "parse": positive_int,
+            "metavar": "N",
+        },
+    )
+    # (--eval-episodes is the final evaluation's, a flag of every `train ALGO`)
+    eval_episodes: int = field(
+        default=100,
+        metadata={
+            "help": "greedy episodes per evaluation during training (0: none)",
+            "flag": "--train-eval-episodes",
+        },
+    )
+    eval_threshold: float = field(
+        default=150.0,
+        metadata={
+            "help": "the training mean over the last eval-window episodes that triggers "
+            "an evaluation"
+        },
+    )
+    eval_window: int = field(
+        default=20,
+        metadata={"help": "episodes in that trigger mean (the rolling-100 lags the greedy policy)"},
+    )
+    eval_gap: int = field(
+        default=10_000, metadata={"help": "least env steps between two evaluations of a seed"}
+    )
+    solve_score: float = field(
+        default=200.0, metadata={"help": "an evaluation mean at least this solves the seed"}
+    )
+    stop_on_solve: bool = field(
+        default=True,
+        metadata={
+            "help": "a seed stops once solved, keeping those parameters "
+            "(--no-stop-on-solve: it trains to --total-steps)"
+        },
+    )
+    overlap: bool = field(
+        default=True,
+        metadata={"help": "act with the previous update's parameters while the update runs"},
+    )
 
     def __post_init__(self):
         if self.epsilon_schedule not in EPSILON_SCHEDULES:
@@ -102,6 +159,13 @@ PRESETS: dict[str, DQNConfig] = {
     "paper-code": replace(_PAPER, batch_size=32, grad_steps=2, epsilon_schedule="step"),
     # Tuned for wall-clock to solve on a 2-core CPU (see the DQN note in results/dqn).
     "fast": DQNConfig(),
+}
+DEFAULT_PRESET = "fast"
+# What each preset is, in words (`train dqn --help`).
+PRESET_NOTES = {
+    "fast": "tuned to solve quickly on a CPU",
+    "paper": "as the paper describes",
+    "paper-code": "as the authors' code did",
 }
 
 

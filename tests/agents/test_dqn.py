@@ -15,9 +15,12 @@ from jaxlander.agents import replay
 from jaxlander.agents.dqn_agent import DQNAgent
 from jaxlander.agents.dqn_learner import LearnerSpec, make_learner
 from jaxlander.agents.saved import AgentFileError, load_agent, save_agent_object
+from jaxlander.env.options import EnvOptions
 from jaxlander.train.dqn_trainer import DQNConfig, epsilon, preset, train_dqn
 
 SMALL = dict(hidden=(16, 16), buffer_size=256)
+# The learner's defaults are the tuned preset's; these tests were written for plain SGD steps.
+PLAIN = dict(max_grad_norm=0.0)
 
 
 def filled(learner, transitions: replay.Batch, key=0):
@@ -38,7 +41,7 @@ def random_batch(n=32, seed=0):
 
 @pytest.mark.slow
 def test_scan_of_k_updates_equals_k_sequential_steps():
-    spec = LearnerSpec(grad_steps=3, batch_size=8, target_update=2, **SMALL)
+    spec = LearnerSpec(grad_steps=3, batch_size=8, target_update=2, **PLAIN, **SMALL)
     learner = make_learner(spec)
     state = learner.init(jax.random.key(0))
     batch, valid = random_batch(), jnp.ones(32, bool)
@@ -68,7 +71,14 @@ def test_paper_shaped_population_update_writes_the_ring_in_place_and_matches_the
     from jaxlander.bench.replay_timing import ring_copies
 
     spec = LearnerSpec(
-        hidden=(16, 16), buffer_size=5, batch_size=8, target_update=0, double=False, loss="mse"
+        hidden=(16, 16),
+        buffer_size=5,
+        batch_size=8,
+        grad_steps=1,
+        target_update=0,
+        double=False,
+        loss="mse",
+        **PLAIN,
     )
     learner, pop = make_learner(spec), make_population(spec)
     ref = learner.init(jax.random.key(0))
@@ -127,7 +137,14 @@ def test_td_target_matches_numpy_reference(double, target_update):
 
 def train_probe(transitions, gamma, steps=400, loss="mse"):
     spec = LearnerSpec(
-        lr=1e-2, gamma=gamma, grad_steps=steps, batch_size=32, target_update=20, loss=loss, **SMALL
+        lr=1e-2,
+        gamma=gamma,
+        grad_steps=steps,
+        batch_size=32,
+        target_update=20,
+        loss=loss,
+        **PLAIN,
+        **SMALL,
     )
     learner = make_learner(spec)
     state, _ = jax.jit(learner.update)(
@@ -213,9 +230,9 @@ TINY = DQNConfig(
 
 @pytest.mark.slow
 def test_training_is_deterministic_and_population_slices_match():
-    a = train_dqn(TINY, [3], {}, progress=False)
-    b = train_dqn(TINY, [3], {}, progress=False)
-    pop = train_dqn(TINY, [7, 3], {}, progress=False)
+    a = train_dqn(TINY, [3], EnvOptions(), progress=False)
+    b = train_dqn(TINY, [3], EnvOptions(), progress=False)
+    pop = train_dqn(TINY, [7, 3], EnvOptions(), progress=False)
     pa = a.runs[0].agent.arrays()
     chex.assert_trees_all_equal(pa, b.runs[0].agent.arrays())
     chex.assert_trees_all_equal(a.runs[0].episodes, b.runs[0].episodes)
@@ -239,7 +256,7 @@ def test_overlap_and_eval_paths_run():
         stop_on_solve=False,
         total_steps=200,
     )
-    r = train_dqn(c, [0], {}, progress=False)
+    r = train_dqn(c, [0], EnvOptions(), progress=False)
     evals = r.runs[0].evaluations
     assert len(evals) >= 2 and {"mean", "env_steps", "wall_s"} <= set(evals[0])
     assert r.runs[0].agent.meta()["params_from"] == "best evaluation during training"
@@ -261,7 +278,7 @@ def test_progress_bar_shows_evaluations_and_ends_at_the_budget(capsys):
         stop_on_solve=False,
         total_steps=600,
     )
-    r = train_dqn(c, [0], {}, progress=True)
+    r = train_dqn(c, [0], EnvOptions(), progress=True)
     err = capsys.readouterr().err
     assert r.env_steps > 600
     frames = _bar_frames(err)
@@ -281,7 +298,7 @@ def test_progress_bar_shows_evaluations_and_ends_at_the_budget(capsys):
 @pytest.mark.slow
 def test_progress_bar_ends_at_the_solve_with_the_reason(capsys):
     c = replace(TINY, eval_episodes=2, eval_threshold=-1e9, solve_score=-1e9, total_steps=5000)
-    r = train_dqn(c, [0], {}, progress=True)
+    r = train_dqn(c, [0], EnvOptions(), progress=True)
     err = capsys.readouterr().err
     solve = r.extra["solve"]["0"]["env_steps"]
     last = _bar_frames(err)[-1]
@@ -291,7 +308,9 @@ def test_progress_bar_ends_at_the_solve_with_the_reason(capsys):
 
 @pytest.mark.slow
 def test_progress_off_prints_nothing(capsys):
-    train_dqn(replace(TINY, eval_episodes=2, eval_threshold=-1e9), [0], {}, progress=False)
+    train_dqn(
+        replace(TINY, eval_episodes=2, eval_threshold=-1e9), [0], EnvOptions(), progress=False
+    )
     assert capsys.readouterr().err == ""
 
 
