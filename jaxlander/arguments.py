@@ -10,6 +10,7 @@ flags (--noise, --failure, --force, --mixture, --wind, --backend) are in jaxland
 from __future__ import annotations
 
 import argparse
+import json
 import math
 
 
@@ -98,6 +99,19 @@ def positive_ints(text: str) -> tuple[int, ...]:
         raise argparse.ArgumentTypeError(
             f"must be comma-separated ints >= 1, got {text!r}"
         ) from None
+
+
+def json_object(text: str) -> dict:
+    """An argparse type: a JSON object, e.g. '{"note": "rerun"}'."""
+    try:
+        value = json.loads(text)
+    except ValueError:
+        value = None
+    if not isinstance(value, dict):
+        raise argparse.ArgumentTypeError(
+            f'must be a JSON object such as \'{{"note": "rerun"}}\', got {text!r}'
+        )
+    return value
 
 
 def parse_seeds(text: str) -> tuple[int, ...]:

@@ -13,7 +13,8 @@ The jnp function matches the Python formula exactly, float for float: at constru
 variable's bin edges are found as the smallest float32 value whose Python bin reaches the
 next level, so the jitted code only compares against edges (no float32 division that could
 round across a multiple of the step). Schemes are frozen dataclasses and can be built from a
-plain dict (a sweep TOML table), see `scheme_from_dict`.
+plain dict (a sweep TOML table), see `scheme_from_dict`. Only the call imports JAX: the CLI
+reads SCHEMES before JAX starts.
 """
 
 from __future__ import annotations
@@ -22,7 +23,6 @@ import math
 from dataclasses import dataclass, field, fields, replace
 from functools import cached_property
 
-import jax.numpy as jnp
 import numpy as np
 
 VARIABLES = ("x", "y", "vx", "vy", "angle", "angular_velocity", "left_leg", "right_leg")
@@ -117,8 +117,10 @@ class Scheme:
         radix = np.cumprod((1,) + self.shape[:0:-1])[::-1].astype(np.int32)  # x most significant
         return edges, radix
 
-    def __call__(self, obs) -> jnp.ndarray:
-        """obs (N, 8) -> (N,) int32 state index in [0, n_states)."""
+    def __call__(self, obs):
+        """obs (N, 8) -> (N,) int32 state index in [0, n_states) (a jax.Array)."""
+        import jax.numpy as jnp  # here, so the schemes' names and rules load without JAX
+
         edges, radix = self._tables
         obs = jnp.asarray(obs, dtype=jnp.float32)
         level = jnp.sum(obs[..., :, None] >= edges, axis=-1, dtype=jnp.int32)  # (N, 8) in 0..size-1

@@ -23,7 +23,6 @@ previous state-action stay frozen, so a population's slice equals that seed trai
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
 from typing import NamedTuple
 
 import chex
@@ -32,13 +31,8 @@ import jax.numpy as jnp
 import numpy as np
 
 from jaxlander.agents.discretize import Scheme
+from jaxlander.agents.sarsa_config import EPSILON_SCHEDULES, SarsaConfig
 from jaxlander.lander import N_ACTIONS, OBS_DIM
-
-# (episode boundaries, epsilon values): epsilon = values[number of boundaries <= episodes done]
-EPSILON_SCHEDULES = {
-    "paper": ((100, 500, 2500, 7500), (0.5, 0.2, 0.1, 0.01, 0.0)),
-    "code": ((200, 2000, 5000, 7500), (0.5, 0.1, 0.05, 0.01, 0.0)),
-}
 
 # Columns of the packed per-step input (one host->device transfer per step).
 _REWARD, _TERMINATED, _TRUNCATED, _RESET = OBS_DIM, OBS_DIM + 1, OBS_DIM + 2, OBS_DIM + 3
@@ -59,43 +53,6 @@ class SarsaState(NamedTuple):
     prev_a: jax.Array  # (S, E) int32, that action (the intended one, not the executed one)
     episodes: jax.Array  # (S,) int32, finished episodes per seed
     updates: jax.Array  # (S,) int32, transitions learned per seed
-
-
-@dataclass(frozen=True, kw_only=True)
-class SarsaSettings:
-    """The learning settings a Sarsa run and its jitted step share (defaults: the paper's),
-    declared once: SarsaParams adds the built scheme, train's SarsaConfig the scheme's name."""
-
-    episodes: int = 10_000  # a seed stops learning after this many finished episodes
-    alpha: float = 0.3  # constant step size
-    gamma: float = 0.95  # discount
-    epsilon_schedule: str = "paper"  # "paper" or "code" (NOTES.md)
-
-    def __post_init__(self):
-        name = type(self).__name__
-        episodes = self.episodes
-        if not isinstance(episodes, int) or isinstance(episodes, bool) or episodes < 1:
-            raise ValueError(f"{name}.episodes must be an int >= 1, got {episodes!r}")
-        if not 0 < self.alpha <= 1:
-            raise ValueError(f"{name}.alpha must be in (0, 1], got {self.alpha!r}")
-        if not 0 <= self.gamma <= 1:
-            raise ValueError(f"{name}.gamma must be in [0, 1], got {self.gamma!r}")
-        if self.epsilon_schedule not in EPSILON_SCHEDULES:
-            raise ValueError(
-                f"{name}.epsilon_schedule must be one of {sorted(EPSILON_SCHEDULES)}, "
-                f"got {self.epsilon_schedule!r}"
-            )
-
-    def settings(self) -> dict:
-        """The shared fields' values, to build the other kind from."""
-        return {f.name: getattr(self, f.name) for f in fields(SarsaSettings)}
-
-
-@dataclass(frozen=True, kw_only=True)
-class SarsaParams(SarsaSettings):
-    """The static settings of the jitted step (closed over; changing them recompiles)."""
-
-    scheme: Scheme
 
 
 def init_state(scheme: Scheme, seeds, envs_per_seed: int) -> SarsaState:
@@ -184,10 +141,12 @@ def sarsa_update(q, prev_s, prev_a, reward, terminated, valid, s, a, alpha, gamm
     return q.at[g, prev_s, prev_a].add(delta, mode="drop")
 
 
-def make_population_step(params: SarsaParams):
-    """The jitted step: (SarsaState, packed (S, E, W) float32) -> (SarsaState, actions (S, E)).
+def make_population_step(config: SarsaConfig):
+    """The jitted step: (SarsaState, packed (S, E, W) float32) -> (SarsaState, actions (S, E)),
+    closing over the config's settings (static: changing them recompiles).
 
     The state is donated: the tables are updated in place."""
+    scheme = config.scheme_obj
 
     def step(state: SarsaState, inp):
         num_seeds, num_envs = inp.shape[:2]
@@ -198,12 +157,12 @@ def make_population_step(params: SarsaParams):
         chex.assert_shape(state.q, (num_seeds, None, N_ACTIONS))
         terminated = inp[..., _TERMINATED] > 0
         ended = terminated | (inp[..., _TRUNCATED] > 0)
-        active = state.episodes < params.episodes  # (S,)
+        active = state.episodes < config.episodes  # (S,)
         valid = (inp[..., _RESET] == 0) & active[:, None]
         episodes = state.episodes + jnp.sum(valid & ended, axis=1, dtype=jnp.int32)
-        s = params.scheme(inp[..., :OBS_DIM].reshape(-1, OBS_DIM)).reshape(num_seeds, num_envs)
+        s = scheme(inp[..., :OBS_DIM].reshape(-1, OBS_DIM)).reshape(num_seeds, num_envs)
         key, chunk, bits, tick = next_bits(state)
-        a = choose(state.q, bits, s, epsilon(params.epsilon_schedule, episodes))
+        a = choose(state.q, bits, s, epsilon(config.epsilon_schedule, episodes))
         q = sarsa_update(
             state.q,
             state.prev_s,
@@ -213,8 +172,8 @@ def make_population_step(params: SarsaParams):
             valid,
             s,
             a,
-            params.alpha,
-            params.gamma,
+            config.alpha,
+            config.gamma,
         )
 
         def keep(new, old):

@@ -10,25 +10,25 @@ by episode). E > 1 shares one table over E envs (updates of a batch hitting one 
 their TD errors; epsilon by the seed's episodes over all its envs) and amortises the jitted
 call over E env steps. Default E = 16: at 10,000 episodes, 3 seeds, the greedy scores of E = 16
 (154.6 [108.6, 200.6]) and E = 4 (155.4 [124.6, 186.3]) agree (results/sarsa/README.md), and
-one jitted call costs about as much as 4-6 env steps, so E = 16 trains faster.
+one jitted call costs about as much as 4-6 env steps, so E = 16 trains faster
+(DEFAULT_ENVS_PER_SEED, with the settings in agents/sarsa_config.py: envs_per_seed is this
+trainer's keyword option, not a SarsaConfig field).
 """
 
 from __future__ import annotations
 
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass
 from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
-from jaxlander.agents.discretize import get_scheme
 from jaxlander.agents.sarsa_agent import SarsaAgent
+from jaxlander.agents.sarsa_config import DEFAULT_ENVS_PER_SEED, SarsaConfig
 from jaxlander.agents.sarsa_learner import (
     EPSILON_SCHEDULES,
-    SarsaParams,
-    SarsaSettings,
     SarsaState,
     first_input,
     init_state,
@@ -47,43 +47,16 @@ from jaxlander.train.result import SeedRun, TrainResult
 from jaxlander.train.resume import RunDir
 from jaxlander.train.xla_threads import configure_for_env_loop, pool_threads
 
-DEFAULT_ENVS_PER_SEED = 16
-
-
-@dataclass(frozen=True, kw_only=True)
-class SarsaConfig(SarsaSettings):
-    """Tabular Sarsa settings (defaults: the paper's): SarsaSettings' learning fields, declared
-    there, and the scheme by name."""
-
-    scheme: str | dict = "5x4y"  # a name in discretize.SCHEMES or a dict (scheme_from_dict)
-    extra: dict = field(default_factory=dict)  # free-form labels carried into the outputs
-
-    def __post_init__(self):
-        get_scheme(self.scheme)  # raises for an unknown scheme
-        super().__post_init__()
-
-    @property
-    def scheme_obj(self):
-        return get_scheme(self.scheme)
-
-    def params(self) -> SarsaParams:
-        return SarsaParams(scheme=self.scheme_obj, **self.settings())
-
-    def as_dict(self) -> dict:
-        d = asdict(self)
-        d["scheme"] = self.scheme_obj.describe()
-        return d
-
 
 def _first_episodes(log: Episodes, n: int) -> Episodes:
     return Episodes(*(col[:n] for col in log))
 
 
 def bare_steps_per_second(
-    num_envs: int, env_options: dict, steps: int, seed: int = 0, backend: BackendName = "auto"
+    num_envs: int, options: EnvOptions, steps: int, seed: int = 0, backend: BackendName = "auto"
 ) -> float:
     """Sub-env steps/s of the same vector env stepped with uniform random actions."""
-    env = make_vec_env(num_envs, backend=backend, **env_options)
+    env = make_vec_env(num_envs, options=options, backend=backend)
     try:
         rollout = VecRollout(env, population_env_seeds([seed], num_envs))
         rng = np.random.default_rng(seed)
@@ -132,7 +105,7 @@ class _SarsaRun:
 def train_sarsa(
     config: SarsaConfig,
     seeds,
-    env_options: dict,
+    env: EnvOptions,
     *,
     progress: bool = True,
     envs_per_seed: int = DEFAULT_ENVS_PER_SEED,
@@ -141,7 +114,7 @@ def train_sarsa(
     run_dir: RunDir | None = None,
     on_progress=None,
 ) -> TrainResult:
-    """Train one Sarsa agent per seed (a population, in one process) under `env_options`.
+    """Train one Sarsa agent per seed (a population, in one process) under `env`.
 
     bench_steps > 0 afterwards steps the same vector env that many times with random actions and
     records training vs bare env steps/s in `extra`. `backend`: make_vec_env's (the one used is
@@ -153,13 +126,13 @@ def train_sarsa(
     seeds = checked_seeds(seeds)
     if not isinstance(envs_per_seed, int) or envs_per_seed < 1:
         raise ValueError(f"envs_per_seed must be an int >= 1, got {envs_per_seed!r}")
-    options = EnvOptions.build(**env_options)
+    options = EnvOptions.of(env)
     xla = configure_for_env_loop()  # process-wide, if before JAX's first computation
     num_seeds, n = len(seeds), len(seeds) * envs_per_seed
-    step = make_population_step(config.params())
+    step = make_population_step(config)
     state = init_state(config.scheme_obj, seeds, envs_per_seed)
-    env = make_vec_env(n, backend=backend, **env_options)
-    used = getattr(env, "backend_name", "gymnasium")
+    vec_env = make_vec_env(n, options=options, backend=backend)
+    used = getattr(vec_env, "backend_name", "gymnasium")
     meta = run_meta(
         config=config.as_dict(),
         seeds=list(seeds),
@@ -171,7 +144,9 @@ def train_sarsa(
     bar = Progress(progress, episodes, label, unit="ep", smoothing=0.1)
     loop_start = time.perf_counter()
     try:
-        rollout = VecRollout(env, population_env_seeds(seeds, envs_per_seed), num_groups=num_seeds)
+        rollout = VecRollout(
+            vec_env, population_env_seeds(seeds, envs_per_seed), num_groups=num_seeds
+        )
         checkpoints = LoopCheckpoints(run_dir, meta, rollout, seeds)
         run = _SarsaRun(config, seeds, used, step, rollout, bar, checkpoints, started=loop_start)
         loop = _start(run, SarsaLoop(state, first_input(rollout.obs, num_seeds), 0))
@@ -180,20 +155,20 @@ def train_sarsa(
     finally:
         loop_s = time.perf_counter() - loop_start
         bar.close()
-        env.close()
+        vec_env.close()
     run.loop_s = loop_s
     if checkpoints.enabled:
         _check_point(run, loop, final=True)
     wall = time.perf_counter() - run.started
     result = _result(run, loop, options, wall=wall, xla=xla)
     if bench_steps > 0:
-        _add_bench(result.extra, n, env_options, bench_steps, backend)
+        _add_bench(result.extra, n, options, bench_steps, backend)
     return result
 
 
-def _add_bench(extra: dict, num_envs: int, env_options: dict, steps: int, backend) -> None:
+def _add_bench(extra: dict, num_envs: int, options: EnvOptions, steps: int, backend) -> None:
     """Training vs bare env steps/s: the same vector env stepped `steps` times at random."""
-    bare = bare_steps_per_second(num_envs, env_options, steps, backend=backend)
+    bare = bare_steps_per_second(num_envs, options, steps, backend=backend)
     extra.update(
         bare_env_steps_per_s=bare,
         bench_steps=steps,

@@ -12,7 +12,6 @@ import pytest
 from jaxlander.agents.discretize import SCHEMES, scheme_from_dict
 from jaxlander.agents.sarsa_agent import SarsaAgent
 from jaxlander.agents.sarsa_learner import (
-    SarsaParams,
     epsilon,
     first_input,
     init_state,
@@ -21,6 +20,7 @@ from jaxlander.agents.sarsa_learner import (
     sarsa_update,
 )
 from jaxlander.agents.saved import AgentFileError, load_agent, save_agent_object
+from jaxlander.env.options import EnvOptions
 from jaxlander.train.sarsa_trainer import SarsaConfig, train_sarsa
 
 
@@ -86,7 +86,7 @@ def test_epsilon_schedules():
         [0.5, 0.1, 0.05, 0.01, 0.0]
     )
     with pytest.raises(ValueError, match="epsilon_schedule must be one of"):
-        SarsaParams(scheme=SCHEMES["5x4y"], episodes=1, epsilon_schedule="linear")
+        SarsaConfig(scheme="5x4y", episodes=1, epsilon_schedule="linear")
 
 
 TWO_STATES = {
@@ -104,8 +104,8 @@ def drive_chain(episodes, length, num_envs=1, gamma=0.9):
     0 or 1), reward 1 only on the last step, which terminates."""
     scheme = scheme_from_dict(TWO_STATES)
     assert scheme.n_states == 2
-    params = SarsaParams(scheme=scheme, episodes=episodes, gamma=gamma, alpha=0.3)
-    step, state = make_population_step(params), init_state(scheme, [0], num_envs)
+    config = SarsaConfig(scheme=scheme, episodes=episodes, gamma=gamma, alpha=0.3)
+    step, state = make_population_step(config), init_state(scheme, [0], num_envs)
     pos = np.zeros(num_envs, int)
     obs = lambda: np.pad(pos[:, None].astype(np.float32), ((0, 0), (0, 7)))  # noqa: E731
     inp = first_input(obs(), 1)
@@ -135,7 +135,11 @@ def test_probe_with_several_envs_sharing_a_table():
 
 def tiny(seeds, episodes=4, **kw):
     return train_sarsa(
-        SarsaConfig(episodes=episodes), seeds, kw.pop("env", {}), progress=False, **kw
+        SarsaConfig(episodes=episodes),
+        seeds,
+        EnvOptions.build(**kw.pop("env", {})),
+        progress=False,
+        **kw,
     )
 
 
@@ -321,7 +325,11 @@ def test_backend_that_cannot_run_the_options_is_refused():
     cfg = SarsaConfig(scheme="3x3y", episodes=1)
     with pytest.raises(ValueError, match="envpool|wind"):
         train_sarsa(
-            cfg, [0], {"enable_wind": True, "wind_power": 5.0}, progress=False, backend="lean"
+            cfg,
+            [0],
+            EnvOptions.build(enable_wind=True, wind_power=5.0),
+            progress=False,
+            backend="lean",
         )
 
 
