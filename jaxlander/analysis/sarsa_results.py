@@ -29,9 +29,10 @@ ENVS_PER_SEED = 4
 def run_random(seeds, episodes: int) -> None:
     """results/sarsa/random/: the random baseline's training returns (returns.csv, as `train`
     writes it) on the training env seeds, ENVS_PER_SEED sub-envs per seed."""
+    from jaxlander.env.options import EnvOptions
     from jaxlander.train.random_baseline import train_random
 
-    result = train_random(seeds, episodes=episodes, num_envs=ENVS_PER_SEED, env_options={})
+    result = train_random(seeds, episodes=episodes, num_envs=ENVS_PER_SEED, env=EnvOptions())
     out = SARSA / "random"
     atomic_write_text(out / "returns.csv", returns_csv(result))
     atomic_write_json(

@@ -55,14 +55,30 @@ config = DQNConfig(**{config!r})
 print(json.dumps(_train_seed(config, {seed}, {options!r}, "auto", quiet=True)))
 """
 
-THROUGHPUT = """
-import json
-from jaxlander.train.dqn_config import DQNConfig
-from jaxlander.train.dqn_trainer import train_dqn
-config = DQNConfig(**{config!r})
-r = train_dqn(config, {seeds!r}, {options!r}, progress=False)
-print(json.dumps({{"steps_per_s": r.extra["steps_per_s"], "env_steps": r.env_steps}}))
+# sweep robust's generalist train cell, as the sweep resolves it (bench never imports the sweep
+# engine: the child process asks it, as `python -m jaxlander.sweep` would)
+GENERALIST = """
+from jaxlander.sweep.catalog import sweep_path
+from jaxlander.sweep.cells import build_config
+from jaxlander.sweep.config import load_sweep
+from jaxlander.sweep.schema import EnvSettings
+cells = load_sweep(sweep_path("robust")).cells((0, 1, 2))
+cell = next(c for c in cells if c.point.get("variant_id") == "generalist").source
+config, _ = build_config("dqn", cell.settings["config"])
+env = EnvSettings(**cell.settings["env"]).options()
 """
+
+THROUGHPUT = (
+    GENERALIST
+    + """
+import json
+from dataclasses import replace
+from jaxlander.train.dqn_trainer import train_dqn
+r = train_dqn(replace(config, total_steps={steps}), (0, 1, 2), env, progress=False)
+print(json.dumps({{"steps_per_s": r.extra["steps_per_s"], "env_steps": r.env_steps,
+                   "budget": config.total_steps}}))
+"""
+)
 
 
 def _plain(config) -> dict:
@@ -83,29 +99,14 @@ def solve_rows(config, seeds, options: dict) -> dict[str, list[dict]]:
     return rows
 
 
-def generalist_settings() -> tuple[object, dict]:
-    """(DQNConfig, env options) of sweep robust's generalist train cell, read from its file."""
-    from jaxlander.sweep.catalog import sweep_path
-    from jaxlander.sweep.cells import build_config
-    from jaxlander.sweep.config import load_sweep
-    from jaxlander.sweep.schema import EnvSettings
-
-    cells = load_sweep(sweep_path("robust")).cells((0, 1, 2))
-    cell = next(c for c in cells if c.point.get("variant_id") == "generalist").source
-    config, _ = build_config("dqn", cell.settings["config"])
-    return config, EnvSettings(**cell.settings["env"]).make_env_kwargs()
-
-
-def throughput(config, seeds, options: dict) -> dict[str, dict]:
-    """{engine: its env steps/s over the run}, one child process each."""
-    code = THROUGHPUT.format(config=_plain(config), seeds=list(seeds), options=options)
-    return {engine: _child(engine, code) for engine in ENGINES}
+def throughput(steps: int) -> dict[str, dict]:
+    """{engine: its env steps/s} under the generalist's settings, 3 seeds in one process, over
+    the first `steps` env steps per seed; one child process each."""
+    return {engine: _child(engine, THROUGHPUT.format(steps=steps)) for engine in ENGINES}
 
 
 def compare(config, seeds, options: dict, generalist_steps: int, out: Path | None) -> int:
     """The engines' seconds and env steps to solve, and their throughput against lean's floor."""
-    from dataclasses import replace
-
     floor = lean_floor()
     print(f"lean, one core, {LEAN_ENVS} envs, random actions: {floor:,.0f} env steps/s", flush=True)
     rows = solve_rows(config, seeds, options)
@@ -135,15 +136,13 @@ def compare(config, seeds, options: dict, generalist_steps: int, out: Path | Non
         print(f"two devices / one device: {ratio:.2f}x the median seconds to solve")
     report = {"lean_floor_steps_per_s": floor, "rows": rows, "summary": summary}
     if generalist_steps:
-        general, env = generalist_settings()
-        budget = replace(general, total_steps=generalist_steps)
-        share = generalist_steps / general.total_steps
-        rates = throughput(budget, (0, 1, 2), env)
+        rates = throughput(generalist_steps)
         for engine, r in rates.items():
             print(
                 f"{engine:>11}: the generalist's settings, 3 seeds in one process, the first "
-                f"{generalist_steps:,} env steps per seed ({share:.1%} of its budget): "
-                f"{r['steps_per_s']:,.0f} env steps/s = {r['steps_per_s'] / floor:.0%} of lean's"
+                f"{generalist_steps:,} env steps per seed ({generalist_steps / r['budget']:.1%} "
+                f"of its budget): {r['steps_per_s']:,.0f} env steps/s = "
+                f"{r['steps_per_s'] / floor:.0%} of lean's"
             )
         report["generalist"] = {"env_steps_per_seed": generalist_steps, "rates": rates}
     if out is not None:

@@ -153,9 +153,10 @@ def _config(args, base):
 def _train_seed(config, seed: int, options: dict, backend: str, quiet: bool = False) -> dict:
     """Train one seed alone until it solves (or runs out of steps); its row, with its line
     (printed unless `quiet`)."""
+    from jaxlander.env.options import EnvOptions
     from jaxlander.train.dqn_trainer import train_dqn
 
-    r = train_dqn(config, [seed], options, progress=False, backend=backend)
+    r = train_dqn(config, [seed], EnvOptions.build(**options), progress=False, backend=backend)
     solve = r.extra["solve"][str(seed)]
     evals = r.runs[0].evaluations
     row = {

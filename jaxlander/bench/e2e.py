@@ -26,6 +26,7 @@ import numpy as np
 
 from jaxlander.arguments import documented_parser, names_from, parse_seeds, positive_int
 from jaxlander.env.flags import add_env_args, env_options
+from jaxlander.env.options import EnvOptions
 
 
 def _backends(text: str) -> tuple[str, ...]:
@@ -100,9 +101,10 @@ def _sarsa_row(
     from jaxlander.train.xla_threads import POOL_ENV
 
     os.environ[POOL_ENV] = xla_pool
-    r = train_sarsa(config, seeds, options, progress=False, envs_per_seed=envs, backend=backend)
+    env = EnvOptions.build(**options)
+    r = train_sarsa(config, seeds, env, progress=False, envs_per_seed=envs, backend=backend)
     evals = evaluate_population(
-        {run.seed: run.agent for run in r.runs}, episodes=eval_episodes, **options
+        {run.seed: run.agent for run in r.runs}, episodes=eval_episodes, options=env
     )
     row = {
         "backend": r.backend,
@@ -156,7 +158,9 @@ def bench_dqn(args, options: dict) -> list[dict]:
     for backend in args.backends:
         per_seed = {}
         for seed in args.seeds:
-            r = train_dqn(config, [seed], options, progress=False, backend=backend)
+            r = train_dqn(
+                config, [seed], EnvOptions.build(**options), progress=False, backend=backend
+            )
             per_seed[str(seed)] = {
                 **solve_fields(r, seed),
                 "wall_s": round(r.wall_time_s, 2),

@@ -91,18 +91,15 @@ def configurations(args) -> list[dict]:
         configs.append(dict(n=n, backend="reference", unc="clean", env=_reference(n)))
         for backend in args.backends:
             for unc in args.uncertainties:
-                opts = UNCERTAINTIES[unc]
+                options = EnvOptions.build(**UNCERTAINTIES[unc])
                 try:
-                    choose_backend(backend, n, EnvOptions.build(**opts))
+                    choose_backend(backend, n, options)
                 except ValueError as err:
                     if unc == "clean":
                         print(f"skip {backend} with {n} env(s): {err}")
                     continue
-                configs.append(
-                    dict(
-                        n=n, backend=backend, unc=unc, env=make_vec_env(n, backend=backend, **opts)
-                    )
-                )
+                env = make_vec_env(n, options=options, backend=backend)
+                configs.append(dict(n=n, backend=backend, unc=unc, env=env))
     return configs
 
 

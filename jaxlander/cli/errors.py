@@ -48,10 +48,11 @@ def refused(fn, *args, **kwargs):
         raise UsageError(str(exc)) from None
 
 
-def checked_env(args, *num_envs: int) -> dict:
-    """The make_env options named by the env flags, checked: every option together (EnvOptions),
-    and, where the command has --backend, that backend for each count of sub-envs it will run.
-    Raises UsageError before any env is built."""
+def checked_env(args, *num_envs: int):
+    """The env condition the env flags name, built once (an EnvOptions, which every env,
+    trainer and evaluation takes) and checked: every option together, and, where the command
+    has --backend, that backend for each count of sub-envs it will run. Raises UsageError
+    before any env is built."""
     from jaxlander.env.backends import choose_backend
     from jaxlander.env.flags import env_options
     from jaxlander.env.options import EnvOptions
@@ -61,7 +62,7 @@ def checked_env(args, *num_envs: int) -> dict:
     backend = getattr(args, "backend", None)
     for n in num_envs if backend is not None else ():
         refused(choose_backend, backend, n, built)
-    return options
+    return built
 
 
 def writable_file(path) -> None:

@@ -52,7 +52,7 @@ def run(args) -> int:
     options = checked_env(args, min(args.episodes, DEFAULT_EVAL_ENVS))
     agent = load_agent(args.path)
     result = evaluate(
-        agent, episodes=args.episodes, seed=args.seed, backend=args.backend, **options
+        agent, episodes=args.episodes, seed=args.seed, backend=args.backend, options=options
     )
     if args.json:
         from jaxlander.io import json_text

@@ -73,7 +73,7 @@ def run(args) -> int:
         seed=args.seed,
         fps=args.fps,
         frame_skip=args.frame_skip,
-        **options,
+        options=options,
     )
     print(f"wrote {args.out}: returns " + ", ".join(f"{r:.1f}" for r in returns))
     return 0

@@ -203,11 +203,12 @@ def open_run(args, algorithm: str) -> RunDir:
         algorithm=algorithm,
         resume=args.resume is not None,
         tensorboard=getattr(args, "tensorboard", None),
-        settings={k: _jsonable(getattr(args, k)) for k in defaults},
+        settings=getattr(args, "_recorded_settings", None)
+        or {k: _jsonable(getattr(args, k)) for k in defaults},
     )
 
 
-def train_in_run_dir(args, algorithm: str, trainer, config, options: dict, **trainer_options):
+def train_in_run_dir(args, algorithm: str, trainer, config, options, **trainer_options):
     """Open the run folder (after the settings were filled and checked), train with
     `trainer(config, args.seeds, options, progress=..., backend=..., run_dir=...,
     **trainer_options)`, and turn the ways training stops early into exit codes: (result,
@@ -247,7 +248,7 @@ def report_stop(exc, algorithm: str, out) -> int:
     raise exc
 
 
-def evaluate_and_write(args, result, run_dir: RunDir, options: dict, *, curve: str, name: str):
+def evaluate_and_write(args, result, run_dir: RunDir, options, *, curve: str, name: str):
     """After training: each seed's final greedy evaluation (--eval-episodes episodes on held-out
     env seeds), the outputs written into --out, the checkpoints removed. (evaluations by seed,
     the outputs' summary)."""
@@ -258,7 +259,7 @@ def evaluate_and_write(args, result, run_dir: RunDir, options: dict, *, curve: s
         {run.seed: run.agent for run in result.runs},
         episodes=args.eval_episodes,
         backend=args.backend,
-        **options,
+        options=options,
     )
     summary = write_training_outputs(args.out, result, final_evals=finals, curve=curve, name=name)
     finish_run(run_dir)

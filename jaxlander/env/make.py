@@ -22,13 +22,11 @@ from jaxlander.env.options import EnvOptions
 
 
 def make_env(
-    *, noise=0.0, failure=0.0, force=None, mixture=None, seed=None, render_mode=None, **gym_kwargs
+    *, options: EnvOptions | None = None, seed=None, render_mode=None, **condition
 ) -> gym.Env:
-    """One LunarLander-v3 with the given uncertainties; reset once with `seed` if given."""
-    options = EnvOptions.build(
-        noise=noise, failure=failure, force=force, mixture=mixture, **gym_kwargs
-    )
-    env = make_single(options, render_mode=render_mode)
+    """One LunarLander-v3 under `options` (or the condition's keywords: noise, failure, force,
+    mixture, gymnasium's); reset once with `seed` if given."""
+    env = make_single(EnvOptions.of(options, **condition), render_mode=render_mode)
     if seed is not None:
         env.reset(seed=seed)
     return env
@@ -37,16 +35,14 @@ def make_env(
 def make_vec_env(
     num_envs: int,
     *,
-    noise=0.0,
-    failure=0.0,
-    force=None,
-    mixture=None,
+    options: EnvOptions | None = None,
     seed=None,
     render_mode=None,
     backend="auto",
-    **gym_kwargs,
+    **condition,
 ) -> gym.vector.VectorEnv:
-    """`num_envs` sub-envs with NEXT_STEP autoreset.
+    """`num_envs` sub-envs with NEXT_STEP autoreset, under `options` (an EnvOptions built once
+    by the caller) or the condition's keywords (noise, failure, force, mixture, gymnasium's).
 
     With `seed`, the env is reset once with seeds seed, seed+1, ... per sub-env.
     `backend`: "gymnasium" (a SyncVectorEnv over make_env's stack), a fast backend of
@@ -55,9 +51,7 @@ def make_vec_env(
     """
     if not isinstance(num_envs, int) or isinstance(num_envs, bool) or num_envs < 1:
         raise ValueError(f"num_envs must be an int >= 1, got {num_envs!r}")
-    options = EnvOptions.build(
-        noise=noise, failure=failure, force=force, mixture=mixture, **gym_kwargs
-    )
+    options = EnvOptions.of(options, **condition)
     from jaxlander.env.backends import choose_backend, make_backend_vec_env
 
     name = choose_backend(backend, num_envs, options, render_mode)

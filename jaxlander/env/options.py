@@ -81,6 +81,19 @@ class EnvOptions:
             )
         return options
 
+    @classmethod
+    def of(cls, options: "EnvOptions | None" = None, **condition) -> "EnvOptions":
+        """`options` as they are, or built from the condition's keywords: one of the two."""
+        if options is None:
+            return cls.build(**condition)
+        if not isinstance(options, cls):
+            raise TypeError(f"options must be an EnvOptions, got {type(options).__name__}")
+        if condition:
+            raise ValueError(
+                f"give the condition as options or as keywords, not both (got {sorted(condition)})"
+            )
+        return options
+
     @property
     def noisy(self) -> bool:
         return any(s > 0 for s in self.noise)

@@ -13,6 +13,7 @@ import tempfile
 import time
 from pathlib import Path
 
+from jaxlander.env.options import EnvOptions
 from jaxlander.io import atomic_write_text, json_text
 from jaxlander.sweep.schema import ALGORITHM_TRAINERS, FIXED_AGENTS, POLICIES, EnvSettings
 
@@ -81,7 +82,7 @@ def read_progress(path) -> tuple[float, float, float] | None:
         return None  # not written yet, or gone with its finished cell
 
 
-def _fixed_agents(algorithm: str, seeds, env_options: dict):
+def _fixed_agents(algorithm: str, seeds, env: EnvOptions):
     """A train cell of an agent that learns nothing: one controller per seed, no episodes (its
     greedy evaluation on each seed's held-out env seeds is the whole cell)."""
     import numpy as np
@@ -92,13 +93,13 @@ def _fixed_agents(algorithm: str, seeds, env_options: dict):
 
     none = Episodes(*(np.zeros(0, dt) for dt in ("i4", "i4", "f8", "i4", "?", "i8")))
     runs = tuple(SeedRun(seed=s, agent=HeuristicAgent(), episodes=none) for s in seeds)
-    return TrainResult(algorithm, {}, env_options, runs, wall_time_s=0.0, env_steps=0)
+    return TrainResult(algorithm, {}, env.describe(), runs, wall_time_s=0.0, env_steps=0)
 
 
-def train(algorithm: str, config, seeds, env_options: dict, options: dict, on_progress=None):
+def train(algorithm: str, config, seeds, env: EnvOptions, options: dict, on_progress=None):
     spec = ALGORITHM_TRAINERS[algorithm]
     if algorithm in FIXED_AGENTS:
-        return _fixed_agents(algorithm, seeds, env_options)
+        return _fixed_agents(algorithm, seeds, env)
     if spec is None:
         from jaxlander.train.random_baseline import train_random
 
@@ -106,12 +107,10 @@ def train(algorithm: str, config, seeds, env_options: dict, options: dict, on_pr
             seeds,
             episodes=config.episodes,
             num_envs=config.num_envs,
-            env_options=env_options,
+            env=env,
             on_progress=on_progress,
         )
-    return spec()(
-        config, tuple(seeds), env_options, progress=False, on_progress=on_progress, **options
-    )
+    return spec()(config, tuple(seeds), env, progress=False, on_progress=on_progress, **options)
 
 
 def _agent_bytes(agent) -> bytes:
@@ -138,7 +137,7 @@ def _evaluate_all(agents: dict[int, object], settings: dict) -> dict:
         agents,
         episodes=ev["episodes"],
         num_envs=ev["num_envs"],
-        **EnvSettings(**settings["env"]).make_env_kwargs(),
+        options=EnvSettings(**settings["env"]).options(),
     )
 
 
@@ -165,7 +164,7 @@ def _train_cell(payload: dict, start: float) -> tuple[dict, dict[str, bytes], di
         payload["algorithm"],
         config,
         seeds,
-        EnvSettings(**settings["env"]).make_env_kwargs(),
+        EnvSettings(**settings["env"]).options(),
         settings["train_options"],
         on_progress=report,
     )

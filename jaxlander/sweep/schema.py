@@ -14,6 +14,10 @@ import types
 import typing
 from dataclasses import dataclass, field
 from numbers import Real
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:  # imported when a condition is built: reading a sweep file imports no env
+    from jaxlander.env.options import EnvOptions
 
 KINDS = ("train", "evaluate")
 ALGORITHMS = ("sarsa", "dqn", "random", "heuristic")
@@ -135,9 +139,13 @@ class EnvSettings:
             )
         if self.wind < 0:
             raise ValueError(f"wind must be >= 0 (gymnasium's wind_power), got {self.wind!r}")
+        self.options()  # refuses what EnvOptions refuses, naming it
+
+    def options(self) -> EnvOptions:
+        """The condition as the env object every trainer, evaluation and env takes."""
         from jaxlander.env.options import EnvOptions
 
-        EnvOptions.build(**self.make_env_kwargs())
+        return EnvOptions.build(**self.make_env_kwargs())
 
     def make_env_kwargs(self) -> dict:
         kwargs = {

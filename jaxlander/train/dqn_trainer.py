@@ -70,14 +70,14 @@ CHECK_EVERY_CHUNKS = 64  # update chunks between check points (evaluations, prog
 def train_dqn(
     config: DQNConfig,
     seeds,
-    env_options: dict,
+    env: EnvOptions,
     *,
     progress: bool = True,
     backend: BackendName = "auto",
     run_dir: RunDir | None = None,
     on_progress=None,
 ) -> TrainResult:
-    """Train one DQN per seed (a vmapped population) on LunarLander-v3 under `env_options`.
+    """Train one DQN per seed (a vmapped population) on LunarLander-v3 under `env`.
 
     With `run_dir` (resume.RunDir) the run writes metrics.csv, checkpoints at its check points
     (every 64 update chunks), guards against non-finite losses and parameters and saves on
@@ -86,10 +86,8 @@ def train_dqn(
     `on_progress`, if given, is called at each check point with the share of the env-step
     budget behind the population (a sweep's ETA reads it)."""
     seeds = _checked_dqn_seeds(seeds)
-    options = EnvOptions.build(**env_options)
-    run, loop = _start(
-        config, seeds, env_options, options, progress=progress, backend=backend, run_dir=run_dir
-    )
+    options = EnvOptions.of(env)
+    run, loop = _start(config, seeds, options, progress=progress, backend=backend, run_dir=run_dir)
     if run.checkpoints.resuming:
         loop = unbundle(run, loop)
     try:
@@ -113,7 +111,7 @@ def _checked_dqn_seeds(seeds) -> tuple[int, ...]:
     return seeds
 
 
-def _start(config: DQNConfig, seeds, env_options: dict, options, *, progress, backend, run_dir):
+def _start(config: DQNConfig, seeds, options: EnvOptions, *, progress, backend, run_dir):
     """(the run, its first loop state): fresh learners, envs reset, nothing stepped."""
     c, num_seeds, envs = config, len(seeds), config.envs_per_seed
     start = time.perf_counter()
@@ -122,7 +120,7 @@ def _start(config: DQNConfig, seeds, env_options: dict, options, *, progress, ba
     keys = jax.vmap(lambda s: jax.random.split(jax.random.key(s)))(np.array(seeds))  # (S, 2)
     state = jax.device_put(pop.init(keys[:, 0]), learning)  # updates follow their state
     loop = fresh_loop(state, jax.device_put(keys[:, 1], acting), num_seeds)
-    env = make_vec_env(num_seeds * envs, backend=backend, **env_options)
+    env = make_vec_env(num_seeds * envs, options=options, backend=backend)
     rollout = VecRollout(env, population_env_seeds(seeds, envs), num_groups=num_seeds)
     meta = run_meta(
         loop_format=LOOP_FORMAT,
@@ -141,7 +139,7 @@ def _start(config: DQNConfig, seeds, env_options: dict, options, *, progress, ba
         evaluations=[[] for _ in seeds],
         timer=Timer(),
         bar=Progress(progress, c.total_steps, f"dqn x{num_seeds}", unit="step", mininterval=1.0),
-        eval_options={**env_options, "backend": backend},  # the evaluations use the same backend
+        eval_options={"options": options, "backend": backend},  # the training env's
         checkpoints=LoopCheckpoints(run_dir, meta, rollout, seeds),
         start=start,
         learning_device=learning,

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from jaxlander.env.make import make_vec_env
+from jaxlander.env.options import EnvOptions
 from jaxlander.env.rollout import VecRollout
 from jaxlander.env.seeding import eval_env_seeds, final_eval_seed
 from jaxlander.stats import MeanCI, mean_ci
@@ -71,13 +72,21 @@ def greedy_steps(agent, rollout: VecRollout, quota: np.ndarray):
 
 
 def evaluate(
-    agent, episodes: int = 100, seed: int = 0, num_envs: int | None = None, **env_options
+    agent,
+    episodes: int = 100,
+    seed: int = 0,
+    num_envs: int | None = None,
+    *,
+    options: EnvOptions | None = None,
+    backend: str = "auto",
+    **condition,
 ) -> EvalResult:
-    """Greedy returns of `agent` over `episodes` held-out episodes under `env_options`."""
+    """Greedy returns of `agent` over `episodes` held-out episodes under `options` (or the
+    condition's keywords, as make_vec_env takes them)."""
     if not isinstance(episodes, int) or episodes < 1:
         raise ValueError(f"episodes must be an int >= 1, got {episodes!r}")
     num_envs = min(episodes, num_envs or DEFAULT_EVAL_ENVS)
-    env = make_vec_env(num_envs, **env_options)
+    env = make_vec_env(num_envs, options=EnvOptions.of(options, **condition), backend=backend)
     try:
         rollout = VecRollout(env, eval_env_seeds(seed, num_envs))
         quota = episode_quotas(episodes, num_envs)
@@ -105,18 +114,26 @@ def first_episodes(env_of_episode: np.ndarray, quota: np.ndarray) -> np.ndarray:
 
 
 def evaluate_population(
-    agents: dict[int, object], episodes: int = 100, num_envs: int | None = None, **env_options
+    agents: dict[int, object],
+    episodes: int = 100,
+    num_envs: int | None = None,
+    *,
+    options: EnvOptions | None = None,
+    backend: str = "auto",
+    **condition,
 ) -> dict[int, EvalResult]:
     """The final evaluation of a population, {training seed: agent}: each agent on evaluation
     seed `final_eval_seed(training seed)` (its own training seed). The one rule of `train
     sarsa`, `train dqn`, the sweeps and the uncertainty study."""
+    options = EnvOptions.of(options, **condition)  # built once for every agent
     return {
         seed: evaluate(
             agent,
             episodes=episodes,
             seed=final_eval_seed(int(seed)),
             num_envs=num_envs,
-            **env_options,
+            options=options,
+            backend=backend,
         )
         for seed, agent in agents.items()
     }

@@ -12,6 +12,7 @@ import numpy as np
 
 from jaxlander.agents.baselines import RandomAgent
 from jaxlander.env.make import make_vec_env
+from jaxlander.env.options import EnvOptions
 from jaxlander.env.rollout import Episodes, VecRollout
 from jaxlander.env.seeding import population_env_seeds
 from jaxlander.lander import N_ACTIONS
@@ -21,14 +22,14 @@ PROGRESS_EVERY_STEPS = 256  # vector-env steps between on_progress calls
 
 
 def train_random(
-    seeds, *, episodes: int, num_envs: int, env_options: dict, on_progress=None
+    seeds, *, episodes: int, num_envs: int, env: EnvOptions, on_progress=None
 ) -> TrainResult:
     """`episodes` episodes per seed of uniform random play on `num_envs` sub-envs per seed (the
     training env seeds); on_progress(share of the episodes done) every PROGRESS_EVERY_STEPS."""
     start = time.perf_counter()
-    env = make_vec_env(num_envs * len(seeds), **env_options)
+    vec_env = make_vec_env(num_envs * len(seeds), options=env)
     try:
-        rollout = VecRollout(env, population_env_seeds(seeds, num_envs), num_groups=len(seeds))
+        rollout = VecRollout(vec_env, population_env_seeds(seeds, num_envs), num_groups=len(seeds))
         rngs = [np.random.default_rng([seed, 1]) for seed in seeds]
         steps = 0
         while (rollout.episodes_done < episodes).any():
@@ -37,7 +38,7 @@ def train_random(
             if on_progress is not None and steps % PROGRESS_EVERY_STEPS == 0:
                 on_progress(float(np.minimum(rollout.episodes_done, episodes).mean()) / episodes)
     finally:
-        env.close()
+        vec_env.close()
     runs = []
     for group, seed in enumerate(seeds):
         played = Episodes(*(a[:episodes] for a in rollout.episodes(group)))
@@ -45,7 +46,7 @@ def train_random(
     return TrainResult(
         algorithm="random",
         config={"episodes": episodes, "num_envs": num_envs},
-        env_options=env_options,
+        env_options=env.describe(),
         runs=tuple(runs),
         wall_time_s=time.perf_counter() - start,
         env_steps=int(rollout.group_steps.sum()),

@@ -53,10 +53,10 @@ def _first_episodes(log: Episodes, n: int) -> Episodes:
 
 
 def bare_steps_per_second(
-    num_envs: int, env_options: dict, steps: int, seed: int = 0, backend: BackendName = "auto"
+    num_envs: int, options: EnvOptions, steps: int, seed: int = 0, backend: BackendName = "auto"
 ) -> float:
     """Sub-env steps/s of the same vector env stepped with uniform random actions."""
-    env = make_vec_env(num_envs, backend=backend, **env_options)
+    env = make_vec_env(num_envs, options=options, backend=backend)
     try:
         rollout = VecRollout(env, population_env_seeds([seed], num_envs))
         rng = np.random.default_rng(seed)
@@ -105,7 +105,7 @@ class _SarsaRun:
 def train_sarsa(
     config: SarsaConfig,
     seeds,
-    env_options: dict,
+    env: EnvOptions,
     *,
     progress: bool = True,
     envs_per_seed: int = DEFAULT_ENVS_PER_SEED,
@@ -114,7 +114,7 @@ def train_sarsa(
     run_dir: RunDir | None = None,
     on_progress=None,
 ) -> TrainResult:
-    """Train one Sarsa agent per seed (a population, in one process) under `env_options`.
+    """Train one Sarsa agent per seed (a population, in one process) under `env`.
 
     bench_steps > 0 afterwards steps the same vector env that many times with random actions and
     records training vs bare env steps/s in `extra`. `backend`: make_vec_env's (the one used is
@@ -126,13 +126,13 @@ def train_sarsa(
     seeds = checked_seeds(seeds)
     if not isinstance(envs_per_seed, int) or envs_per_seed < 1:
         raise ValueError(f"envs_per_seed must be an int >= 1, got {envs_per_seed!r}")
-    options = EnvOptions.build(**env_options)
+    options = EnvOptions.of(env)
     xla = configure_for_env_loop()  # process-wide, if before JAX's first computation
     num_seeds, n = len(seeds), len(seeds) * envs_per_seed
     step = make_population_step(config)
     state = init_state(config.scheme_obj, seeds, envs_per_seed)
-    env = make_vec_env(n, backend=backend, **env_options)
-    used = getattr(env, "backend_name", "gymnasium")
+    vec_env = make_vec_env(n, options=options, backend=backend)
+    used = getattr(vec_env, "backend_name", "gymnasium")
     meta = run_meta(
         config=config.as_dict(),
         seeds=list(seeds),
@@ -144,7 +144,9 @@ def train_sarsa(
     bar = Progress(progress, episodes, label, unit="ep", smoothing=0.1)
     loop_start = time.perf_counter()
     try:
-        rollout = VecRollout(env, population_env_seeds(seeds, envs_per_seed), num_groups=num_seeds)
+        rollout = VecRollout(
+            vec_env, population_env_seeds(seeds, envs_per_seed), num_groups=num_seeds
+        )
         checkpoints = LoopCheckpoints(run_dir, meta, rollout, seeds)
         run = _SarsaRun(config, seeds, used, step, rollout, bar, checkpoints, started=loop_start)
         loop = _start(run, SarsaLoop(state, first_input(rollout.obs, num_seeds), 0))
@@ -153,20 +155,20 @@ def train_sarsa(
     finally:
         loop_s = time.perf_counter() - loop_start
         bar.close()
-        env.close()
+        vec_env.close()
     run.loop_s = loop_s
     if checkpoints.enabled:
         _check_point(run, loop, final=True)
     wall = time.perf_counter() - run.started
     result = _result(run, loop, options, wall=wall, xla=xla)
     if bench_steps > 0:
-        _add_bench(result.extra, n, env_options, bench_steps, backend)
+        _add_bench(result.extra, n, options, bench_steps, backend)
     return result
 
 
-def _add_bench(extra: dict, num_envs: int, env_options: dict, steps: int, backend) -> None:
+def _add_bench(extra: dict, num_envs: int, options: EnvOptions, steps: int, backend) -> None:
     """Training vs bare env steps/s: the same vector env stepped `steps` times at random."""
-    bare = bare_steps_per_second(num_envs, env_options, steps, backend=backend)
+    bare = bare_steps_per_second(num_envs, options, steps, backend=backend)
     extra.update(
         bare_env_steps_per_s=bare,
         bench_steps=steps,

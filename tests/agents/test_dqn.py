@@ -15,6 +15,7 @@ from jaxlander.agents import replay
 from jaxlander.agents.dqn_agent import DQNAgent
 from jaxlander.agents.dqn_learner import LearnerSpec, make_learner
 from jaxlander.agents.saved import AgentFileError, load_agent, save_agent_object
+from jaxlander.env.options import EnvOptions
 from jaxlander.train.dqn_trainer import DQNConfig, epsilon, preset, train_dqn
 
 SMALL = dict(hidden=(16, 16), buffer_size=256)
@@ -229,9 +230,9 @@ TINY = DQNConfig(
 
 @pytest.mark.slow
 def test_training_is_deterministic_and_population_slices_match():
-    a = train_dqn(TINY, [3], {}, progress=False)
-    b = train_dqn(TINY, [3], {}, progress=False)
-    pop = train_dqn(TINY, [7, 3], {}, progress=False)
+    a = train_dqn(TINY, [3], EnvOptions(), progress=False)
+    b = train_dqn(TINY, [3], EnvOptions(), progress=False)
+    pop = train_dqn(TINY, [7, 3], EnvOptions(), progress=False)
     pa = a.runs[0].agent.arrays()
     chex.assert_trees_all_equal(pa, b.runs[0].agent.arrays())
     chex.assert_trees_all_equal(a.runs[0].episodes, b.runs[0].episodes)
@@ -255,7 +256,7 @@ def test_overlap_and_eval_paths_run():
         stop_on_solve=False,
         total_steps=200,
     )
-    r = train_dqn(c, [0], {}, progress=False)
+    r = train_dqn(c, [0], EnvOptions(), progress=False)
     evals = r.runs[0].evaluations
     assert len(evals) >= 2 and {"mean", "env_steps", "wall_s"} <= set(evals[0])
     assert r.runs[0].agent.meta()["params_from"] == "best evaluation during training"
@@ -277,7 +278,7 @@ def test_progress_bar_shows_evaluations_and_ends_at_the_budget(capsys):
         stop_on_solve=False,
         total_steps=600,
     )
-    r = train_dqn(c, [0], {}, progress=True)
+    r = train_dqn(c, [0], EnvOptions(), progress=True)
     err = capsys.readouterr().err
     assert r.env_steps > 600
     frames = _bar_frames(err)
@@ -297,7 +298,7 @@ def test_progress_bar_shows_evaluations_and_ends_at_the_budget(capsys):
 @pytest.mark.slow
 def test_progress_bar_ends_at_the_solve_with_the_reason(capsys):
     c = replace(TINY, eval_episodes=2, eval_threshold=-1e9, solve_score=-1e9, total_steps=5000)
-    r = train_dqn(c, [0], {}, progress=True)
+    r = train_dqn(c, [0], EnvOptions(), progress=True)
     err = capsys.readouterr().err
     solve = r.extra["solve"]["0"]["env_steps"]
     last = _bar_frames(err)[-1]
@@ -307,7 +308,9 @@ def test_progress_bar_ends_at_the_solve_with_the_reason(capsys):
 
 @pytest.mark.slow
 def test_progress_off_prints_nothing(capsys):
-    train_dqn(replace(TINY, eval_episodes=2, eval_threshold=-1e9), [0], {}, progress=False)
+    train_dqn(
+        replace(TINY, eval_episodes=2, eval_threshold=-1e9), [0], EnvOptions(), progress=False
+    )
     assert capsys.readouterr().err == ""
 
 

@@ -20,6 +20,7 @@ from jaxlander.agents.sarsa_learner import (
     sarsa_update,
 )
 from jaxlander.agents.saved import AgentFileError, load_agent, save_agent_object
+from jaxlander.env.options import EnvOptions
 from jaxlander.train.sarsa_trainer import SarsaConfig, train_sarsa
 
 
@@ -134,7 +135,11 @@ def test_probe_with_several_envs_sharing_a_table():
 
 def tiny(seeds, episodes=4, **kw):
     return train_sarsa(
-        SarsaConfig(episodes=episodes), seeds, kw.pop("env", {}), progress=False, **kw
+        SarsaConfig(episodes=episodes),
+        seeds,
+        EnvOptions.build(**kw.pop("env", {})),
+        progress=False,
+        **kw,
     )
 
 
@@ -320,7 +325,11 @@ def test_backend_that_cannot_run_the_options_is_refused():
     cfg = SarsaConfig(scheme="3x3y", episodes=1)
     with pytest.raises(ValueError, match="envpool|wind"):
         train_sarsa(
-            cfg, [0], {"enable_wind": True, "wind_power": 5.0}, progress=False, backend="lean"
+            cfg,
+            [0],
+            EnvOptions.build(enable_wind=True, wind_power=5.0),
+            progress=False,
+            backend="lean",
         )
 
 

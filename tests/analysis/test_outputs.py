@@ -8,6 +8,7 @@ import jaxlander as jl
 from jaxlander.agents.baselines import RandomAgent
 from jaxlander.agents.saved import load_agent
 from jaxlander.analysis.train_outputs import write_training_outputs
+from jaxlander.env.options import EnvOptions
 from jaxlander.env.rollout import VecRollout
 from jaxlander.env.seeding import population_env_seeds
 from jaxlander.train.eval_protocol import evaluate
@@ -75,7 +76,7 @@ def test_trainers_record_the_backend_that_ran(tmp_path):
     from jaxlander.train.dqn_trainer import preset, train_dqn
 
     config = preset("fast", total_steps=600, learning_starts=200, eval_episodes=0, envs_per_seed=2)
-    result = train_dqn(config, (0,), {}, progress=False)
+    result = train_dqn(config, (0,), EnvOptions(), progress=False)
     assert result.backend == jl.make_vec_env(2).backend_name == "lean"
 
 

@@ -324,7 +324,7 @@ def test_train_dqn_over_a_mixture_records_the_conditions():
     from jaxlander.train.dqn_trainer import preset, train_dqn
 
     config = preset("fast", total_steps=600, learning_starts=200, eval_episodes=0, envs_per_seed=2)
-    result = train_dqn(config, (0,), {"mixture": MIX}, progress=False)
+    result = train_dqn(config, (0,), EnvOptions.build(mixture=MIX), progress=False)
     ep = result.runs[0].episodes
     assert ep.ret.size > 3 and set(ep.force.tolist()) <= {"none", "regular_11", "medium", "large"}
     assert result.env_options["mixture"] == ConditionMixture.build(MIX).to_list()

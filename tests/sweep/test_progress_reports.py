@@ -9,6 +9,7 @@ import time
 
 import pytest
 
+from jaxlander.env.options import EnvOptions
 from jaxlander.sweep.eta import Eta, EtaCell
 from jaxlander.sweep.run import ProgressFile, read_progress
 from jaxlander.train.dqn_config import DQNConfig
@@ -22,7 +23,7 @@ def test_sarsa_reports_the_share_of_its_episodes_as_it_trains():
     train_sarsa(
         SarsaConfig(scheme="1x1y", episodes=12),
         [0],
-        {},
+        EnvOptions(),
         progress=False,
         envs_per_seed=1,
         backend="lean",
@@ -48,7 +49,7 @@ def test_dqn_reports_the_share_of_its_env_step_budget():
         epsilon_steps=200,
         target_update=5,
     )
-    train_dqn(config, [0], {}, progress=False, on_progress=shares.append)
+    train_dqn(config, [0], EnvOptions(), progress=False, on_progress=shares.append)
     # a check point every 64 chunks of 2 env steps per seed (about 128 of 400), the last at the
     # budget
     assert len(shares) == 4 and shares == sorted(shares)

@@ -12,11 +12,12 @@ import pytest
 RUN = """
 import hashlib, json
 import jax, numpy as np
+from jaxlander.env.options import EnvOptions
 from jaxlander.train.dqn_trainer import train_dqn
 from jaxlander.train.dqn_config import preset
 config = preset("fast", total_steps=3000, learning_starts=500, eval_threshold=-1e9,
                 eval_gap=1000, eval_episodes=2)
-result = train_dqn(config, [0, 1], {}, progress=False)
+result = train_dqn(config, [0, 1], EnvOptions(), progress=False)
 digest = hashlib.sha256()
 for run in result.runs:
     for leaf in jax.tree.leaves(run.agent.arrays()):

@@ -4,6 +4,7 @@ import pytest
 import jaxlander as jl
 from jaxlander.agents.baselines import RandomAgent
 from jaxlander.env.heuristic import HeuristicAgent
+from jaxlander.env.options import EnvOptions
 from jaxlander.env.seeding import DURING_TRAINING_EVAL_SEED, eval_env_seeds, final_eval_seed
 from jaxlander.stats import block_means, mean_ci, rolling_mean
 from jaxlander.train.eval_protocol import evaluate, evaluate_population
@@ -109,4 +110,4 @@ def test_dqn_seeds_stay_below_the_evaluations_during_training():
     with pytest.raises(
         ValueError, match=f"DQN seeds must be in \\[0, {DURING_TRAINING_EVAL_SEED}\\)"
     ):
-        train_dqn(DQNConfig(), [0, DURING_TRAINING_EVAL_SEED], {}, progress=False)
+        train_dqn(DQNConfig(), [0, DURING_TRAINING_EVAL_SEED], EnvOptions(), progress=False)

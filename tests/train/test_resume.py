@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from jaxlander.cli.main import main
+from jaxlander.env.options import EnvOptions
 from jaxlander.env.rollout import VecRollout
 from jaxlander.train.dqn_trainer import DQNConfig, train_dqn
 from jaxlander.train.resume import CheckpointEvery, NonFiniteError, RunDir, TrainingInterrupted
@@ -148,7 +149,7 @@ def _dqn_outcome(r):
 
 @pytest.mark.slow
 def test_dqn_interrupted_and_resumed_equals_uninterrupted(tmp_path, monkeypatch):
-    want = _dqn_outcome(train_dqn(TINY, [0, 1], {}, progress=False))
+    want = _dqn_outcome(train_dqn(TINY, [0, 1], EnvOptions(), progress=False))
     checks = {"n": 0}
     real_due = RunDir.due
 
@@ -161,11 +162,11 @@ def test_dqn_interrupted_and_resumed_equals_uninterrupted(tmp_path, monkeypatch)
     monkeypatch.setattr(RunDir, "due", due)
     rd = RunDir(tmp_path, CheckpointEvery.parse("off"), algorithm="dqn")
     with pytest.raises(TrainingInterrupted):
-        train_dqn(TINY, [0, 1], {}, progress=False, run_dir=rd)
+        train_dqn(TINY, [0, 1], EnvOptions(), progress=False, run_dir=rd)
     rd.close()
     monkeypatch.setattr(RunDir, "due", real_due)
     rd = RunDir(tmp_path, CheckpointEvery.parse("off"), algorithm="dqn", resume=True)
-    got = _dqn_outcome(train_dqn(TINY, [0, 1], {}, progress=False, run_dir=rd))
+    got = _dqn_outcome(train_dqn(TINY, [0, 1], EnvOptions(), progress=False, run_dir=rd))
     rd.close()
     chex.assert_trees_all_equal(got[0], want[0])  # every parameter, bit for bit
     chex.assert_trees_all_equal(got[1], want[1])
@@ -183,14 +184,14 @@ def test_a_checkpoint_of_the_older_loop_format_is_refused_in_one_line(tmp_path, 
     rd = RunDir(tmp_path, CheckpointEvery.parse("off"), algorithm="dqn")
     rd.interrupt.requested = True  # the first check point saves and stops
     with pytest.raises(TrainingInterrupted):
-        train_dqn(TINY, [0], {}, progress=False, run_dir=rd)
+        train_dqn(TINY, [0], EnvOptions(), progress=False, run_dir=rd)
     rd.close()
     assert read_meta(tmp_path / "checkpoint.npz")["loop_format"] == LOOP_FORMAT
     for path in tmp_path.glob("checkpoint*.npz"):  # as a jaxlander before the one tree wrote it
         _rewrite(path, meta=lambda m: m.pop("loop_format"))
     rd = RunDir(tmp_path, CheckpointEvery.parse("off"), algorithm="dqn", resume=True)
     with pytest.raises(CheckpointError) as info:
-        train_dqn(TINY, [0], {}, progress=False, run_dir=rd)
+        train_dqn(TINY, [0], EnvOptions(), progress=False, run_dir=rd)
     rd.close()
     message = str(info.value)
     assert "\n" not in message and "format 1, an older jaxlander's" in message
@@ -227,7 +228,7 @@ def test_dqn_nonfinite_guard(tmp_path, monkeypatch):
     with pytest.raises(
         NonFiniteError, match=r"non-finite .* seed\(s\) \[0\] at env step .*none yet"
     ):
-        train_dqn(replace(TINY, eval_episodes=0), [0], {}, progress=False, run_dir=rd)
+        train_dqn(replace(TINY, eval_episodes=0), [0], EnvOptions(), progress=False, run_dir=rd)
     rd.close()
 
 

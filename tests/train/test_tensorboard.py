@@ -11,6 +11,7 @@ from types import SimpleNamespace
 import pytest
 
 from jaxlander.cli.main import main
+from jaxlander.env.options import EnvOptions
 from jaxlander.train.tensorboard import TAGS
 
 SARSA = [
@@ -107,7 +108,7 @@ def test_dqn_run_logs_td_loss_and_q_values(tmp_path):
     out, tb = tmp_path / "run", tmp_path / "tb"
     run_dir = RunDir(out, CheckpointEvery(minutes=None), algorithm="dqn", tensorboard=tb)
     try:
-        train_dqn(config, (3,), {}, progress=False, run_dir=run_dir)
+        train_dqn(config, (3,), EnvOptions(), progress=False, run_dir=run_dir)
     finally:
         run_dir.close()
     scalars, rows = read_scalars(tb / "seed3"), metrics_rows(out, 3)
@@ -158,14 +159,14 @@ def test_resumed_run_purges_the_steps_logged_after_its_checkpoint(tmp_path, monk
     monkeypatch.setattr(RunDir, "due", due)
     run_dir = RunDir(out, CheckpointEvery.parse("off"), algorithm="dqn", tensorboard=tb)
     with pytest.raises(RuntimeError, match="crash"):
-        train_dqn(config, (0,), {}, progress=False, run_dir=run_dir)
+        train_dqn(config, (0,), EnvOptions(), progress=False, run_dir=run_dir)
     run_dir.close()
     before = len(read_scalars(tb / "seed0")["charts/episodic_return"])
     monkeypatch.setattr(RunDir, "due", real_due)
     run_dir = RunDir(
         out, CheckpointEvery.parse("off"), algorithm="dqn", resume=True, tensorboard=tb
     )
-    train_dqn(config, (0,), {}, progress=False, run_dir=run_dir)
+    train_dqn(config, (0,), EnvOptions(), progress=False, run_dir=run_dir)
     run_dir.close()
     rows = metrics_rows(out, 0)
     got = read_scalars(tb / "seed0")["charts/episodic_return"]
