@@ -188,9 +188,12 @@ def fill_settings(args, algorithm: str) -> None:
             + "; ".join(conflicts)
             + ". Leave those flags out to continue with the checkpoint's settings."
         )
-    for k in ("seeds", "hidden"):  # JSON lists back to the tuples the parsers make
-        if isinstance(getattr(args, k, None), list):
+    for k in args._settings_defaults:  # JSON lists back to the tuples the parsers make
+        if isinstance(getattr(args, k), list):
             setattr(args, k, tuple(getattr(args, k)))
+    # What the run recorded is what its checkpoints are checked against: a run started before a
+    # setting existed recorded none for it (and ran with its default, filled in above).
+    args._recorded_settings = saved
 
 
 def open_run(args, algorithm: str) -> RunDir:

@@ -1,38 +1,17 @@
 """python -m jaxlander train dqn: train a population of DQN seeds, evaluate and save them.
 
-The parser names the presets and their defaults below without importing the module that
-defines them (it imports JAX and Flax); tests/cli/test_cli.py checks them against PRESETS.
+The settings flags are DQNConfig's fields (jaxlander/train/dqn_config.py: each field's metadata
+holds its help and how it parses, config_flags.py makes the flags), each defaulting to the
+--preset's value; --preset picks from dqn_config.PRESETS. Neither imports JAX.
 """
 
 from __future__ import annotations
 
 import sys
 
-from jaxlander.arguments import (
-    parse_hidden,
-    positive_int,
-)
-from jaxlander.cli import run_args
+from jaxlander.cli import config_flags, run_args
 from jaxlander.cli.errors import checked_env, refused
-
-# jaxlander.train.dqn_config.PRESETS: the settings the help text quotes
-PRESETS = {
-    "fast": {"hidden": (128, 128), "envs_per_seed": 8, "total_steps": 300_000},
-    "paper": {"hidden": (128, 128), "envs_per_seed": 1, "total_steps": 300_000},
-    "paper-code": {"hidden": (128, 128), "envs_per_seed": 1, "total_steps": 300_000},
-}
-
-# The settings flags' defaults (run_args.add_run_args: a resumed run tells the flags given
-# from these)
-SETTINGS_DEFAULTS = {
-    "preset": "fast",
-    "hidden": None,
-    "seeds": (0,),
-    "total_steps": None,
-    "envs_per_seed": None,
-    "no_stop_on_solve": False,
-    "eval_episodes": 100,
-}
+from jaxlander.train.dqn_config import DEFAULT_PRESET, PRESET_NOTES, PRESETS, DQNConfig, preset
 
 SUMMARY = "DQN: a neural network with experience replay"  # its line in `train --help`
 
@@ -64,43 +43,16 @@ examples:
 failures"""
 
 
-def _per_preset(field: str) -> str:
-    values = {name: p[field] for name, p in PRESETS.items()}
-    if field == "hidden":
-        values = {name: "-".join(map(str, v)) for name, v in values.items()}
-    if len(set(values.values())) == 1:
-        return str(next(iter(values.values())))
-    return ", ".join(f"{name} {v}" for name, v in values.items())
-
-
 def add_parser(algos) -> None:
     p = run_args.add_train_parser(algos, "dqn", SUMMARY, DESCRIPTION, EPILOG)
+    presets = ", ".join(f"'{name}' ({PRESET_NOTES.get(name, 'see PRESETS')})" for name in PRESETS)
     p.add_argument(
         "--preset",
         choices=tuple(PRESETS),
-        help="the settings to start from: 'fast' (the default: tuned to solve quickly on a "
-        "CPU), 'paper' (as the paper describes), 'paper-code' (as the authors' code did)",
+        help=f"the settings to start from: {presets} (default {DEFAULT_PRESET})",
     )
-    p.add_argument(
-        "--hidden",
-        type=parse_hidden,
-        metavar="WIDTHS",
-        help=f"hidden layer widths: '128' means two layers of 128, '64,32' one of 64 then one "
-        f"of 32 (default {_per_preset('hidden')}; the paper compares 64, 128 and 256)",
-    )
-    p.add_argument(
-        "--total-steps",
-        type=positive_int,
-        metavar="N",
-        help=f"stop a seed after this many env steps at most (default "
-        f"{_per_preset('total_steps')})",
-    )
-    run_args.add_envs_per_seed(p, f" (default: the preset's, {_per_preset('envs_per_seed')})")
-    p.add_argument(
-        "--no-stop-on-solve",
-        action="store_true",
-        help="keep training a seed after it scores 200, to --total-steps",
-    )
+    g = p.add_argument_group("settings (each flag left out keeps the preset's value)")
+    settings = config_flags.add_config_flags(g, DQNConfig, PRESETS)
     run_args.add_eval_episodes(p)
     p.add_argument(
         "--sync-dispatch",
@@ -108,33 +60,27 @@ def add_parser(algos) -> None:
         help="run each JAX computation on the calling thread (JAX's CPU async dispatch "
         "off); changes speed, not results",
     )
-    run_args.add_run_args(p, SETTINGS_DEFAULTS, run)
+    defaults = {"preset": DEFAULT_PRESET, "seeds": (0,), "eval_episodes": 100, **settings}
+    run_args.add_run_args(p, defaults, run)
 
 
-def overrides(args) -> dict:
-    o = {}
-    if args.hidden is not None:
-        o["hidden"] = args.hidden
-    if args.total_steps is not None:
-        o["total_steps"] = args.total_steps
-    if args.envs_per_seed is not None:
-        o["envs_per_seed"] = args.envs_per_seed
-    if args.no_stop_on_solve:
-        o["stop_on_solve"] = False
-    return o
+def build_config(args) -> DQNConfig:
+    """The preset with the settings flags given (after run_args.fill_settings); UsageError for a
+    value DQNConfig refuses."""
+    return config_flags.build(refused(preset, args.preset), args, DQNConfig)
 
 
 def run(args) -> int:
     # Everything is checked before the run folder is opened, the cheap checks before JAX starts.
     # The settings: defaults, or the checkpoint's on --resume; nothing written yet.
     run_args.fill_settings(args, "dqn")
-    from jaxlander.train.dqn_trainer import preset, train_dqn
+    config = build_config(args)
+    from jaxlander.train.dqn_trainer import train_dqn
     from jaxlander.train.eval_protocol import DEFAULT_EVAL_ENVS
     from jaxlander.train.xla_threads import set_async_dispatch
 
     if args.sync_dispatch:
         set_async_dispatch(False)
-    config = refused(preset, args.preset, **overrides(args))
     options = checked_env(
         args, len(args.seeds) * config.envs_per_seed, min(args.eval_episodes, DEFAULT_EVAL_ENVS)
     )

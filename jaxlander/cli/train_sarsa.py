@@ -1,36 +1,16 @@
 """python -m jaxlander train sarsa: a population of tabular Sarsa agents (the paper's first agent).
 
-The parser names the schemes, schedules and defaults below without importing the modules that
-define them (they import JAX); tests/cli/test_cli.py checks each against its source.
+The settings flags are SarsaConfig's fields (jaxlander/agents/sarsa_config.py: each field's
+metadata holds its help and how it parses, config_flags.py makes the flags); --envs-per-seed and
+--bench-steps are the trainer's keyword options. None of it imports JAX.
 """
 
 from __future__ import annotations
 
-from jaxlander.arguments import (
-    float_range,
-    nonnegative_int,
-    positive_int,
-)
-from jaxlander.cli import run_args
-from jaxlander.cli.errors import checked_env, refused
-
-SCHEMES = ("5x4y", "7x5y", "3x3y", "1x1y", "naive")  # jaxlander.agents.discretize.SCHEMES
-EPSILON_SCHEDULES = ("paper", "code")  # jaxlander.agents.sarsa_learner.EPSILON_SCHEDULES
-ENVS_PER_SEED = 16  # jaxlander.train.sarsa_trainer.DEFAULT_ENVS_PER_SEED
-
-# The settings flags' defaults (run_args.add_run_args: a resumed run tells the flags given
-# from these)
-SETTINGS_DEFAULTS = {
-    "scheme": "5x4y",
-    "episodes": 10_000,
-    "seeds": (0,),
-    "alpha": 0.3,
-    "gamma": 0.95,
-    "epsilon_schedule": "paper",
-    "envs_per_seed": ENVS_PER_SEED,
-    "eval_episodes": 100,
-    "bench_steps": 0,
-}
+from jaxlander.agents.sarsa_config import DEFAULT_ENVS_PER_SEED, SarsaConfig
+from jaxlander.arguments import nonnegative_int
+from jaxlander.cli import config_flags, run_args
+from jaxlander.cli.errors import checked_env
 
 SUMMARY = "tabular Sarsa over a discretised state (the paper's agent)"  # its line in `train --help`
 
@@ -58,40 +38,11 @@ examples:
 
 def add_parser(algos) -> None:
     p = run_args.add_train_parser(algos, "sarsa", SUMMARY, DESCRIPTION, EPILOG)
-    p.add_argument(
-        "--episodes",
-        type=positive_int,
-        metavar="N",
-        help="training episodes per seed (default 10000, the paper's)",
-    )
-    p.add_argument(
-        "--scheme",
-        choices=SCHEMES,
-        metavar="SCHEME",
-        help=f"how the state is discretised: the paper's aXbY schemes cut x into a bins and y "
-        f"into b; 'naive' is its 10-equal-steps baseline; one of {', '.join(SCHEMES)} "
-        f"(default 5x4y, the paper's choice)",
-    )
-    p.add_argument(
-        "--alpha",
-        type=float_range(0.0, 1.0, low_open=True, what="a step size"),
-        help="learning rate, in (0, 1] (default 0.3, the paper's)",
-    )
-    p.add_argument(
-        "--gamma",
-        type=float_range(0.0, 1.0, what="a discount"),
-        help="discount factor, in [0, 1] (default 0.95, the paper's)",
-    )
-    p.add_argument(
-        "--epsilon-schedule",
-        choices=EPSILON_SCHEDULES,
-        help="how exploration falls over the episodes: 'paper' (as the paper describes; "
-        "the default) or 'code' (as the authors' code did)",
-    )
+    settings = config_flags.add_config_flags(p.add_argument_group("settings"), SarsaConfig)
     run_args.add_envs_per_seed(
         p,
-        f", all updating its one table (default {ENVS_PER_SEED}: faster; 1 is the paper's "
-        f"one-episode-at-a-time Sarsa exactly)",
+        f", all updating its one table (default {DEFAULT_ENVS_PER_SEED}: faster; 1 is the "
+        f"paper's one-episode-at-a-time Sarsa exactly)",
     )
     run_args.add_eval_episodes(p)
     p.add_argument(
@@ -102,7 +53,20 @@ def add_parser(algos) -> None:
         "random actions and record training vs bare env steps/s in provenance.json "
         "(default 0: off)",
     )
-    run_args.add_run_args(p, SETTINGS_DEFAULTS, run)
+    defaults = {
+        "seeds": (0,),
+        "envs_per_seed": DEFAULT_ENVS_PER_SEED,
+        "eval_episodes": 100,
+        "bench_steps": 0,
+        **settings,
+    }
+    run_args.add_run_args(p, defaults, run)
+
+
+def build_config(args) -> SarsaConfig:
+    """The config of the settings flags (after run_args.fill_settings); UsageError for a value
+    SarsaConfig refuses."""
+    return config_flags.build(SarsaConfig(), args, SarsaConfig)
 
 
 def run(args) -> int:
@@ -111,13 +75,11 @@ def run(args) -> int:
     # Everything is checked before the run folder is opened, the cheap checks before JAX starts.
     # The settings: defaults, or the checkpoint's on --resume; nothing written yet.
     run_args.fill_settings(args, "sarsa")
+    config = build_config(args)
     options = checked_env(
         args, len(args.seeds) * args.envs_per_seed, min(args.eval_episodes, DEFAULT_EVAL_ENVS)
     )
-    from jaxlander.train.sarsa_trainer import SarsaConfig, train_sarsa
-
-    fields = ("scheme", "episodes", "alpha", "gamma", "epsilon_schedule")  # flags of one name
-    config = refused(SarsaConfig, **{field: getattr(args, field) for field in fields})
+    from jaxlander.train.sarsa_trainer import train_sarsa
 
     result, run_dir, code = run_args.train_in_run_dir(
         args,

@@ -1,6 +1,6 @@
 """python -m jaxlander as a user meets it: --help and argument errors start no JAX, the help
-texts speak to the person running the command, the parsers' lists match what they name, and a
-real run records the command typed. Its mistakes and bugs: test_cli_errors.py."""
+texts speak to the person running the command, and a real run records the command typed. Its
+mistakes and bugs: test_cli_errors.py; the settings flags of `train ALGO`: test_config_flags.py."""
 
 import argparse
 import json
@@ -126,32 +126,6 @@ def test_train_help_says_what_it_writes(path):
         "--resume",
     ):
         assert name in text, name
-
-
-def test_the_parsers_lists_match_what_they_name():
-    """The parsers quote these without importing their (JAX) sources; they must agree."""
-    from jaxlander.agents.discretize import SCHEMES
-    from jaxlander.agents.sarsa_learner import EPSILON_SCHEDULES
-    from jaxlander.cli import train_dqn, train_sarsa
-    from jaxlander.train.dqn_config import PRESETS
-    from jaxlander.train.sarsa_trainer import DEFAULT_ENVS_PER_SEED, SarsaConfig
-
-    assert set(train_sarsa.SCHEMES) == set(SCHEMES)
-    assert set(train_sarsa.EPSILON_SCHEDULES) == set(EPSILON_SCHEDULES)
-    assert train_sarsa.ENVS_PER_SEED == DEFAULT_ENVS_PER_SEED
-    assert set(train_dqn.PRESETS) == set(PRESETS)
-    for name, quoted in train_dqn.PRESETS.items():
-        assert {k: getattr(PRESETS[name], k) for k in quoted} == quoted, name
-    args = build_parser().parse_args(["train", "sarsa", "--out", "x"])
-    d = args._settings_defaults
-    config = SarsaConfig()
-    assert (d["scheme"], d["episodes"], d["alpha"], d["gamma"], d["epsilon_schedule"]) == (
-        config.scheme,
-        config.episodes,
-        config.alpha,
-        config.gamma,
-        config.epsilon_schedule,
-    )
 
 
 @pytest.mark.slow

@@ -185,6 +185,22 @@ MISTAKES = {
         ["train", "dqn", "--envs-per-seed", "5000", "--out", "{out}"],
         ["'5000'", "from 1 to 1000"],
     ),
+    "train dqn --lr -1 (refused by DQNConfig)": (
+        ["train", "dqn", "--lr", "-1", "--out", "{out}"],
+        ["--lr", "-1", "must be > 0"],
+    ),
+    "train dqn --loss l1": (
+        ["train", "dqn", "--loss", "l1", "--out", "{out}"],
+        ["--loss", "'l1'", "huber", "mse"],
+    ),
+    "train dqn --gamma nan": (
+        ["train", "dqn", "--gamma", "nan", "--out", "{out}"],
+        ["--gamma", "'nan'", "finite"],
+    ),
+    "train sarsa --extra not-json": (
+        ["train", "sarsa", "--extra", "[1]", "--out", "{out}"],
+        ["--extra", "'[1]'", "a JSON object"],
+    ),
     "train dqn --preset slow": (
         ["train", "dqn", "--preset", "slow", "--out", "{out}"],
         ["'slow'", "paper-code"],
