@@ -9,7 +9,7 @@ Layout (imports point down this list; the shared top-level modules lander, io, p
 stats and arguments (the command-line vocabulary) import nothing of jaxlander's):
   cli/        python -m jaxlander SUBCOMMAND
   sweep/      python -m jaxlander.sweep          bench/   python -m jaxlander.bench
-  analysis/   outputs, plots, robustness, render, the uncertainty study
+  analysis/   outputs, plots, robustness, render
   train/      the env loop around a learner: trainers, presets, evaluation, checkpoints
   agents/     pure learners over arrays          env/     LunarLander + the paper's uncertainties
 """

@@ -145,7 +145,6 @@ def test_layer_test_catches_an_upward_import(tmp_path):
 # renaming one would leave those commands pointing nowhere, so they keep their names.
 RECORDED_ENTRY_POINTS = {
     "jaxlander.sweep.publish": "results/robust/README.md",
-    "jaxlander.analysis.uncertainty.publish": "results/uncertainty/README.md",
 }
 
 

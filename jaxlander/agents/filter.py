@@ -20,8 +20,8 @@ start state is assumed). With process_var q the posterior variance settles at
 
     P_inf = (-q + sqrt(q^2 + 4 q R)) / 2        (steady_state_var)
 
-DEFAULT_PROCESS_VAR = 3e-8 was chosen by measurement (experiments.measure_process_var,
-results/uncertainty/filter_process_var.json): on clean tracks (heuristic 8 x 2000 steps, random
+DEFAULT_PROCESS_VAR = 3e-8 was chosen by measurement (results/uncertainty/filter_process_var.json,
+by the uncertainty study at bf8e057): on clean tracks (heuristic 8 x 2000 steps, random
 8 x 1000) with synthetic x noise, it had the lowest RMSE of the filtered x over the grid
 0..1e-5 averaged over both controllers and sd 0.05 / 0.1 (RMSE 0.18 x sd for the heuristic,
 0.24 x sd for random play, dominated by each episode's first steps, where P ~ R / t), and an

@@ -8,7 +8,6 @@
   seed_curves      training curves with one thin line per seed, in panels, outliers named
   robustness_matrix  every saved agent under every condition: CSV + heatmap
   episode_gifs     headless GIFs of greedy episodes
-  uncertainty/     the uncertainty study (belief agents, noise, failure, forces)
   sarsa_results, dqn_results   the deliverables under results/sarsa and results/dqn
 
 May import: jaxlander.train, jaxlander.agents, jaxlander.env and the shared top-level modules.

@@ -124,7 +124,7 @@ def evaluate_population(
 ) -> dict[int, EvalResult]:
     """The final evaluation of a population, {training seed: agent}: each agent on evaluation
     seed `final_eval_seed(training seed)` (its own training seed). The one rule of `train
-    sarsa`, `train dqn`, the sweeps and the uncertainty study."""
+    sarsa`, `train dqn` and the sweeps."""
     options = EnvOptions.of(options, **condition)  # built once for every agent
     return {
         seed: evaluate(

@@ -85,7 +85,7 @@ def test_bad_episode_count():
 
 
 def test_one_final_evaluation_rule_each_agent_on_its_own_training_seed():
-    """train sarsa, train dqn, the sweeps and the uncertainty study all evaluate through it."""
+    """train sarsa, train dqn and the sweeps all evaluate through it."""
     agents = {
         0: HeuristicAgent(),
         2: HeuristicAgent(),
