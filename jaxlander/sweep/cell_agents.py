@@ -10,11 +10,11 @@ it came from.
 
 from __future__ import annotations
 
-import csv
 import json
 from pathlib import Path
 
 from jaxlander.analysis.robustness_matrix import AgentSource
+from jaxlander.sweep.results import read_rows
 from jaxlander.sweep.run import CELL_FILE
 
 
@@ -46,8 +46,7 @@ def sweep_label(folder: Path, cell_hash: str) -> str | None:
     summary = folder.parent.parent / "summary.csv" if sweep_of(folder) else None
     if summary is None or not summary.is_file():
         return None
-    with summary.open(newline="") as f:
-        return next((r["label"] for r in csv.DictReader(f) if r.get("hash") == cell_hash), None)
+    return next((r["label"] for r in read_rows(summary) if r.get("hash") == cell_hash), None)
 
 
 def budget(record: dict) -> str:

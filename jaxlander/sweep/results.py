@@ -30,7 +30,7 @@ class Row:
     """One summary.csv row: its columns as written, and its numbers parsed."""
 
     columns: dict[str, str]
-    mean: float
+    mean: float  # NaN where the summary has none
     ci_low: float | None  # None for one seed (no interval)
     ci_high: float | None
     seeds: tuple[int, ...]
@@ -43,10 +43,10 @@ class Row:
     def parse(cls, columns: dict[str, str]) -> Row:
         return cls(
             columns=dict(columns),
-            mean=float(columns["mean"]),
+            mean=_number(columns.get("mean")) if columns.get("mean") else float("nan"),
             ci_low=_number(columns.get("ci_low")),
             ci_high=_number(columns.get("ci_high")),
-            seeds=tuple(int(s) for s in columns["seeds"].split(";") if s),
+            seeds=tuple(int(s) for s in (columns.get("seeds") or "").split(";") if s),
             seed_scores={
                 int(k[len(SEED_COLUMN) :]): float(v)
                 for k, v in columns.items()
