@@ -15,7 +15,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from jaxlander.arguments import parse_seeds
+from jaxlander.arguments import int_range, parse_seeds
 from jaxlander.env.flags import add_env_args, env_options
 
 
@@ -49,7 +49,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--generalist-steps",
-        type=int,
+        type=int_range(0),
         default=0,
         metavar="N",
         help="with --engines, also each engine's env steps/s under sweep robust's generalist "

@@ -251,3 +251,12 @@ def test_a_bug_keeps_its_traceback(files, monkeypatch):
 def test_a_good_evaluation_still_runs(files, capsys):
     assert main(["evaluate", files["agent"], "--episodes", "2", "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["episodes"] == 2
+
+
+def test_a_bad_device_setting_is_one_line_exit_2_and_writes_nothing(tmp_path, monkeypatch, capsys):
+    monkeypatch.setenv("JAXLANDER_DQN_DEVICES", "3")
+    out = tmp_path / "run"
+    assert main(["train", "dqn", "--seeds", "0", "--out", str(out), "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "JAXLANDER_DQN_DEVICES must be one of ('1', '2')" in err
+    assert not out.exists()
