@@ -26,7 +26,7 @@ import numpy as np
 
 from jaxlander.agents.dqn_agent import DQNAgent
 from jaxlander.agents.dqn_learner import make_population
-from jaxlander.env.backends import BackendName
+from jaxlander.env.backends import BackendName, choose_backend
 from jaxlander.env.make import make_vec_env
 from jaxlander.env.options import EnvOptions
 from jaxlander.env.rollout import Episodes, VecRollout
@@ -57,7 +57,7 @@ from jaxlander.train.dqn_loop import (
     stop_steps,
     unbundle,
 )
-from jaxlander.train.eval_protocol import evaluate
+from jaxlander.train.eval_protocol import DEFAULT_EVAL_ENVS, evaluate
 from jaxlander.train.loop_checkpoints import Health, LoopCheckpoints, checked_seeds, run_meta
 from jaxlander.train.progress import Progress, stop_reason
 from jaxlander.train.result import SeedRun, TrainResult
@@ -139,12 +139,25 @@ def _start(config: DQNConfig, seeds, options: EnvOptions, *, progress, backend, 
         evaluations=[[] for _ in seeds],
         timer=Timer(),
         bar=Progress(progress, c.total_steps, f"dqn x{num_seeds}", unit="step", mininterval=1.0),
-        eval_options={"options": options, "backend": backend},  # the training env's
+        eval_options={"options": options, "backend": _eval_backend(env, options, c)},
         checkpoints=LoopCheckpoints(run_dir, meta, rollout, seeds),
         start=start,
         learning_device=learning,
     )
     return run, loop
+
+
+def _eval_backend(env, options: EnvOptions, config: DQNConfig) -> str:
+    """The evaluations' backend: the training env's, or lean_mp where training steps lean (the
+    same episodes bit for bit, over two processes: the learner's core idles while they run)."""
+    used = getattr(env, "backend_name", "gymnasium")
+    envs = min(config.eval_episodes, DEFAULT_EVAL_ENVS)
+    if used == "lean" and envs > 0 and choose_backend("auto", envs, options) == "lean":
+        try:
+            return choose_backend("lean_mp", envs, options)
+        except ValueError:  # fewer envs than two processes need
+            pass
+    return used
 
 
 def _train(run: DQNRun, loop: DQNLoop, on_progress) -> DQNLoop:

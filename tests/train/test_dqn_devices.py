@@ -50,3 +50,18 @@ def test_the_device_setting_refuses_a_bad_value(monkeypatch):
     monkeypatch.setenv(DEVICES_ENV, "3")
     with pytest.raises(ValueError, match=r"JAXLANDER_DQN_DEVICES must be one of \('1', '2'\)"):
         devices_setting()
+
+
+def test_the_evaluations_during_training_step_lean_over_two_processes():
+    from types import SimpleNamespace
+
+    from jaxlander.env.options import EnvOptions
+    from jaxlander.train.dqn_config import preset
+    from jaxlander.train.dqn_trainer import _eval_backend
+
+    fast, clean = preset("fast"), EnvOptions()
+    assert _eval_backend(SimpleNamespace(backend_name="lean"), clean, fast) == "lean_mp"
+    one_env = preset("fast", eval_episodes=1)  # one sub-env: no second process to split over
+    assert _eval_backend(SimpleNamespace(backend_name="lean"), clean, one_env) == "lean"
+    gym = SimpleNamespace(backend_name="gymnasium")
+    assert _eval_backend(gym, clean, fast) == "gymnasium"
