@@ -19,6 +19,7 @@ dqn_loop.unbundle).
 
 from __future__ import annotations
 
+import os
 import time
 
 import jax
@@ -152,7 +153,8 @@ def _eval_backend(env, options: EnvOptions, config: DQNConfig) -> str:
     same episodes bit for bit, over two processes: the learner's core idles while they run)."""
     used = getattr(env, "backend_name", "gymnasium")
     envs = min(config.eval_episodes, DEFAULT_EVAL_ENVS)
-    if used == "lean" and envs > 0 and choose_backend("auto", envs, options) == "lean":
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    if used == "lean" and envs > 0 and cores >= 2:  # a sweep worker pinned to one core: not
         try:
             return choose_backend("lean_mp", envs, options)
         except ValueError:  # fewer envs than two processes need

@@ -52,7 +52,7 @@ def test_the_device_setting_refuses_a_bad_value(monkeypatch):
         devices_setting()
 
 
-def test_the_evaluations_during_training_step_lean_over_two_processes():
+def test_the_evaluations_during_training_step_lean_over_two_processes(monkeypatch):
     from types import SimpleNamespace
 
     from jaxlander.env.options import EnvOptions
@@ -60,8 +60,11 @@ def test_the_evaluations_during_training_step_lean_over_two_processes():
     from jaxlander.train.dqn_trainer import _eval_backend
 
     fast, clean = preset("fast"), EnvOptions()
+    monkeypatch.setattr("os.sched_getaffinity", lambda pid: {0, 1})
     assert _eval_backend(SimpleNamespace(backend_name="lean"), clean, fast) == "lean_mp"
     one_env = preset("fast", eval_episodes=1)  # one sub-env: no second process to split over
     assert _eval_backend(SimpleNamespace(backend_name="lean"), clean, one_env) == "lean"
     gym = SimpleNamespace(backend_name="gymnasium")
     assert _eval_backend(gym, clean, fast) == "gymnasium"
+    monkeypatch.setattr("os.sched_getaffinity", lambda pid: {0})  # a worker pinned to one core
+    assert _eval_backend(SimpleNamespace(backend_name="lean"), clean, fast) == "lean"
