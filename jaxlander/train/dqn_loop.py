@@ -1,8 +1,8 @@
-"""The DQN loop's state: DQNLoop, the one tree it carries (and a checkpoint saves), and
+"""The DQN loop's state: DQNLoop, the one tree it carries (and a checkpoint saves as it is), and
 DQNRun, what a run works with besides it (the population's functions, the envs, the staging of
-chunks, the per-seed evaluation logs, the phase clock, the bar and the checkpoints). The loop
-itself is train/dqn_trainer.py; `bundle` and `unbundle` are the loop state as a checkpoint holds
-it."""
+chunks, the evaluation records, the phase clock, the bar, the checkpoints and the learner's
+device). The loop itself is train/dqn_trainer.py; `bundle` and `unbundle` put the tree, the
+records and the clock into a checkpoint and take them out."""
 
 from __future__ import annotations
 
