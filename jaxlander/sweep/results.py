@@ -43,7 +43,7 @@ class Row:
     def parse(cls, columns: dict[str, str]) -> Row:
         return cls(
             columns=dict(columns),
-            mean=_number(columns.get("mean")) if columns.get("mean") else float("nan"),
+            mean=float(columns.get("mean") or "nan"),
             ci_low=_number(columns.get("ci_low")),
             ci_high=_number(columns.get("ci_high")),
             seeds=tuple(int(s) for s in (columns.get("seeds") or "").split(";") if s),

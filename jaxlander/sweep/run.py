@@ -129,15 +129,12 @@ def _load_agent_bytes(blob: bytes):
         return load_agent(path)
 
 
-def _evaluate_all(agents: dict[int, object], settings: dict) -> dict:
+def _evaluate_all(agents: dict[int, object], settings: dict, env: EnvSettings) -> dict:
     from jaxlander.train.eval_protocol import evaluate_population
 
     ev = settings["eval"]
     return evaluate_population(
-        agents,
-        episodes=ev["episodes"],
-        num_envs=ev["num_envs"],
-        options=EnvSettings(**settings["env"]).options(),
+        agents, episodes=ev["episodes"], num_envs=ev["num_envs"], options=env.options()
     )
 
 
@@ -152,7 +149,9 @@ def _evals_csv(evals: dict) -> str:
     return csv_text(["seed", "episode", "return", "length"], rows)
 
 
-def _train_cell(payload: dict, start: float) -> tuple[dict, dict[str, bytes], dict]:
+def _train_cell(
+    payload: dict, env: EnvSettings, start: float
+) -> tuple[dict, dict[str, bytes], dict]:
     """A train cell's agents {seed: agent}, its files (returns.csv, agents/) and record fields."""
     from jaxlander.analysis.train_outputs import returns_csv
     from jaxlander.sweep.cells import build_config
@@ -164,7 +163,7 @@ def _train_cell(payload: dict, start: float) -> tuple[dict, dict[str, bytes], di
         payload["algorithm"],
         config,
         seeds,
-        EnvSettings(**settings["env"]).options(),
+        env.options(),
         settings["train_options"],
         on_progress=report,
     )
@@ -186,14 +185,14 @@ def _train_cell(payload: dict, start: float) -> tuple[dict, dict[str, bytes], di
     return agents, files, fields
 
 
-def _source_cell_agents(payload: dict) -> dict:
+def _source_cell_agents(payload: dict, env: EnvSettings) -> dict:
     """An evaluate cell's agents: its source cell's, wrapped in the cell's policy if it has one."""
     settings = payload["settings"]
     agents = {int(s): _load_agent_bytes(b) for s, b in payload["source_agents"].items()}
     policy = POLICIES[settings["agent"]["policy"]]
     if policy is not None:
         wrap = policy()
-        agents = {s: wrap(a, EnvSettings(**settings["env"])) for s, a in agents.items()}
+        agents = {s: wrap(a, env) for s, a in agents.items()}
     return agents
 
 
@@ -205,13 +204,14 @@ def run_cell(payload: dict) -> dict[str, bytes]:
     record = {
         k: payload[k] for k in ("hash", "kind", "algorithm", "label", "point", "settings", "seeds")
     }
+    env = EnvSettings(**payload["settings"]["env"])  # the cell's condition, built once
     if payload["kind"] == "train":
-        agents, files, fields = _train_cell(payload, start)
+        agents, files, fields = _train_cell(payload, env, start)
         record.update(fields)
     else:
-        agents, files = _source_cell_agents(payload), {}
+        agents, files = _source_cell_agents(payload, env), {}
         record.update(train_episodes=0, env_steps=0)
-    evals = _evaluate_all(agents, payload["settings"])
+    evals = _evaluate_all(agents, payload["settings"], env)
     files["evals.csv"] = _evals_csv(evals).encode()
     summary = evaluation_summary(evals)
     record.update(

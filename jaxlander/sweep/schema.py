@@ -139,13 +139,14 @@ class EnvSettings:
             )
         if self.wind < 0:
             raise ValueError(f"wind must be >= 0 (gymnasium's wind_power), got {self.wind!r}")
-        self.options()  # refuses what EnvOptions refuses, naming it
+        from jaxlander.env.options import EnvOptions
+
+        # built once: it refuses what EnvOptions refuses, naming it (not a field: not hashed)
+        object.__setattr__(self, "_options", EnvOptions.build(**self.make_env_kwargs()))
 
     def options(self) -> EnvOptions:
         """The condition as the env object every trainer, evaluation and env takes."""
-        from jaxlander.env.options import EnvOptions
-
-        return EnvOptions.build(**self.make_env_kwargs())
+        return self._options
 
     def make_env_kwargs(self) -> dict:
         kwargs = {

@@ -273,8 +273,9 @@ def _check_seeds(run: DQNRun, loop: DQNLoop) -> DQNLoop:
             if ep.ret.size and np.mean(ep.ret[-c.eval_window :]) >= c.eval_threshold:
                 loop = _evaluate_seed(run, loop, g, env_steps=steps, episodes=ep.ret.size)
         if c.stop_on_solve and loop.solved[g] >= 0:
-            loop = loop._replace(done=_set(loop.done, g, True))
-            loop = loop._replace(stop_step=_set(loop.stop_step, g, steps))
+            loop = loop._replace(
+                done=_set(loop.done, g, True), stop_step=_set(loop.stop_step, g, steps)
+            )
         elif steps >= c.total_steps:
             loop = loop._replace(done=_set(loop.done, g, True))
     return loop
