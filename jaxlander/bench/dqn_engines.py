@@ -107,22 +107,18 @@ def throughput(steps: int) -> dict[str, dict]:
 
 def compare(config, seeds, options: dict, generalist_steps: int, out: Path | None) -> int:
     """The engines' seconds and env steps to solve, and their throughput against lean's floor."""
+    from jaxlander.bench.dqn_solve import solve_summary
+
     floor = lean_floor()
     print(f"lean, one core, {LEAN_ENVS} envs, random actions: {floor:,.0f} env steps/s", flush=True)
     rows = solve_rows(config, seeds, options)
-    summary = {}
-    for engine, engine_rows in rows.items():
-        solved = [r for r in engine_rows if r["solved"]]
-        summary[engine] = {
-            "solved": len(solved),
-            "median_seconds_to_solve": float(np.median([r["seconds_to_solve"] for r in solved]))
-            if len(solved) > len(engine_rows) / 2
-            else None,
-            "median_env_steps_to_solve": float(np.median([r["env_steps_to_solve"] for r in solved]))
-            if solved
-            else None,
+    summary = {
+        engine: {
+            **solve_summary(engine_rows),
             "steps_per_s": float(np.median([r["steps_per_s"] for r in engine_rows])),
         }
+        for engine, engine_rows in rows.items()
+    }
     old, new = summary["one device"], summary["two devices"]
     for engine, s in summary.items():
         seconds, steps = s["median_seconds_to_solve"], s["median_env_steps_to_solve"]

@@ -185,10 +185,10 @@ def _train_seed(config, seed: int, options: dict, backend: str, quiet: bool = Fa
     return row
 
 
-def _summary(rows: list[dict]) -> dict:
-    """How many seeds solved, and the medians to solve (printed in one line)."""
+def solve_summary(rows: list[dict]) -> dict:
+    """How many seeds solved, and the medians to solve."""
     solved = [r for r in rows if r["solved"]]
-    summary = {
+    return {
         "seeds": len(rows),
         "solved": len(solved),
         "median_seconds_to_solve": median_seconds_to_solve([r["seconds_to_solve"] for r in rows]),
@@ -196,8 +196,14 @@ def _summary(rows: list[dict]) -> dict:
         if solved
         else None,
     }
+
+
+def _summary(rows: list[dict]) -> dict:
+    """solve_summary, printed in one line."""
+    summary = solve_summary(rows)
+    solved = summary["solved"]
     print(
-        f"solved {len(solved)}/{len(rows)}; median seconds to solve "
+        f"solved {solved}/{len(rows)}; median seconds to solve "
         f"{summary['median_seconds_to_solve']} (None: half or more unsolved), "
         f"median env steps {summary['median_env_steps_to_solve']}"
     )
