@@ -105,10 +105,11 @@ def throughput(steps: int) -> dict[str, dict]:
     return {engine: _child(engine, THROUGHPUT.format(steps=steps)) for engine in ENGINES}
 
 
-def compare(config, seeds, options: dict, generalist_steps: int, out: Path | None) -> int:
-    """The engines' seconds and env steps to solve, and their throughput against lean's floor."""
-    from jaxlander.bench.dqn_solve import solve_summary
-
+def compare(
+    config, seeds, options: dict, generalist_steps: int, out: Path | None, solve_summary
+) -> int:
+    """The engines' seconds and env steps to solve (each engine's rows summarised by
+    `solve_summary`, bench dqn's own), and their throughput against lean's floor."""
     floor = lean_floor()
     print(f"lean, one core, {LEAN_ENVS} envs, random actions: {floor:,.0f} env steps/s", flush=True)
     rows = solve_rows(config, seeds, options)

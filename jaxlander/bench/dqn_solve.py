@@ -229,7 +229,7 @@ def main(argv: list[str] | None = None) -> int:
         from jaxlander.bench.dqn_engines import compare
 
         out = Path(args.out) if args.out else None
-        return compare(config, args.seeds, options, args.generalist_steps, out)
+        return compare(config, args.seeds, options, args.generalist_steps, out, solve_summary)
     if args.micro:
         m = micro(config)
         print("micro: " + ", ".join(f"{k} {v}" for k, v in m.items()), flush=True)
