@@ -1,6 +1,7 @@
-"""python -m jaxlander.bench dqn --engines: the DQN engine against the one it replaced, in one run.
+"""python -m jaxlander.bench dqn --engines: the DQN engines side by side, in one run.
 
-The engines differ in how many XLA CPU devices a process has (train/xla_threads.py), which is
+The engines (train/learner_engines.py) differ in where the learner runs: on the acting XLA
+device, on a second device of the same process, or in a process of its own. The device count is
 fixed per process, so each (engine, seed) trains in a child process of its own, the engines
 taking turns seed by seed. Printed beside them, measured in the same run: lean's one-core
 random-action env steps/s (the floor an env loop is judged against), and each engine's training
@@ -18,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-ENGINES = {"one device": "1", "two devices": "2"}  # name -> JAXLANDER_DQN_DEVICES
+ENGINES = ("one-device", "two-devices", "process")  # JAXLANDER_DQN_ENGINE; the first: the baseline
 LEAN_ENVS = 8  # the fast preset's envs per seed: lean's floor at the same batch
 LEAN_SECONDS = 5.0
 
@@ -38,7 +39,7 @@ def lean_floor(seconds: float = LEAN_SECONDS) -> float:
 
 
 def _child(engine: str, code: str) -> dict:
-    env = {**os.environ, "JAXLANDER_DQN_DEVICES": ENGINES[engine]}
+    env = {**os.environ, "JAXLANDER_DQN_ENGINE": engine}
     out = subprocess.run(
         [sys.executable, "-c", code], env=env, capture_output=True, text=True, check=False
     )
@@ -120,7 +121,7 @@ def compare(
         }
         for engine, engine_rows in rows.items()
     }
-    old, new = summary["one device"], summary["two devices"]
+    old = summary[ENGINES[0]]
     for engine, s in summary.items():
         seconds, steps = s["median_seconds_to_solve"], s["median_env_steps_to_solve"]
         print(
@@ -128,9 +129,11 @@ def compare(
             f"env steps to solve; {s['steps_per_s']:,.0f} env steps/s = "
             f"{s['steps_per_s'] / floor:.0%} of lean's one-core rate"
         )
-    if old["median_seconds_to_solve"] and new["median_seconds_to_solve"]:
-        ratio = new["median_seconds_to_solve"] / old["median_seconds_to_solve"]
-        print(f"two devices / one device: {ratio:.2f}x the median seconds to solve")
+    for engine in ENGINES[1:]:
+        new = summary[engine]
+        if old["median_seconds_to_solve"] and new["median_seconds_to_solve"]:
+            ratio = new["median_seconds_to_solve"] / old["median_seconds_to_solve"]
+            print(f"{engine} / {ENGINES[0]}: {ratio:.2f}x the median seconds to solve")
     report = {"lean_floor_steps_per_s": floor, "rows": rows, "summary": summary}
     if generalist_steps:
         rates = throughput(generalist_steps)

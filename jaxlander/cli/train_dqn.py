@@ -77,9 +77,10 @@ def run(args) -> int:
     config = build_config(args)
     from jaxlander.train.dqn_trainer import train_dqn
     from jaxlander.train.eval_protocol import DEFAULT_EVAL_ENVS
-    from jaxlander.train.xla_threads import devices_setting, set_async_dispatch
+    from jaxlander.train.learner_engines import engine_setting
+    from jaxlander.train.xla_threads import set_async_dispatch
 
-    refused(devices_setting)  # JAXLANDER_DQN_DEVICES, before anything is written
+    refused(engine_setting)  # JAXLANDER_DQN_ENGINE, before anything is written
     if args.sync_dispatch:
         set_async_dispatch(False)
     options = checked_env(

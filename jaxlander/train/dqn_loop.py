@@ -1,8 +1,9 @@
 """The DQN loop's state: DQNLoop, the one tree it carries (and a checkpoint saves as it is), and
-DQNRun, what a run works with besides it (the population's functions, the envs, the staging of
-chunks, the evaluation records, the phase clock, the bar, the checkpoints and the learner's
-device). The loop itself is train/dqn_trainer.py; `bundle` and `unbundle` put the tree, the
-records and the clock into a checkpoint and take them out."""
+DQNRun, what a run works with besides it (the population's functions, the learner, the envs,
+the staging of chunks, the evaluation records, the phase clock, the bar and the checkpoints).
+The loop itself is train/dqn_trainer.py; `bundle` and `unbundle` put the tree, the learner's
+snapshot (train/learner_engines.py), the records and the clock into a checkpoint and take them
+out."""
 
 from __future__ import annotations
 
@@ -14,10 +15,11 @@ import jax
 import numpy as np
 
 from jaxlander.agents import replay
-from jaxlander.agents.dqn_learner import DQNState, Metrics, Population
+from jaxlander.agents.dqn_learner import Metrics, Population
 from jaxlander.env.rollout import VecRollout
 from jaxlander.lander import OBS_DIM
 from jaxlander.train.dqn_config import DQNConfig
+from jaxlander.train.learner_engines import LearnerSnapshot
 from jaxlander.train.loop_checkpoints import LoopCheckpoints
 from jaxlander.train.progress import Progress, counted_steps
 
@@ -86,13 +88,12 @@ class Timer:
 
 class DQNLoop(NamedTuple):
     """Everything the loop carries from one chunk to the next, and all a checkpoint saves of it
-    (the evaluation records aside, in `DQNRun.evaluations`): one tree of arrays, seed-major
-    (S, ...), updated with `_replace`. No field is ever None, so it saves and restores as it is."""
+    (the learner's state, `DQNRun.learner`, and the evaluation records, `DQNRun.evaluations`,
+    aside): one tree of arrays, seed-major (S, ...), updated with `_replace`. No field is ever
+    None, so it saves and restores as it is."""
 
-    state: DQNState  # the population's learner state
     actor: dict  # host copy of the parameters acting uses
     act_keys: jax.Array  # (S,) typed PRNG keys for acting
-    metrics: Metrics  # the last update's losses (zeros until the first update)
     actor_metrics: Metrics  # the losses of the update `actor` came from: logged, shown
     chunks: np.ndarray  # () int64: chunks staged
     grad_calls: np.ndarray  # () int64: update calls that took gradient steps
@@ -104,17 +105,14 @@ class DQNLoop(NamedTuple):
     best_params: dict  # host tree (S, ...): the parameters of each seed's best evaluation
 
 
-def fresh_loop(state: DQNState, act_keys, num_seeds: int) -> DQNLoop:
-    """The loop before its first step: the initial parameters act and stand in as the best."""
-    params = host_copy(state.params)
-    zeros = Metrics(*(np.zeros(num_seeds, np.float32) for _ in Metrics._fields))
+def fresh_loop(params: dict, metrics: Metrics, act_keys, num_seeds: int) -> DQNLoop:
+    """The loop before its first step: the initial parameters (host arrays) act and stand in as
+    the best."""
     none = np.full(num_seeds, -1, np.int64)
     return DQNLoop(
-        state=state,
         actor=params,
         act_keys=act_keys,
-        metrics=zeros,
-        actor_metrics=zeros,
+        actor_metrics=metrics,
         chunks=np.zeros((), np.int64),
         grad_calls=np.zeros((), np.int64),
         done=np.zeros(num_seeds, bool),
@@ -128,12 +126,14 @@ def fresh_loop(state: DQNState, act_keys, num_seeds: int) -> DQNLoop:
 
 @dataclass
 class DQNRun:
-    """What one training run works with besides its loop state: the population's functions, the
-    envs and their rollout, the per-seed logs, the clock, the bar and the checkpoints."""
+    """What one training run works with besides its loop state: the population's functions (for
+    acting), the learner, the envs and their rollout, the per-seed logs, the clock, the bar and
+    the checkpoints."""
 
     config: DQNConfig
     seeds: tuple[int, ...]
     pop: Population
+    learner: object  # train/learner_engines: a LocalLearner or a ProcessLearner
     env: object  # the vector env
     rollout: VecRollout
     stager: Stager
@@ -143,7 +143,7 @@ class DQNRun:
     eval_options: dict  # the env options of the evaluations (the training backend included)
     checkpoints: LoopCheckpoints
     start: float  # perf_counter at the start of the run (resumed: less the time before)
-    learning_device: object  # the XLA device the learner state (and so each update) lives on
+    engine: str  # where the learner runs (learner_engines.ENGINES)
 
     @property
     def backend(self) -> str:
@@ -167,23 +167,29 @@ def finite_by_seed(tree) -> np.ndarray:
     )
 
 
-LOOP_FORMAT = 2  # the tree a checkpoint holds; 1 was the loop state before it was one tree
+# The tree a checkpoint holds; 1 was the loop state before it was one tree, 2 that tree with the
+# learner state inside it (3 keeps it apart: it may live in another process).
+LOOP_FORMAT = 3
 
 
 def bundle(run: DQNRun, loop: DQNLoop) -> tuple[dict, dict]:
-    """(tree, meta entries) a checkpoint saves: the loop as it is, the evaluation records and
-    the phase clock."""
-    return {"loop": loop}, {"evaluations": run.evaluations, "timer": run.timer.total}
+    """(tree, meta entries) a checkpoint saves: the loop as it is, the learner's snapshot, the
+    evaluation records and the phase clock."""
+    tree = {"loop": loop, "learner": run.learner.snapshot()}
+    return tree, {"evaluations": run.evaluations, "timer": run.timer.total}
 
 
 def unbundle(run: DQNRun, fresh: DQNLoop) -> DQNLoop:
-    """The loop of the newest good checkpoint, `fresh` its template; the evaluation records and
-    the clock back in the run, the rollout replayed to where it was."""
-    tree, meta = run.checkpoints.restore(lambda meta: {"loop": fresh})
+    """The loop of the newest good checkpoint, `fresh` its template; the learner restored, the
+    evaluation records and the clock back in the run, the rollout replayed to where it was."""
+    template = {"loop": fresh, "learner": run.learner.snapshot()}
+    tree, meta = run.checkpoints.restore(lambda meta: template)
     run.evaluations = [list(records) for records in meta["evaluations"]]
     run.timer.total = dict(meta["timer"])
     run.start = time.perf_counter() - float(meta["wall_s"])
     loop = tree["loop"]
-    host = ("actor", "best_params", "metrics", "actor_metrics")
+    host = ("actor", "best_params", "actor_metrics")
     loop = loop._replace(**{name: host_copy(getattr(loop, name)) for name in host})
-    return loop._replace(state=jax.device_put(loop.state, run.learning_device))
+    snapshot = tree["learner"]
+    run.learner.restore(LearnerSnapshot(snapshot.state, host_copy(snapshot.metrics)))
+    return loop

@@ -59,11 +59,16 @@ from jaxlander.train.dqn_loop import (
     unbundle,
 )
 from jaxlander.train.eval_protocol import DEFAULT_EVAL_ENVS, evaluate
+from jaxlander.train.learner_engines import chosen_engine, open_learner
 from jaxlander.train.loop_checkpoints import Health, LoopCheckpoints, checked_seeds, run_meta
 from jaxlander.train.progress import Progress, stop_reason
 from jaxlander.train.result import SeedRun, TrainResult
 from jaxlander.train.resume import RunDir
-from jaxlander.train.xla_threads import acting_and_learning_devices
+from jaxlander.train.xla_threads import (
+    acting_and_learning_devices,
+    client_exists,
+    configure_for_env_loop,
+)
 
 CHECK_EVERY_CHUNKS = 64  # update chunks between check points (evaluations, progress, checkpoint)
 
@@ -89,16 +94,18 @@ def train_dqn(
     seeds = _checked_dqn_seeds(seeds)
     options = EnvOptions.of(env)
     run, loop = _start(config, seeds, options, progress=progress, backend=backend, run_dir=run_dir)
-    if run.checkpoints.resuming:
-        loop = unbundle(run, loop)
     try:
+        if run.checkpoints.resuming:
+            loop = unbundle(run, loop)
         loop = _train(run, loop, on_progress)
         run.bar.stopped(run.counted(loop), stop_reason(seeds, stop_steps(loop), config.total_steps))
         loop = _final_checks(run, loop)
+        result = _result(run, loop, options, wall=time.perf_counter() - run.start)
     finally:
+        run.learner.close()
         run.env.close()
         run.bar.close()
-    return _result(run, loop, options, wall=time.perf_counter() - run.start)
+    return result
 
 
 def _checked_dqn_seeds(seeds) -> tuple[int, ...]:
@@ -116,12 +123,17 @@ def _start(config: DQNConfig, seeds, options: EnvOptions, *, progress, backend, 
     """(the run, its first loop state): fresh learners, envs reset, nothing stepped."""
     c, num_seeds, envs = config, len(seeds), config.envs_per_seed
     start = time.perf_counter()
-    acting, learning = acting_and_learning_devices()
-    pop = make_population(c.learner_spec)
+    engine = chosen_engine()
+    acting, learning = _devices(engine)
     keys = jax.vmap(lambda s: jax.random.split(jax.random.key(s)))(np.array(seeds))  # (S, 2)
-    state = jax.device_put(pop.init(keys[:, 0]), learning)  # updates follow their state
-    loop = fresh_loop(state, jax.device_put(keys[:, 1], acting), num_seeds)
-    env = make_vec_env(num_seeds * envs, options=options, backend=backend)
+    learner = open_learner(c.learner_spec, keys[:, 0], engine, learning)
+    try:
+        params, metrics = learner.latest()
+        loop = fresh_loop(params, metrics, jax.device_put(keys[:, 1], acting), num_seeds)
+        env = make_vec_env(num_seeds * envs, options=options, backend=backend)
+    except BaseException:
+        learner.close()
+        raise
     rollout = VecRollout(env, population_env_seeds(seeds, envs), num_groups=num_seeds)
     meta = run_meta(
         loop_format=LOOP_FORMAT,
@@ -133,7 +145,8 @@ def _start(config: DQNConfig, seeds, options: EnvOptions, *, progress, backend, 
     run = DQNRun(
         config=c,
         seeds=seeds,
-        pop=pop,
+        pop=make_population(c.learner_spec),
+        learner=learner,
         env=env,
         rollout=rollout,
         stager=Stager(c.train_every, num_seeds, envs),
@@ -143,9 +156,21 @@ def _start(config: DQNConfig, seeds, options: EnvOptions, *, progress, backend, 
         eval_options={"options": options, "backend": _eval_backend(env, options, c)},
         checkpoints=LoopCheckpoints(run_dir, meta, rollout, seeds),
         start=start,
-        learning_device=learning,
+        engine=engine,
     )
     return run, loop
+
+
+def _devices(engine: str):
+    """(acting device, learning device) of this process for `engine` (learner_engines.py). The
+    process engine's act calls run in this process alone: synchronous dispatch and one pool
+    thread suit them, where the process has not started JAX yet."""
+    if engine == "two-devices":
+        return acting_and_learning_devices()
+    if engine == "process" and not client_exists():
+        configure_for_env_loop()
+    device = jax.devices("cpu")[0]
+    return device, device
 
 
 def _eval_backend(env, options: EnvOptions, config: DQNConfig) -> str:
@@ -199,23 +224,28 @@ def _act_and_step(run: DQNRun, loop: DQNLoop, obs, eps):
 
 def _learn(run: DQNRun, loop: DQNLoop) -> DQNLoop:
     """The full chunk into the replay buffers, and an update call once learning has started."""
-    c, pop, timer = run.config, run.pop, run.timer
+    c, learner, timer = run.config, run.learner, run.timer
     loop = loop._replace(chunks=loop.chunks + 1)
     batch, valid = run.stager.take()
     if run.rollout.group_steps.min() < c.learning_starts:
-        loop = loop._replace(state=pop.store(loop.state, batch, valid))
+        learner.store(batch, valid)
         timer.lap("update")
         return loop
     if c.overlap:  # act with the previous update's parameters: waits for that update only
-        loop = loop._replace(actor=host_copy(loop.state.params), actor_metrics=loop.metrics)
+        loop = _act_with_latest(loop, learner)
         timer.lap("wait")
-    state, metrics = pop.update(loop.state, batch, valid)
-    loop = loop._replace(state=state, metrics=metrics, grad_calls=loop.grad_calls + 1)
+    learner.update(batch, valid)
+    loop = loop._replace(grad_calls=loop.grad_calls + 1)
     timer.lap("update")
     if not c.overlap:
-        loop = loop._replace(actor=host_copy(state.params), actor_metrics=metrics)
+        loop = _act_with_latest(loop, learner)
         timer.lap("wait")
     return loop
+
+
+def _act_with_latest(loop: DQNLoop, learner) -> DQNLoop:
+    params, metrics = learner.latest()
+    return loop._replace(actor=params, actor_metrics=metrics)
 
 
 def _evaluate_seed(run: DQNRun, loop: DQNLoop, g: int, *, env_steps: int, episodes: int):
@@ -223,7 +253,7 @@ def _evaluate_seed(run: DQNRun, loop: DQNLoop, g: int, *, env_steps: int, episod
     the run; its best and first solve in the loop)."""
     c, records = run.config, run.evaluations[g]
     run.timer.lap("bookkeeping")
-    params = seed_slice(host_copy(loop.state.params), g)
+    params = seed_slice(run.learner.latest()[0], g)
     wall_s = time.perf_counter() - run.start
     seed = run.seeds[g]
     run.bar.evaluating(seed, env_steps, c.eval_episodes)
@@ -358,7 +388,7 @@ def _seed_run(run: DQNRun, loop: DQNLoop, g: int, params) -> SeedRun:
 
 def _result(run: DQNRun, loop: DQNLoop, options: EnvOptions, *, wall: float) -> TrainResult:
     c = run.config
-    params = host_copy(loop.state.params)
+    params = run.learner.latest()[0]
     runs = tuple(_seed_run(run, loop, g, params) for g in range(len(run.seeds)))
     env_steps = int(run.rollout.group_steps.sum())
     extra = {
@@ -371,6 +401,7 @@ def _result(run: DQNRun, loop: DQNLoop, options: EnvOptions, *, wall: float) -> 
             for g, seed in enumerate(run.seeds)
         },
         "async_dispatch": bool(jax.config.read("jax_cpu_enable_async_dispatch")),
+        "engine": run.engine,
     }
     return TrainResult(
         algorithm="dqn",

@@ -23,8 +23,6 @@ import jax
 POOL_THREAD_NAME = "tf_XLAEigen"  # what XLA:CPU names its intra-op pool threads (Linux)
 POOL_ENV = "JAXLANDER_XLA_POOL"  # "one" (default) or "all": leave the pool at one thread per core
 POOL_SETTINGS = ("one", "all")
-DEVICES_ENV = "JAXLANDER_DQN_DEVICES"  # "2" (default): a DQN run acts and learns on two devices
-DEVICE_SETTINGS = ("1", "2")
 
 
 def client_exists() -> bool:
@@ -106,21 +104,14 @@ def configure_for_env_loop() -> dict:
     return {"xla_pool": setting, "xla_pool_set_here": applied}
 
 
-def devices_setting() -> int:
-    value = os.environ.get(DEVICES_ENV, "2")
-    if value not in DEVICE_SETTINGS:
-        raise ValueError(f"{DEVICES_ENV} must be one of {DEVICE_SETTINGS}, got {value!r}")
-    return int(value)
-
-
 def acting_and_learning_devices() -> tuple[jax.Device, jax.Device]:
     """(the device acting runs on, the device updates run on). XLA:CPU runs one device's
     computations in order, so an update in flight holds up the next act call on the same
-    device; on a second CPU device it runs beside acting, on the other core. Two devices when
-    the process can still ask for them (before its first JAX computation) and
-    JAXLANDER_DQN_DEVICES is not 1; otherwise the one device does both. The numbers are the
-    same either way, bit for bit (tests/train/test_dqn_devices.py): only the waiting differs."""
-    if devices_setting() > 1 and not client_exists():
-        jax.config.update("jax_num_cpu_devices", devices_setting())
+    device; on a second CPU device it runs beside acting, on the other core. Two devices where
+    the process can still ask for them (before its first JAX computation); otherwise the one
+    device does both. The numbers are the same either way, bit for bit
+    (tests/train/test_dqn_engines.py): only the waiting differs."""
+    if not client_exists():
+        jax.config.update("jax_num_cpu_devices", 2)
     devices = jax.devices("cpu")
     return devices[0], devices[-1]

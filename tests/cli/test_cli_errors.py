@@ -253,10 +253,12 @@ def test_a_good_evaluation_still_runs(files, capsys):
     assert json.loads(capsys.readouterr().out)["episodes"] == 2
 
 
-def test_a_bad_device_setting_is_one_line_exit_2_and_writes_nothing(tmp_path, monkeypatch, capsys):
-    monkeypatch.setenv("JAXLANDER_DQN_DEVICES", "3")
+def test_a_bad_engine_setting_is_one_line_exit_2_and_writes_nothing(tmp_path, monkeypatch, capsys):
+    monkeypatch.setenv("JAXLANDER_DQN_ENGINE", "three-devices")
     out = tmp_path / "run"
     assert main(["train", "dqn", "--seeds", "0", "--out", str(out), "--no-progress"]) == 2
     err = capsys.readouterr().err
-    assert err.count("\n") == 1 and "JAXLANDER_DQN_DEVICES must be one of ('1', '2')" in err
+    allowed = "('process', 'two-devices', 'one-device')"
+    assert err.count("\n") == 1
+    assert f"JAXLANDER_DQN_ENGINE must be one of {allowed}, got 'three-devices'" in err
     assert not out.exists()
