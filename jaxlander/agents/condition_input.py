@@ -75,9 +75,9 @@ def estimator_init(num_envs: int) -> EstimatorState:
     return EstimatorState(
         prev_obs=np.zeros((num_envs, OBS_DIM), np.float32),
         prev_action=np.full(num_envs, -1, np.int64),
-        noop=np.zeros((num_envs, 5)),
-        main=np.zeros((num_envs, 3)),
-        side=np.zeros((num_envs, 3)),
+        noop=np.zeros((num_envs, 5), np.float32),
+        main=np.zeros((num_envs, 3), np.float32),
+        side=np.zeros((num_envs, 3), np.float32),
     )
 
 
@@ -101,13 +101,14 @@ def estimator_observe(state: EstimatorState, obs) -> EstimatorState:
     obs = np.asarray(obs, np.float32)[:, :OBS_DIM]
     prev, action = state.prev_obs, state.prev_action
     free = (action >= 0) & ~(prev[:, _LEGS] > 0).any(axis=1) & ~(obs[:, _LEGS] > 0).any(axis=1)
-    dv = np.clip(obs - prev, -DV_CLIP, DV_CLIP).astype(np.float64) * DV_SCALE
+    dv = np.clip(obs - prev, -DV_CLIP, DV_CLIP) * np.float32(DV_SCALE)
     dvx, dvy = dv[:, _VX], dv[:, _VY]
     # the left engine (action 1) turns the lander one way, the right (3) the other
     turn = np.where(action == 1, dv[:, _OMEGA], -dv[:, _OMEGA])
     noop = free & (action == 0)
     main = free & (action == 2)
     side = free & ((action == 1) | (action == 3))
+    # float32 throughout: a checkpoint keeps the sums as they are (JAX arrays hold no float64)
     add = lambda sums, on, cols: sums + on[:, None] * np.stack(cols, axis=1)  # noqa: E731
     one = np.ones_like(dvx)
     return EstimatorState(
