@@ -126,3 +126,40 @@ def test_the_agent_sees_the_inputs_the_trainer_stored(monkeypatch):
         inputs.append(_next_inputs(tracker, actions, replay.step(actions)))
     replay_env.close()
     np.testing.assert_array_equal(np.stack(seen), np.stack(inputs[: len(seen)]))
+
+
+def test_a_saved_condition_aware_dqn_drives_a_plain_gymnasium_loop(tmp_path):
+    """load_agent gives back the network and its estimator: the same actions, episode after
+    episode, from `reset()` and `act(observation)` alone; the file holds no pickle."""
+    import jax
+
+    from jaxlander.agents.dqn_agent import DQNAgent
+    from jaxlander.agents.qnetwork import QNetwork, init_params
+    from jaxlander.agents.saved import load_agent, read_agent_file, save_agent_object
+    from jaxlander.env.make import make_env
+
+    params = init_params(QNetwork(hidden=(16,)), jax.random.key(1), input_dim("estimated"))
+    agent = DQNAgent(params, (16,), condition_input="estimated")
+    path = save_agent_object(tmp_path / "adaptive.npz", agent)
+    kind, arrays, meta = read_agent_file(path)
+    assert kind == "dqn" and meta["condition_input"] == "estimated"
+    assert arrays["params/Dense_0/kernel"].shape == (19, 16)  # 8 observations + 11 inputs
+    loaded = load_agent(path)
+    assert loaded.condition_input == "estimated"
+
+    def episode(a, seed):
+        env = make_env(failure=0.2, force="medium")
+        obs, _ = env.reset(seed=seed)
+        a.reset()
+        actions, done = [], False
+        while not done:
+            actions.append(int(a.act(obs[None])[0]))
+            obs, _, terminated, truncated, _ = env.step(actions[-1])
+            done = terminated or truncated
+        env.close()
+        return actions
+
+    for seed in (11, 12):
+        assert episode(agent, seed) == episode(loaded, seed)
+    first = episode(loaded, 11)
+    assert episode(loaded, 11) == first  # reset() forgets the last episode's statistics
