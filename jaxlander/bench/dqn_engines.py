@@ -107,12 +107,15 @@ def throughput(steps: int) -> dict[str, dict]:
 
 
 def compare(
-    config, seeds, options: dict, generalist_steps: int, out: Path | None, solve_summary
+    config, seeds, options: dict, generalist_steps: int, out: Path | None, solve_summary, micro
 ) -> int:
     """The engines' seconds and env steps to solve (each engine's rows summarised by
-    `solve_summary`, bench dqn's own), and their throughput against lean's floor."""
+    `solve_summary`, bench dqn's own), and their throughput against lean's floor; first the
+    learner's costs (`micro`, bench dqn's: its gradient step's FLOP rate beside a big matmul's)."""
     floor = lean_floor()
     print(f"lean, one core, {LEAN_ENVS} envs, random actions: {floor:,.0f} env steps/s", flush=True)
+    costs = micro(config)
+    print("the learner's costs: " + ", ".join(f"{k} {v}" for k, v in costs.items()), flush=True)
     rows = solve_rows(config, seeds, options)
     summary = {
         engine: {
@@ -134,7 +137,7 @@ def compare(
         if old["median_seconds_to_solve"] and new["median_seconds_to_solve"]:
             ratio = new["median_seconds_to_solve"] / old["median_seconds_to_solve"]
             print(f"{engine} / {ENGINES[0]}: {ratio:.2f}x the median seconds to solve")
-    report = {"lean_floor_steps_per_s": floor, "rows": rows, "summary": summary}
+    report = {"lean_floor_steps_per_s": floor, "micro": costs, "rows": rows, "summary": summary}
     if generalist_steps:
         rates = throughput(generalist_steps)
         for engine, r in rates.items():

@@ -113,6 +113,8 @@ def micro(config, repeats: int = 200) -> dict:
     figures["grad_step_us"] = round(
         figures[f"update_call_K{config.grad_steps}_us"] / config.grad_steps, 1
     )
+    figures["grad_step_gflop_s"] = round(grad_step_flops(config) / figures["grad_step_us"] / 1e3, 1)
+    figures["matmul_gflop_s"] = round(matmul_gflop_s(), 1)
     params = jax.tree.map(np.array, state[0].params)
     keys = jax.random.split(jax.random.key(1), 1)
     envs = config.envs_per_seed
@@ -122,6 +124,30 @@ def micro(config, repeats: int = 200) -> dict:
         timed(lambda: np.asarray(pop.act(params, obs, keys, eps)[0]), repeats * 5), 1
     )
     return figures
+
+
+def grad_step_flops(config) -> float:
+    """FLOPs of one gradient step, counted as five forward passes of the minibatch: the online
+    network on s (and its backward pass, about twice that), on s' (Double DQN's argmax) and
+    the target network on s'."""
+    widths = (config.obs_dim, *config.hidden, 4)
+    macs = sum(a * b for a, b in zip(widths, widths[1:]))
+    return 5 * 2 * macs * config.batch_size
+
+
+def matmul_gflop_s(n: int = 1024, repeats: int = 20) -> float:
+    """What one jitted float32 matmul of n x n reaches here: the core's practical peak."""
+    import jax
+    import jax.numpy as jnp
+
+    a = jnp.ones((n, n), jnp.float32)
+    f = jax.jit(lambda x: x @ x)
+    f(a).block_until_ready()
+    t = time.perf_counter()
+    for _ in range(repeats):
+        out = f(a)
+    out.block_until_ready()
+    return 2 * n**3 * repeats / (time.perf_counter() - t) / 1e9
 
 
 def solve_fields(result, seed: int) -> dict:
@@ -229,7 +255,9 @@ def main(argv: list[str] | None = None) -> int:
         from jaxlander.bench.dqn_engines import compare
 
         out = Path(args.out) if args.out else None
-        return compare(config, args.seeds, options, args.generalist_steps, out, solve_summary)
+        return compare(
+            config, args.seeds, options, args.generalist_steps, out, solve_summary, micro
+        )
     if args.micro:
         m = micro(config)
         print("micro: " + ", ".join(f"{k} {v}" for k, v in m.items()), flush=True)

@@ -1,5 +1,5 @@
-"""bench dqn --engines: the generalist's settings are sweep robust's train cell, and the child
-processes are told their engine."""
+"""bench dqn --engines: the generalist's settings are sweep robust's train cell, the child
+processes are told their engine, and the learner's FLOPs are counted."""
 
 from jaxlander.bench.dqn_engines import ENGINES, GENERALIST
 
@@ -12,7 +12,17 @@ def test_the_generalist_settings_are_sweep_robusts_train_cell():
     assert not config.stop_on_solve and len(env.mixture.to_list()) == 5
 
 
-def test_the_engines_are_the_two_device_settings():
-    from jaxlander.train.xla_threads import DEVICE_SETTINGS
+def test_the_engines_are_the_engine_settings_the_one_device_engine_first():
+    from jaxlander.train import learner_engines
 
-    assert sorted(ENGINES.values()) == sorted(DEVICE_SETTINGS)
+    assert sorted(ENGINES) == sorted(learner_engines.ENGINES) and ENGINES[0] == "one-device"
+
+
+def test_a_gradient_step_is_counted_as_five_forward_passes():
+    from jaxlander.bench.dqn_solve import grad_step_flops
+    from jaxlander.train.dqn_config import preset
+
+    fast = preset("fast")  # 8 -> 128 -> 128 -> 4, minibatch 128
+    assert grad_step_flops(fast) == 5 * 2 * (8 * 128 + 128 * 128 + 128 * 4) * 128
+    aware = preset("fast", condition_input="estimated")  # 19 inputs
+    assert grad_step_flops(aware) - grad_step_flops(fast) == 5 * 2 * 11 * 128 * 128
