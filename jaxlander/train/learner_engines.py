@@ -15,7 +15,7 @@ LearnerSnapshot) and put it back (a resume).
   run) with synchronous dispatch and one XLA pool thread. Its only work is the updates, so
   while it takes one, this process acts and steps the envs on the other core. It computes what
   LocalLearner computes, the same compiled programs on the same CPU, so the two give the same
-  parameters bit for bit (tests/train/test_dqn_engines.py).
+  parameters bit for bit (tests/train/test_learner_engines.py).
 
 The engine is `JAXLANDER_DQN_ENGINE`: "process" (the default where this process may run on two
 cores or more; one core falls back to "one-device"), "two-devices" or "one-device"."""

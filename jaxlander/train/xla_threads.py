@@ -110,7 +110,7 @@ def acting_and_learning_devices() -> tuple[jax.Device, jax.Device]:
     device; on a second CPU device it runs beside acting, on the other core. Two devices where
     the process can still ask for them (before its first JAX computation); otherwise the one
     device does both. The numbers are the same either way, bit for bit
-    (tests/train/test_dqn_engines.py): only the waiting differs."""
+    (tests/train/test_learner_engines.py): only the waiting differs."""
     if not client_exists():
         jax.config.update("jax_num_cpu_devices", 2)
     devices = jax.devices("cpu")
