@@ -28,12 +28,21 @@ class DQNAgent:
 
     kind = "dqn"
 
-    def __init__(self, params, hidden, info: dict | None = None, condition_input: str = "none"):
+    def __init__(
+        self,
+        params,
+        hidden,
+        info: dict | None = None,
+        condition_input: str = "none",
+        regimes: dict | None = None,
+    ):
+        """`regimes`: an oracle's force regimes, {name: (mean, sd)} in engine-power units (the
+        trainer passes env/forces.py's; a saved oracle keeps them in its header)."""
         self.hidden = check_hidden(hidden)
         self.net = QNetwork(hidden=self.hidden)
         self.params = jax.tree.map(jnp.asarray, params)
         self.info = dict(info or {})
-        self.condition = ConditionTracker(condition_input)
+        self.condition = ConditionTracker(condition_input, regimes)
         self.obs_dim = input_dim(condition_input)
 
     @property
@@ -62,6 +71,9 @@ class DQNAgent:
 
     def meta(self) -> dict:
         extra = {} if self.condition_input == "none" else {"condition_input": self.condition_input}
+        if self.condition_input == "oracle" and self.condition.regimes is not None:
+            regimes = self.condition.regimes.items()
+            extra["force_regimes"] = {k: [list(m), list(s)] for k, (m, s) in regimes}
         return {"hidden": list(self.hidden), **extra, **self.info}
 
 
@@ -71,5 +83,9 @@ def from_saved(arrays: dict, meta: dict) -> DQNAgent:
     params = unflatten_params(
         {k: np.asarray(v) for k, v in arrays.items()}, hidden, input_dim(kind)
     )
-    info = {k: v for k, v in meta.items() if k not in ("hidden", "condition_input")}
-    return DQNAgent(params, hidden, info=info, condition_input=kind)
+    own = ("hidden", "condition_input", "force_regimes")
+    info = {k: v for k, v in meta.items() if k not in own}
+    regimes = meta.get("force_regimes")
+    if regimes is not None:
+        regimes = {str(k): (tuple(m), tuple(s)) for k, (m, s) in regimes.items()}
+    return DQNAgent(params, hidden, info=info, condition_input=kind, regimes=regimes)

@@ -223,8 +223,7 @@ def _train(run: DQNRun, loop: DQNLoop, on_progress) -> DQNLoop:
 def condition_tracker(kind: str, options: EnvOptions) -> ConditionTracker:
     """The run's condition inputs; an oracle trained in one fixed condition is given it (under
     a mixture it reads each episode's from the info)."""
-    regimes = {name: (spec.mean, spec.sd) for name, spec in FORCE_REGIMES.items()}
-    tracker = ConditionTracker(kind, regimes)
+    tracker = ConditionTracker(kind, force_regimes())
     if kind == "oracle" and options.mixture is None:
         force = options.force
         tracker.given(
@@ -234,6 +233,11 @@ def condition_tracker(kind: str, options: EnvOptions) -> ConditionTracker:
             (0.0, 0.0) if force is None else force.sd,
         )
     return tracker
+
+
+def force_regimes() -> dict:
+    """{regime name: (mean, sd)} in engine-power units: what an oracle reads a force's name as."""
+    return {name: (spec.mean, spec.sd) for name, spec in FORCE_REGIMES.items()}
 
 
 def _next_inputs(condition: ConditionTracker, actions, step) -> np.ndarray:
@@ -428,6 +432,7 @@ def _seed_run(run: DQNRun, loop: DQNLoop, g: int, params) -> SeedRun:
         run.config.hidden,
         info={"seed": run.seeds[g], **info},
         condition_input=run.config.condition_input,
+        regimes=force_regimes() if run.config.condition_input == "oracle" else None,
     )
     episodes = _clip_episodes(run.rollout.episodes(g), stop_steps(loop)[g])
     return SeedRun(seed=run.seeds[g], agent=agent, episodes=episodes, evaluations=tuple(records))

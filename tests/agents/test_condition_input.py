@@ -163,3 +163,27 @@ def test_a_saved_condition_aware_dqn_drives_a_plain_gymnasium_loop(tmp_path):
         assert episode(agent, seed) == episode(loaded, seed)
     first = episode(loaded, 11)
     assert episode(loaded, 11) == first  # reset() forgets the last episode's statistics
+
+
+@pytest.mark.slow
+def test_a_trained_oracle_is_evaluated_under_the_mixture_as_trained_and_as_saved(tmp_path):
+    """The agents a train cell evaluates under its mixture (the trainer's, and the saved file's)
+    read each episode's force from the info: they carry the force regimes."""
+    from jaxlander.agents.saved import load_agent, save_agent_object
+    from jaxlander.train.dqn_config import preset
+    from jaxlander.train.dqn_trainer import train_dqn
+    from jaxlander.train.eval_protocol import evaluate, evaluate_population
+
+    mixture = EnvOptions.build(
+        mixture=[{"noise": [0.0, 0.1], "failure": [0.0, 0.3], "force": ["none", "large"]}]
+    )
+    config = preset(
+        "fast", total_steps=1500, learning_starts=500, eval_episodes=0, condition_input="oracle"
+    )
+    agent = train_dqn(config, [0], mixture, progress=False).runs[0].agent
+    loaded = load_agent(save_agent_object(tmp_path / "oracle.npz", agent))
+    assert loaded.condition.regimes == agent.condition.regimes
+    assert loaded.condition.regimes["large"] == ((2.0, 2.0), (5.0, 5.0))
+    by_seed = evaluate_population({0: agent}, episodes=4, num_envs=2, options=mixture)
+    again = evaluate(loaded, episodes=4, num_envs=2, seed=by_seed[0].seed, options=mixture)
+    np.testing.assert_array_equal(by_seed[0].returns, again.returns)
