@@ -55,8 +55,11 @@ def usable_cores() -> int:
 
 def chosen_engine() -> str:
     """The engine this run takes: the setting, except that "process" needs two cores (a sweep
-    worker pinned to one would only add the messages' cost) and falls back to "one-device"."""
+    worker pinned to one would only add the messages' cost) and falls back to "one-device",
+    and on Windows (no pass_fds) to "two-devices"."""
     engine = engine_setting()
+    if engine == "process" and os.name == "nt":  # no file descriptors to hand a subprocess
+        return "two-devices"
     return "one-device" if engine == "process" and usable_cores() < 2 else engine
 
 
