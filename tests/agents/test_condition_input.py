@@ -187,3 +187,24 @@ def test_a_trained_oracle_is_evaluated_under_the_mixture_as_trained_and_as_saved
     by_seed = evaluate_population({0: agent}, episodes=4, num_envs=2, options=mixture)
     again = evaluate(loaded, episodes=4, num_envs=2, seed=by_seed[0].seed, options=mixture)
     np.testing.assert_array_equal(by_seed[0].returns, again.returns)
+
+
+def test_the_robustness_matrix_and_render_drive_a_condition_aware_dqn():
+    """A matrix entry (each seed's agent on its own evaluation seed) and a rendered episode:
+    both reset the agent where episodes start, so the same agent gives the same numbers twice."""
+    import jax
+
+    from jaxlander.agents.dqn_agent import DQNAgent
+    from jaxlander.agents.qnetwork import QNetwork, init_params
+    from jaxlander.analysis.episode_gifs import episode_frames
+    from jaxlander.analysis.robustness_matrix import evaluate_row
+
+    params = init_params(QNetwork(hidden=(8,)), jax.random.key(2), input_dim("estimated"))
+    agents = {0: DQNAgent(params, (8,), condition_input="estimated")}
+    condition = {"failure": 0.2, "force": "medium"}
+    first = evaluate_row(agents, condition, episodes=3, num_envs=3)
+    again = evaluate_row(agents, condition, episodes=3, num_envs=3)
+    assert first["mean"] == again["mean"] and first["episodes"] == 3
+    frames, ret = episode_frames(agents[0], seed=5, episode=0, frame_skip=50, failure=0.2)
+    frames2, ret2 = episode_frames(agents[0], seed=5, episode=0, frame_skip=50, failure=0.2)
+    assert ret == ret2 and len(frames) == len(frames2) >= 2
