@@ -132,10 +132,6 @@ class DQNFilterAgent:
 
     def reset(self, mask=None) -> None:
         self.filter.reset(mask)
-        self.dqn.reset(mask)
-
-    def observe_info(self, info: dict) -> None:
-        self.dqn.observe_info(info)
 
     def filtered_obs(self, obs: np.ndarray) -> np.ndarray:
         obs = np.array(obs, dtype=np.float32)
@@ -219,14 +215,5 @@ def pomdp_authors_policy(agent, env_settings) -> SarsaPOMDPAgent:
 
 
 def filter_policy(agent, env_settings):
-    """Sweep hook: the filtered-belief agent for the condition's noise sd (an oracle DQN is
-    also given the condition: it reads it, as its training read it from the mixture)."""
-    if isinstance(agent, DQNAgent) and agent.condition_input == "oracle":
-        force = env_settings.options().force  # a ForceSpec, or None
-        agent.condition.given(
-            float(env_settings.noise),
-            float(env_settings.failure),
-            (0.0, 0.0) if force is None else force.mean,
-            (0.0, 0.0) if force is None else force.sd,
-        )
+    """Sweep hook: the filtered-belief agent for the condition's noise sd."""
     return filter_agent(agent, float(env_settings.noise))

@@ -71,11 +71,11 @@ def _target_after(spec: LearnerSpec, steps, target_params, params):
     return jax.tree.map(lambda t, p: jnp.where(copy, p, t), target_params, params)
 
 
-def _check_chunk(batch: replay.Batch, valid, obs_dim: int = OBS_DIM) -> None:
+def _check_chunk(batch: replay.Batch, valid) -> None:
     """Shapes and dtypes of an update's chunk; checked while tracing (one seed's shapes under
     vmap), so free per call."""
     n = valid.shape[0]
-    chex.assert_shape([batch.obs, batch.next_obs], (n, obs_dim))
+    chex.assert_shape([batch.obs, batch.next_obs], (n, OBS_DIM))
     chex.assert_shape([batch.action, batch.reward, batch.terminated], (n,))
     chex.assert_type([batch.obs, batch.reward], jnp.float32)
 
@@ -108,12 +108,12 @@ def make_learner(spec: LearnerSpec) -> Learner:
 
     def init(key: jax.Array) -> DQNState:
         key, sub = jax.random.split(key)
-        params = init_params(net, sub, spec.obs_dim)
+        params = init_params(net, sub)
         return DQNState(
             params=params,
             target_params=params,
             opt_state=opt.init(params),
-            replay=replay.init(spec.buffer_size, spec.obs_dim),
+            replay=replay.init(spec.buffer_size),
             key=key,
             grad_steps=jnp.zeros((), jnp.int32),
         )
@@ -144,7 +144,7 @@ def make_learner(spec: LearnerSpec) -> Learner:
         return state._replace(replay=replay.add(state.replay, batch, valid))
 
     def update(state: DQNState, batch: replay.Batch, valid) -> tuple[DQNState, Metrics]:
-        _check_chunk(batch, valid, spec.obs_dim)
+        _check_chunk(batch, valid)
         state = store(state, batch, valid)
         key, sub = jax.random.split(state.key)
         state = state._replace(key=key)

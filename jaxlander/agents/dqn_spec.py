@@ -9,7 +9,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from jaxlander.agents.condition_input import CONDITION_INPUTS, check_condition_input, input_dim
 from jaxlander.arguments import parse_hidden
 
 LOSSES = ("huber", "mse")
@@ -70,26 +69,9 @@ class LearnerSpec:
         default=10.0, metadata={"help": "global-norm gradient clipping; 0: off"}
     )
     buffer_size: int = field(default=100_000, metadata={"help": "replay capacity per seed"})
-    # Left out of a sweep cell's hash at its default, so the cells before it keep theirs.
-    condition_input: str = field(
-        default="none",
-        metadata={
-            "help": "what the network reads beside the 8 observations: 'none', 'oracle' (the "
-            "episode's true condition) or 'estimated' (running statistics of the episode so "
-            "far; agents/condition_input.py)",
-            "choices": CONDITION_INPUTS,
-            "omit_default": True,
-        },
-    )
-
-    @property
-    def obs_dim(self) -> int:
-        """The network's input width."""
-        return input_dim(self.condition_input)
 
     def __post_init__(self):
         object.__setattr__(self, "hidden", check_hidden(self.hidden))
-        check_condition_input(self.condition_input)
         if self.loss not in LOSSES:
             raise ValueError(f"loss must be one of {LOSSES}, got {self.loss!r}")
         for name in ("batch_size", "grad_steps", "buffer_size"):

@@ -34,8 +34,8 @@ class QNetwork(nn.Module):
         return nn.Dense(self.n_actions)(x)
 
 
-def init_params(network: QNetwork, key: jax.Array, obs_dim: int = OBS_DIM):
-    return network.init(key, jnp.zeros((1, obs_dim), jnp.float32))
+def init_params(network: QNetwork, key: jax.Array):
+    return network.init(key, jnp.zeros((1, OBS_DIM), jnp.float32))
 
 
 def flatten_params(params) -> dict[str, np.ndarray]:
@@ -47,11 +47,11 @@ def flatten_params(params) -> dict[str, np.ndarray]:
     return flat
 
 
-def unflatten_params(flat: dict[str, np.ndarray], hidden, obs_dim: int = OBS_DIM) -> dict:
-    """The inverse of flatten_params for a network with these hidden sizes and input width;
-    checks names and shapes."""
+def unflatten_params(flat: dict[str, np.ndarray], hidden) -> dict:
+    """The inverse of flatten_params for a network with these hidden sizes; checks names and
+    shapes."""
     net = QNetwork(hidden=tuple(hidden))
-    template = jax.eval_shape(lambda key: init_params(net, key, obs_dim), jax.random.key(0))
+    template = jax.eval_shape(lambda key: init_params(net, key), jax.random.key(0))
     expected = flatten_params_shapes(template)
     if set(flat) != set(expected):
         raise ValueError(

@@ -130,7 +130,9 @@ def grad_step_flops(config) -> float:
     """FLOPs of one gradient step, counted as five forward passes of the minibatch: the online
     network on s (and its backward pass, about twice that), on s' (Double DQN's argmax) and
     the target network on s'."""
-    widths = (config.obs_dim, *config.hidden, 4)
+    from jaxlander.lander import N_ACTIONS, OBS_DIM
+
+    widths = (OBS_DIM, *config.hidden, N_ACTIONS)
     macs = sum(a * b for a, b in zip(widths, widths[1:]))
     return 5 * 2 * macs * config.batch_size
 

@@ -69,9 +69,8 @@ class VecRollout:
         self.num_envs = n
         self.num_groups = num_groups
         self.group_of_env = np.repeat(np.arange(num_groups), n // num_groups)
-        obs, info = env.reset(seed=list(env_seeds))
+        obs, _ = env.reset(seed=list(env_seeds))
         self.obs = obs
-        self.reset_info = info  # the first episodes' conditions, under a mixture
         self._ret = np.zeros(n)
         self._len = np.zeros(n, dtype=np.int64)
         self._prev_done = np.zeros(n, dtype=bool)

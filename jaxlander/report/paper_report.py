@@ -104,19 +104,16 @@ paper: a
 
 def generalist_lines(robust: Sweep | None) -> list[str]:
     """The section on sweep robust (beyond the paper), when it ran."""
-    from jaxlander.report import adaptive
     from jaxlander.report.generalist import section
 
     body = section(robust.rows, robust.folder) if robust is not None else []
     if not body:
         return []
-    aware = adaptive.section(robust.rows)
     return [
         "## Beyond the paper: one generalist DQN for every condition (sweep robust)",
         "",
         *body,
         "",
-        *(["### The generalist that estimates its condition", "", *aware, ""] if aware else []),
     ]
 
 

@@ -15,7 +15,6 @@ import jax
 import numpy as np
 
 from jaxlander.agents import replay
-from jaxlander.agents.condition_input import ConditionTracker
 from jaxlander.agents.dqn_learner import Metrics, Population
 from jaxlander.env.rollout import VecRollout
 from jaxlander.lander import OBS_DIM
@@ -36,25 +35,24 @@ def seed_slice(tree, g: int):
 class Stager:
     """numpy staging of `train_every` vector steps, handed to the update as (S, M*E, ...)."""
 
-    def __init__(self, steps: int, num_seeds: int, envs: int, obs_dim: int = OBS_DIM):
-        self.steps, self.num_seeds, self.envs, self.obs_dim = steps, num_seeds, envs, obs_dim
+    def __init__(self, steps: int, num_seeds: int, envs: int):
+        self.steps, self.num_seeds, self.envs = steps, num_seeds, envs
         self.filled = 0  # vector steps staged so far
         self._new()
 
     def _new(self):  # fresh arrays each chunk: an update in flight may still read the last ones
         m, n = self.steps, self.num_seeds * self.envs
-        self.obs = np.empty((m, n, self.obs_dim), np.float32)
-        self.next_obs = np.empty((m, n, self.obs_dim), np.float32)
+        self.obs = np.empty((m, n, OBS_DIM), np.float32)
+        self.next_obs = np.empty((m, n, OBS_DIM), np.float32)
         self.action = np.empty((m, n), np.int32)
         self.reward = np.empty((m, n), np.float32)
         self.terminated = np.empty((m, n), bool)
         self.valid = np.empty((m, n), bool)
 
-    def put(self, obs, action, step, next_obs) -> bool:
-        """Stage one vector step (network inputs `obs` and `next_obs`); whether the chunk is
-        full."""
+    def put(self, obs, action, step) -> bool:
+        """Stage one vector step; whether the chunk is full."""
         t = self.filled
-        self.obs[t], self.action[t], self.next_obs[t] = obs, action, next_obs
+        self.obs[t], self.action[t], self.next_obs[t] = obs, action, step.obs
         self.reward[t], self.terminated[t] = step.reward, step.terminated
         self.valid[t] = ~step.reset_step
         self.filled += 1
@@ -94,7 +92,6 @@ class DQNLoop(NamedTuple):
     aside): one tree of arrays, seed-major (S, ...), updated with `_replace`. No field is ever
     None, so it saves and restores as it is."""
 
-    inputs: np.ndarray  # (N, obs_dim) the network inputs of the current step (kept at check points)
     actor: dict  # host copy of the parameters acting uses
     act_keys: jax.Array  # (S,) typed PRNG keys for acting
     actor_metrics: Metrics  # the losses of the update `actor` came from: logged, shown
@@ -108,12 +105,11 @@ class DQNLoop(NamedTuple):
     best_params: dict  # host tree (S, ...): the parameters of each seed's best evaluation
 
 
-def fresh_loop(inputs, params: dict, metrics: Metrics, act_keys, num_seeds: int) -> DQNLoop:
+def fresh_loop(params: dict, metrics: Metrics, act_keys, num_seeds: int) -> DQNLoop:
     """The loop before its first step: the initial parameters (host arrays) act and stand in as
     the best."""
     none = np.full(num_seeds, -1, np.int64)
     return DQNLoop(
-        inputs=inputs,
         actor=params,
         act_keys=act_keys,
         actor_metrics=metrics,
@@ -138,7 +134,6 @@ class DQNRun:
     seeds: tuple[int, ...]
     pop: Population
     learner: object  # train/learner_engines: a LocalLearner or a ProcessLearner
-    condition: ConditionTracker  # what the network reads beside the observations
     env: object  # the vector env
     rollout: VecRollout
     stager: Stager
@@ -180,22 +175,14 @@ LOOP_FORMAT = 3
 def bundle(run: DQNRun, loop: DQNLoop) -> tuple[dict, dict]:
     """(tree, meta entries) a checkpoint saves: the loop as it is, the learner's snapshot, the
     evaluation records and the phase clock."""
-    tree = {
-        "loop": loop,
-        "learner": run.learner.snapshot(),
-        "condition": run.condition.snapshot(run.rollout.num_envs),
-    }
+    tree = {"loop": loop, "learner": run.learner.snapshot()}
     return tree, {"evaluations": run.evaluations, "timer": run.timer.total}
 
 
 def unbundle(run: DQNRun, fresh: DQNLoop) -> DQNLoop:
     """The loop of the newest good checkpoint, `fresh` its template; the learner restored, the
     evaluation records and the clock back in the run, the rollout replayed to where it was."""
-    template = {
-        "loop": fresh,
-        "learner": run.learner.snapshot(),
-        "condition": run.condition.snapshot(run.rollout.num_envs),
-    }
+    template = {"loop": fresh, "learner": run.learner.snapshot()}
     tree, meta = run.checkpoints.restore(lambda meta: template)
     run.evaluations = [list(records) for records in meta["evaluations"]]
     run.timer.total = dict(meta["timer"])
@@ -203,7 +190,6 @@ def unbundle(run: DQNRun, fresh: DQNLoop) -> DQNLoop:
     loop = tree["loop"]
     host = ("actor", "best_params", "actor_metrics")
     loop = loop._replace(**{name: host_copy(getattr(loop, name)) for name in host})
-    run.condition.restore(tree["condition"])
     snapshot = tree["learner"]
     run.learner.restore(LearnerSnapshot(snapshot.state, host_copy(snapshot.metrics)))
     return loop

@@ -25,11 +25,9 @@ import time
 import jax
 import numpy as np
 
-from jaxlander.agents.condition_input import ConditionTracker
 from jaxlander.agents.dqn_agent import DQNAgent
 from jaxlander.agents.dqn_learner import make_population
 from jaxlander.env.backends import BackendName, choose_backend
-from jaxlander.env.forces import FORCE_REGIMES
 from jaxlander.env.make import make_vec_env
 from jaxlander.env.options import EnvOptions
 from jaxlander.env.rollout import Episodes, VecRollout
@@ -38,6 +36,7 @@ from jaxlander.env.seeding import (
     during_training_eval_seed,
     population_env_seeds,
 )
+from jaxlander.lander import OBS_DIM
 from jaxlander.train.dqn_config import (  # noqa: F401 - re-exported: the config beside the loop
     EPSILON_SCHEDULES,
     PRESETS,
@@ -129,21 +128,13 @@ def _start(config: DQNConfig, seeds, options: EnvOptions, *, progress, backend, 
     keys = jax.vmap(lambda s: jax.random.split(jax.random.key(s)))(np.array(seeds))  # (S, 2)
     learner = open_learner(c.learner_spec, keys[:, 0], engine, learning)
     try:
+        params, metrics = learner.latest()
+        loop = fresh_loop(params, metrics, jax.device_put(keys[:, 1], acting), num_seeds)
         env = make_vec_env(num_seeds * envs, options=options, backend=backend)
     except BaseException:
         learner.close()
         raise
     rollout = VecRollout(env, population_env_seeds(seeds, envs), num_groups=num_seeds)
-    condition = condition_tracker(c.condition_input, options)
-    condition.observe_info(rollout.reset_info)
-    params, metrics = learner.latest()
-    loop = fresh_loop(
-        condition.augment(rollout.obs),
-        params,
-        metrics,
-        jax.device_put(keys[:, 1], acting),
-        num_seeds,
-    )
     meta = run_meta(
         loop_format=LOOP_FORMAT,
         config=c.to_dict(),
@@ -156,10 +147,9 @@ def _start(config: DQNConfig, seeds, options: EnvOptions, *, progress, backend, 
         seeds=seeds,
         pop=make_population(c.learner_spec),
         learner=learner,
-        condition=condition,
         env=env,
         rollout=rollout,
-        stager=Stager(c.train_every, num_seeds, envs, c.obs_dim),
+        stager=Stager(c.train_every, num_seeds, envs),
         evaluations=[[] for _ in seeds],
         timer=Timer(),
         bar=Progress(progress, c.total_steps, f"dqn x{num_seeds}", unit="step", mininterval=1.0),
@@ -199,19 +189,17 @@ def _eval_backend(env, options: EnvOptions, config: DQNConfig) -> str:
 
 def _train(run: DQNRun, loop: DQNLoop, on_progress) -> DQNLoop:
     """Act, step and learn until every seed has stopped; the check points in between."""
-    c, rollout, timer, condition = run.config, run.rollout, run.timer, run.condition
-    obs = loop.inputs
+    c, rollout, timer = run.config, run.rollout, run.timer
+    obs = rollout.obs
     while not loop.done.all():
         eps = epsilon(c, rollout.episodes_done, rollout.group_steps)
         loop, actions, step = _act_and_step(run, loop, obs, eps)
-        next_obs = _next_inputs(condition, actions, step)
-        full = run.stager.put(obs, actions, step, next_obs)
-        obs = next_obs
+        full = run.stager.put(obs, actions, step)
+        obs = step.obs
         if not full:
             continue
         loop = _learn(run, loop)
         if loop.chunks % CHECK_EVERY_CHUNKS == 0:
-            loop = loop._replace(inputs=obs)
             loop = _check_seeds(run, loop)
             _show_progress(run, loop, eps, on_progress)
             if run.checkpoints.enabled:
@@ -220,43 +208,11 @@ def _train(run: DQNRun, loop: DQNLoop, on_progress) -> DQNLoop:
     return loop
 
 
-def condition_tracker(kind: str, options: EnvOptions) -> ConditionTracker:
-    """The run's condition inputs; an oracle trained in one fixed condition is given it (under
-    a mixture it reads each episode's from the info)."""
-    tracker = ConditionTracker(kind, force_regimes())
-    if kind == "oracle" and options.mixture is None:
-        force = options.force
-        tracker.given(
-            float(options.noise[0]),
-            float(options.failure),
-            (0.0, 0.0) if force is None else force.mean,
-            (0.0, 0.0) if force is None else force.sd,
-        )
-    return tracker
-
-
-def force_regimes() -> dict:
-    """{regime name: (mean, sd)} in engine-power units: what an oracle reads a force's name as."""
-    return {name: (spec.mean, spec.sd) for name, spec in FORCE_REGIMES.items()}
-
-
-def _next_inputs(condition: ConditionTracker, actions, step) -> np.ndarray:
-    """The network inputs after the env step: the new observations and the condition inputs,
-    the tracker told the actions, the new episodes and the step's info first."""
-    if condition.kind == "none":
-        return step.obs
-    condition.acted(actions)
-    if step.reset_step.any():
-        condition.reset(step.reset_step)
-    condition.observe_info(step.info)
-    return condition.augment(step.obs)
-
-
 def _act_and_step(run: DQNRun, loop: DQNLoop, obs, eps):
     """(loop, actions, the env step): every seed acts epsilon-greedily, the envs step."""
     num_seeds, envs = len(run.seeds), run.config.envs_per_seed
     actions, act_keys = run.pop.act(
-        loop.actor, obs.reshape(num_seeds, envs, run.config.obs_dim), loop.act_keys, eps
+        loop.actor, obs.reshape(num_seeds, envs, OBS_DIM), loop.act_keys, eps
     )
     actions = np.asarray(actions).reshape(-1)
     run.timer.lap("act")
@@ -302,10 +258,8 @@ def _evaluate_seed(run: DQNRun, loop: DQNLoop, g: int, *, env_steps: int, episod
     seed = run.seeds[g]
     run.bar.evaluating(seed, env_steps, c.eval_episodes)
     index = len(records)
-    agent = DQNAgent(params, c.hidden, condition_input=c.condition_input)
-    agent.condition = condition_tracker(c.condition_input, run.eval_options["options"])
     ev = evaluate(
-        agent,
+        DQNAgent(params, c.hidden),
         episodes=c.eval_episodes,
         seed=during_training_eval_seed(index),
         **run.eval_options,
@@ -427,13 +381,7 @@ def _seed_run(run: DQNRun, loop: DQNLoop, g: int, params) -> SeedRun:
         info = {"params_from": "best evaluation during training", "evaluation": records[best]}
     else:
         chosen, info = seed_slice(params, g), {"params_from": "end of training"}
-    agent = DQNAgent(
-        chosen,
-        run.config.hidden,
-        info={"seed": run.seeds[g], **info},
-        condition_input=run.config.condition_input,
-        regimes=force_regimes() if run.config.condition_input == "oracle" else None,
-    )
+    agent = DQNAgent(chosen, run.config.hidden, info={"seed": run.seeds[g], **info})
     episodes = _clip_episodes(run.rollout.episodes(g), stop_steps(loop)[g])
     return SeedRun(seed=run.seeds[g], agent=agent, episodes=episodes, evaluations=tuple(records))
 

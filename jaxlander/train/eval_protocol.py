@@ -60,11 +60,8 @@ def greedy_steps(agent, rollout: VecRollout, quota: np.ndarray):
     the start and wherever a new episode starts."""
     ended = np.zeros(rollout.num_envs, dtype=np.int64)
     reset = getattr(agent, "reset", None)
-    observe_info = getattr(agent, "observe_info", None)  # an agent that reads the condition
     if reset is not None:
         reset(None)
-    if observe_info is not None:
-        observe_info(rollout.reset_info)
     while (ended < quota).any():
         actions = np.asarray(agent.act(rollout.obs.astype(np.float32)))
         step = rollout.step(actions)
@@ -72,8 +69,6 @@ def greedy_steps(agent, rollout: VecRollout, quota: np.ndarray):
         yield actions, step
         if reset is not None and step.reset_step.any():
             reset(step.reset_step)  # new episodes start on the autoreset step
-        if observe_info is not None:
-            observe_info(step.info)
 
 
 def evaluate(

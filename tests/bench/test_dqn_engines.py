@@ -24,5 +24,5 @@ def test_a_gradient_step_is_counted_as_five_forward_passes():
 
     fast = preset("fast")  # 8 -> 128 -> 128 -> 4, minibatch 128
     assert grad_step_flops(fast) == 5 * 2 * (8 * 128 + 128 * 128 + 128 * 4) * 128
-    aware = preset("fast", condition_input="estimated")  # 19 inputs
-    assert grad_step_flops(aware) - grad_step_flops(fast) == 5 * 2 * 11 * 128 * 128
+    wide = preset("fast", hidden=(256, 256))
+    assert grad_step_flops(wide) == 5 * 2 * (8 * 256 + 256 * 256 + 256 * 4) * 128

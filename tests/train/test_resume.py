@@ -147,24 +147,9 @@ def _dqn_outcome(r):
     return params, rets, evals
 
 
-MIXTURE = EnvOptions.build(
-    mixture=[{"noise": [0.0, 0.1], "failure": [0.0, 0.3], "force": ["none", "medium"]}]
-)
-
-
 @pytest.mark.slow
-@pytest.mark.parametrize(
-    "config, env",
-    [
-        (TINY, EnvOptions()),
-        # the estimator's running statistics and the oracle's condition are part of the state
-        (replace(TINY, condition_input="estimated"), MIXTURE),
-        (replace(TINY, condition_input="oracle"), MIXTURE),
-    ],
-    ids=["plain", "estimated-condition", "oracle-condition"],
-)
-def test_dqn_interrupted_and_resumed_equals_uninterrupted(tmp_path, monkeypatch, config, env):
-    want = _dqn_outcome(train_dqn(config, [0, 1], env, progress=False))
+def test_dqn_interrupted_and_resumed_equals_uninterrupted(tmp_path, monkeypatch):
+    want = _dqn_outcome(train_dqn(TINY, [0, 1], EnvOptions(), progress=False))
     checks = {"n": 0}
     real_due = RunDir.due
 
@@ -177,11 +162,11 @@ def test_dqn_interrupted_and_resumed_equals_uninterrupted(tmp_path, monkeypatch,
     monkeypatch.setattr(RunDir, "due", due)
     rd = RunDir(tmp_path, CheckpointEvery.parse("off"), algorithm="dqn")
     with pytest.raises(TrainingInterrupted):
-        train_dqn(config, [0, 1], env, progress=False, run_dir=rd)
+        train_dqn(TINY, [0, 1], EnvOptions(), progress=False, run_dir=rd)
     rd.close()
     monkeypatch.setattr(RunDir, "due", real_due)
     rd = RunDir(tmp_path, CheckpointEvery.parse("off"), algorithm="dqn", resume=True)
-    got = _dqn_outcome(train_dqn(config, [0, 1], env, progress=False, run_dir=rd))
+    got = _dqn_outcome(train_dqn(TINY, [0, 1], EnvOptions(), progress=False, run_dir=rd))
     rd.close()
     chex.assert_trees_all_equal(got[0], want[0])  # every parameter, bit for bit
     chex.assert_trees_all_equal(got[1], want[1])
