@@ -36,7 +36,6 @@ import numpy as np
 from jaxlander.agents.dqn_learner import DQNState, Metrics, make_population
 from jaxlander.agents.dqn_spec import LearnerSpec
 
-SPIN_S = 0.001  # how long a wait for the learner polls before it sleeps in the kernel
 ENGINE_ENV = "JAXLANDER_DQN_ENGINE"
 ENGINES = ("process", "two-devices", "one-device")
 
@@ -98,8 +97,6 @@ def zero_metrics(num_seeds: int) -> Metrics:
 class LocalLearner:
     """The population's state on an XLA device of this process."""
 
-    name = "local"
-
     def __init__(self, spec: LearnerSpec, init_keys, device):
         self.pop, self.device = make_population(spec), device
         self._state = jax.device_put(self.pop.init(init_keys), device)  # updates follow it
@@ -130,8 +127,6 @@ class LearnerProcessError(RuntimeError):
 
 class ProcessLearner:
     """The population's state in a child process; one request at a time, answered in order."""
-
-    name = "process"
 
     def __init__(self, spec: LearnerSpec, init_keys):
         self.server = _server()
@@ -197,8 +192,6 @@ class _Server:
 
     def receive(self):
         try:
-            while not self.conn.poll(SPIN_S):  # a sleeping vCPU wakes slowly: poll, then block
-                self.conn.poll(None)
             kind, value = self.conn.recv()
         except (EOFError, OSError):
             raise self._died() from None
@@ -228,7 +221,7 @@ class _Server:
         self.conn.close()
 
 
-_SERVER: list[_Server] = []  # the live one: spawned and compiled once per process and spec
+_SERVER: list[_Server] = []  # the live one: spawned once per process, it compiles once per spec
 
 
 def _server() -> _Server:
