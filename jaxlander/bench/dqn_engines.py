@@ -1,7 +1,8 @@
 """python -m jaxlander.bench dqn --engines: the DQN engines side by side, in one run.
 
 The engines (train/learner_engines.py) differ in where the learner runs: on the acting XLA
-device, on a second device of the same process, or in a process of its own. The device count is
+device, on a second device of the same process, or in a process of its own (the process engine
+also runs the evaluations during training beside it, in a process of their own). The device count is
 fixed per process, so each (engine, seed) trains in a child process of its own, the engines
 taking turns seed by seed. Printed beside them, measured in the same run: lean's one-core
 random-action env steps/s (the floor an env loop is judged against), and each engine's training
@@ -129,14 +130,16 @@ def compare(
         seconds, steps = s["median_seconds_to_solve"], s["median_env_steps_to_solve"]
         print(
             f"{engine:>11}: solved {s['solved']}/{len(seeds)}, median {seconds} s and {steps} "
-            f"env steps to solve; {s['steps_per_s']:,.0f} env steps/s = "
+            f"env steps to solve (the result in hand at {s['median_seconds_to_result']} s); "
+            f"{s['steps_per_s']:,.0f} env steps/s = "
             f"{s['steps_per_s'] / floor:.0%} of lean's one-core rate"
         )
     for engine in ENGINES[1:]:
         new = summary[engine]
-        if old["median_seconds_to_solve"] and new["median_seconds_to_solve"]:
-            ratio = new["median_seconds_to_solve"] / old["median_seconds_to_solve"]
-            print(f"{engine} / {ENGINES[0]}: {ratio:.2f}x the median seconds to solve")
+        for key, what in (("solve", "to solve"), ("result", "to the solving result")):
+            a, b = old[f"median_seconds_to_{key}"], new[f"median_seconds_to_{key}"]
+            if a and b:
+                print(f"{engine} / {ENGINES[0]}: {b / a:.2f}x the median seconds {what}")
     report = {"lean_floor_steps_per_s": floor, "micro": costs, "rows": rows, "summary": summary}
     if generalist_steps:
         rates = throughput(generalist_steps)

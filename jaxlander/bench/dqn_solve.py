@@ -43,9 +43,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--engines",
         action="store_true",
-        help="the DQN engine (acting and learning on two XLA CPU devices) beside the one-device "
-        "engine it replaced, seed by seed in child processes, with lean's one-core env steps/s "
-        "measured in the same run (bench/dqn_engines.py); writes engines.json with --out",
+        help="the three DQN engines (JAXLANDER_DQN_ENGINE: one-device, the baseline; "
+        "two-devices; process) side by side, seed by seed in child processes, with lean's "
+        "one-core env steps/s measured in the same run (bench/dqn_engines.py); writes "
+        "engines.json with --out",
     )
     p.add_argument(
         "--generalist-steps",
@@ -153,10 +154,12 @@ def matmul_gflop_s(n: int = 1024, repeats: int = 20) -> float:
 
 
 def solve_fields(result, seed: int) -> dict:
-    """When a single-seed stop_on_solve run solved: wall-clock seconds and env steps (or None)."""
+    """When a single-seed stop_on_solve run solved (or None): the run's seconds when it took the
+    parameters that solved, when it had their evaluation's result, and their env steps."""
     solve = result.extra["solve"][str(seed)]
     return {
         "seconds_to_solve": solve["wall_s"] if solve else None,
+        "seconds_to_result": solve.get("result_wall_s") if solve else None,
         "env_steps_to_solve": solve["env_steps"] if solve else None,
     }
 
@@ -200,7 +203,8 @@ def _train_seed(config, seed: int, options: dict, backend: str, quiet: bool = Fa
         "seconds_by_phase": r.extra["seconds_by_phase"],
     }
     when = (
-        f"solved {solve['wall_s']:7.1f} s {solve['env_steps']:7d} steps (eval {solve['mean']:.1f})"
+        f"solved {solve['wall_s']:7.1f} s {solve['env_steps']:7d} steps (eval {solve['mean']:.1f}, "
+        f"its result at {solve['result_wall_s']:.1f} s)"
         if solve
         else f"not solved in {r.env_steps} steps, best eval {row['best_eval']}"
     )
@@ -220,6 +224,9 @@ def solve_summary(rows: list[dict]) -> dict:
         "seeds": len(rows),
         "solved": len(solved),
         "median_seconds_to_solve": median_seconds_to_solve([r["seconds_to_solve"] for r in rows]),
+        "median_seconds_to_result": median_seconds_to_solve(
+            [r.get("seconds_to_result") for r in rows]
+        ),
         "median_env_steps_to_solve": float(np.median([r["env_steps_to_solve"] for r in solved]))
         if solved
         else None,
@@ -232,7 +239,8 @@ def _summary(rows: list[dict]) -> dict:
     solved = summary["solved"]
     print(
         f"solved {solved}/{len(rows)}; median seconds to solve "
-        f"{summary['median_seconds_to_solve']} (None: half or more unsolved), "
+        f"{summary['median_seconds_to_solve']} (None: half or more unsolved; the solving "
+        f"evaluation's result in hand at {summary['median_seconds_to_result']}), "
         f"median env steps {summary['median_env_steps_to_solve']}"
     )
     return summary

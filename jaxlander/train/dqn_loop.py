@@ -140,7 +140,7 @@ class DQNRun:
     evaluations: list[list[dict]]  # per seed, the records of its evaluations during training
     timer: Timer
     bar: Progress
-    eval_options: dict  # the env options of the evaluations (the training backend included)
+    evals: object  # train/training_evals: where the evaluations during training run
     checkpoints: LoopCheckpoints
     start: float  # perf_counter at the start of the run (resumed: less the time before)
     engine: str  # where the learner runs (learner_engines.ENGINES)

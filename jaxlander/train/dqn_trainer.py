@@ -58,12 +58,13 @@ from jaxlander.train.dqn_loop import (
     stop_steps,
     unbundle,
 )
-from jaxlander.train.eval_protocol import DEFAULT_EVAL_ENVS, evaluate
+from jaxlander.train.eval_protocol import DEFAULT_EVAL_ENVS
 from jaxlander.train.learner_engines import chosen_engine, open_learner
 from jaxlander.train.loop_checkpoints import Health, LoopCheckpoints, checked_seeds, run_meta
 from jaxlander.train.progress import Progress, stop_reason
 from jaxlander.train.result import SeedRun, TrainResult
 from jaxlander.train.resume import RunDir
+from jaxlander.train.training_evals import EvalJob, EvalSettings, open_evals
 from jaxlander.train.xla_threads import (
     acting_and_learning_devices,
     client_exists,
@@ -98,11 +99,13 @@ def train_dqn(
         if run.checkpoints.resuming:
             loop = unbundle(run, loop)
         loop = _train(run, loop, on_progress)
+        loop = _settle(run, loop, wait=True)  # the evaluations still running beside training
         run.bar.stopped(run.counted(loop), stop_reason(seeds, stop_steps(loop), config.total_steps))
         loop = _final_checks(run, loop)
         result = _result(run, loop, options, wall=time.perf_counter() - run.start)
     finally:
         run.learner.close()
+        run.evals.close()
         run.env.close()
         run.bar.close()
     return result
@@ -153,7 +156,7 @@ def _start(config: DQNConfig, seeds, options: EnvOptions, *, progress, backend, 
         evaluations=[[] for _ in seeds],
         timer=Timer(),
         bar=Progress(progress, c.total_steps, f"dqn x{num_seeds}", unit="step", mininterval=1.0),
-        eval_options={"options": options, "backend": _eval_backend(env, options, c)},
+        evals=_open_evals(engine, env, options, c),
         checkpoints=LoopCheckpoints(run_dir, meta, rollout, seeds),
         start=start,
         engine=engine,
@@ -171,6 +174,20 @@ def _devices(engine: str):
         configure_for_env_loop()
     device = jax.devices("cpu")[0]
     return device, device
+
+
+def _open_evals(engine: str, env, options: EnvOptions, config: DQNConfig):
+    """The run's evaluations: beside training in a process of their own where the learner has
+    one (the process engine: two cores), else here, on _eval_backend's backend."""
+    beside = engine == "process"
+    backend = getattr(env, "backend_name", "gymnasium") if beside else None
+    settings = EvalSettings(
+        hidden=config.hidden,
+        episodes=config.eval_episodes,
+        options=options,
+        backend=backend or _eval_backend(env, options, config),
+    )
+    return open_evals(settings, beside=beside and config.eval_episodes > 0)
 
 
 def _eval_backend(env, options: EnvOptions, config: DQNConfig) -> str:
@@ -203,6 +220,8 @@ def _train(run: DQNRun, loop: DQNLoop, on_progress) -> DQNLoop:
             loop = _check_seeds(run, loop)
             _show_progress(run, loop, eps, on_progress)
             if run.checkpoints.enabled:
+                if run.checkpoints.save_due():  # a checkpoint holds no evaluation in flight
+                    loop = _settle(run, loop, wait=True)
                 _check_point(run, loop, eps)
             timer.lap("bookkeeping")
     return loop
@@ -231,56 +250,79 @@ def _learn(run: DQNRun, loop: DQNLoop) -> DQNLoop:
         learner.store(batch, valid)
         timer.lap("update")
         return loop
-    if c.overlap:  # act with the previous update's parameters: waits for that update only
-        loop = _act_with_latest(loop, learner)
-        timer.lap("wait")
     learner.update(batch, valid)
     loop = loop._replace(grad_calls=loop.grad_calls + 1)
     timer.lap("update")
-    if not c.overlap:
-        loop = _act_with_latest(loop, learner)
-        timer.lap("wait")
-    return loop
-
-
-def _act_with_latest(loop: DQNLoop, learner) -> DQNLoop:
-    params, metrics = learner.latest()
+    # with overlap, act with the previous update's parameters: this update stays in flight
+    params, metrics = learner.lagged() if c.overlap else learner.latest()
+    timer.lap("wait")
     return loop._replace(actor=params, actor_metrics=metrics)
 
 
-def _evaluate_seed(run: DQNRun, loop: DQNLoop, g: int, *, env_steps: int, episodes: int):
-    """The loop after a greedy evaluation of seed g's current parameters (its record kept in
-    the run; its best and first solve in the loop)."""
-    c, records = run.config, run.evaluations[g]
+def _start_evaluation(
+    run: DQNRun, loop: DQNLoop, g: int, *, env_steps: int, episodes: int, final: bool = False
+) -> DQNLoop:
+    """The loop after asking for a greedy evaluation of seed g's current parameters (it runs at
+    once, or beside training: train/training_evals.py)."""
+    c = run.config
     run.timer.lap("bookkeeping")
-    params = seed_slice(run.learner.latest()[0], g)
-    wall_s = time.perf_counter() - run.start
-    seed = run.seeds[g]
-    run.bar.evaluating(seed, env_steps, c.eval_episodes)
-    index = len(records)
-    ev = evaluate(
-        DQNAgent(params, c.hidden),
-        episodes=c.eval_episodes,
-        seed=during_training_eval_seed(index),
-        **run.eval_options,
+    index = len(run.evaluations[g]) + run.evals.pending(g)
+    run.bar.evaluating(run.seeds[g], env_steps, c.eval_episodes)
+    job = EvalJob(
+        g=g,
+        eval_seed=during_training_eval_seed(index),
+        env_steps=int(env_steps),
+        train_episodes=int(episodes),
+        wall_s=time.perf_counter() - run.start,
+        params=seed_slice(run.learner.latest()[0], g),
+        final=final,
     )
+    run.evals.submit(job)
+    run.timer.lap("eval")
+    return loop._replace(last_eval_step=_set(loop.last_eval_step, g, env_steps))
+
+
+def _settle(run: DQNRun, loop: DQNLoop, *, wait: bool) -> DQNLoop:
+    """The loop after taking in the evaluations finished (all of them, with `wait`)."""
+
+    def wanted(job: EvalJob) -> bool:  # not parameters from after their seed's stop (`loop`
+        return not 0 <= loop.stop_step[job.g] < job.env_steps  # as the results below leave it)
+
+    for job, result in run.evals.finished(wait, wanted):
+        loop = _take_result(run, loop, job, result)
+    run.timer.lap("eval")
+    return loop
+
+
+def _take_result(run: DQNRun, loop: DQNLoop, job: EvalJob, result: dict) -> DQNLoop:
+    """The loop after one evaluation's result: its record kept in the run; the seed's best, its
+    first solve and, with stop_on_solve, its stop at the evaluated parameters' env step. An
+    evaluation of parameters from after the seed's stop (asked for before the loop knew of
+    the solve) is dropped: training had ended there."""
+    c, g, records = run.config, job.g, run.evaluations[job.g]
+    if 0 <= loop.stop_step[g] < job.env_steps:  # not wanted
+        return loop
+    index = len(records)
     record = {
-        **ev.as_dict(),
+        **result,
         "index": index,
-        "env_steps": int(env_steps),
-        "train_episodes": int(episodes),
-        "wall_s": round(wall_s, 3),
+        "env_steps": job.env_steps,
+        "train_episodes": job.train_episodes,
+        "wall_s": round(job.wall_s, 3),
+        "result_wall_s": round(time.perf_counter() - run.start, 3),
     }
     records.append(record)
-    loop = loop._replace(last_eval_step=_set(loop.last_eval_step, g, env_steps))
     if loop.best[g] < 0 or record["mean"] > records[loop.best[g]]["mean"]:
-        best_params = jax.tree.map(lambda all, one: _set(all, g, one), loop.best_params, params)
+        best_params = jax.tree.map(lambda all, one: _set(all, g, one), loop.best_params, job.params)
         loop = loop._replace(best=_set(loop.best, g, index), best_params=best_params)
     solved_now = loop.solved[g] < 0 and record["mean"] >= c.solve_score
     if solved_now:
         loop = loop._replace(solved=_set(loop.solved, g, index))
-    run.bar.evaluated(seed, record, solved=solved_now)
-    run.timer.lap("eval")
+        if c.stop_on_solve and not job.final:
+            loop = loop._replace(
+                done=_set(loop.done, g, True), stop_step=_set(loop.stop_step, g, job.env_steps)
+            )
+    run.bar.evaluated(run.seeds[g], record, solved=solved_now)
     return loop
 
 
@@ -292,23 +334,19 @@ def _set(array: np.ndarray, g: int, value) -> np.ndarray:
 
 
 def _check_seeds(run: DQNRun, loop: DQNLoop) -> DQNLoop:
-    """Evaluate seeds whose rolling mean passed the threshold; mark finished seeds."""
+    """Ask for evaluations of seeds whose rolling mean passed the threshold, take in those
+    finished (a solve stops its seed), and mark the seeds at the end of their budget."""
     c = run.config
     for g in range(len(run.seeds)):
-        if loop.done[g]:
-            continue
         steps = int(run.rollout.group_steps[g])
-        if c.eval_episodes and steps - loop.last_eval_step[g] >= c.eval_gap:
-            ep = run.rollout.episodes(g)
-            if ep.ret.size and np.mean(ep.ret[-c.eval_window :]) >= c.eval_threshold:
-                loop = _evaluate_seed(run, loop, g, env_steps=steps, episodes=ep.ret.size)
-        if c.stop_on_solve and loop.solved[g] >= 0:
-            loop = loop._replace(
-                done=_set(loop.done, g, True), stop_step=_set(loop.stop_step, g, steps)
-            )
-        elif steps >= c.total_steps:
-            loop = loop._replace(done=_set(loop.done, g, True))
-    return loop
+        if loop.done[g] or not c.eval_episodes or steps - loop.last_eval_step[g] < c.eval_gap:
+            continue
+        ep = run.rollout.episodes(g)
+        if ep.ret.size and np.mean(ep.ret[-c.eval_window :]) >= c.eval_threshold:
+            loop = _start_evaluation(run, loop, g, env_steps=steps, episodes=ep.ret.size)
+    loop = _settle(run, loop, wait=False)
+    at_budget = run.rollout.group_steps >= c.total_steps
+    return loop._replace(done=loop.done | at_budget)
 
 
 def _final_checks(run: DQNRun, loop: DQNLoop) -> DQNLoop:
@@ -318,8 +356,10 @@ def _final_checks(run: DQNRun, loop: DQNLoop) -> DQNLoop:
     for g in range(len(run.seeds)):
         if loop.stop_step[g] < 0:
             steps, episodes = run.rollout.group_steps[g], run.rollout.episodes_done[g]
-            loop = _evaluate_seed(run, loop, g, env_steps=int(steps), episodes=int(episodes))
-    return loop
+            loop = _start_evaluation(
+                run, loop, g, env_steps=int(steps), episodes=int(episodes), final=True
+            )
+    return _settle(run, loop, wait=True)
 
 
 def _show_progress(run: DQNRun, loop: DQNLoop, eps, on_progress) -> None:

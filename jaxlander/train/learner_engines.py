@@ -2,9 +2,10 @@
 own on the other core.
 
 The loop (train/dqn_trainer.py) sees one interface, whichever engine runs it:
-`store(batch, valid)` and `update(batch, valid)` send a chunk and return at once; `latest()` gives
-(parameters, the last update's losses) as host arrays after every chunk sent so far, waiting for
-them; `snapshot()` and `restore(snapshot)` take the whole learner out (a checkpoint's
+`store(batch, valid)` and `update(batch, valid)` send a chunk; `latest()` gives (parameters, the
+last update's losses) as host arrays after every chunk sent so far, waiting for them; `lagged()`
+gives them after every update but the last one sent (what acting uses with overlap: the fixed
+one-update delay); `snapshot()` and `restore(snapshot)` take the whole learner out (a checkpoint's
 LearnerSnapshot) and put it back (a resume).
 
 - `LocalLearner`: the state on one device of this process (jitted calls, dispatched
@@ -22,12 +23,7 @@ cores or more; one core falls back to "one-device"), "two-devices" or "one-devic
 
 from __future__ import annotations
 
-import atexit
 import os
-import socket
-import subprocess
-import sys
-from multiprocessing.connection import Connection
 from typing import NamedTuple
 
 import jax
@@ -35,6 +31,7 @@ import numpy as np
 
 from jaxlander.agents.dqn_learner import DQNState, Metrics, make_population
 from jaxlander.agents.dqn_spec import LearnerSpec
+from jaxlander.train.worker_process import WorkerProcess, WorkerProcessError, worker
 
 ENGINE_ENV = "JAXLANDER_DQN_ENGINE"
 ENGINES = ("process", "two-devices", "one-device")
@@ -101,27 +98,35 @@ class LocalLearner:
         self.pop, self.device = make_population(spec), device
         self._state = jax.device_put(self.pop.init(init_keys), device)  # updates follow it
         self._metrics = zero_metrics(len(init_keys))
+        self._lagged = self.latest()
 
     def store(self, batch, valid) -> None:
         self._state = self.pop.store(self._state, batch, valid)
 
     def update(self, batch, valid) -> None:
+        # the state is donated to the update: what lagged() gives is copied out first (this
+        # waits for the update before, as acting would next)
+        self._lagged = self.latest()
         self._state, self._metrics = self.pop.update(self._state, batch, valid)
 
     def latest(self) -> tuple[dict, Metrics]:
         return to_host(self._state.params), to_host(self._metrics)
+
+    def lagged(self) -> tuple[dict, Metrics]:
+        return self._lagged
 
     def snapshot(self) -> LearnerSnapshot:
         return LearnerSnapshot(self._state, to_host(self._metrics))
 
     def restore(self, snapshot: LearnerSnapshot) -> None:
         self._state, self._metrics = from_host(snapshot.state, self.device), snapshot.metrics
+        self._lagged = self.latest()
 
     def close(self) -> None:
         pass
 
 
-class LearnerProcessError(RuntimeError):
+class LearnerProcessError(WorkerProcessError):
     """The learner process failed; the message carries its traceback."""
 
 
@@ -142,7 +147,15 @@ class ProcessLearner:
         self.pending += 1
 
     def latest(self) -> tuple[dict, Metrics]:
-        while self.pending:
+        return self._received(leave=0)
+
+    def lagged(self) -> tuple[dict, Metrics]:
+        """The answer to the update before the last: the last one stays queued in the learner
+        process, which starts it as soon as it is free."""
+        return self._received(leave=1)
+
+    def _received(self, leave: int) -> tuple[dict, Metrics]:
+        while self.pending > leave:
             self._latest = self.server.receive()
             self.pending -= 1
         return self._latest
@@ -166,74 +179,11 @@ class ProcessLearner:
             self.server.close()
 
 
-class _Server:
-    """The learner process (`python -m jaxlander.train.learner_worker FD`, a plain subprocess
-    so that a user's script needs no `if __name__ == "__main__"` guard), answering over a
-    socket pair."""
-
-    def __init__(self):
-        ours, theirs = socket.socketpair()
-        self.process = subprocess.Popen(
-            [sys.executable, "-m", "jaxlander.train.learner_worker", str(theirs.fileno())],
-            pass_fds=(theirs.fileno(),),
-            stdin=subprocess.DEVNULL,
-        )
-        theirs.close()
-        self.conn = Connection(ours.detach())
-
-    def alive(self) -> bool:
-        return self.process.poll() is None
-
-    def send(self, *request) -> None:
-        try:
-            self.conn.send(request)
-        except OSError:
-            raise self._died() from None
-
-    def receive(self):
-        try:
-            kind, value = self.conn.recv()
-        except (EOFError, OSError):
-            raise self._died() from None
-        if kind == "error":
-            self.close()
-            raise LearnerProcessError(f"the DQN learner process failed:\n{value}")
-        return value
-
-    def call(self, *request):
-        self.send(*request)
-        return self.receive()
-
-    def _died(self) -> LearnerProcessError:
-        try:
-            code = self.process.wait(timeout=5)
-        except subprocess.TimeoutExpired:
-            code = None
-        return LearnerProcessError(f"the DQN learner process exited (exit code {code})")
-
-    def close(self) -> None:
-        if self.alive():
-            try:
-                self.conn.send(("close",))
-                self.process.wait(timeout=5)
-            except (OSError, subprocess.TimeoutExpired):
-                self.process.kill()
-        self.conn.close()
+LEARNER_MODULE = "jaxlander.train.learner_worker"
 
 
-_SERVER: list[_Server] = []  # the live one: spawned once per process, it compiles once per spec
-
-
-def _server() -> _Server:
-    if not _SERVER or not _SERVER[0].alive():
-        _SERVER[:] = [_Server()]
-    return _SERVER[0]
-
-
-@atexit.register
-def close_server() -> None:
-    while _SERVER:
-        _SERVER.pop().close()
+def _server() -> WorkerProcess:
+    return worker(LEARNER_MODULE, "the DQN learner process", LearnerProcessError)
 
 
 def open_learner(spec: LearnerSpec, init_keys, engine: str, learning_device=None):

@@ -111,10 +111,14 @@ class LoopCheckpoints:
         if not final:
             self._save_if_due(bundle, wall)
 
+    def save_due(self) -> bool:
+        """Whether the next check point saves a checkpoint (one is due, or Ctrl-C was pressed)."""
+        return self.run_dir.due(int(self.rollout.episodes_done.sum()))
+
     def _save_if_due(self, bundle: Callable[[], tuple[dict, dict]], wall: float) -> None:
         """A checkpoint of `bundle()` when due (or on Ctrl-C, then TrainingInterrupted)."""
         run_dir, total = self.run_dir, int(self.rollout.episodes_done.sum())
-        if not run_dir.due(total):
+        if not self.save_due():
             return
         tree, entries = bundle()
         vec_steps = int(self.actions.t)

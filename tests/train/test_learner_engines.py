@@ -16,17 +16,23 @@ import jax, numpy as np
 from jaxlander.env.options import EnvOptions
 from jaxlander.train.dqn_trainer import train_dqn
 from jaxlander.train.dqn_config import preset
-config = preset("fast", total_steps=3000, learning_starts=500, eval_threshold=-1e9,
-                eval_gap=1000, eval_episodes=2)
-result = train_dqn(config, [0, 1], EnvOptions(), progress=False)
-digest = hashlib.sha256()
-for run in result.runs:
-    for leaf in jax.tree.leaves(run.agent.arrays()):
-        digest.update(np.asarray(leaf).tobytes())
-    digest.update(run.episodes.ret.tobytes())
+digest, out = hashlib.sha256(), {}
+# evaluations every 1000 env steps to the end; then a first evaluation that solves and stops
+for name, solve in (("to the end", 1e9), ("stop on a solve", -1e9)):
+    config = preset("fast", total_steps=3000, learning_starts=500, eval_threshold=-1e9,
+                    eval_gap=1000, eval_episodes=2, solve_score=solve)
+    result = train_dqn(config, [0, 1], EnvOptions(), progress=False)
+    for run in result.runs:
+        for leaf in jax.tree.leaves(run.agent.arrays()):
+            digest.update(np.asarray(leaf).tobytes())
+        digest.update(run.episodes.ret.tobytes())
+    out[name] = {
+        "evaluations": [[{k: v for k, v in e.items() if not k.endswith("_s")}
+                         for e in r.evaluations] for r in result.runs],
+        "solve": {k: v and v["env_steps"] for k, v in result.extra["solve"].items()},
+    }
 print(json.dumps({"digest": digest.hexdigest(), "devices": len(jax.devices("cpu")),
-                  "engine": result.extra["engine"],
-                  "evaluations": [len(r.evaluations) for r in result.runs]}))
+                  "engine": result.extra["engine"], **out}))
 """
 
 
@@ -44,8 +50,11 @@ def test_the_three_engines_give_the_same_numbers():
     assert (one["devices"], two["devices"]) == (1, 2)
     assert process["engine"] == "process" or os.cpu_count() < 2
     assert one["digest"] == two["digest"] == process["digest"]
-    assert one["evaluations"] == two["evaluations"] == process["evaluations"]
-    assert min(two["evaluations"]) >= 2  # evaluations during training ran, on all three
+    for name in ("to the end", "stop on a solve"):  # the process engine evaluates beside
+        assert one[name] == two[name] == process[name]
+    assert min(len(e) for e in one["to the end"]["evaluations"]) >= 3  # 2 during, 1 final
+    assert [len(e) for e in one["stop on a solve"]["evaluations"]] == [1, 1]
+    assert set(one["stop on a solve"]["solve"].values()) != {None}
 
 
 def test_the_engine_setting_refuses_a_bad_value(monkeypatch):
