@@ -15,6 +15,7 @@ from typing import Callable, NamedTuple
 import chex
 import jax
 import jax.numpy as jnp
+import numpy as np
 import optax
 
 from jaxlander.agents import replay
@@ -55,11 +56,17 @@ def make_optimizer(spec: LearnerSpec) -> optax.GradientTransformation:
     )
 
 
+def exploration(key, shape, epsilon):
+    """(explore, random action), each `shape`: where to act at random (probability epsilon),
+    and with which action."""
+    k_explore, k_action = jax.random.split(key)
+    explore = jax.random.uniform(k_explore, shape) < epsilon
+    return explore, jax.random.randint(k_action, shape, 0, N_ACTIONS)
+
+
 def epsilon_greedy(q, key, epsilon):
     """(E,) int32 actions from Q-values q (E, actions): random with probability epsilon."""
-    k_explore, k_action = jax.random.split(key)
-    explore = jax.random.uniform(k_explore, q.shape[:-1]) < epsilon
-    random_action = jax.random.randint(k_action, q.shape[:-1], 0, N_ACTIONS)
+    explore, random_action = exploration(key, q.shape[:-1], epsilon)
     return jnp.where(explore, random_action, jnp.argmax(q, axis=-1)).astype(jnp.int32)
 
 
@@ -124,8 +131,8 @@ def make_learner(spec: LearnerSpec) -> Learner:
     td_target = functools.partial(_td_target, net, spec)
     loss_fn = functools.partial(_td_loss, net, spec)
 
-    def sgd_step(state: DQNState, key, buffer: replay.ReplayState) -> tuple[DQNState, Metrics]:
-        batch = replay.sample(buffer, key, spec.batch_size)
+    def sgd_step(state: DQNState, idx, buffer: replay.ReplayState) -> tuple[DQNState, Metrics]:
+        batch = replay.rows(buffer, idx)  # (B,) rows drawn by replay.sample_indices
         (loss, q_mean), grads = jax.value_and_grad(loss_fn, has_aux=True)(
             state.params, state.target_params, batch
         )
@@ -138,7 +145,8 @@ def make_learner(spec: LearnerSpec) -> Learner:
         ), Metrics(loss, q_mean)
 
     def grad_step(state: DQNState, key) -> tuple[DQNState, Metrics]:
-        return sgd_step(state, key, state.replay)
+        idx = replay.sample_indices(state.replay, key, spec.batch_size)
+        return sgd_step(state, idx, state.replay)
 
     def store(state: DQNState, batch: replay.Batch, valid) -> DQNState:
         return state._replace(replay=replay.add(state.replay, batch, valid))
@@ -149,10 +157,11 @@ def make_learner(spec: LearnerSpec) -> Learner:
         key, sub = jax.random.split(state.key)
         state = state._replace(key=key)
         buffer = state.replay  # read-only inside the scan: kept out of the loop carry
+        keys = jax.random.split(sub, spec.grad_steps)
+        # every step's minibatch rows drawn before the loop (replay.rows says why)
+        idx = jax.vmap(lambda k: replay.sample_indices(buffer, k, spec.batch_size))(keys)
         carry, metrics = jax.lax.scan(
-            lambda c, k: sgd_step(c, k, buffer),
-            state._replace(replay=None),
-            jax.random.split(sub, spec.grad_steps),
+            lambda c, i: sgd_step(c, i, buffer), state._replace(replay=None), idx
         )
         return carry._replace(replay=buffer), Metrics(*(m.mean() for m in metrics))
 
@@ -165,7 +174,7 @@ class Population(NamedTuple):
     """A learner vmapped over S seeds (leading axis) and jitted."""
 
     init: Callable  # keys (S,) -> DQNState
-    act: Callable  # (params, obs (S, E, 8), keys (S,), eps (S,)) -> (actions (S, E), keys (S,))
+    act: Callable  # (params, obs (S, E, 8), keys (S,), eps (S,)) -> (actions (S, E) numpy, keys)
     update: Callable  # (state, Batch (S, n, ...), valid (S, n)) -> (state, Metrics); donates state
     store: Callable  # (state, Batch, valid) -> state; donates state
 
@@ -174,14 +183,29 @@ class Population(NamedTuple):
 def make_population(spec: LearnerSpec) -> Population:
     """Cached per spec, so repeated runs with one spec compile once per shape."""
     learner = make_learner(spec)
+    net = QNetwork(hidden=spec.hidden)
 
-    def act_with_key(params, obs, key, eps):
+    def draws(key, eps, envs: int):  # the keys learner.act would be given, and their draws
         key, sub = jax.random.split(key)
-        return learner.act(params, obs, sub, eps), key
+        return (*exploration(sub, (envs,), eps), key)
+
+    def greedy(params, obs):
+        return jnp.argmax(net.apply(params, obs), axis=-1).astype(jnp.int32)
+
+    draws_jit = jax.jit(jax.vmap(draws, in_axes=(0, 0, None)), static_argnums=2)
+    greedy_jit = jax.jit(jax.vmap(greedy))
+
+    def act(params, obs, keys, eps):
+        """learner.act's epsilon-greedy actions, bit for bit, as two jitted calls joined in
+        numpy: XLA:CPU ran the one program they make in twice their time (the draws' threefry
+        loops beside the network)."""
+        explore, random_action, keys = draws_jit(keys, eps, obs.shape[1])
+        greedy_action = np.asarray(greedy_jit(params, obs))
+        return np.where(np.asarray(explore), np.asarray(random_action), greedy_action), keys
 
     return Population(
         init=jax.jit(jax.vmap(learner.init)),
-        act=jax.jit(jax.vmap(act_with_key)),
+        act=act,
         update=jax.jit(jax.vmap(learner.update), donate_argnums=0),
         store=jax.jit(jax.vmap(learner.store), donate_argnums=0),
     )

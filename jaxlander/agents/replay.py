@@ -82,5 +82,18 @@ def _scatter_rows(buf: jax.Array, pos: jax.Array, x: jax.Array) -> jax.Array:
 
 def sample(state: ReplayState, key: jax.Array, batch_size: int) -> Batch:
     """`batch_size` rows drawn uniformly with replacement from the filled part."""
-    idx = jax.random.randint(key, (batch_size,), 0, jnp.maximum(state.size, 1))
+    return rows(state, sample_indices(state, key, batch_size))
+
+
+def sample_indices(state: ReplayState, key: jax.Array, batch_size: int) -> jax.Array:
+    """(batch_size,) int32: the rows `sample` draws with `key`."""
+    return jax.random.randint(key, (batch_size,), 0, jnp.maximum(state.size, 1))
+
+
+def rows(state: ReplayState, idx: jax.Array) -> Batch:
+    """The transitions at rows `idx`.
+
+    A learner drawing K minibatches in one call draws all K index sets first and gathers
+    inside its loop: XLA:CPU otherwise fuses randint's arithmetic into the gather, and that
+    fused gather took ~80 us against ~10 us for the two apart (the same rows either way)."""
     return jax.tree.map(lambda buf: buf[idx], state.data)
