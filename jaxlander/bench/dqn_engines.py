@@ -16,6 +16,7 @@ import json
 import os
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -37,6 +38,33 @@ def lean_floor(seconds: float = LEAN_SECONDS) -> float:
         return time_steps(env, LEAN_ENVS, seconds, actions)[0]
     finally:
         env.close()
+
+
+LEAN_AT = """
+import time
+from jaxlander.bench.dqn_engines import lean_floor
+lean_floor(0.2)  # imports, compiles and warms up first
+time.sleep(max(0.0, {start} - time.time()))
+print(lean_floor({seconds}))
+"""
+
+
+def two_process_scaling(seconds: float = LEAN_SECONDS) -> float:
+    """lean_floor in one process, then in two at once (their timed loops started together):
+    the two's summed env steps/s over the one's. What overlapping two processes can gain on
+    this machine at most: 2.0 on two whole cores, less where the two CPUs share one (or are
+    slowed by each other)."""
+
+    def rates(processes: int) -> list[float]:
+        code = LEAN_AT.format(start=time.time() + 4.0, seconds=seconds)
+        runs = [
+            subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
+            for _ in range(processes)
+        ]
+        return [float(run.communicate()[0].strip().splitlines()[-1]) for run in runs]
+
+    one = rates(1)[0]
+    return sum(rates(2)) / one
 
 
 def _child(engine: str, code: str) -> dict:
@@ -115,6 +143,12 @@ def compare(
     learner's costs (`micro`, bench dqn's: its gradient step's FLOP rate beside a big matmul's)."""
     floor = lean_floor()
     print(f"lean, one core, {LEAN_ENVS} envs, random actions: {floor:,.0f} env steps/s", flush=True)
+    scaling = two_process_scaling()
+    print(
+        f"two such processes at once: {scaling:.2f}x one (the most that overlapping two "
+        "processes can gain here)",
+        flush=True,
+    )
     costs = micro(config)
     print("the learner's costs: " + ", ".join(f"{k} {v}" for k, v in costs.items()), flush=True)
     rows = solve_rows(config, seeds, options)
@@ -130,7 +164,8 @@ def compare(
         seconds, steps = s["median_seconds_to_solve"], s["median_env_steps_to_solve"]
         print(
             f"{engine:>11}: solved {s['solved']}/{len(seeds)}, median {seconds} s and {steps} "
-            f"env steps to solve (the result in hand at {s['median_seconds_to_result']} s); "
+            f"env steps to solve (the result in hand at {s['median_seconds_to_result']} s; "
+            f"{s['median_gradient_gflop']} gradient GFLOP); "
             f"{s['steps_per_s']:,.0f} env steps/s = "
             f"{s['steps_per_s'] / floor:.0%} of lean's one-core rate"
         )
@@ -140,7 +175,13 @@ def compare(
             a, b = old[f"median_seconds_to_{key}"], new[f"median_seconds_to_{key}"]
             if a and b:
                 print(f"{engine} / {ENGINES[0]}: {b / a:.2f}x the median seconds {what}")
-    report = {"lean_floor_steps_per_s": floor, "micro": costs, "rows": rows, "summary": summary}
+    report = {
+        "lean_floor_steps_per_s": floor,
+        "two_process_scaling": scaling,
+        "micro": costs,
+        "rows": rows,
+        "summary": summary,
+    }
     if generalist_steps:
         rates = throughput(generalist_steps)
         for engine, r in rates.items():

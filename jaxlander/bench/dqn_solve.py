@@ -198,6 +198,7 @@ def _train_seed(config, seed: int, options: dict, backend: str, quiet: bool = Fa
         "wall_s": round(r.wall_time_s, 2),
         "env_steps": r.env_steps,
         "steps_per_s": r.extra["steps_per_s"],
+        "gradient_gflop": round(r.extra["gradient_steps_per_seed"] * grad_step_flops(config) / 1e9),
         "evaluations": len(evals),
         "best_eval": max((e["mean"] for e in evals), default=None),
         "seconds_by_phase": r.extra["seconds_by_phase"],
@@ -228,6 +229,10 @@ def solve_summary(rows: list[dict]) -> dict:
             [r.get("seconds_to_result") for r in rows]
         ),
         "median_env_steps_to_solve": float(np.median([r["env_steps_to_solve"] for r in solved]))
+        if solved
+        else None,
+        # the learner's work to its stop: what a faster solve must cut once the cores overlap
+        "median_gradient_gflop": float(np.median([r["gradient_gflop"] for r in solved]))
         if solved
         else None,
     }

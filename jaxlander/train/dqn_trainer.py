@@ -5,13 +5,17 @@ are staged in numpy (autoreset steps masked out). Every `train_every` vector ste
 call appends the chunk to each seed's replay buffer and takes `grad_steps` gradient steps.
 With `overlap`, acting uses the parameters of the previous update call, so the update runs
 (asynchronously, on the other core) while Python steps the envs. Greedy 100-episode
-evaluations run when a seed's recent training mean passes `eval_threshold`; their time
-counts in the wall-clock. The progress bar (train/progress.py) shows each evaluation as it
-happens and ends where training stopped, saying why.
+evaluations are asked for when a seed's recent training mean passes `eval_threshold`; with
+the process engine they run beside training in a process of their own
+(train/training_evals.py), elsewhere at once, and either way a solve stops its seed at the
+evaluated parameters' env step, with the same records. Their time counts in the wall-clock.
+The progress bar (train/progress.py) shows each evaluation as its result comes and ends where
+training stopped, saying why.
 
 The loop carries one named tree, DQNLoop (train/dqn_loop.py), and reads as its phases: act
 and step the envs (`_act_and_step`), learn from a full chunk (`_learn`), and every
-CHECK_EVERY_CHUNKS chunks evaluate and stop seeds (`_check_seeds`), report progress
+CHECK_EVERY_CHUNKS chunks ask for evaluations, take in their results and stop seeds
+(`_check_seeds`, `_settle`), report progress
 (`_show_progress`) and checkpoint (`_check_point`, through the trainers' one path in
 train/loop_checkpoints.py, which saves what dqn_loop.bundle gives and resumes through
 dqn_loop.unbundle).

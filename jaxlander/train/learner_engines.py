@@ -14,7 +14,9 @@ LearnerSnapshot) and put it back (a resume).
   one XLA thread pool and the GIL.
 - `ProcessLearner`: the state in a child process (train/learner_worker.py, kept for the next
   run) with synchronous dispatch and one XLA pool thread. Its only work is the updates, so
-  while it takes one, this process acts and steps the envs on the other core. It computes what
+  while it takes one, this process acts and steps the envs on the other core; the next chunk
+  is sent before the answer to the last is read, so it never waits on a round trip. (The
+  evaluations during training then run beside both, train/training_evals.py.) It computes what
   LocalLearner computes, the same compiled programs on the same CPU, so the two give the same
   parameters bit for bit (tests/train/test_learner_engines.py).
 
