@@ -67,6 +67,22 @@ def two_process_scaling(seconds: float = LEAN_SECONDS) -> float:
     return sum(rates(2)) / one
 
 
+def timed_beside_lean(fn, seconds: float = 3.0, lead: float = 6.0) -> float:
+    """us per fn() call while lean steps random actions in a process of its own (its loop
+    started `lead` seconds from now, after its imports): what one core's work costs while the
+    other core works too."""
+    code = LEAN_AT.format(start=time.time() + lead, seconds=seconds + 1.5)
+    child = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
+    time.sleep(lead + 0.5)
+    calls, start = 0, time.perf_counter()
+    while time.perf_counter() - start < seconds:
+        fn()
+        calls += 1
+    elapsed = time.perf_counter() - start
+    child.communicate()
+    return elapsed / calls * 1e6
+
+
 def _child(engine: str, code: str) -> dict:
     env = {**os.environ, "JAXLANDER_DQN_ENGINE": engine}
     out = subprocess.run(

@@ -78,11 +78,13 @@ def parse_overrides(items, base) -> dict:
 
 
 def micro(config, repeats: int = 200) -> dict:
-    """us per act call (the seed's envs), per update call with 1 and K gradient steps."""
+    """us per act call (the seed's envs), per update call with 1 and K gradient steps (the K
+    steps' call also while lean steps envs on the other core)."""
     import jax
 
     from jaxlander.agents import replay
     from jaxlander.agents.dqn_learner import make_population
+    from jaxlander.bench.dqn_engines import timed_beside_lean
 
     def timed(fn, n):
         fn()
@@ -111,6 +113,10 @@ def micro(config, repeats: int = 200) -> dict:
             return state[0].grad_steps
 
         figures[f"update_call_K{k}_us"] = round(timed(update, repeats), 1)
+    # `update` is the last k's, K's: the call the learner makes, while the other core works
+    figures[f"update_call_K{k}_beside_lean_us"] = round(
+        timed_beside_lean(lambda: jax.block_until_ready(update())), 1
+    )
     figures["grad_step_us"] = round(
         figures[f"update_call_K{config.grad_steps}_us"] / config.grad_steps, 1
     )
@@ -125,6 +131,16 @@ def micro(config, repeats: int = 200) -> dict:
         timed(lambda: np.asarray(pop.act(params, obs, keys, eps)[0]), repeats * 5), 1
     )
     return figures
+
+
+def gradient_gflop_to_solve(config, env_steps: int) -> int:
+    """The gradient GFLOP of the updates up to the parameters that solved at `env_steps` (one
+    update of grad_steps steps per train_every vector steps, once learning has started): the
+    algorithm's work per solve, whichever engine ran it (an engine that learns of the solve
+    later trains on past it, but those steps are not the solve's)."""
+    per_update = config.train_every * config.envs_per_seed
+    updates = max(0, env_steps - config.learning_starts) // per_update
+    return round(updates * config.grad_steps * grad_step_flops(config) / 1e9)
 
 
 def grad_step_flops(config) -> float:
@@ -198,7 +214,7 @@ def _train_seed(config, seed: int, options: dict, backend: str, quiet: bool = Fa
         "wall_s": round(r.wall_time_s, 2),
         "env_steps": r.env_steps,
         "steps_per_s": r.extra["steps_per_s"],
-        "gradient_gflop": round(r.extra["gradient_steps_per_seed"] * grad_step_flops(config) / 1e9),
+        "gradient_gflop": gradient_gflop_to_solve(config, solve["env_steps"]) if solve else None,
         "evaluations": len(evals),
         "best_eval": max((e["mean"] for e in evals), default=None),
         "seconds_by_phase": r.extra["seconds_by_phase"],

@@ -289,13 +289,18 @@ def _start_evaluation(
 def _settle(run: DQNRun, loop: DQNLoop, *, wait: bool) -> DQNLoop:
     """The loop after taking in the evaluations finished (all of them, with `wait`)."""
 
-    def wanted(job: EvalJob) -> bool:  # not parameters from after their seed's stop (`loop`
-        return not 0 <= loop.stop_step[job.g] < job.env_steps  # as the results below leave it)
+    def wanted(job: EvalJob) -> bool:  # `loop` as the results taken so far leave it
+        return not _after_stop(loop, job)
 
     for job, result in run.evals.finished(wait, wanted):
         loop = _take_result(run, loop, job, result)
     run.timer.lap("eval")
     return loop
+
+
+def _after_stop(loop: DQNLoop, job: EvalJob) -> bool:
+    """Whether the job's parameters come from after its seed stopped on a solve."""
+    return 0 <= loop.stop_step[job.g] < job.env_steps
 
 
 def _take_result(run: DQNRun, loop: DQNLoop, job: EvalJob, result: dict) -> DQNLoop:
@@ -304,7 +309,7 @@ def _take_result(run: DQNRun, loop: DQNLoop, job: EvalJob, result: dict) -> DQNL
     evaluation of parameters from after the seed's stop (asked for before the loop knew of
     the solve) is dropped: training had ended there."""
     c, g, records = run.config, job.g, run.evaluations[job.g]
-    if 0 <= loop.stop_step[g] < job.env_steps:  # not wanted
+    if _after_stop(loop, job):
         return loop
     index = len(records)
     record = {

@@ -105,8 +105,19 @@ def test_the_learner_process_matches_the_local_learner_and_restores_its_snapshot
             learner.store(*_chunk(16))
             learner.update(*_chunk(16))
             learner.update(*_chunk(16))
+        lagged_local, lagged_remote = local.lagged(), remote.lagged()  # after the first update
+        assert remote.pending == 1  # the second one still in flight
         (p_local, m_local), (p_remote, m_remote) = local.latest(), remote.latest()
         assert remote.pending == 0
+        for a, b in zip(jax.tree.leaves(lagged_local), jax.tree.leaves(lagged_remote)):
+            np.testing.assert_array_equal(a, b)
+        once = LocalLearner(spec, keys, jax.devices("cpu")[0])  # the first update alone
+        once.store(*_chunk(16))
+        once.update(*_chunk(16))
+        for a, b in zip(jax.tree.leaves(once.latest()), jax.tree.leaves(lagged_local)):
+            np.testing.assert_array_equal(a, b)
+        first, second = lagged_local[0]["params"], p_local["params"]
+        assert not np.array_equal(first["Dense_0"]["kernel"], second["Dense_0"]["kernel"])
         for a, b in zip(jax.tree.leaves((p_local, m_local)), jax.tree.leaves((p_remote, m_remote))):
             np.testing.assert_array_equal(a, b)
         snapshot = remote.snapshot()  # back in: the next update continues from it, on both

@@ -82,3 +82,57 @@ def test_a_failure_in_the_evaluation_process_is_raised_here():
     assert "no-such-backend" in str(err.value)
     beside.jobs.clear()
     beside.close()
+
+
+def _loop_and_run(stop_on_solve: bool = True):
+    from types import SimpleNamespace
+
+    from jaxlander.train.dqn_config import preset
+    from jaxlander.train.dqn_loop import fresh_loop
+    from jaxlander.train.learner_engines import zero_metrics
+    from jaxlander.train.progress import Progress
+
+    params = jax.tree.map(lambda x: np.stack([x, x]), _params(0))  # two seeds
+    loop = fresh_loop(params, zero_metrics(2), None, 2)
+    run = SimpleNamespace(
+        config=preset("fast", stop_on_solve=stop_on_solve),
+        evaluations=[[], []],
+        bar=Progress(False, 10, "test", unit="step"),
+        seeds=(0, 1),
+        start=time.perf_counter(),
+    )
+    return run, loop
+
+
+def _record(mean: float) -> dict:
+    return {"mean": mean, "ci_low": mean, "ci_high": mean, "episodes": 3}
+
+
+def test_a_late_solve_stops_its_seed_at_the_evaluated_step_and_drops_what_came_after():
+    from jaxlander.train.dqn_trainer import _take_result
+
+    run, loop = _loop_and_run()
+    loop = _take_result(run, loop, _job(1, 1000, 100), _record(150.0))
+    loop = _take_result(run, loop, _job(1, 1001, 200), _record(230.0))  # solves
+    assert loop.done.tolist() == [False, True] and loop.stop_step.tolist() == [-1, 200]
+    assert (loop.solved[1], loop.best[1]) == (1, 1)
+    # asked for at 300 env steps, before the loop knew of the solve: training had ended at 200
+    loop = _take_result(run, loop, _job(1, 1002, 300), _record(260.0))
+    assert [r["env_steps"] for r in run.evaluations[1]] == [100, 200]
+    assert (loop.best[1], loop.stop_step[1]) == (1, 200)
+    np.testing.assert_array_equal(  # the best parameters are the solving job's
+        loop.best_params["params"]["Dense_0"]["kernel"][1],
+        _job(1, 1001, 200).params["params"]["Dense_0"]["kernel"],
+    )
+    assert run.evaluations[0] == [] and not loop.done[0]
+
+
+def test_a_final_evaluation_that_scores_200_marks_the_solve_but_no_stop():
+    from jaxlander.train.dqn_trainer import _take_result
+
+    run, loop = _loop_and_run()
+    loop = _take_result(run, loop, _job(0, 1000, 500, final=True), _record(210.0))
+    assert loop.solved[0] == 0 and loop.stop_step[0] == -1
+    run, loop = _loop_and_run(stop_on_solve=False)
+    loop = _take_result(run, loop, _job(0, 1000, 500), _record(210.0))
+    assert loop.solved[0] == 0 and loop.stop_step[0] == -1 and not loop.done[0]
