@@ -197,8 +197,7 @@ def make_population(spec: LearnerSpec) -> Population:
 
     def act(params, obs, keys, eps):
         """learner.act's epsilon-greedy actions, bit for bit, as two jitted calls joined in
-        numpy: XLA:CPU ran the one program they make in twice their time (the draws' threefry
-        loops beside the network)."""
+        numpy: XLA:CPU ran the one program they make in about twice their time."""
         explore, random_action, keys = draws_jit(keys, eps, obs.shape[1])
         greedy_action = np.asarray(greedy_jit(params, obs))
         return np.where(np.asarray(explore), np.asarray(random_action), greedy_action), keys

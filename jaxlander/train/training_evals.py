@@ -8,10 +8,9 @@ same record, bit for bit. Only when the loop learns the result differs, and the 
 (train/dqn_trainer.py) lets nothing but a seed's stop depend on it, so the stop names the
 evaluated parameters' env step either way.
 
-The interface: `submit(job)`; `finished(wait, wanted)` yields the (job, result) pairs in hand, in
-the order submitted (with wait=True, all of them but those left that `wanted` turns down, asked
-as they come); `pending(g)` counts seed g's jobs not yet given
-back; `close()`.
+The interface: `submit(job)`; `finished(wait, wanted)` yields the (job, result) pairs in hand,
+in the order submitted (with wait=True, all of them but those left that `wanted` turns down,
+asked as they come); `pending(g)` counts seed g's jobs not yet given back; `close()`.
 """
 
 from __future__ import annotations
