@@ -184,13 +184,10 @@ def _open_evals(engine: str, env, options: EnvOptions, config: DQNConfig):
     """The run's evaluations: beside training in a process of their own where the learner has
     one (the process engine: two cores), else here, on _eval_backend's backend."""
     beside = engine == "process"
-    backend = getattr(env, "backend_name", "gymnasium") if beside else None
-    settings = EvalSettings(
-        hidden=config.hidden,
-        episodes=config.eval_episodes,
-        options=options,
-        backend=backend or _eval_backend(env, options, config),
-    )
+    # beside: the training env's own backend (its process is the parallelism lean_mp gives inline)
+    trained_on = getattr(env, "backend_name", "gymnasium")
+    backend = trained_on if beside else _eval_backend(env, options, config)
+    settings = EvalSettings(config.hidden, config.eval_episodes, options, backend)
     return open_evals(settings, beside=beside and config.eval_episodes > 0)
 
 

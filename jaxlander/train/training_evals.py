@@ -116,8 +116,7 @@ class ProcessEvals:
         """Evaluations still running (an interrupted run) would answer the next run's first
         requests: their process is ended instead, and the next run starts a fresh one."""
         if self.jobs:
-            self.server.process.kill()
-            self.server.close()
+            self.server.kill()
             self.jobs.clear()
 
 

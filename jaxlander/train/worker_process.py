@@ -78,6 +78,11 @@ class WorkerProcess:
             code = None
         return self.error(f"{self.what} exited (exit code {code})")
 
+    def kill(self) -> None:
+        """End it now, whatever it is doing (answers still to come are lost)."""
+        self.process.kill()
+        self.close()
+
     def close(self) -> None:
         if self.alive():
             try:
