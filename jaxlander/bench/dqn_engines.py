@@ -22,7 +22,6 @@ import subprocess
 import sys
 import time
 from pathlib import Path
-
 from typing import NamedTuple
 
 import numpy as np
