@@ -8,10 +8,6 @@ taking turns seed by seed. Printed beside them, measured in the same run: lean's
 random-action env steps/s (the floor an env loop is judged against), and each engine's training
 throughput as a share of it, for the fast preset and for sweep robust's generalist settings
 (its mixture, three seeds in one process, over a stated share of its budget).
-
-`--candidate PRESET` adds one more row: the process engine on another preset's settings (one
-that changes the algorithm, so its env steps to solve are its own), against the same baseline,
-and the generalist's settings with that preset's changes to the bench's preset.
 """
 
 from __future__ import annotations
@@ -22,7 +18,6 @@ import subprocess
 import sys
 import time
 from pathlib import Path
-from typing import NamedTuple
 
 import numpy as np
 
@@ -119,19 +114,11 @@ config, _ = build_config("dqn", cell.settings["config"])
 env = EnvSettings(**cell.settings["env"]).options()
 """
 
-# ... with a candidate preset's changes (a dict's repr) to the fast preset applied
-GENERALIST_CHANGED = (
+THROUGHPUT = (
     GENERALIST
     + """
-from dataclasses import replace
-config = replace(config, **{changes!r})
-"""
-)
-
-THROUGHPUT = (
-    GENERALIST_CHANGED
-    + """
 import json
+from dataclasses import replace
 from jaxlander.train.dqn_trainer import train_dqn
 r = train_dqn(replace(config, total_steps={steps}), (0, 1, 2), env, progress=False)
 print(json.dumps({{"steps_per_s": r.extra["steps_per_s"], "env_steps": r.env_steps,
@@ -146,72 +133,30 @@ def _plain(config) -> dict:
     return {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(config).items()}
 
 
-class Run(NamedTuple):
-    """One row of the comparison: an engine on a config (its label names both where the
-    config is not the bench's own)."""
-
-    label: str
-    engine: str
-    config: object  # DQNConfig
-
-
-def runs(config, candidate=None, candidate_name: str = "") -> list[Run]:
-    """The engines on `config`, the baseline (ENGINES[0]) first; then, with a candidate
-    config, the process engine on it."""
-    rows = [Run(engine, engine, config) for engine in ENGINES]
-    if candidate is not None:
-        rows.append(Run(f"process, {candidate_name}", "process", candidate))
+def solve_rows(config, seeds, options: dict) -> dict[str, list[dict]]:
+    """{engine: its row per seed}, the engines taking turns seed by seed."""
+    rows = {engine: [] for engine in ENGINES}
+    for seed in seeds:
+        for engine in ENGINES:
+            code = SOLVE.format(config=_plain(config), seed=seed, options=options)
+            row = _child(engine, code)
+            rows[engine].append(row)
+            print(f"{engine:>11}: {row['line']}", flush=True)
     return rows
 
 
-def changes(base, other) -> dict:
-    """The config fields where `other` differs from `base` (what a candidate preset changes)."""
-    a, b = _plain(base), _plain(other)
-    return {k: b[k] for k in a if a[k] != b[k]}
-
-
-def solve_rows(rows: list[Run], seeds, options: dict) -> dict[str, list[dict]]:
-    """{label: its row per seed}, the runs taking turns seed by seed."""
-    out = {run.label: [] for run in rows}
-    width = max(len(run.label) for run in rows)
-    for seed in seeds:
-        for run in rows:
-            code = SOLVE.format(config=_plain(run.config), seed=seed, options=options)
-            row = _child(run.engine, code)
-            out[run.label].append(row)
-            print(f"{run.label:>{width}}: {row['line']}", flush=True)
-    return out
-
-
-def throughput(steps: int, candidate_changes: dict | None = None) -> dict[str, dict]:
-    """{label: its env steps/s} under the generalist's settings, 3 seeds in one process, over
-    the first `steps` env steps per seed; one child process each: every engine, then with
-    `candidate_changes` the process engine with those fields changed."""
-    rates = {
-        engine: _child(engine, THROUGHPUT.format(steps=steps, changes={})) for engine in ENGINES
-    }
-    if candidate_changes:
-        what = ", ".join(f"{k}={v}" for k, v in candidate_changes.items())
-        code = THROUGHPUT.format(steps=steps, changes=candidate_changes)
-        rates[f"process, {what}"] = _child("process", code)
-    return rates
+def throughput(steps: int) -> dict[str, dict]:
+    """{engine: its env steps/s} under the generalist's settings, 3 seeds in one process, over
+    the first `steps` env steps per seed; one child process each."""
+    return {engine: _child(engine, THROUGHPUT.format(steps=steps)) for engine in ENGINES}
 
 
 def compare(
-    config,
-    seeds,
-    options: dict,
-    generalist_steps: int,
-    out: Path | None,
-    solve_summary,
-    micro,
-    candidate=None,
-    candidate_name: str = "",
+    config, seeds, options: dict, generalist_steps: int, out: Path | None, solve_summary, micro
 ) -> int:
-    """The engines' seconds and env steps to solve (each run's rows summarised by
+    """The engines' seconds and env steps to solve (each engine's rows summarised by
     `solve_summary`, bench dqn's own), and their throughput against lean's floor; first the
-    learner's costs (`micro`, bench dqn's: its gradient step's FLOP rate beside a big matmul's),
-    of the candidate config too where there is one."""
+    learner's costs (`micro`, bench dqn's: its gradient step's FLOP rate beside a big matmul's)."""
     floor = lean_floor()
     print(f"lean, one core, {LEAN_ENVS} envs, random actions: {floor:,.0f} env steps/s", flush=True)
     scaling = two_process_scaling()
@@ -222,52 +167,42 @@ def compare(
     )
     costs = micro(config)
     print("the learner's costs: " + ", ".join(f"{k} {v}" for k, v in costs.items()), flush=True)
-    report = {"lean_floor_steps_per_s": floor, "two_process_scaling": scaling, "micro": costs}
-    if candidate is not None:
-        report["candidate"] = {"preset": candidate_name, "changes": changes(config, candidate)}
-        report["candidate"]["micro"] = micro(candidate)
-        print(
-            f"{candidate_name}'s costs: "
-            + ", ".join(f"{k} {v}" for k, v in report["candidate"]["micro"].items()),
-            flush=True,
-        )
-    plan = runs(config, candidate, candidate_name)
-    rows = solve_rows(plan, seeds, options)
+    rows = solve_rows(config, seeds, options)
     summary = {
-        label: {
-            **solve_summary(label_rows),
-            "steps_per_s": float(np.median([r["steps_per_s"] for r in label_rows])),
+        engine: {
+            **solve_summary(engine_rows),
+            "steps_per_s": float(np.median([r["steps_per_s"] for r in engine_rows])),
         }
-        for label, label_rows in rows.items()
+        for engine, engine_rows in rows.items()
     }
-    width = max(map(len, summary))
     old = summary[ENGINES[0]]
-    for label, s in summary.items():
+    for engine, s in summary.items():
         seconds, steps = s["median_seconds_to_solve"], s["median_env_steps_to_solve"]
         print(
-            f"{label:>{width}}: solved {s['solved']}/{len(seeds)}, median {seconds} s and {steps} "
+            f"{engine:>11}: solved {s['solved']}/{len(seeds)}, median {seconds} s and {steps} "
             f"env steps to solve (the result in hand at {s['median_seconds_to_result']} s; "
             f"{s['median_gradient_gflop']} gradient GFLOP); "
             f"{s['steps_per_s']:,.0f} env steps/s = "
             f"{s['steps_per_s'] / floor:.0%} of lean's one-core rate"
         )
-    for label in list(summary)[1:]:
-        new = summary[label]
+    for engine in ENGINES[1:]:
+        new = summary[engine]
         for key, what in (("solve", "to solve"), ("result", "to the solving result")):
             a, b = old[f"median_seconds_to_{key}"], new[f"median_seconds_to_{key}"]
             if a and b:
-                print(f"{label} / {ENGINES[0]}: {b / a:.2f}x the median seconds {what}")
-        a, b = old["median_env_steps_to_solve"], new["median_env_steps_to_solve"]
-        if a and b:
-            print(f"{label} / {ENGINES[0]}: {b / a:.2f}x the median env steps to solve")
-    report.update(rows=rows, summary=summary)
+                print(f"{engine} / {ENGINES[0]}: {b / a:.2f}x the median seconds {what}")
+    report = {
+        "lean_floor_steps_per_s": floor,
+        "two_process_scaling": scaling,
+        "micro": costs,
+        "rows": rows,
+        "summary": summary,
+    }
     if generalist_steps:
-        candidate_changes = report.get("candidate", {}).get("changes")
-        rates = throughput(generalist_steps, candidate_changes)
-        width = max(map(len, rates))
-        for label, r in rates.items():
+        rates = throughput(generalist_steps)
+        for engine, r in rates.items():
             print(
-                f"{label:>{width}}: the generalist's settings, 3 seeds in one process, the first "
+                f"{engine:>11}: the generalist's settings, 3 seeds in one process, the first "
                 f"{generalist_steps:,} env steps per seed ({generalist_steps / r['budget']:.1%} "
                 f"of its budget): {r['steps_per_s']:,.0f} env steps/s = "
                 f"{r['steps_per_s'] / floor:.0%} of lean's"

@@ -49,15 +49,6 @@ def build_parser() -> argparse.ArgumentParser:
         "engines.json with --out",
     )
     p.add_argument(
-        "--candidate",
-        choices=sorted(PRESETS),
-        default=None,
-        metavar="PRESET",
-        help="with --engines, also the process engine on this preset (with the same --set, "
-        "--hidden and --total-steps), against the same baseline; and, with --generalist-steps, "
-        "the generalist's settings with this preset's changes to --preset's",
-    )
-    p.add_argument(
         "--generalist-steps",
         type=int_range(0),
         default=0,
@@ -295,17 +286,8 @@ def main(argv: list[str] | None = None) -> int:
         from jaxlander.bench.dqn_engines import compare
 
         out = Path(args.out) if args.out else None
-        candidate = _config(args, preset(args.candidate)) if args.candidate else None
         return compare(
-            config,
-            args.seeds,
-            options,
-            args.generalist_steps,
-            out,
-            solve_summary,
-            micro,
-            candidate=candidate,
-            candidate_name=f"preset {args.candidate}" if args.candidate else "",
+            config, args.seeds, options, args.generalist_steps, out, solve_summary, micro
         )
     if args.micro:
         m = micro(config)

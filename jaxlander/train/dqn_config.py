@@ -159,15 +159,11 @@ PRESETS: dict[str, DQNConfig] = {
     "paper-code": replace(_PAPER, batch_size=32, grad_steps=2, epsilon_schedule="step"),
     # Tuned for wall-clock to solve on a 2-core CPU (see the DQN note in results/dqn).
     "fast": DQNConfig(),
-    # fast with half its minibatch, chosen by bench dqn on seeds 5-9 for seconds to solve with
-    # the learner on its own core (results/bench/dqn-batch): the quick-start's
-    "fast-batch64": DQNConfig(batch_size=64),
 }
 DEFAULT_PRESET = "fast"
 # What each preset is, in words (`train dqn --help`).
 PRESET_NOTES = {
-    "fast": "tuned to solve quickly on a CPU; the sweeps' cells",
-    "fast-batch64": "fast with minibatches of 64: fewer env steps and seconds to solve",
+    "fast": "tuned to solve quickly on a CPU",
     "paper": "as the paper describes",
     "paper-code": "as the authors' code did",
 }

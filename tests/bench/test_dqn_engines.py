@@ -48,32 +48,3 @@ def test_a_call_timed_beside_lean_counts_its_calls():
     calls = []
     us = timed_beside_lean(lambda: calls.append(time.sleep(0.01)), seconds=0.3, lead=3.0)
     assert 10_000 <= us < 30_000 and 10 <= len(calls) <= 30
-
-
-def test_a_candidate_preset_is_one_more_process_row_after_the_engines():
-    from dataclasses import replace
-
-    from jaxlander.bench.dqn_engines import changes, runs
-    from jaxlander.train.dqn_config import preset
-
-    fast = preset("fast")
-    other = replace(fast, batch_size=64)
-    plan = runs(fast, other, "preset x")
-    assert [r.label for r in plan] == [*ENGINES, "process, preset x"]
-    assert [r.engine for r in plan] == [*ENGINES, "process"] and plan[-1].config is other
-    assert [r.label for r in runs(fast)] == list(ENGINES)
-    assert changes(fast, other) == {"batch_size": 64} and changes(fast, fast) == {}
-
-
-def test_the_generalist_settings_with_a_candidates_changes_change_those_fields_alone():
-    from dataclasses import replace
-
-    from jaxlander.bench.dqn_engines import GENERALIST_CHANGED
-
-    found: dict = {}
-    exec(GENERALIST_CHANGED.format(changes={}), found)
-    changed: dict = {}
-    exec(GENERALIST_CHANGED.format(changes={"batch_size": 64}), changed)
-    assert found["config"].batch_size == 128
-    assert changed["config"] == replace(found["config"], batch_size=64)
-    assert changed["env"] == found["env"]
