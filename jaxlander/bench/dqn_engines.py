@@ -122,7 +122,7 @@ from dataclasses import replace
 from jaxlander.train.dqn_trainer import train_dqn
 r = train_dqn(replace(config, total_steps={steps}), (0, 1, 2), env, progress=False)
 print(json.dumps({{"steps_per_s": r.extra["steps_per_s"], "env_steps": r.env_steps,
-                   "budget": config.total_steps}}))
+                   "loop_steps_per_s": r.extra["loop_steps_per_s"], "budget": config.total_steps}}))
 """
 )
 
@@ -145,14 +145,21 @@ def solve_rows(config, seeds, options: dict) -> dict[str, list[dict]]:
     return rows
 
 
-def throughput(steps: int) -> dict[str, dict]:
+def throughput(steps: int, engines=ENGINES) -> dict[str, dict]:
     """{engine: its env steps/s} under the generalist's settings, 3 seeds in one process, over
     the first `steps` env steps per seed; one child process each."""
-    return {engine: _child(engine, THROUGHPUT.format(steps=steps)) for engine in ENGINES}
+    return {engine: _child(engine, THROUGHPUT.format(steps=steps)) for engine in engines}
 
 
 def compare(
-    config, seeds, options: dict, generalist_steps: int, out: Path | None, solve_summary, micro
+    config,
+    seeds,
+    options: dict,
+    generalist_steps: int,
+    out: Path | None,
+    solve_summary,
+    micro,
+    generalist_engines=None,
 ) -> int:
     """The engines' seconds and env steps to solve (each engine's rows summarised by
     `solve_summary`, bench dqn's own), and their throughput against lean's floor; first the
@@ -172,6 +179,7 @@ def compare(
         engine: {
             **solve_summary(engine_rows),
             "steps_per_s": float(np.median([r["steps_per_s"] for r in engine_rows])),
+            "loop_steps_per_s": float(np.median([r["loop_steps_per_s"] for r in engine_rows])),
         }
         for engine, engine_rows in rows.items()
     }
@@ -182,8 +190,10 @@ def compare(
             f"{engine:>11}: solved {s['solved']}/{len(seeds)}, median {seconds} s and {steps} "
             f"env steps to solve (the result in hand at {s['median_seconds_to_result']} s; "
             f"{s['median_gradient_gflop']} gradient GFLOP); "
-            f"{s['steps_per_s']:,.0f} env steps/s = "
-            f"{s['steps_per_s'] / floor:.0%} of lean's one-core rate"
+            f"{s['steps_per_s']:,.0f} env steps/s over the run = "
+            f"{s['steps_per_s'] / floor:.0%} of lean's one-core rate, "
+            f"{s['loop_steps_per_s']:,.0f} in the training loop = "
+            f"{s['loop_steps_per_s'] / floor:.0%}"
         )
     for engine in ENGINES[1:]:
         new = summary[engine]
@@ -199,13 +209,14 @@ def compare(
         "summary": summary,
     }
     if generalist_steps:
-        rates = throughput(generalist_steps)
+        rates = throughput(generalist_steps, generalist_engines or ENGINES)
         for engine, r in rates.items():
             print(
                 f"{engine:>11}: the generalist's settings, 3 seeds in one process, the first "
                 f"{generalist_steps:,} env steps per seed ({generalist_steps / r['budget']:.1%} "
-                f"of its budget): {r['steps_per_s']:,.0f} env steps/s = "
-                f"{r['steps_per_s'] / floor:.0%} of lean's"
+                f"of its budget): {r['steps_per_s']:,.0f} env steps/s over the run = "
+                f"{r['steps_per_s'] / floor:.0%} of lean's, {r['loop_steps_per_s']:,.0f} in the "
+                f"training loop = {r['loop_steps_per_s'] / floor:.0%}"
             )
         report["generalist"] = {"env_steps_per_seed": generalist_steps, "rates": rates}
     if out is not None:

@@ -56,8 +56,26 @@ def build_parser() -> argparse.ArgumentParser:
         help="with --engines, also each engine's env steps/s under sweep robust's generalist "
         "settings, 3 seeds in one process, over the first N env steps per seed (0: not run)",
     )
+    p.add_argument(
+        "--generalist-engines",
+        type=parse_engines,
+        default=None,
+        metavar="LIST",
+        help="the engines that --generalist-steps runs, comma-separated (default: all three; "
+        "the full budget, 2000000, takes minutes per engine)",
+    )
     add_env_args(p)
     return p
+
+
+def parse_engines(text: str) -> tuple[str, ...]:
+    from jaxlander.bench.dqn_engines import ENGINES
+
+    names = tuple(t.strip() for t in text.split(",") if t.strip())
+    bad = [n for n in names if n not in ENGINES]
+    if bad or not names:
+        raise argparse.ArgumentTypeError(f"engines must be among {ENGINES}, got {text!r}")
+    return names
 
 
 def parse_overrides(items, base) -> dict:
@@ -214,6 +232,7 @@ def _train_seed(config, seed: int, options: dict, backend: str, quiet: bool = Fa
         "wall_s": round(r.wall_time_s, 2),
         "env_steps": r.env_steps,
         "steps_per_s": r.extra["steps_per_s"],
+        "loop_steps_per_s": r.extra["loop_steps_per_s"],
         "gradient_gflop": gradient_gflop_to_solve(config, solve["env_steps"]) if solve else None,
         "evaluations": len(evals),
         "best_eval": max((e["mean"] for e in evals), default=None),
@@ -226,7 +245,8 @@ def _train_seed(config, seed: int, options: dict, backend: str, quiet: bool = Fa
         else f"not solved in {r.env_steps} steps, best eval {row['best_eval']}"
     )
     row["line"] = (
-        f"seed {seed}: {when}; {r.extra['steps_per_s']:.0f} steps/s, {len(evals)} evals, "
+        f"seed {seed}: {when}; {r.extra['steps_per_s']:.0f} steps/s "
+        f"({r.extra['loop_steps_per_s']:.0f} in the loop), {len(evals)} evals, "
         f"phases {json.dumps(r.extra['seconds_by_phase'])}"
     )
     if not quiet:
@@ -287,7 +307,14 @@ def main(argv: list[str] | None = None) -> int:
 
         out = Path(args.out) if args.out else None
         return compare(
-            config, args.seeds, options, args.generalist_steps, out, solve_summary, micro
+            config,
+            args.seeds,
+            options,
+            args.generalist_steps,
+            out,
+            solve_summary,
+            micro,
+            generalist_engines=args.generalist_engines,
         )
     if args.micro:
         m = micro(config)

@@ -48,3 +48,17 @@ def test_a_call_timed_beside_lean_counts_its_calls():
     calls = []
     us = timed_beside_lean(lambda: calls.append(time.sleep(0.01)), seconds=0.3, lead=3.0)
     assert 10_000 <= us < 30_000 and 10 <= len(calls) <= 30
+
+
+def test_the_generalist_engines_flag_takes_engine_names_and_names_the_allowed_ones(capsys):
+    import pytest
+
+    from jaxlander.bench.dqn_solve import build_parser
+
+    args = build_parser().parse_args(["--engines", "--generalist-engines", "process,one-device"])
+    assert args.generalist_engines == ("process", "one-device")
+    with pytest.raises(SystemExit):
+        build_parser().parse_args(["--generalist-engines", "process,fast"])
+    assert (
+        "engines must be among ('one-device', 'two-devices', 'process')" in capsys.readouterr().err
+    )

@@ -149,7 +149,8 @@ def _dqn_outcome(r):
 
 @pytest.mark.slow
 def test_dqn_interrupted_and_resumed_equals_uninterrupted(tmp_path, monkeypatch):
-    want = _dqn_outcome(train_dqn(TINY, [0, 1], EnvOptions(), progress=False))
+    fresh = train_dqn(TINY, [0, 1], EnvOptions(), progress=False)
+    want = _dqn_outcome(fresh)
     checks = {"n": 0}
     real_due = RunDir.due
 
@@ -166,13 +167,24 @@ def test_dqn_interrupted_and_resumed_equals_uninterrupted(tmp_path, monkeypatch)
     rd.close()
     monkeypatch.setattr(RunDir, "due", real_due)
     rd = RunDir(tmp_path, CheckpointEvery.parse("off"), algorithm="dqn", resume=True)
-    got = _dqn_outcome(train_dqn(TINY, [0, 1], EnvOptions(), progress=False, run_dir=rd))
+    resumed = train_dqn(TINY, [0, 1], EnvOptions(), progress=False, run_dir=rd)
+    got = _dqn_outcome(resumed)
     rd.close()
     chex.assert_trees_all_equal(got[0], want[0])  # every parameter, bit for bit
     chex.assert_trees_all_equal(got[1], want[1])
     assert got[2] == want[2] and len(want[2][0]) >= 2
     rows = list(csv.DictReader(open(tmp_path / "metrics.csv")))
     assert len(rows) == sum(len(r) for r in want[1]) and any(r["td_loss"] for r in rows)
+    # the loop's pace: its own env steps over its own seconds (no setup, no final evaluation)
+    pace = {
+        name: (r.extra["loop_steps_per_s"] * r.extra["loop_s"], r)
+        for name, r in (("fresh", fresh), ("resumed", resumed))
+    }
+    steps, r = pace["fresh"]
+    assert 0 < r.extra["loop_s"] < r.wall_time_s and steps == pytest.approx(r.env_steps, rel=1e-3)
+    assert r.extra["loop_steps_per_s"] > r.extra["steps_per_s"]
+    steps, r = pace["resumed"]  # only the steps after the checkpoint it resumed from
+    assert 0 < steps < 0.99 * r.env_steps and r.env_steps == fresh.env_steps
 
 
 def test_a_checkpoint_of_the_older_loop_format_is_refused_in_one_line(tmp_path, monkeypatch):
