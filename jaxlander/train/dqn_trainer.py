@@ -271,7 +271,7 @@ def _start_evaluation(
     c = run.config
     run.timer.lap("bookkeeping")
     index = len(run.evaluations[g]) + run.evals.pending(g)
-    run.bar.evaluating(run.seeds[g], env_steps, c.eval_episodes)
+    run.bar.evaluating(run.seeds[g], env_steps, c.eval_episodes, beside=run.evals.beside)
     job = EvalJob(
         g=g,
         eval_seed=during_training_eval_seed(index),

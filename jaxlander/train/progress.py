@@ -61,6 +61,7 @@ class Progress:
     def __init__(self, enabled: bool, total: int, label: str, *, unit: str, **bar_options):
         self.total, self.label, self.bar, self.postfix = int(total), label, None, ""
         self.enabled = enabled
+        self.beside: list[int] = []  # seeds whose evaluations run beside training, in order
         self.started = self.shown_at = time.perf_counter()
         if enabled:
             from tqdm import tqdm
@@ -85,10 +86,14 @@ class Progress:
         self.bar.set_postfix_str(self.postfix, refresh=False)
         self.bar.update(0)  # redraw at most every mininterval
 
-    def evaluating(self, seed: int, steps: int, episodes: int) -> None:
+    def evaluating(self, seed: int, steps: int, episodes: int, *, beside: bool = False) -> None:
         """Before a greedy evaluation: the bar (or, after the stop, a line) says what the pause
-        is."""
-        if self.bar is not None:
+        is; or, for one that runs `beside` training (no pause), which seeds are being evaluated
+        while the bar moves on."""
+        if self.bar is not None and beside:
+            self.beside.append(seed)
+            self._describe_beside()
+        elif self.bar is not None:
             self.bar.set_description_str(
                 f"{self.label}: evaluating seed {seed} ({episodes} greedy episodes)", refresh=True
             )
@@ -112,7 +117,15 @@ class Progress:
             print(line, file=sys.stderr, flush=True)
             return
         self.bar.write(line, file=sys.stderr)
-        self.bar.set_description_str(self.label, refresh=False)
+        if seed in self.beside:
+            self.beside.remove(seed)
+        self._describe_beside()
+
+    def _describe_beside(self) -> None:
+        """The label, and the seeds whose evaluations are still running beside training."""
+        seeds = ", ".join(map(str, dict.fromkeys(self.beside)))
+        text = f"{self.label} (evaluating seed {seeds} beside training)" if seeds else self.label
+        self.bar.set_description_str(text, refresh=False)
 
     def stopped(self, done: int, reason: str) -> None:
         """End the bar where training stopped (at `done`): no ETA, the reason beside the counts."""

@@ -63,6 +63,8 @@ def evaluate_job(settings: EvalSettings, params, eval_seed: int) -> dict:
 class InlineEvals:
     """Each evaluation runs when submitted, in this process."""
 
+    beside = False  # the loop pauses for each one
+
     def __init__(self, settings: EvalSettings):
         self.settings, self._done = settings, []
 
@@ -86,6 +88,8 @@ class EvalProcessError(WorkerProcessError):
 
 class ProcessEvals:
     """The evaluations run in a child process, one after another, while the loop goes on."""
+
+    beside = True
 
     def __init__(self, settings: EvalSettings):
         self.settings = settings

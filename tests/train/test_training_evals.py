@@ -136,3 +136,21 @@ def test_a_final_evaluation_that_scores_200_marks_the_solve_but_no_stop():
     run, loop = _loop_and_run(stop_on_solve=False)
     loop = _take_result(run, loop, _job(0, 1000, 500), _record(210.0))
     assert loop.solved[0] == 0 and loop.stop_step[0] == -1 and not loop.done[0]
+
+
+def test_the_bar_names_the_seeds_evaluated_beside_training_until_their_results_come(capsys):
+    from jaxlander.train.progress import Progress
+
+    bar = Progress(True, 100, "dqn x3", unit="step")
+    record = {"env_steps": 10, "mean": 1.0, "ci_low": 0.0, "ci_high": 2.0, "episodes": 5}
+    bar.evaluating(0, 10, 5, beside=True)
+    bar.evaluating(2, 10, 5, beside=True)
+    assert bar.bar.desc == "dqn x3 (evaluating seed 0, 2 beside training)"
+    bar.evaluated(0, record, solved=False)
+    assert bar.bar.desc == "dqn x3 (evaluating seed 2 beside training)"
+    bar.evaluated(2, record, solved=False)
+    assert bar.bar.desc == "dqn x3"
+    bar.evaluating(1, 10, 5)  # inline: the loop pauses for it
+    assert bar.bar.desc == "dqn x3: evaluating seed 1 (5 greedy episodes)"
+    bar.close()
+    assert capsys.readouterr().err.count("greedy evaluation at 10 env steps") == 2
