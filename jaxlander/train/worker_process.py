@@ -114,7 +114,15 @@ def close_workers() -> None:
 
 def serve(conn: Connection, handle: Callable) -> None:
     """The child's loop: each request's `handle(kind, args)` sent back as ("ok", value) unless
-    it returns NO_REPLY; ("close",) or the parent's end of the pipe ends it."""
+    it returns NO_REPLY; ("close",) or the parent's end of the pipe ends it, quietly also where
+    the parent died or was killed mid-run (its end reset, or closed under a reply)."""
+    try:
+        _serve(conn, handle)
+    except ConnectionError:  # nobody is left to tell
+        return
+
+
+def _serve(conn: Connection, handle: Callable) -> None:
     while True:
         try:
             request = conn.recv()
