@@ -132,6 +132,8 @@ class Progress:
         if self.bar is None:
             return
         self.bar.n = done
+        self.beside.clear()  # what is still running beside is after the stop: dropped
+        self._describe_beside()
         self.bar.bar_format = "{l_bar}{bar}| {n_fmt}/{total_fmt} [{elapsed}, {rate_fmt}{postfix}]"
         self.bar.set_postfix_str("; ".join(p for p in (reason, self.postfix) if p), refresh=False)
         self.close()

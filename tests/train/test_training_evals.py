@@ -152,5 +152,10 @@ def test_the_bar_names_the_seeds_evaluated_beside_training_until_their_results_c
     assert bar.bar.desc == "dqn x3"
     bar.evaluating(1, 10, 5)  # inline: the loop pauses for it
     assert bar.bar.desc == "dqn x3: evaluating seed 1 (5 greedy episodes)"
-    bar.close()
-    assert capsys.readouterr().err.count("greedy evaluation at 10 env steps") == 2
+    bar.evaluated(1, record, solved=True)
+    bar.evaluating(1, 20, 5, beside=True)  # asked for before the loop knew of the solve
+    bar.stopped(10, "stopped: solved")
+    err = capsys.readouterr().err
+    assert err.count("greedy evaluation at 10 env steps") == 3
+    last = [f for f in err.replace("\r", "\n").split("\n") if "stopped: solved" in f][-1]
+    assert last.startswith("dqn x3: ") and "beside" not in last
