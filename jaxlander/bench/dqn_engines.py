@@ -145,9 +145,9 @@ def solve_rows(config, seeds, options: dict) -> dict[str, list[dict]]:
     return rows
 
 
-def throughput(steps: int, engines=ENGINES) -> dict[str, dict]:
+def throughput(steps: int, engines) -> dict[str, dict]:
     """{engine: its env steps/s} under the generalist's settings, 3 seeds in one process, over
-    the first `steps` env steps per seed; one child process each."""
+    the first `steps` env steps per seed; one child process per engine of `engines`."""
     return {engine: _child(engine, THROUGHPUT.format(steps=steps)) for engine in engines}
 
 

@@ -20,7 +20,8 @@ from jaxlander.env.flags import add_env_args, env_options
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from jaxlander.arguments import parse_hidden
+    from jaxlander.arguments import names_from, parse_hidden
+    from jaxlander.bench.dqn_engines import ENGINES
     from jaxlander.train.dqn_trainer import PRESETS
 
     p = argparse.ArgumentParser(prog="python -m jaxlander.bench dqn", description=__doc__)
@@ -58,7 +59,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--generalist-engines",
-        type=parse_engines,
+        type=names_from(ENGINES, "--generalist-engines"),
         default=None,
         metavar="LIST",
         help="the engines that --generalist-steps runs, comma-separated (default: all three; "
@@ -66,16 +67,6 @@ def build_parser() -> argparse.ArgumentParser:
     )
     add_env_args(p)
     return p
-
-
-def parse_engines(text: str) -> tuple[str, ...]:
-    from jaxlander.bench.dqn_engines import ENGINES
-
-    names = tuple(t.strip() for t in text.split(",") if t.strip())
-    bad = [n for n in names if n not in ENGINES]
-    if bad or not names:
-        raise argparse.ArgumentTypeError(f"engines must be among {ENGINES}, got {text!r}")
-    return names
 
 
 def parse_overrides(items, base) -> dict:

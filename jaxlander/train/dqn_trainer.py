@@ -105,11 +105,13 @@ def train_dqn(
         stepped, loop_start = int(run.rollout.group_steps.sum()), time.perf_counter()
         loop = _train(run, loop, on_progress)
         # the loop's own pace: no setup before it, no final evaluations after it
-        pace = (int(run.rollout.group_steps.sum()) - stepped, time.perf_counter() - loop_start)
+        loop_s = time.perf_counter() - loop_start
+        loop_steps = int(run.rollout.group_steps.sum()) - stepped
         loop = _settle(run, loop, wait=True)  # the evaluations still running beside training
         run.bar.stopped(run.counted(loop), stop_reason(seeds, stop_steps(loop), config.total_steps))
         loop = _final_checks(run, loop)
-        result = _result(run, loop, options, wall=time.perf_counter() - run.start, pace=pace)
+        wall = time.perf_counter() - run.start
+        result = _result(run, loop, options, wall=wall, loop_steps=loop_steps, loop_s=loop_s)
     finally:
         run.learner.close()
         run.evals.close()
@@ -436,17 +438,18 @@ def _seed_run(run: DQNRun, loop: DQNLoop, g: int, params) -> SeedRun:
 
 
 def _result(
-    run: DQNRun, loop: DQNLoop, options: EnvOptions, *, wall: float, pace: tuple[int, float]
+    run: DQNRun, loop: DQNLoop, options: EnvOptions, *, wall: float, loop_steps: int, loop_s: float
 ) -> TrainResult:
-    """The run's result; `pace`: (env steps, seconds) of the training loop this session."""
+    """The run's result; `loop_steps` and `loop_s`: the env steps and seconds of this session's
+    training loop."""
     c = run.config
     params = run.learner.latest()[0]
     runs = tuple(_seed_run(run, loop, g, params) for g in range(len(run.seeds)))
     env_steps = int(run.rollout.group_steps.sum())
     extra = {
         "steps_per_s": round(env_steps / wall, 1),
-        "loop_steps_per_s": round(pace[0] / max(pace[1], 1e-9), 1),
-        "loop_s": round(pace[1], 3),
+        "loop_steps_per_s": round(loop_steps / max(loop_s, 1e-9), 1),
+        "loop_s": round(loop_s, 3),
         "update_calls": int(loop.grad_calls),
         "gradient_steps_per_seed": int(loop.grad_calls) * c.grad_steps,
         "seconds_by_phase": {k: round(v, 3) for k, v in run.timer.total.items()},

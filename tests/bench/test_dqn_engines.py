@@ -60,5 +60,6 @@ def test_the_generalist_engines_flag_takes_engine_names_and_names_the_allowed_on
     with pytest.raises(SystemExit):
         build_parser().parse_args(["--generalist-engines", "process,fast"])
     assert (
-        "engines must be among ('one-device', 'two-devices', 'process')" in capsys.readouterr().err
+        "--generalist-engines must be distinct names from ['one-device', 'two-devices', "
+        "'process'], got 'process,fast'" in capsys.readouterr().err
     )
